@@ -1,0 +1,33 @@
+"""Agents as compositions of parts: a learner (Q-hat and its policy) and a world model.
+
+Every agent runs in the one loop of ``dyna.run_dyna``; what differs is what is plugged in.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .table_model import PerfectModel, TableModel
+from .tabular import TabularQ
+
+
+def tabular_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
+                   rng: np.random.Generator, model: str = "table",
+                   start: str = "visited_pair", stochastic_model: bool | None = None):
+    """Lookup-table Q-hat with a lookup-table (or perfect) world model (report §3).
+
+    ``model``: "table" (learned by trial and error) or "perfect" (the world itself).
+    ``stochastic_model``: count outcomes instead of keeping the last one; by default
+    exactly when the world is stochastic (P < 1).
+    Returns ``(model, learner)`` for ``run_dyna``.
+    """
+    learner = TabularQ(n_lanes, world.n_states, world.n_actions, gamma=gamma, gain=gain,
+                       policy=policy, rng=rng)
+    if model == "perfect":
+        return PerfectModel(world, n_lanes, start=start), learner
+    if model != "table":
+        raise ValueError(f"model must be 'table' or 'perfect', got {model!r}")
+    if stochastic_model is None:
+        stochastic_model = world.p < 1.0
+    return TableModel(n_lanes, world.n_states, world.n_actions, stochastic=stochastic_model,
+                      start=start), learner

@@ -1,0 +1,28 @@
+"""Measuring what was learned: the length of the greedy path from S to G."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def greedy_path_lengths(world, greedy_actions: np.ndarray, max_len: int | None = None) -> np.ndarray:
+    """Steps from S to G following ``greedy_actions[lane, state]`` in the deterministic world.
+
+    Returns a float array, one entry per lane; ``inf`` where the greedy path loops or
+    has not reached G after ``max_len`` steps (default: the number of states, the longest
+    loop-free path).
+    """
+    greedy_actions = np.atleast_2d(greedy_actions)
+    n_lanes = greedy_actions.shape[0]
+    max_len = world.n_states if max_len is None else max_len
+    state = np.full(n_lanes, world.start_state)
+    length = np.full(n_lanes, np.inf)
+    lanes = np.arange(n_lanes)
+    for step in range(1, max_len + 1):
+        # the path the policy means: the deterministic moves, whatever the world's P
+        state = world.next_state[state, greedy_actions[lanes, state]]
+        arrived = (state == world.goal_state) & np.isinf(length)
+        length[arrived] = step
+        if not np.isinf(length).any():
+            break
+    return length

@@ -1,0 +1,179 @@
+"""What every experiment script shares: its command line, its JSON record, its verdict.
+
+An experiment script in ``experiments/`` defines ``EXPERIMENT = Experiment(...)`` with a
+``run`` function (settings -> numbers) and a ``plot`` function (saved record -> PNG), and
+ends with ``if __name__ == "__main__": main(EXPERIMENT)``. Running and plotting are
+separate, so ``--redraw`` draws a figure again from its JSON without rerunning.
+
+The JSON beside each figure holds ``claim`` (the report's words), ``verdict``
+("reproduced", "partly" or "not reproduced") and ``evidence`` (the measured numbers
+behind the verdict), one entry per tested claim under ``claims``, and the series plotted,
+the configuration, the seed, the runtime and the package version.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import __version__
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+FIGURES_DIR = REPO_ROOT / "figures"
+QUICK_DIR = FIGURES_DIR / "quick"
+
+REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
+VERDICTS = (REPRODUCED, PARTLY, NOT_REPRODUCED)
+
+
+@dataclass
+class Experiment:
+    """One report figure or experiment: how to run it and how to draw it."""
+
+    name: str
+    report_figure: str  # e.g. "Fig. 3", or "—" for cross-checks beyond the report
+    title: str
+    run: Callable[[argparse.Namespace], dict]  # returns {"series", "config", "claims"}
+    plot: Callable[[dict, Path], None]
+    group: str = "report"  # "report": part of `dyna-robot reproduce`; "robot": by name/--all
+    add_arguments: Callable[[argparse.ArgumentParser], None] | None = None
+    minutes: float = 1.0  # rough full-scale runtime on a laptop, for `dyna-robot list`
+    doc: str = field(default="")
+
+
+def claim(text: str, verdict: str, evidence: str) -> dict:
+    """One tested claim: the report's words, the verdict, the measured evidence."""
+    if verdict not in VERDICTS:
+        raise ValueError(f"verdict must be one of {VERDICTS}, got {verdict!r}")
+    return {"claim": text, "verdict": verdict, "evidence": evidence}
+
+
+def overall_verdict(claims: list[dict]) -> str:
+    verdicts = {c["verdict"] for c in claims}
+    if verdicts == {REPRODUCED}:
+        return REPRODUCED
+    if verdicts == {NOT_REPRODUCED}:
+        return NOT_REPRODUCED
+    return PARTLY
+
+
+def to_jsonable(obj):
+    """numpy arrays and scalars to plain lists and numbers (inf and nan as null)."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return None if not np.isfinite(obj) else float(obj)
+    return obj
+
+
+def parser_for(experiment: Experiment) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=f"{experiment.name}.py",
+        description=f"{experiment.report_figure}: {experiment.title}")
+    parser.add_argument("--quick", action="store_true",
+                        help="small settings for a fast check; writes to figures/quick/ unless --out")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the experiment's generator")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="folder for the PNG and JSON (default: figures/, or figures/quick/ with --quick)")
+    parser.add_argument("--redraw", action="store_true",
+                        help="draw the figure again from its saved JSON, without rerunning")
+    if experiment.add_arguments is not None:
+        experiment.add_arguments(parser)
+    return parser
+
+
+def output_dir(args: argparse.Namespace) -> Path:
+    if args.out is not None:
+        return Path(args.out).resolve()
+    return QUICK_DIR if args.quick else FIGURES_DIR
+
+
+def run_experiment(experiment: Experiment, args: argparse.Namespace) -> dict:
+    """Run, record and draw one experiment; return its JSON record."""
+    out = output_dir(args)
+    out.mkdir(parents=True, exist_ok=True)
+    json_path, png_path = out / f"{experiment.name}.json", out / f"{experiment.name}.png"
+    if args.redraw:
+        if not json_path.exists():
+            raise FileNotFoundError(f"--redraw needs {json_path}; run the experiment first")
+        record = json.loads(json_path.read_text())
+        experiment.plot(record, png_path)
+        return record
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    result = experiment.run(args)
+    claims = result["claims"]
+    record = {
+        "name": experiment.name,
+        "report_figure": experiment.report_figure,
+        "title": experiment.title,
+        "claim": " ".join(c["claim"] for c in claims),
+        "verdict": overall_verdict(claims),
+        "evidence": "; ".join(f"{c['verdict']}: {c['evidence']}" for c in claims),
+        "claims": claims,
+        "quick": bool(args.quick),
+        "seed": args.seed,
+        "config": result["config"],
+        "series": result["series"],
+        "version": __version__,
+    }
+    record = to_jsonable(record)
+    experiment.plot(record, png_path)
+    # runtime is the one entry that differs between two runs with the same seed
+    record["runtime"] = {"cpu_s": round(time.process_time() - cpu0, 3),
+                         "wall_s": round(time.perf_counter() - wall0, 3)}
+    json_path.write_text(json.dumps(record, indent=1) + "\n")
+    return record
+
+
+def main(experiment: Experiment, argv: list[str] | None = None) -> int:
+    """Command-line entry of one experiment script."""
+    args = parser_for(experiment).parse_args(argv)
+    record = run_experiment(experiment, args)
+    out = output_dir(args)
+    print(f"{experiment.name}: {record['verdict']} -- {record['evidence']} "
+          f"[{out / (experiment.name + '.png')}]")
+    return 0
+
+
+class Progress:
+    """A progress line on stderr for long runs: redrawn in place on a terminal, a line
+    every 10% elsewhere (CI logs)."""
+
+    def __init__(self, label: str, stream=None, min_interval_s: float = 0.5):
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.min_interval_s = min_interval_s
+        self.t0 = time.perf_counter()
+        self._last_draw = -1.0
+        self._last_decile = -1
+
+    def __call__(self, done: int, total: int):
+        now = time.perf_counter() - self.t0
+        frac = done / total if total else 1.0
+        decile = int(frac * 10)
+        if self.tty:
+            if now - self._last_draw < self.min_interval_s and done < total:
+                return
+            self._last_draw = now
+            end = "\n" if done >= total else ""
+            self.stream.write(f"\r{self.label}: {100 * frac:5.1f}% ({done}/{total}) {now:6.1f}s{end}")
+        elif decile > self._last_decile:
+            self._last_decile = decile
+            self.stream.write(f"{self.label}: {100 * frac:5.1f}% ({done}/{total}) {now:6.1f}s\n")
+        self.stream.flush()

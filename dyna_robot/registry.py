@@ -1,0 +1,51 @@
+"""Finds the experiment scripts in ``experiments/`` so the CLI can list and run them.
+
+A script is an experiment when its file name does not start with ``_`` or ``bench_`` and
+it defines ``EXPERIMENT``. The folder is found from the package's own location (the
+repository root), never from the working directory.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from .experiment import REPO_ROOT, Experiment
+
+EXPERIMENTS_DIR = REPO_ROOT / "experiments"
+
+# The order `dyna-robot reproduce` runs them in: the report's own figure order.
+ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sutton_barto_fig_8_2")
+
+
+def _load(path: Path) -> Experiment:
+    spec = importlib.util.spec_from_file_location(f"dyna_robot_experiments.{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    experiment = getattr(module, "EXPERIMENT", None)
+    if not isinstance(experiment, Experiment):
+        raise TypeError(f"{path} defines no EXPERIMENT = Experiment(...)")
+    return experiment
+
+
+def experiment_paths() -> dict[str, Path]:
+    if not EXPERIMENTS_DIR.is_dir():
+        raise FileNotFoundError(
+            f"no experiments/ folder at {EXPERIMENTS_DIR}: the experiment scripts live in the "
+            "repository; clone it and install it with `pip install -e .`")
+    paths = {p.stem: p for p in EXPERIMENTS_DIR.glob("*.py")
+             if not p.name.startswith(("_", "bench_"))}
+    rank = {name: i for i, name in enumerate(ORDER)}
+    return dict(sorted(paths.items(), key=lambda kv: (rank.get(kv[0], len(rank)), kv[0])))
+
+
+def load_experiment(name: str) -> Experiment:
+    paths = experiment_paths()
+    if name not in paths:
+        raise KeyError(f"no experiment named {name!r}; `dyna-robot list` shows them: "
+                       + ", ".join(paths))
+    return _load(paths[name])
+
+
+def all_experiments() -> list[Experiment]:
+    return [_load(p) for p in experiment_paths().values()]

@@ -1,0 +1,152 @@
+"""Lookup-table world models (report §3) and where hypothetical experiences start.
+
+A world model answers "what happens if I do action a in state x?" with a reward and a
+next state (report §1). Two tables are offered:
+
+* deterministic: remember the last outcome seen for each (x, a);
+* stochastic: count the outcomes seen for each (x, a) and sample one in proportion.
+
+``PerfectModel`` answers from the true world instead, for the report's remark (§4, first
+paragraph) that with a perfect model the optimal path is learned on the second trial.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+START_RULES = ("visited_pair", "visited_state")
+
+
+class VisitedStarts:
+    """The start of each hypothetical experience (report §1, step 2: "use a random state").
+
+    ``rule="visited_state"``: a random previously visited state; the action is then chosen
+    by the policy (report step 3). DEVIATION: the report says "a random state"; a lookup
+    table knows nothing of states never visited, so we draw from the visited ones.
+    ``rule="visited_pair"``: a random previously tried (state, action) pair, as in Sutton &
+    Barto's tabular Dyna-Q, so the model can always answer.
+    """
+
+    def __init__(self, n_lanes: int, n_states: int, n_actions: int, rule: str):
+        if rule not in START_RULES:
+            raise ValueError(f"unknown start rule {rule!r}; choose one of {START_RULES}")
+        self.rule = rule
+        self.n_states, self.n_actions = n_states, n_actions
+        n_items = n_states * n_actions if rule == "visited_pair" else n_states
+        self._n_items = n_items
+        self._seen = np.zeros(n_lanes * n_items, dtype=bool)
+        self._list = np.zeros(n_lanes * n_items, dtype=np.intp)  # per lane, in order seen
+        self._count = np.zeros(n_lanes, dtype=np.intp)
+
+    def observe(self, lanes, states, actions):
+        item = states * self.n_actions + actions if self.rule == "visited_pair" else states
+        key = lanes * self._n_items + item
+        new = ~self._seen[key]
+        if new.any():
+            lanes_new = lanes[new]
+            self._seen[key[new]] = True
+            self._list[lanes_new * self._n_items + self._count[lanes_new]] = item[new]
+            self._count[lanes_new] += 1
+
+    def sample(self, lanes, n: int, rng: np.random.Generator):
+        """``n`` random starts per lane: ``(states, actions)``, each ``(n, len(lanes))``;
+        ``actions`` is None under the "visited_state" rule (the policy picks them)."""
+        count = self._count[lanes]
+        if (count == 0).any():
+            raise RuntimeError("a hypothetical experience was asked for before any real one")
+        pick = (rng.random((n, len(lanes))) * count).astype(np.intp)
+        item = self._list[lanes * self._n_items + pick]
+        if self.rule == "visited_pair":
+            return np.divmod(item, self.n_actions)
+        return item, None
+
+
+class TableModel:
+    """The lookup-table world model: (lane, x, a) -> (r, x').
+
+    Parameters
+    ----------
+    stochastic:
+        False: the last outcome seen (right for a deterministic world). True: counts of
+        every outcome x' seen, sampled in proportion, with the mean reward seen for it.
+    start:
+        The rule for hypothetical start states; see ``VisitedStarts``.
+    """
+
+    def __init__(self, n_lanes: int, n_states: int, n_actions: int, *,
+                 stochastic: bool = False, start: str = "visited_pair"):
+        self.n_states, self.n_actions = n_states, n_actions
+        self.stochastic = stochastic
+        self.starts = VisitedStarts(n_lanes, n_states, n_actions, start)
+        size = n_lanes * n_states * n_actions
+        self.known = np.zeros(size, dtype=bool)
+        if stochastic:
+            self.counts = np.zeros((size, n_states))
+            self.reward_sums = np.zeros((size, n_states))
+        else:
+            self.next_state = np.zeros(size, dtype=np.intp)
+            self.reward = np.zeros(size)
+        self._saw_reward = np.zeros(n_lanes, dtype=bool)
+
+    def _key(self, lanes, states, actions):
+        return (lanes * self.n_states + states) * self.n_actions + actions
+
+    def observe(self, lanes, states, actions, rewards, next_states):
+        """Learn from one real experience per lane."""
+        key = self._key(lanes, states, actions)
+        self.known[key] = True
+        if self.stochastic:
+            self.counts[key, next_states] += 1.0
+            self.reward_sums[key, next_states] += rewards
+        else:
+            self.next_state[key] = next_states
+            self.reward[key] = rewards
+        self._saw_reward[lanes] |= rewards != 0
+        self.starts.observe(lanes, states, actions)
+
+    def sample_starts(self, lanes, n: int, rng: np.random.Generator):
+        return self.starts.sample(lanes, n, rng)
+
+    def predict(self, lanes, states, actions, rng: np.random.Generator):
+        """``(rewards, next_states, known)``; entries with ``known`` False are meaningless."""
+        key = self._key(lanes, states, actions)
+        known = self.known[key]
+        if not self.stochastic:
+            return self.reward[key], self.next_state[key], known
+        counts = self.counts[key]
+        cumulative = counts.cumsum(axis=-1)
+        u = rng.random(key.shape + (1,)) * cumulative[..., -1:]
+        next_states = np.minimum((cumulative <= u).sum(axis=-1), self.n_states - 1)
+        n_seen = np.take_along_axis(counts, next_states[..., None], -1)[..., 0]
+        reward_sum = np.take_along_axis(self.reward_sums[key], next_states[..., None], -1)[..., 0]
+        return reward_sum / np.maximum(n_seen, 1.0), next_states, known
+
+    def rewards_all_zero(self, lanes) -> np.ndarray:
+        """True for lanes whose model has seen no nonzero reward yet."""
+        return ~self._saw_reward[lanes]
+
+
+class PerfectModel:
+    """A world model that is the world itself (report §4: "a perfect world model").
+
+    Hypothetical starts follow the same rule as the table model, so the only difference
+    from ``TableModel`` is that every answer is right, including for (x, a) never tried.
+    """
+
+    def __init__(self, world, n_lanes: int, *, start: str = "visited_pair"):
+        self.world = world
+        self.starts = VisitedStarts(n_lanes, world.n_states, world.n_actions, start)
+        self._all_zero = not np.any(world.reward)
+
+    def observe(self, lanes, states, actions, rewards, next_states):
+        self.starts.observe(lanes, states, actions)
+
+    def sample_starts(self, lanes, n: int, rng: np.random.Generator):
+        return self.starts.sample(lanes, n, rng)
+
+    def predict(self, lanes, states, actions, rng: np.random.Generator):
+        next_states, rewards, _ = self.world.step(states, actions, rng)
+        return rewards, next_states, np.ones(np.shape(states), dtype=bool)
+
+    def rewards_all_zero(self, lanes) -> np.ndarray:
+        return np.full(len(lanes), self._all_zero)

@@ -1,0 +1,99 @@
+"""The grid world of report §3: a robot moving UP, DOWN, RIGHT or LEFT in a maze.
+
+The world is a finite automaton (report §4.1): from each state an action either moves the
+robot one cell or, at an edge or an obstacle, leaves it where it is. All methods work on
+arrays of states, one entry per independent run ("lane"), so that many runs of the same
+experiment advance together in one numpy call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .maze import Maze, dyna_maze
+
+# report §3: "The robot can move UP, DOWN, RIGHT, or LEFT" -- in that order.
+UP, DOWN, RIGHT, LEFT = 0, 1, 2, 3
+ACTION_NAMES = ("UP", "DOWN", "RIGHT", "LEFT")
+N_ACTIONS = 4
+_MOVES = np.array([(-1, 0), (1, 0), (0, 1), (0, -1)])
+
+
+class GridWorld:
+    """The maze as a world: ``step(states, actions)`` gives next states and rewards.
+
+    Parameters
+    ----------
+    maze:
+        The layout; the report's Fig. 2 maze by default.
+    p:
+        Probability that the chosen action is the one applied (report §4.3, "the world
+        applies it with probability P"). ``p = 1`` is the deterministic world.
+    goal_reward:
+        Reward on entering G (report §3: r = 1). The trial ends there.
+    bump_reward:
+        Reward for moving into a wall or an obstacle. 0 in §3; the report uses a negative
+        reward from §4.1 on ("a negative reward was given when the robot moved into an
+        obstacle or into a wall").
+    """
+
+    n_actions = N_ACTIONS
+
+    def __init__(self, maze: Maze | None = None, p: float = 1.0,
+                 goal_reward: float = 1.0, bump_reward: float = 0.0):
+        if not 0.0 <= p <= 1.0:
+            raise ValueError(f"P is a probability and must lie in [0, 1], got {p}")
+        self.maze = maze if maze is not None else dyna_maze()
+        self.p = float(p)
+        self.goal_reward = float(goal_reward)
+        self.bump_reward = float(bump_reward)
+        self.n_states = self.maze.n_states
+        self.start_state = self.maze.start_state
+        self.goal_state = self.maze.goal_state
+        self.next_state, self.bumps = self._transition_table()
+        # reward[s, a]: +goal_reward on entering G, bump_reward when blocked, else 0
+        self.reward = np.where(self.next_state == self.goal_state, self.goal_reward,
+                               np.where(self.bumps, self.bump_reward, 0.0))
+
+    def _transition_table(self) -> tuple[np.ndarray, np.ndarray]:
+        n_rows, n_cols = self.maze.shape
+        rows, cols = np.divmod(np.arange(self.n_states), n_cols)
+        next_rows = rows[:, None] + _MOVES[None, :, 0]
+        next_cols = cols[:, None] + _MOVES[None, :, 1]
+        inside = (next_rows >= 0) & (next_rows < n_rows) & (next_cols >= 0) & (next_cols < n_cols)
+        free = np.zeros_like(inside)
+        free[inside] = ~self.maze.obstacles[next_rows[inside], next_cols[inside]]
+        # an edge or an obstacle leaves the robot in place
+        stay = np.repeat(np.arange(self.n_states)[:, None], N_ACTIONS, axis=1)
+        next_state = np.where(free, next_rows * n_cols + next_cols, stay)
+        return next_state, ~free
+
+    @property
+    def free_states(self) -> np.ndarray:
+        """States the robot can occupy (not obstacles)."""
+        return np.flatnonzero(~self.maze.obstacles.ravel())
+
+    def applied_actions(self, actions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The actions the world really applies (report §4.3).
+
+        DEVIATION: the report applies the chosen action "with probability P" and does not
+        say what happens otherwise; its example ("try to go up, and actually go down")
+        implies a different action. We apply one of the *other three* actions, uniformly,
+        so ``p`` is exactly the probability that the chosen action happens.
+        """
+        actions = np.asarray(actions)
+        if self.p >= 1.0:
+            return actions
+        slip = rng.random(actions.shape) >= self.p
+        other = (actions + rng.integers(1, N_ACTIONS, size=actions.shape)) % N_ACTIONS
+        return np.where(slip, other, actions)
+
+    def step(self, states, actions, rng: np.random.Generator):
+        """One move for each lane: returns ``(next_states, rewards, terminated)``."""
+        applied = self.applied_actions(actions, rng)
+        next_states = self.next_state[states, applied]
+        return next_states, self.reward[states, applied], next_states == self.goal_state
+
+    def reset(self, n: int) -> np.ndarray:
+        """Start states for ``n`` lanes (every trial starts at S)."""
+        return np.full(n, self.start_state, dtype=np.intp)

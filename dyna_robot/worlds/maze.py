@@ -1,0 +1,143 @@
+"""Maze layouts read from small text maps (report Fig. 2).
+
+A map is a block of text, one line per row of the grid::
+
+    S  the robot's start           G  the goal
+    #  an obstacle (X also works)  .  a free cell
+
+``DYNA_MAZE`` is the 6 x 9 world of the report's Fig. 2, which is Sutton's Dyna maze
+(Sutton 1990; Sutton & Barto, *Reinforcement Learning*, Fig. 8.2). States are numbered
+row-major from the top-left corner: ``state = row * n_cols + col``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+# report Fig. 2: start S at (2, 0), goal G at (0, 8), seven obstacles; 14 steps S -> G.
+DYNA_MAZE = """\
+.......#G
+..#....#.
+S.#....#.
+..#......
+.....#...
+.........
+"""
+
+_FREE, _OBSTACLE = ".", "#"
+_KNOWN = {".": _FREE, "#": _OBSTACLE, "X": _OBSTACLE, "S": _FREE, "G": _FREE}
+
+
+@dataclass(frozen=True)
+class Maze:
+    """A rectangular grid of free cells and obstacles with one start and one goal."""
+
+    obstacles: np.ndarray  # bool, shape (n_rows, n_cols); True where a cell is blocked
+    start: tuple[int, int]  # (row, col) of S
+    goal: tuple[int, int]  # (row, col) of G
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.obstacles.shape
+
+    @property
+    def n_states(self) -> int:
+        return self.obstacles.size
+
+    def state(self, row: int, col: int) -> int:
+        """Row-major state index of a cell."""
+        return row * self.shape[1] + col
+
+    def cell(self, state: int) -> tuple[int, int]:
+        """(row, col) of a state index."""
+        return divmod(int(state), self.shape[1])
+
+    @property
+    def start_state(self) -> int:
+        return self.state(*self.start)
+
+    @property
+    def goal_state(self) -> int:
+        return self.state(*self.goal)
+
+    def to_text(self) -> str:
+        rows = []
+        for r in range(self.shape[0]):
+            line = ["#" if self.obstacles[r, c] else "." for c in range(self.shape[1])]
+            line[self.start[1]] = "S" if r == self.start[0] else line[self.start[1]]
+            line[self.goal[1]] = "G" if r == self.goal[0] else line[self.goal[1]]
+            rows.append("".join(line))
+        return "\n".join(rows) + "\n"
+
+
+def parse_maze(text: str) -> Maze:
+    """Read a maze from a text map; raise ``ValueError`` saying what is wrong with a bad one."""
+    lines = [line.strip() for line in text.strip("\n").splitlines()]
+    lines = [line for line in lines if line]
+    if not lines:
+        raise ValueError("maze map is empty")
+    width = len(lines[0])
+    starts, goals = [], []
+    for r, line in enumerate(lines):
+        if len(line) != width:
+            raise ValueError(
+                f"maze map rows are ragged: row {r} has {len(line)} cells, row 0 has {width}"
+            )
+        for c, ch in enumerate(line):
+            if ch not in _KNOWN:
+                raise ValueError(
+                    f"unknown character {ch!r} at row {r}, column {c}; use S, G, #, X or ."
+                )
+            if ch == "S":
+                starts.append((r, c))
+            elif ch == "G":
+                goals.append((r, c))
+    for name, found in (("start S", starts), ("goal G", goals)):
+        if len(found) != 1:
+            where = ", ".join(map(str, found))
+            raise ValueError(
+                f"maze map needs exactly one {name}, found {len(found)}"
+                + (f" at {where}" if found else "")
+            )
+    obstacles = np.array([[_KNOWN[ch] == _OBSTACLE for ch in line] for line in lines])
+    maze = Maze(obstacles=obstacles, start=starts[0], goal=goals[0])
+    if shortest_path_length(maze) is None:
+        raise ValueError(f"the goal G at {maze.goal} cannot be reached from the start S at {maze.start}")
+    return maze
+
+
+def shortest_path(maze: Maze) -> list[tuple[int, int]] | None:
+    """The cells of one shortest path from S to G (breadth-first search), or None."""
+    n_rows, n_cols = maze.shape
+    parent = {maze.start: None}
+    frontier = deque([maze.start])
+    while frontier:
+        cell = frontier.popleft()
+        if cell == maze.goal:
+            path = []
+            while cell is not None:
+                path.append(cell)
+                cell = parent[cell]
+            return path[::-1]
+        r, c = cell
+        for dr, dc in ((-1, 0), (1, 0), (0, 1), (0, -1)):
+            nr, nc = r + dr, c + dc
+            if (0 <= nr < n_rows and 0 <= nc < n_cols and not maze.obstacles[nr, nc]
+                    and (nr, nc) not in parent):
+                parent[(nr, nc)] = cell
+                frontier.append((nr, nc))
+    return None
+
+
+def shortest_path_length(maze: Maze) -> int | None:
+    """Fewest moves from S to G, or None if G cannot be reached."""
+    path = shortest_path(maze)
+    return None if path is None else len(path) - 1
+
+
+def dyna_maze() -> Maze:
+    """The world of report Fig. 2."""
+    return parse_maze(DYNA_MAZE)
