@@ -17,6 +17,7 @@ def tabular_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
     """Lookup-table Q-hat with a lookup-table (or perfect) world model (report §3).
 
     ``model``: "table" (learned by trial and error) or "perfect" (the world itself).
+    ``start``: where hypothetical experiences start (``table_model.START_RULES``).
     ``stochastic_model``: count outcomes instead of keeping the last one; by default
     exactly when the world is stochastic (P < 1).
     Returns ``(model, learner)`` for ``run_dyna``.
@@ -30,4 +31,4 @@ def tabular_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
     if stochastic_model is None:
         stochastic_model = world.p < 1.0
     return TableModel(n_lanes, world.n_states, world.n_actions, stochastic=stochastic_model,
-                      start=start), learner
+                      start=start, candidate_states=world.nonterminal_states), learner

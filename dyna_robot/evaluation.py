@@ -26,3 +26,23 @@ def greedy_path_lengths(world, greedy_actions: np.ndarray, max_len: int | None =
         if not np.isinf(length).any():
             break
     return length
+
+
+def random_walk_lengths(world, n_walks: int, rng: np.random.Generator,
+                        max_len: int = 1_000_000) -> np.ndarray:
+    """Steps a uniform random walk from S takes to reach G, for ``n_walks`` walks.
+
+    The baseline for "the first trial is a random walk": with Q-hat all zero the
+    Boltzmann choice is uniform, so trial 1 should take this long on average.
+    """
+    state = world.reset(n_walks)
+    length = np.zeros(n_walks, dtype=np.intp)
+    walking = np.arange(n_walks)
+    for _ in range(max_len):
+        actions = rng.integers(0, world.n_actions, size=len(walking))
+        state[walking], _, arrived = world.step(state[walking], actions, rng)
+        length[walking] += 1
+        walking = walking[~arrived]
+        if len(walking) == 0:
+            break
+    return length

@@ -14,24 +14,33 @@ from __future__ import annotations
 
 import numpy as np
 
-START_RULES = ("visited_pair", "visited_state")
+START_RULES = ("visited_pair", "visited_state", "any_state")
 
 
-class VisitedStarts:
+class HypotheticalStarts:
     """The start of each hypothetical experience (report §1, step 2: "use a random state").
 
-    ``rule="visited_state"``: a random previously visited state; the action is then chosen
-    by the policy (report step 3). DEVIATION: the report says "a random state"; a lookup
-    table knows nothing of states never visited, so we draw from the visited ones.
+    ``rule="any_state"``: a random state of the world (any free cell but G), the action
+    then chosen by the policy (report step 3) -- the report's rule as written; it suits a
+    model that can answer for states never visited (a perfect model, a network).
+    ``rule="visited_state"``: a random previously visited state, the action chosen by the
+    policy. DEVIATION: the report says "a random state"; a lookup table knows nothing of
+    states never visited, so a lookup-table model draws from the visited ones.
     ``rule="visited_pair"``: a random previously tried (state, action) pair, as in Sutton &
-    Barto's tabular Dyna-Q, so the model can always answer.
+    Barto's tabular Dyna-Q, so a lookup-table model can always answer.
     """
 
-    def __init__(self, n_lanes: int, n_states: int, n_actions: int, rule: str):
+    def __init__(self, n_lanes: int, n_states: int, n_actions: int, rule: str,
+                 candidate_states=None):
         if rule not in START_RULES:
             raise ValueError(f"unknown start rule {rule!r}; choose one of {START_RULES}")
         self.rule = rule
         self.n_states, self.n_actions = n_states, n_actions
+        if rule == "any_state":
+            if candidate_states is None:
+                raise ValueError("the 'any_state' rule needs the world's candidate states")
+            self._candidates = np.asarray(candidate_states, dtype=np.intp)
+            return
         n_items = n_states * n_actions if rule == "visited_pair" else n_states
         self._n_items = n_items
         self._seen = np.zeros(n_lanes * n_items, dtype=bool)
@@ -39,6 +48,8 @@ class VisitedStarts:
         self._count = np.zeros(n_lanes, dtype=np.intp)
 
     def observe(self, lanes, states, actions):
+        if self.rule == "any_state":
+            return
         item = states * self.n_actions + actions if self.rule == "visited_pair" else states
         key = lanes * self._n_items + item
         new = ~self._seen[key]
@@ -50,7 +61,9 @@ class VisitedStarts:
 
     def sample(self, lanes, n: int, rng: np.random.Generator):
         """``n`` random starts per lane: ``(states, actions)``, each ``(n, len(lanes))``;
-        ``actions`` is None under the "visited_state" rule (the policy picks them)."""
+        ``actions`` is None unless the rule is "visited_pair" (the policy picks them)."""
+        if self.rule == "any_state":
+            return self._candidates[rng.integers(0, len(self._candidates), (n, len(lanes)))], None
         count = self._count[lanes]
         if (count == 0).any():
             raise RuntimeError("a hypothetical experience was asked for before any real one")
@@ -70,14 +83,16 @@ class TableModel:
         False: the last outcome seen (right for a deterministic world). True: counts of
         every outcome x' seen, sampled in proportion, with the mean reward seen for it.
     start:
-        The rule for hypothetical start states; see ``VisitedStarts``.
+        The rule for hypothetical start states; see ``HypotheticalStarts``.
+    candidate_states:
+        The states the "any_state" rule draws from.
     """
 
     def __init__(self, n_lanes: int, n_states: int, n_actions: int, *,
-                 stochastic: bool = False, start: str = "visited_pair"):
+                 stochastic: bool = False, start: str = "visited_pair", candidate_states=None):
         self.n_states, self.n_actions = n_states, n_actions
         self.stochastic = stochastic
-        self.starts = VisitedStarts(n_lanes, n_states, n_actions, start)
+        self.starts = HypotheticalStarts(n_lanes, n_states, n_actions, start, candidate_states)
         size = n_lanes * n_states * n_actions
         self.known = np.zeros(size, dtype=bool)
         if stochastic:
@@ -129,13 +144,14 @@ class TableModel:
 class PerfectModel:
     """A world model that is the world itself (report §4: "a perfect world model").
 
-    Hypothetical starts follow the same rule as the table model, so the only difference
-    from ``TableModel`` is that every answer is right, including for (x, a) never tried.
+    Every answer is right, including for (x, a) never tried, so hypothetical experiences
+    can start anywhere: by default the report's rule as written, a random state.
     """
 
-    def __init__(self, world, n_lanes: int, *, start: str = "visited_pair"):
+    def __init__(self, world, n_lanes: int, *, start: str = "any_state"):
         self.world = world
-        self.starts = VisitedStarts(n_lanes, world.n_states, world.n_actions, start)
+        self.starts = HypotheticalStarts(n_lanes, world.n_states, world.n_actions, start,
+                                         world.nonterminal_states)
         self._all_zero = not np.any(world.reward)
 
     def observe(self, lanes, states, actions, rewards, next_states):

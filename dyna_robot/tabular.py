@@ -32,7 +32,7 @@ class ConstantGain:
 class VisitGain:
     """A gain sequence meeting the conditions under report eq. (1).
 
-    beta_k = 1 / (n + 1) ** omega, where n counts the earlier updates of the same (x, a).
+    beta_k = 1 / (n + 1) ** omega for the n-th update of the same (x, a) (n = 1, 2, ...).
     With 0.5 < omega <= 1: 0 < beta_k < 1, sum beta_k = infinity, sum beta_k**2 < infinity,
     which with every action tried from every state gives Q-hat -> Q with probability 1.
     """
@@ -48,8 +48,8 @@ class VisitGain:
         return np.zeros(size)
 
     def __call__(self, counts, idx):
-        counts[idx] += 1.0
-        return counts[idx] ** -self.omega  # counts >= 1 here, so beta = 1/(n+1)^omega
+        counts[idx] += 1.0  # n: this update of (x, a) is its n-th
+        return (counts[idx] + 1.0) ** -self.omega
 
 
 def _row_max(rows):

@@ -73,6 +73,12 @@ class GridWorld:
         """States the robot can occupy (not obstacles)."""
         return np.flatnonzero(~self.maze.obstacles.ravel())
 
+    @property
+    def nonterminal_states(self) -> np.ndarray:
+        """Free states other than G: where an action can be taken."""
+        free = self.free_states
+        return free[free != self.goal_state]
+
     def applied_actions(self, actions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """The actions the world really applies (report §4.3).
 

@@ -1,0 +1,73 @@
+"""Report Fig. 1: "Dyna architecture" (reprinted from Sutton 1990).
+
+The report (§1) names three components -- the world model, the policy and the evaluation
+function -- around the world itself, and replaces policy plus evaluation function by
+Q-learning. This script draws that architecture with each block labelled by the part of
+this package that implements it, so the picture is also a map of the code: every agent
+is ``dyna.run_dyna`` with these parts plugged in.
+"""
+
+from __future__ import annotations
+
+from dyna_robot.experiment import REPRODUCED, Experiment, claim, main
+
+BLOCKS = {
+    # name: (x, y, code that implements it)
+    "World": (0.5, 0.85, "worlds.grid.GridWorld"),
+    "World model": (0.15, 0.45, "table_model.TableModel / PerfectModel"),
+    "Policy": (0.85, 0.45, "policies.Boltzmann (report §1 step 3)"),
+    "Evaluation function\n(Q-hat, eq. (1))": (0.5, 0.12, "tabular.TabularQ"),
+}
+ARROWS = [
+    ("Policy", "World", "action a (real)"),
+    ("World", "World model", "x, a, r, x' (learned)"),
+    ("World", "Evaluation function\n(Q-hat, eq. (1))", "real experience"),
+    ("World model", "Evaluation function\n(Q-hat, eq. (1))", "N hypothetical experiences"),
+    ("Evaluation function\n(Q-hat, eq. (1))", "Policy", "Q-hat(x, .)"),
+]
+
+
+def run(args) -> dict:
+    return {
+        "config": {},
+        "series": {"blocks": {k: {"x": x, "y": y, "code": code} for k, (x, y, code) in BLOCKS.items()},
+                   "arrows": [list(a) for a in ARROWS]},
+        "claims": [claim(
+            "Dyna has three main components -- world model, policy and evaluation function -- "
+            "around the world (report §1); Q-learning stands in for policy plus evaluation.",
+            REPRODUCED,
+            "a diagram: each block is drawn with the class that implements it; "
+            "dyna.run_dyna composes exactly these parts")],
+    }
+
+
+def plot(record: dict, path):
+    from dyna_robot.plotting import save, subplots
+
+    blocks, arrows = record["series"]["blocks"], record["series"]["arrows"]
+    fig, axes = subplots(width=7.0, height=4.6)
+    ax = axes[0, 0]
+    ax.set_axis_off()
+    for name, b in blocks.items():
+        ax.text(b["x"], b["y"], f"{name}\n[{b['code']}]", ha="center", va="center", fontsize=8.5,
+                bbox=dict(boxstyle="round,pad=0.6", facecolor="#eef3fb", edgecolor="#1f77b4"))
+    for src, dst, label in arrows:
+        a, b = blocks[src], blocks[dst]
+        ax.annotate("", xy=(b["x"], b["y"]), xytext=(a["x"], a["y"]),
+                    arrowprops=dict(arrowstyle="-|>", color="0.3", shrinkA=28, shrinkB=28, lw=1.2))
+        ax.text((a["x"] + b["x"]) / 2, (a["y"] + b["y"]) / 2, label, fontsize=7.5, color="0.2",
+                ha="center", va="center", bbox=dict(facecolor="white", edgecolor="none", pad=1))
+    ax.set_xlim(-0.1, 1.1)
+    ax.set_ylim(-0.05, 1.0)
+    ax.set_title("Fig. 1: the Dyna architecture, as the code names it (loop: dyna.run_dyna)")
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="fig_1_dyna_architecture", report_figure="Fig. 1",
+    title="The Dyna architecture, each block named by the code that implements it",
+    run=run, plot=plot, minutes=0.02,
+)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))
