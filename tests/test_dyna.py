@@ -1,0 +1,98 @@
+"""The Dyna loop: learning tests on small fast settings, and the loop's own guarantees."""
+
+import numpy as np
+import pytest
+
+from dyna_robot.agents import tabular_dyna_q
+from dyna_robot.dyna import run_dyna
+from dyna_robot.evaluation import greedy_path_lengths, random_walk_lengths
+from dyna_robot.policies import EpsilonGreedy
+from dyna_robot.tabular import ConstantGain
+from dyna_robot.worlds import GridWorld
+
+OPTIMUM = 14
+
+
+def textbook_agent(world, n_lanes, seed, model="table", start="visited_pair"):
+    rng = np.random.default_rng(seed)
+    model_part, learner = tabular_dyna_q(world, n_lanes, policy=EpsilonGreedy(0.1),
+                                         gain=ConstantGain(0.1), gamma=0.95, rng=rng,
+                                         model=model, start=start)
+    return model_part, learner, rng
+
+
+def test_dyna_q_n50_finds_a_near_shortest_greedy_path_within_5_trials():
+    world = GridWorld()
+    n_lanes = 30
+    model, learner, rng = textbook_agent(world, n_lanes, seed=0)
+    best = np.full(n_lanes, np.inf)
+    for _ in range(5):
+        run_dyna(world, model, learner, n_trials=1, n_hypothetical=50, rng=rng)
+        best = np.minimum(best, greedy_path_lengths(world, learner.greedy_actions()))
+    assert np.mean(best <= 1.2 * OPTIMUM) >= 0.9
+
+
+def test_planning_makes_learning_faster_than_no_planning():
+    world = GridWorld()
+    runs = 20
+    model, learner, rng = textbook_agent(world, 2 * runs, seed=1)
+    result = run_dyna(world, model, learner, n_trials=6,
+                      n_hypothetical=np.repeat([0, 50], runs), rng=rng)
+    no_plan, plan = result.steps_per_trial[:runs], result.steps_per_trial[runs:]
+    assert plan[:, 1:].mean() < 0.25 * no_plan[:, 1:].mean()
+    assert plan[:, -1].mean() < 2 * OPTIMUM
+    # the agent got better: later trials far shorter than the first
+    assert plan[:, -1].mean() < 0.1 * plan[:, 0].mean()
+
+
+def test_first_trial_is_a_random_walk():
+    world = GridWorld()
+    model, learner, rng = textbook_agent(world, 200, seed=2)
+    result = run_dyna(world, model, learner, n_trials=1, n_hypothetical=5, rng=rng)
+    walk = random_walk_lengths(world, 4000, np.random.default_rng(3))
+    assert result.steps_per_trial[:, 0].mean() == pytest.approx(walk.mean(), rel=0.2)
+
+
+def test_perfect_model_learns_the_second_trial_better_than_a_learned_table():
+    world = GridWorld()
+    runs = 20
+    table, table_q, rng = textbook_agent(world, runs, seed=4)
+    perfect, perfect_q, rng2 = textbook_agent(world, runs, seed=4, model="perfect", start="any_state")
+    t = run_dyna(world, table, table_q, n_trials=2, n_hypothetical=50, rng=rng)
+    p = run_dyna(world, perfect, perfect_q, n_trials=2, n_hypothetical=50, rng=rng2)
+    assert p.steps_per_trial[:, 1].mean() < t.steps_per_trial[:, 1].mean()
+    assert p.steps_per_trial[:, 1].mean() < 1.5 * OPTIMUM
+
+
+@pytest.mark.parametrize("skip", [True, False])
+def test_planning_before_any_reward_changes_nothing(skip):
+    # 10 real steps cannot reach G (14 away), so no lane ever sees a reward: every
+    # hypothetical update is r + gamma * 0 = 0 -- the premise of skip_idle_planning
+    world = GridWorld()
+    model, learner, rng = textbook_agent(world, 8, seed=5)
+    result = run_dyna(world, model, learner, n_trials=3, n_hypothetical=20, rng=rng,
+                      max_steps_per_trial=10, skip_idle_planning=skip)
+    assert result.truncated.all()
+    assert not learner.q.any()
+    assert (result.hypothetical_updates == 0) == skip
+    assert result.real_updates == 8 * 3 * 10
+
+
+def test_same_seed_same_numbers_and_another_seed_others():
+    world = GridWorld(p=0.8)
+
+    def steps(seed):
+        model, learner, rng = textbook_agent(world, 6, seed)
+        return run_dyna(world, model, learner, n_trials=4, n_hypothetical=5, rng=rng).steps_per_trial
+
+    np.testing.assert_array_equal(steps(7), steps(7))
+    assert not np.array_equal(steps(7), steps(8))
+
+
+def test_bad_loop_arguments_are_errors():
+    world = GridWorld()
+    model, learner, rng = textbook_agent(world, 2, seed=0)
+    with pytest.raises(ValueError, match="n_trials"):
+        run_dyna(world, model, learner, n_trials=0, n_hypothetical=5, rng=rng)
+    with pytest.raises(ValueError, match="n_hypothetical"):
+        run_dyna(world, model, learner, n_trials=1, n_hypothetical=-1, rng=rng)

@@ -1,0 +1,90 @@
+"""Every experiment script runs alone and through the CLI, and writes PNG + JSON."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from dyna_robot import cli
+from dyna_robot.experiment import VERDICTS, main
+from dyna_robot.registry import EXPERIMENTS_DIR, all_experiments, load_experiment
+
+NAMES = [e.name for e in all_experiments()]
+
+
+def without_runtime(path):
+    record = json.loads(path.read_text())
+    record.pop("runtime")
+    return record
+
+
+def test_the_report_figures_are_registered():
+    assert {"fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table",
+            "sutton_barto_fig_8_2"} <= set(NAMES)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
+    main(load_experiment(name), ["--quick", "--out", str(tmp_path)])
+    record = json.loads((tmp_path / f"{name}.json").read_text())
+    assert (tmp_path / f"{name}.png").stat().st_size > 5000
+    assert record["claim"] and record["verdict"] in VERDICTS and record["evidence"]
+    assert record["quick"] is True and record["seed"] == 0
+    assert {"config", "series", "runtime", "version"} <= set(record)
+    for c in record["claims"]:
+        assert c["verdict"] in VERDICTS
+
+
+@pytest.mark.parametrize("name", ["sutton_barto_fig_8_2", "fig_3_lookup_table"])
+def test_same_seed_gives_the_same_json(name, tmp_path):
+    experiment = load_experiment(name)
+    for folder in ("a", "b"):
+        main(experiment, ["--quick", "--seed", "11", "--out", str(tmp_path / folder)])
+    assert without_runtime(tmp_path / "a" / f"{name}.json") == without_runtime(tmp_path / "b" / f"{name}.json")
+    main(experiment, ["--quick", "--seed", "12", "--out", str(tmp_path / "c")])
+    assert (without_runtime(tmp_path / "a" / f"{name}.json")["series"]
+            != without_runtime(tmp_path / "c" / f"{name}.json")["series"])
+
+
+def test_sutton_barto_json_holds_50_means_per_n(tmp_path):
+    main(load_experiment("sutton_barto_fig_8_2"), ["--runs", "3", "--out", str(tmp_path)])
+    steps = json.loads((tmp_path / "sutton_barto_fig_8_2.json").read_text())["series"]["steps_per_episode"]
+    assert set(steps) == {"0", "5", "50"} and all(len(v) == 50 for v in steps.values())
+    assert steps["50"][1] < steps["0"][1]  # planning pays off from the second episode
+
+
+def test_redraw_uses_the_saved_json_without_rerunning(tmp_path):
+    experiment = load_experiment("fig_2_world")
+    main(experiment, ["--out", str(tmp_path)])
+    png = tmp_path / "fig_2_world.png"
+    png.unlink()
+    main(experiment, ["--redraw", "--out", str(tmp_path)])
+    assert png.exists()
+    with pytest.raises(FileNotFoundError):
+        main(experiment, ["--redraw", "--out", str(tmp_path / "empty")])
+
+
+def test_script_runs_alone_from_any_working_directory(tmp_path):
+    script = EXPERIMENTS_DIR / "fig_2_world.py"
+    out = subprocess.run([sys.executable, str(script), "--out", str(tmp_path / "o")], cwd=tmp_path,
+                         capture_output=True, text=True, check=True).stdout
+    assert "fig_2_world: reproduced" in out
+    assert (tmp_path / "o" / "fig_2_world.json").exists()
+
+
+def test_cli_list_figure_and_reproduce(tmp_path, capsys):
+    assert cli.main(["list"]) == 0
+    assert "fig_3_lookup_table" in capsys.readouterr().out
+    assert cli.main(["figure", "fig_2_world", "--out", str(tmp_path / "one")]) == 0
+    assert (tmp_path / "one" / "fig_2_world.png").exists()
+    assert cli.main(["figure", "no_such_figure"]) == 2
+    assert "no experiment named" in capsys.readouterr().err
+    assert cli.main(["reproduce", "--quick", "--out", str(tmp_path / "all")]) == 0
+    for name in NAMES:
+        assert (tmp_path / "all" / f"{name}.json").exists()
+
+
+def test_bad_experiment_arguments_are_errors(tmp_path):
+    with pytest.raises(ValueError):
+        main(load_experiment("sutton_barto_fig_8_2"), ["--runs", "0", "--out", str(tmp_path)])
