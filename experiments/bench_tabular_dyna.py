@@ -108,7 +108,9 @@ def main(argv=None):
           f"{fast[1] / fast[0]:,.0f} updates/s   (target <= 2 CPU-s)")
     print(f"plain Python, run by run: {slow[0]:.2f} CPU-s, {slow[1]:,} updates, "
           f"{slow[1] / slow[0]:,.0f} updates/s")
-    print(f"speed-up in updates/s: {(fast[1] / fast[0]) / (slow[1] / slow[0]):.1f}x")
+    print(f"speed-up in CPU time: {slow[0] / fast[0]:.1f}x; in updates/s: "
+          f"{(fast[1] / fast[0]) / (slow[1] / slow[0]):.1f}x (run_dyna also skips the "
+          f"hypothetical updates that provably change nothing, see dyna.run_dyna)")
     print(f"whole sutton_barto_fig_8_2.py: {script:.2f} CPU-s   (target <= 4 CPU-s)")
 
 
