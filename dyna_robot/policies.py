@@ -16,6 +16,7 @@ class Boltzmann:
     """report §1, step 3: P(a_i | x) = exp(Q(x, a_i)) / sum_j exp(Q(x, a_j)).
 
     ``temperature`` divides Q inside the exponential; 1 is the report's formula as printed.
+    DEVIATION: a temperature is our addition (the report prints none).
     With rewards of 1 and gamma < 1, Q lies in [0, 1], where temperature 1 is nearly
     uniform, so lower temperatures are offered (see the README's deviations table).
     """

@@ -35,6 +35,7 @@ class VisitGain:
     beta_k = 1 / (n + 1) ** omega for the n-th update of the same (x, a) (n = 1, 2, ...).
     With 0.5 < omega <= 1: 0 < beta_k < 1, sum beta_k = infinity, sum beta_k**2 < infinity,
     which with every action tried from every state gives Q-hat -> Q with probability 1.
+    DEVIATION (a choice where the report is silent): this particular sequence, per (x, a).
     """
 
     omega: float = 0.8

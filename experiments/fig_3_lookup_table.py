@@ -34,6 +34,8 @@ from dyna_robot.tabular import ConstantGain
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 PLANNING_STEPS = (0, 5, 50)
+# DEVIATION: the report gives none of these for Fig. 3. gamma = 0.9 is its only gamma (§5);
+# temperature 0.05 because the printed formula (temperature 1) learns nothing (claim 2).
 GAMMA, BETA, TEMPERATURE, P_RANDOM = 0.9, 0.5, 0.05, 0.8
 
 
