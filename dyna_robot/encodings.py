@@ -1,0 +1,134 @@
+"""The four input/output representations of the neural world model (report §4.1).
+
+Each representation turns (x, y, action) into network inputs, turns the true outcome
+(x', y', reward) into network targets, and decodes network outputs back into an outcome.
+x is the robot's column, y its row.
+
+1. three analog inputs (x, y, action) -> three analog outputs (x', y', reward);
+2. nine binary inputs (x, y, action in binary) -> nine binary outputs (x', y' in binary,
+   a positive-reward unit, a negative-reward unit);
+3. nine binary inputs -> two binary outputs (did the robot move; positive reward);
+4. three analog inputs -> two binary outputs (the report's final choice, §4.2).
+
+Representations 3 and 4 use the world being a finite automaton (§4.1): an action either
+moves the robot one cell or leaves it in place, and a blocked move always carries the
+negative reward, so "moved?" and "goal?" say everything.
+
+DEVIATION (the report is silent on these): binary units are bipolar, -1 / +1, as the
+report's "rounded to plus or minus 1" implies; bits are most significant first, 4 for x
+(0-8), 3 for y (0-5), 2 for the action; analog inputs and outputs are scaled to [0, 1]
+(x / (n_cols - 1), y / (n_rows - 1), action / 3) so no input dominates by its range.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .worlds.grid import N_ACTIONS
+
+_MOVES = np.array([(-1, 0), (1, 0), (0, 1), (0, -1)])  # (d_row, d_col) for UP, DOWN, RIGHT, LEFT
+
+
+def _bits(values, n_bits: int) -> np.ndarray:
+    """Bipolar binary code, most significant bit first: shape (n, n_bits)."""
+    values = np.asarray(values, dtype=np.int64)
+    shifts = np.arange(n_bits - 1, -1, -1)
+    return np.where((values[:, None] >> shifts) & 1, 1.0, -1.0)
+
+
+def _from_bits(units) -> np.ndarray:
+    """Inverse of ``_bits``: each unit rounded to +-1 (a positive output is a 1 bit)."""
+    units = np.asarray(units)
+    weights = 2 ** np.arange(units.shape[1] - 1, -1, -1)
+    return ((units > 0) * weights).sum(axis=1)
+
+
+@dataclass(frozen=True)
+class Representation:
+    """One of the four representations of §4.1, for an ``n_rows`` x ``n_cols`` grid."""
+
+    number: int  # 1-4, the report's numbering
+    n_rows: int = 6
+    n_cols: int = 9
+    goal_reward: float = 1.0
+    bump_reward: float = -1.0
+
+    def __post_init__(self):
+        if self.number not in (1, 2, 3, 4):
+            raise ValueError(f"the report has representations 1-4, got {self.number}")
+
+    # -- sizes --------------------------------------------------------------------------
+    @property
+    def binary_inputs(self) -> bool:
+        return self.number in (2, 3)
+
+    @property
+    def linear_outputs(self) -> bool:
+        """Only representation 1 has linear (analog) output units; the others sigmoid."""
+        return self.number == 1
+
+    @property
+    def _x_bits(self) -> int:
+        return max(1, int(np.ceil(np.log2(self.n_cols))))
+
+    @property
+    def _y_bits(self) -> int:
+        return max(1, int(np.ceil(np.log2(self.n_rows))))
+
+    @property
+    def n_inputs(self) -> int:
+        return self._x_bits + self._y_bits + 2 if self.binary_inputs else 3
+
+    @property
+    def n_outputs(self) -> int:
+        return {1: 3, 2: self._x_bits + self._y_bits + 2, 3: 2, 4: 2}[self.number]
+
+    # -- encoding -----------------------------------------------------------------------
+    def encode_inputs(self, x, y, action) -> np.ndarray:
+        x, y, action = (np.atleast_1d(np.asarray(v)) for v in (x, y, action))
+        if self.binary_inputs:
+            return np.hstack([_bits(x, self._x_bits), _bits(y, self._y_bits), _bits(action, 2)])
+        return np.stack([x / (self.n_cols - 1), y / (self.n_rows - 1), action / (N_ACTIONS - 1)],
+                        axis=1).astype(float)
+
+    def encode_targets(self, x, y, action, reward, next_x, next_y) -> np.ndarray:
+        x, y, reward, next_x, next_y = (np.atleast_1d(np.asarray(v))
+                                        for v in (x, y, reward, next_x, next_y))
+        positive = np.where(reward > 0, 1.0, -1.0)
+        if self.number == 1:
+            return np.stack([next_x / (self.n_cols - 1), next_y / (self.n_rows - 1),
+                             reward.astype(float)], axis=1)
+        if self.number == 2:
+            negative = np.where(reward < 0, 1.0, -1.0)
+            return np.hstack([_bits(next_x, self._x_bits), _bits(next_y, self._y_bits),
+                              positive[:, None], negative[:, None]])
+        moved = np.where((next_x != x) | (next_y != y), 1.0, -1.0)
+        return np.stack([moved, positive], axis=1)
+
+    # -- decoding -----------------------------------------------------------------------
+    def decode(self, x, y, action, outputs):
+        """Network outputs -> (next_x, next_y, reward), each rounded to a legal value."""
+        x, y, action = (np.atleast_1d(np.asarray(v)) for v in (x, y, action))
+        outputs = np.atleast_2d(outputs)
+        if self.number == 1:
+            next_x = np.clip(np.rint(outputs[:, 0] * (self.n_cols - 1)), 0, self.n_cols - 1)
+            next_y = np.clip(np.rint(outputs[:, 1] * (self.n_rows - 1)), 0, self.n_rows - 1)
+            levels = np.array([self.bump_reward, 0.0, self.goal_reward])
+            reward = levels[np.abs(outputs[:, 2:3] - levels[None, :]).argmin(axis=1)]
+            return next_x.astype(int), next_y.astype(int), reward
+        if self.number == 2:
+            nb = self._x_bits
+            next_x = np.clip(_from_bits(outputs[:, :nb]), 0, self.n_cols - 1)
+            next_y = np.clip(_from_bits(outputs[:, nb:nb + self._y_bits]), 0, self.n_rows - 1)
+            reward = np.where(outputs[:, -2] > 0, self.goal_reward,
+                              np.where(outputs[:, -1] > 0, self.bump_reward, 0.0))
+            return next_x, next_y, reward
+        moved = outputs[:, 0] > 0
+        d_row, d_col = _MOVES[action, 0], _MOVES[action, 1]
+        next_x = np.where(moved, np.clip(x + d_col, 0, self.n_cols - 1), x)
+        next_y = np.where(moved, np.clip(y + d_row, 0, self.n_rows - 1), y)
+        reward = np.where(~moved, self.bump_reward,
+                          np.where(outputs[:, 1] > 0, self.goal_reward, 0.0))
+        return next_x, next_y, reward
