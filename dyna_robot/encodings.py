@@ -26,9 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .worlds.grid import N_ACTIONS
-
-_MOVES = np.array([(-1, 0), (1, 0), (0, 1), (0, -1)])  # (d_row, d_col) for UP, DOWN, RIGHT, LEFT
+from .worlds.grid import MOVES, N_ACTIONS
 
 
 def _bits(values, n_bits: int) -> np.ndarray:
@@ -126,7 +124,7 @@ class Representation:
                               np.where(outputs[:, -1] > 0, self.bump_reward, 0.0))
             return next_x, next_y, reward
         moved = outputs[:, 0] > 0
-        d_row, d_col = _MOVES[action, 0], _MOVES[action, 1]
+        d_row, d_col = MOVES[action, 0], MOVES[action, 1]
         next_x = np.where(moved, np.clip(x + d_col, 0, self.n_cols - 1), x)
         next_y = np.where(moved, np.clip(y + d_row, 0, self.n_rows - 1), y)
         reward = np.where(~moved, self.bump_reward,

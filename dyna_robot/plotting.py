@@ -29,15 +29,17 @@ def subplots(nrows: int = 1, ncols: int = 1, width: float = 6.4, height: float =
     return plt.subplots(nrows, ncols, figsize=(width, height), squeeze=False, **kw)
 
 
-def mean_band(ax, x, runs, label: str, color: str, log: bool = False):
-    """Mean over runs (rows) as a line, the 25-75% range of the runs as a band."""
-    runs = np.asarray(runs, dtype=float)
-    mean = runs.mean(axis=0)
-    lo, hi = np.percentile(runs, [25, 75], axis=0)
+def band(ax, x, mean, lo, hi, label: str, color: str):
+    """A mean as a line with a spread (e.g. the 25-75% range of the runs) as a band."""
     ax.plot(x, mean, color=color, lw=1.6, label=label)
     ax.fill_between(x, lo, hi, color=color, alpha=0.18, lw=0)
-    if log:
-        ax.set_yscale("log")
+
+
+def mean_band(ax, x, runs, label: str, color: str):
+    """Mean over runs (rows) as a line, the 25-75% range of the runs as a band."""
+    runs = np.asarray(runs, dtype=float)
+    lo, hi = np.percentile(runs, [25, 75], axis=0)
+    band(ax, x, runs.mean(axis=0), lo, hi, label, color)
 
 
 def save(fig, path: Path):

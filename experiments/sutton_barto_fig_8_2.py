@@ -82,17 +82,17 @@ def run(args) -> dict:
 
 
 def plot(record: dict, path):
-    from dyna_robot.plotting import PALETTE, save, subplots
+    from dyna_robot.plotting import PALETTE, band, save, subplots
 
     series = record["series"]
     fig, axes = subplots(width=6.0, height=4.0)
     ax = axes[0, 0]
     for color, n in zip(PALETTE, record["config"]["planning_steps"]):
-        mean = np.asarray(series["steps_per_episode"][str(n)])
+        mean, lo, hi = (np.asarray(series[key][str(n)])
+                        for key in ("steps_per_episode", "steps_p25", "steps_p75"))
         episodes = np.arange(1, len(mean) + 1)
-        ax.plot(episodes[1:], mean[1:], color=color, lw=1.6, label=f"{n} planning steps")
-        ax.fill_between(episodes[1:], np.asarray(series["steps_p25"][str(n)])[1:],
-                        np.asarray(series["steps_p75"][str(n)])[1:], color=color, alpha=0.15, lw=0)
+        # from episode 2, as in the book (the first is a ~800-step random walk)
+        band(ax, episodes[1:], mean[1:], lo[1:], hi[1:], f"{n} planning steps", color)
     ax.axhline(14, color="k", ls=":", lw=1, label="shortest path (14)")
     ax.set_ylim(0, 800)
     ax.set_xlabel("episode (the first, a random walk of ~800 steps, is off the plot as in the book)")

@@ -16,7 +16,7 @@ from .maze import Maze, dyna_maze
 UP, DOWN, RIGHT, LEFT = 0, 1, 2, 3
 ACTION_NAMES = ("UP", "DOWN", "RIGHT", "LEFT")
 N_ACTIONS = 4
-_MOVES = np.array([(-1, 0), (1, 0), (0, 1), (0, -1)])
+MOVES = np.array([(-1, 0), (1, 0), (0, 1), (0, -1)])  # (d_row, d_col) of each action
 
 
 class GridWorld:
@@ -58,8 +58,8 @@ class GridWorld:
     def _transition_table(self) -> tuple[np.ndarray, np.ndarray]:
         n_rows, n_cols = self.maze.shape
         rows, cols = np.divmod(np.arange(self.n_states), n_cols)
-        next_rows = rows[:, None] + _MOVES[None, :, 0]
-        next_cols = cols[:, None] + _MOVES[None, :, 1]
+        next_rows = rows[:, None] + MOVES[None, :, 0]
+        next_cols = cols[:, None] + MOVES[None, :, 1]
         inside = (next_rows >= 0) & (next_rows < n_rows) & (next_cols >= 0) & (next_cols < n_cols)
         free = np.zeros_like(inside)
         free[inside] = ~self.maze.obstacles[next_rows[inside], next_cols[inside]]
