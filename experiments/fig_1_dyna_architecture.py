@@ -9,12 +9,14 @@ is ``dyna.run_dyna`` with these parts plugged in.
 
 from __future__ import annotations
 
-from dyna_robot.experiment import REPRODUCED, Experiment, claim, main
+import importlib
+
+from dyna_robot.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main
 
 BLOCKS = {
     # name: (x, y, code that implements it)
     "World": (0.5, 0.85, "worlds.grid.GridWorld"),
-    "World model": (0.15, 0.45, "table_model.TableModel / PerfectModel"),
+    "World model": (0.15, 0.45, "table_model.TableModel / table_model.PerfectModel"),
     "Policy": (0.85, 0.45, "policies.Boltzmann (report §1 step 3)"),
     "Evaluation function\n(Q-hat, eq. (1))": (0.5, 0.12, "tabular.TabularQ"),
 }
@@ -27,7 +29,18 @@ ARROWS = [
 ]
 
 
+def resolves(dotted: str) -> bool:
+    """Whether ``module.Name`` exists in dyna_robot (so the diagram names real code)."""
+    module, _, name = dotted.rpartition(".")
+    try:
+        return hasattr(importlib.import_module(f"dyna_robot.{module}"), name)
+    except ImportError:
+        return False
+
+
 def run(args) -> dict:
+    names = [n.split(" (")[0] for _, _, code in BLOCKS.values() for n in code.split(" / ")]
+    missing = [n for n in names + ["dyna.run_dyna"] if not resolves(n)]
     return {
         "config": {},
         "series": {"blocks": {k: {"x": x, "y": y, "code": code} for k, (x, y, code) in BLOCKS.items()},
@@ -35,9 +48,10 @@ def run(args) -> dict:
         "claims": [claim(
             "Dyna has three main components -- world model, policy and evaluation function -- "
             "around the world (report §1); Q-learning stands in for policy plus evaluation.",
-            REPRODUCED,
-            "a diagram: each block is drawn with the class that implements it; "
-            "dyna.run_dyna composes exactly these parts")],
+            NOT_REPRODUCED if missing else REPRODUCED,
+            f"a diagram: each block is named by the class implementing it; of "
+            f"{len(names) + 1} names ({', '.join(names)}, dyna.run_dyna), "
+            + (f"missing: {', '.join(missing)}" if missing else "all exist in the package"))],
     }
 
 

@@ -102,15 +102,15 @@ def run(args) -> dict:
     det, rnd = series["deterministic"], series["random"]
     claims = []
     # 1. the first trial is a random walk (the perfect model plans before it finds G)
-    ratios = {w: np.mean([series[w][f"N={n}"]["steps"][:, 0] for n in PLANNING_STEPS]) / walks[w].mean()
-              for w in series}
-    ok = all(abs(r - 1) <= 0.25 for r in ratios.values())
+    first_trial = {w: np.mean([series[w][f"N={n}"]["steps"][:, 0] for n in PLANNING_STEPS])
+                   for w in series}
+    ratios = {w: first_trial[w] / walks[w].mean() for w in series}
     claims.append(claim(
         "The first trial is an initial random walk, until the reward r = 1 is received.",
-        REPRODUCED if ok else NOT_REPRODUCED,
-        ", ".join(f"{w} world: mean first trial {np.mean([series[w][f'N={n}']['steps'][:, 0] for n in PLANNING_STEPS]):.0f} "
-                  f"steps vs {walks[w].mean():.0f} for a uniform random walk (ratio {ratios[w]:.2f})"
-                  for w in series)))
+        REPRODUCED if all(abs(r - 1) <= 0.25 for r in ratios.values()) else NOT_REPRODUCED,
+        ", ".join(f"{w} world: mean first trial {first_trial[w]:.0f} steps vs "
+                  f"{walks[w].mean():.0f} for a uniform random walk (ratio {ratios[w]:.2f})"
+                  for w in series) + "; rule: reproduced if every ratio is within 1 +- 0.25"))
     # 2. short paths are learned very quickly
     third = {n: det[f"N={n}"]["steps"][:, 2].mean() for n in PLANNING_STEPS}
     quick_ok = third[50] <= 2 * optimum
@@ -121,7 +121,8 @@ def run(args) -> dict:
         + ", ".join(f"N={n}: {third[n]:.0f}" for n in PLANNING_STEPS)
         + f" (shortest {optimum}); with planning only. With the printed temperature 1 the "
         f"policy stays near uniform: N=50 trial {literal_trials} mean "
-        f"{literal_steps[:, -1].mean():.0f} steps"))
+        f"{literal_steps[:, -1].mean():.0f} steps; rule: reproduced if trial 3 <= 2x shortest "
+        f"for N=50 and <= 10x for N=5, partly if only N=50"))
     # 3. the shortest path is not always obtained
     final = det["N=50"]["greedy_path"][:, -1]
     not_opt = float(np.mean(final > optimum))
@@ -131,14 +132,16 @@ def run(args) -> dict:
         else NOT_REPRODUCED,
         f"after {n_trials} trials with N=50, {100 * not_opt:.0f}% of runs have a greedy path "
         f"longer than {optimum} (median {np.median(final):.0f}), while the mean of the last "
-        f"5 trials is {np.mean(det['N=50']['steps'][:, -5:]):.1f} steps"))
+        f"5 trials is {np.mean(det['N=50']['steps'][:, -5:]):.1f} steps; rule: reproduced if "
+        f">= 5% of runs end non-optimal while the last 5 trials average <= 2x shortest"))
     # 4. the random world is learned too
     first, last = rnd["N=50"]["steps"][:, 0].mean(), rnd["N=50"]["steps"][:, -5:].mean()
     claims.append(claim(
         "Both the random and the deterministic worlds are learned successfully.",
         REPRODUCED if last <= 0.25 * first else PARTLY if last < first else NOT_REPRODUCED,
         f"random world (P = {P_RANDOM}), N=50: {first:.0f} steps in trial 1, {last:.1f} on "
-        f"average over the last 5 (deterministic: {det['N=50']['steps'][:, -5:].mean():.1f})"))
+        f"average over the last 5 (deterministic: {det['N=50']['steps'][:, -5:].mean():.1f}); "
+        f"rule: reproduced if the last 5 average <= 25% of trial 1, partly if below it"))
     # 5. a perfect model gives the optimal path on the second trial
     perfect = det["perfect model, N=50"]
     opt_share = float(np.mean(perfect["greedy_path"][:, 0] == optimum))
@@ -149,7 +152,8 @@ def run(args) -> dict:
         f"perfect model (hypothetical starts anywhere), N=50: the greedy path after trial 1 "
         f"is the {optimum}-step optimum in {100 * opt_share:.0f}% of runs (median "
         f"{np.median(perfect['greedy_path'][:, 0]):.0f}); trial 2 took {second.mean():.1f} "
-        f"steps on average, exactly {optimum} in {100 * np.mean(second == optimum):.0f}% of runs"))
+        f"steps on average, exactly {optimum} in {100 * np.mean(second == optimum):.0f}% of runs; "
+        f"rule: reproduced if >= 90% optimal greedy paths, partly if trial 2 <= 1.5x shortest"))
     return {
         "config": {"runs": runs, "trials": n_trials, "planning_steps": list(PLANNING_STEPS),
                    "gamma": GAMMA, "beta": BETA, "temperature": TEMPERATURE,

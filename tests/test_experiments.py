@@ -88,3 +88,18 @@ def test_cli_list_figure_and_reproduce(tmp_path, capsys):
 def test_bad_experiment_arguments_are_errors(tmp_path):
     with pytest.raises(ValueError):
         main(load_experiment("sutton_barto_fig_8_2"), ["--runs", "0", "--out", str(tmp_path)])
+
+
+def test_readme_lists_every_figure_with_the_verdict_its_json_holds():
+    readme = (EXPERIMENTS_DIR.parent / "README.md").read_text()
+    figures = EXPERIMENTS_DIR.parent / "figures"
+    for name in NAMES:
+        rows = [line for line in readme.splitlines()
+                if line.startswith("|") and f"experiments/{name}.py" in line]
+        assert rows, f"README's figure table has no row for {name}"
+        assert f"figures/{name}.png" in rows[0]
+        record = json.loads((figures / f"{name}.json").read_text())
+        assert record["quick"] is False, f"figures/{name}.json is not a full-scale run"
+        cell = rows[0].split("|")[-2].lower()
+        said = next(v for v in ("not reproduced", "partly", "reproduced", "") if v in cell)
+        assert said == record["verdict"], f"README says {cell!r}, JSON {record['verdict']!r}"
