@@ -106,6 +106,25 @@ class Representation:
         return np.stack([moved, positive], axis=1)
 
     # -- decoding -----------------------------------------------------------------------
+    def round_outputs(self, outputs) -> np.ndarray:
+        """Each output unit rounded to the nearest value its target can take.
+
+        Binary units round to plus or minus 1, as the report rounds for its "train miss"
+        and "test miss" (§4.2). DEVIATION (the report defines rounding for binary units
+        only): the analog units of representation 1 round to the nearest grid coordinate
+        and the nearest of the three rewards. A pattern is a miss when any
+        rounded output differs from its target.
+        """
+        outputs = np.asarray(outputs, dtype=float)
+        if self.number != 1:
+            return np.where(outputs > 0, 1.0, -1.0)
+        rounded = np.empty_like(outputs)
+        for j, n in ((0, self.n_cols), (1, self.n_rows)):
+            rounded[..., j] = np.clip(np.rint(outputs[..., j] * (n - 1)), 0, n - 1) / (n - 1)
+        levels = np.array([self.bump_reward, 0.0, self.goal_reward])
+        rounded[..., 2] = levels[np.abs(outputs[..., 2, None] - levels).argmin(axis=-1)]
+        return rounded
+
     def decode(self, x, y, action, outputs):
         """Network outputs -> (next_x, next_y, reward), each rounded to a legal value."""
         x, y, action = (np.atleast_1d(np.asarray(v)) for v in (x, y, action))

@@ -46,3 +46,10 @@ def random_walk_lengths(world, n_walks: int, rng: np.random.Generator,
         if len(walking) == 0:
             break
     return length
+
+
+def spearman(a, b) -> float:
+    """Spearman's rank correlation of two equal-length samples (ties broken by order)."""
+    ra = np.argsort(np.argsort(np.asarray(a, dtype=float)))
+    rb = np.argsort(np.argsort(np.asarray(b, dtype=float)))
+    return float(np.corrcoef(ra, rb)[0, 1])

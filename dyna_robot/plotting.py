@@ -49,3 +49,37 @@ def save(fig, path: Path):
     # no timestamp in the PNG's metadata, so the same numbers give the same file
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)
+
+
+ERROR_PANELS = (("train_err", "train err (squared)"), ("test_err", "test err (squared)"),
+                ("train_miss", "train miss (share wrong after rounding)"),
+                ("test_miss", "test miss (share wrong after rounding)"),
+                ("weight_rms", "RMS weight"), ("saturation", "saturated hidden units (|a| > 0.95)"))
+
+
+def error_curve_panels(record: dict, path: Path, title: str, labels: list[str] | None = None,
+                       legend_title: str = ""):
+    """The four error curves of report Figs. 4.2-4.9, plus weight size and saturation,
+    one line per network setting (mean over seeds, 25-75% band), against training cycles."""
+    series = record["series"]
+    labels = labels or [k for k in series if k != "cycles"]
+    cycles = np.asarray(series["cycles"])
+    fig, axes = subplots(3, 2, width=9.0, height=9.0)
+    for ax, (measure, name) in zip(axes.ravel(), ERROR_PANELS):
+        for color, label in zip(PALETTE, labels):
+            m = series[label][measure]
+            band(ax, cycles, m["mean"], m["p25"], m["p75"], label, color)
+        if measure == "test_miss" and "reference test miss" in series[labels[0]]:
+            ref = series[labels[0]]["reference test miss"]
+            lines = [ax.axhline(np.mean(ref[key]), color="0.3", ls=style, lw=1,
+                                label=f"reference: {key}")
+                     for key, style in (("always moves", ":"), ("lookup table", "--"))]
+            ax.legend(handles=lines, fontsize=7)
+        ax.set_title(name)
+        ax.set_xlabel("training cycle")
+        ax.set_xscale("symlog", linthresh=10)
+        ax.set_xlim(0, cycles[-1])
+    axes[0, 0].legend(title=legend_title)
+    n_seeds = len(series[labels[0]]["train_err"]["final"])
+    fig.suptitle(f"{title}  ({n_seeds} seeds; line: mean, band: 25-75%)", fontsize=10)
+    save(fig, path)

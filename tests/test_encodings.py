@@ -47,3 +47,15 @@ def test_binary_units_are_bipolar_and_inputs_distinguish_every_pair():
 def test_there_are_only_four_representations():
     with pytest.raises(ValueError, match="1-4"):
         Representation(5)
+
+
+@pytest.mark.parametrize("number", [1, 2, 3, 4])
+def test_targets_round_to_themselves_and_survive_small_noise(number):
+    rep = Representation(number)
+    x, y, a, r, x2, y2 = every_transition(GridWorld(bump_reward=-1.0))
+    targets = rep.encode_targets(x, y, a, r, x2, y2)
+    np.testing.assert_array_equal(rep.round_outputs(targets), targets)
+    noise = np.random.default_rng(0).uniform(-0.04, 0.04, targets.shape)
+    np.testing.assert_array_equal(rep.round_outputs(targets + noise), targets)
+    if number != 1:  # binary units: the sign decides
+        np.testing.assert_array_equal(rep.round_outputs(0.2 * targets), targets)

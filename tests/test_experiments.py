@@ -36,7 +36,7 @@ def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
         assert c["verdict"] in VERDICTS
 
 
-@pytest.mark.parametrize("name", ["sutton_barto_fig_8_2", "fig_3_lookup_table"])
+@pytest.mark.parametrize("name", ["sutton_barto_fig_8_2", "fig_3_lookup_table", "fig_4_8_momentum"])
 def test_same_seed_gives_the_same_json(name, tmp_path):
     experiment = load_experiment(name)
     for folder in ("a", "b"):

@@ -1,0 +1,197 @@
+"""A feedforward network of sigmoid units trained by backpropagation (report §4.2).
+
+The report's world-model network: one hidden layer of sigmoid units (two as an option,
+for its one-vs-two-layer test), trained pattern by pattern by backpropagation with step
+size ETA and momentum MOM. Its final design: 3 analog inputs, 5 hidden units, 2 binary
+outputs, ETA = 0.05, MOM = 0.5 (§4.2, last paragraph).
+
+Written to be read beside the report, with one extension that does not change the
+maths: the network is *batched over lanes*. Lane ``l`` is an independent network with
+its own weights, its own ETA and MOM, and its own training patterns; one numpy call
+advances every lane by one pattern, so ten seeds times four settings cost one Python
+loop, and each lane still sees its patterns one at a time, in order, as in the report.
+
+Lanes of different sizes share one set of arrays: a lane with fewer inputs, hidden
+units or outputs than the arrays have gets 0/1 masks that switch the extra units off
+(their activations and every weight touching them stay exactly 0). ``tests/test_mlp.py``
+checks that a masked lane learns exactly what an unpadded network of its size learns.
+
+Notation, for pattern x with target t (all per lane):
+
+    a_0 = x
+    a_k = f(a_{k-1} W_k + b_k)          f = tanh on sigmoid units, identity on linear ones
+    E   = 1/2 sum_j (a_K,j - t_j)^2     the squared error of one pattern
+    delta_K = (a_K - t) * f'(z_K)       f'(z) = 1 - a^2 for tanh, 1 for linear units
+    delta_k = (delta_{k+1} W_{k+1}^T) * (1 - a_k^2)
+    dW_k = -ETA * a_{k-1}^T delta_k + MOM * dW_k(previous pattern);   W_k += dW_k
+
+DEVIATION (the report is silent): the sigmoid is the bipolar one, tanh, so that binary
+units can reach towards the report's -1 / +1 ("rounded to plus or minus 1"); initial
+weights and biases are drawn uniformly from [-0.5, 0.5].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+INIT_RANGE = 0.5  # DEVIATION: initial weights uniform in [-INIT_RANGE, INIT_RANGE]
+
+
+def _per_lane(value, n_lanes: int, name: str) -> np.ndarray:
+    """A scalar or one value per lane, as a (n_lanes, 1, 1) array for broadcasting."""
+    value = np.asarray(value, dtype=float)
+    if value.ndim == 0:
+        value = np.full(n_lanes, float(value))
+    if value.shape != (n_lanes,):
+        raise ValueError(f"{name} must be a number or one value per lane ({n_lanes}), "
+                         f"got shape {value.shape}")
+    return value[:, None, None]
+
+
+def _mask(active, n_lanes: int, size: int, name: str) -> np.ndarray:
+    """Per-lane 0/1 mask of shape (n_lanes, 1, size): lane l uses its first active[l] units."""
+    if active is None:
+        return np.ones((n_lanes, 1, size))
+    active = np.broadcast_to(np.asarray(active, dtype=int), (n_lanes,))
+    if (active < 1).any() or (active > size).any():
+        raise ValueError(f"{name}: each lane needs between 1 and {size} units, got {active}")
+    return (np.arange(size)[None, None, :] < active[:, None, None]).astype(float)
+
+
+class BackpropNetwork:
+    """``n_lanes`` independent sigmoid networks, trained by backprop with momentum.
+
+    Parameters
+    ----------
+    n_inputs, hidden, n_outputs:
+        Layer sizes. ``hidden`` is a tuple, one entry per hidden layer: ``(5,)`` is the
+        report's final network, ``(5, 5)`` its two-hidden-layer alternative.
+    n_lanes:
+        How many independent networks to hold.
+    rng:
+        Draws the initial weights.
+    eta, momentum:
+        The report's ETA and MOM; a number, or one value per lane.
+    linear_outputs:
+        Output units are linear instead of sigmoid (representation 1 of §4.1); a bool or
+        one per lane.
+    active_inputs, active_hidden, active_outputs:
+        Per-lane unit counts for lanes smaller than the arrays (see the module text);
+        ``active_hidden`` has one entry per hidden layer. ``None``: every unit is used.
+    """
+
+    def __init__(self, n_inputs: int, hidden: tuple[int, ...], n_outputs: int, n_lanes: int,
+                 rng: np.random.Generator, eta=0.05, momentum=0.5, linear_outputs=False,
+                 active_inputs=None, active_hidden=None, active_outputs=None):
+        hidden = tuple(int(h) for h in np.atleast_1d(hidden))
+        if n_inputs < 1 or n_outputs < 1 or not hidden or min(hidden) < 1 or n_lanes < 1:
+            raise ValueError(f"every layer and the lane count need at least one unit, got "
+                             f"inputs={n_inputs}, hidden={hidden}, outputs={n_outputs}, "
+                             f"lanes={n_lanes}")
+        self.sizes = (int(n_inputs), *hidden, int(n_outputs))
+        self.n_lanes = int(n_lanes)
+        self.eta = _per_lane(eta, n_lanes, "eta")
+        self.momentum = _per_lane(momentum, n_lanes, "momentum")
+        if (self.eta < 0).any() or (self.momentum < 0).any() or (self.momentum >= 1).any():
+            raise ValueError("ETA must be >= 0 and MOM in [0, 1)")
+        self.linear_outputs = _per_lane(linear_outputs, n_lanes, "linear_outputs") > 0
+        active_hidden = [None] * len(hidden) if active_hidden is None else list(active_hidden)
+        if len(active_hidden) != len(hidden):
+            raise ValueError("active_hidden needs one entry per hidden layer")
+        self.masks = [_mask(a, n_lanes, size, name) for a, size, name in zip(
+            [active_inputs, *active_hidden, active_outputs], self.sizes,
+            ["inputs", *(f"hidden layer {k + 1}" for k in range(len(hidden))), "outputs"])]
+        # W[k] connects layer k to layer k + 1: shape (lanes, fan_in, fan_out)
+        self.weights, self.biases = [], []
+        for k, (fan_in, fan_out) in enumerate(zip(self.sizes[:-1], self.sizes[1:])):
+            connected = self.masks[k].transpose(0, 2, 1) * self.masks[k + 1]
+            w = rng.uniform(-INIT_RANGE, INIT_RANGE, (n_lanes, fan_in, fan_out)) * connected
+            b = rng.uniform(-INIT_RANGE, INIT_RANGE, (n_lanes, 1, fan_out)) * self.masks[k + 1]
+            self.weights.append(w)
+            self.biases.append(b)
+        # the previous pattern's weight changes, for the momentum term
+        self.weight_steps = [np.zeros_like(w) for w in self.weights]
+        self.bias_steps = [np.zeros_like(b) for b in self.biases]
+
+    @property
+    def n_layers(self) -> int:
+        """Layers of weights: hidden layers + 1."""
+        return len(self.weights)
+
+    # -- recall ---------------------------------------------------------------------
+    def forward(self, x: np.ndarray) -> list[np.ndarray]:
+        """Activations of every layer for inputs ``x`` of shape (lanes, patterns, inputs).
+
+        Returns ``[a_0, a_1, ..., a_K]``; ``a_K`` is the output, (lanes, patterns, outputs).
+        """
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 3 or x.shape[0] != self.n_lanes or x.shape[2] != self.sizes[0]:
+            raise ValueError(f"inputs must have shape (lanes={self.n_lanes}, patterns, "
+                             f"inputs={self.sizes[0]}), got {x.shape}")
+        activations = [x * self.masks[0]]
+        for k, (w, b) in enumerate(zip(self.weights, self.biases)):
+            z = activations[-1] @ w + b
+            if k == self.n_layers - 1:
+                a = np.where(self.linear_outputs, z, np.tanh(z))
+            else:
+                a = np.tanh(z)
+            activations.append(a * self.masks[k + 1])  # switched-off units stay 0
+        return activations
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """The network's outputs for inputs of shape (lanes, patterns, inputs)."""
+        return self.forward(x)[-1]
+
+    # -- learning -------------------------------------------------------------------
+    def train_pattern(self, x: np.ndarray, target: np.ndarray, learning=None) -> np.ndarray:
+        """One backpropagation step on one pattern per lane; returns each lane's error E.
+
+        ``x`` has shape (lanes, inputs), ``target`` (lanes, outputs). ``learning`` (a bool
+        per lane, optional) leaves the lanes marked False untouched, weights and momentum
+        alike, for lanes whose training set is already used up.
+        """
+        # forward pass, one pattern per lane: a[k] has shape (lanes, 1, units of layer k)
+        a = self.forward(np.asarray(x, dtype=float)[:, None, :])
+        output = a[-1]
+        error = (output - np.asarray(target, dtype=float)[:, None, :]) * self.masks[-1]
+        # delta of the output layer, dE/dz_K: f'(z) = 1 - a^2 on tanh units, 1 on linear ones
+        delta = error * np.where(self.linear_outputs, 1.0, 1.0 - output ** 2)
+        if learning is not None:
+            learning = np.asarray(learning, dtype=bool)[:, None, None]
+        for k in range(self.n_layers - 1, -1, -1):
+            grad_w = a[k].transpose(0, 2, 1) @ delta  # dE/dW_k, (lanes, fan_in, fan_out)
+            grad_b = delta
+            if k > 0:  # back-propagate through the weights as they were for this pattern
+                delta = (delta @ self.weights[k].transpose(0, 2, 1)) * (1.0 - a[k] ** 2)
+            # momentum: this pattern's change = -ETA * gradient + MOM * the previous change
+            step_w = self.momentum * self.weight_steps[k] - self.eta * grad_w
+            step_b = self.momentum * self.bias_steps[k] - self.eta * grad_b
+            if learning is not None:  # frozen lanes keep their weights and their momentum
+                step_w = np.where(learning, step_w, 0.0)
+                step_b = np.where(learning, step_b, 0.0)
+                self.weight_steps[k] = np.where(learning, step_w, self.weight_steps[k])
+                self.bias_steps[k] = np.where(learning, step_b, self.bias_steps[k])
+            else:
+                self.weight_steps[k], self.bias_steps[k] = step_w, step_b
+            self.weights[k] += step_w
+            self.biases[k] += step_b
+        return 0.5 * (error[:, 0, :] ** 2).sum(axis=1)
+
+    def train_cycle(self, x: np.ndarray, targets: np.ndarray) -> None:
+        """One training cycle: every pattern once, in order, one backprop step each.
+
+        ``x`` has shape (lanes, patterns, inputs), ``targets`` (lanes, patterns, outputs).
+        """
+        for i in range(x.shape[1]):
+            self.train_pattern(x[:, i], targets[:, i])
+
+    # -- inspection -----------------------------------------------------------------
+    def weight_norm(self) -> np.ndarray:
+        """Root mean square of each lane's connected weights (biases excluded)."""
+        total = np.zeros(self.n_lanes)
+        count = np.zeros(self.n_lanes)
+        for k, w in enumerate(self.weights):
+            connected = self.masks[k].transpose(0, 2, 1) * self.masks[k + 1]
+            total += (w ** 2).sum(axis=(1, 2))
+            count += connected.sum(axis=(1, 2))
+        return np.sqrt(total / count)

@@ -1,0 +1,109 @@
+"""Report Figs. 4.2-4.4: the world-model network with 3, 5, 10 and 30 hidden units.
+
+Protocol of §4.2: representation 4 (three analog inputs, two binary outputs), SAMPLES =
+100 random-walk training samples, 500 test samples walked the same way, MOM = 0.5,
+ETA = 0.05, trained pattern by pattern; the four error measures after every cycle.
+
+Claims tested (report §4.2, "Number of Hidden Units"):
+1. "In all cases, the training error is monotonically decreasing."
+2. "5, and 10 hidden units result in test error which is decreasing. 3 and 30 hidden
+   units show test error which gets worse after a large number of training cycles."
+3. "3 hidden units is not sufficient and relatively little improvement is observed by
+   increasing the number of hidden units from 5 to 10."
+4. The report's explanation of claim 2: "after a certain number of training cycles the
+   value of the weights becomes so large that saturation begins to hinder
+   generalization." Tested with the weight size and the share of saturated hidden units.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyna_robot.evaluation import spearman
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
+                                      network_scale, setting_config)
+from dyna_robot.plotting import error_curve_panels
+
+HIDDEN_UNITS = (3, 5, 10, 30)
+RISE = 0.05  # test error "gets worse": it ends at least 5% above its minimum
+
+
+def run(args) -> dict:
+    seeds, cycles = network_scale(args)
+    settings = [NetworkSetting(hidden=(h,), label=f"HIDDEN = {h}") for h in HIDDEN_UNITS]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("fig_4_2 hidden units"))
+    claims = []
+    # 1. the training error falls monotonically (mean over seeds; a rise above the running
+    #    minimum of more than 2% counts as not monotone)
+    train = curves.mean("train_err")
+    worst_rise = [float(np.max(t / np.minimum.accumulate(t)) - 1) for t in train]
+    claims.append(claim(
+        "In all cases the training error is monotonically decreasing.",
+        REPRODUCED if max(worst_rise) <= 0.02 else NOT_REPRODUCED,
+        ", ".join(f"{h} hidden: largest rise above the running minimum {100 * r:.1f}%"
+                  for h, r in zip(HIDDEN_UNITS, worst_rise))
+        + "; rule: reproduced if no mean curve rises more than 2% above its running minimum"))
+    # 2. test error rises late for 3 and 30 hidden units, keeps falling for 5 and 10
+    test = curves.mean("test_err")
+    rise = {h: float(t[-1] / t.min() - 1) for h, t in zip(HIDDEN_UNITS, test)}
+    low = [h for h in HIDDEN_UNITS if rise[h] > RISE]
+    expected = {3, 30}
+    verdict = (REPRODUCED if set(low) == expected else
+               PARTLY if min(rise[3], rise[30]) > max(rise[5], rise[10]) or set(low) & expected
+               else NOT_REPRODUCED)
+    claims.append(claim(
+        "Test error keeps falling for 5 and 10 hidden units but gets worse after many "
+        "cycles for 3 and 30.", verdict,
+        ", ".join(f"{h} hidden: final test error {100 * rise[h]:+.1f}% from its minimum "
+                  f"(min at cycle {int(np.argmin(t))})" for h, t in zip(HIDDEN_UNITS, test))
+        + f"; rule: reproduced if exactly 3 and 30 end > {100 * RISE:.0f}% above their minimum, "
+          "partly if 3 and 30 rise more than 5 and 10 or one of them rises"))
+    # 3. 3 units are not enough; 5 -> 10 adds little (final test miss and error)
+    miss = curves.mean("test_miss")[:, -1]
+    err = test[:, -1]
+    gain_3_5, gain_5_10 = err[0] - err[1], err[1] - err[2]
+    claims.append(claim(
+        "3 hidden units are not sufficient; going from 5 to 10 hidden units improves little.",
+        REPRODUCED if gain_3_5 > 0 and gain_3_5 > 2 * abs(gain_5_10) else
+        PARTLY if gain_3_5 > 0 else NOT_REPRODUCED,
+        "final test error " + ", ".join(f"{h}: {e:.3f}" for h, e in zip(HIDDEN_UNITS, err))
+        + "; final test miss " + ", ".join(f"{h}: {100 * m:.1f}%" for h, m in zip(HIDDEN_UNITS, miss))
+        + f"; 3->5 gains {gain_3_5:+.3f}, 5->10 {gain_5_10:+.3f}; for reference, 'the robot "
+          f"always moves' misses {100 * curves.always_moves_miss.mean():.1f}% and a lookup table "
+          f"of the training samples {100 * curves.lookup_table_miss.mean():.1f}%; rule: reproduced if 3->5 "
+          "improves and by more than twice the 5->10 change, partly if 3->5 improves"))
+    # 4. the explanation: does the test error rise where the weights grow and saturate?
+    test_all = curves.test_err.reshape(-1, cycles + 1)
+    sat_all = curves.saturation.reshape(-1, cycles + 1)
+    best = np.argmin(test_all, axis=1)
+    lane_rise = test_all[:, -1] - test_all[np.arange(len(best)), best]
+    sat_growth = sat_all[:, -1] - sat_all[np.arange(len(best)), best]
+    rho = spearman(sat_growth, lane_rise)
+    rms = curves.mean("weight_rms")
+    sat = curves.mean("saturation")
+    claims.append(claim(
+        "Explanation: the weights grow so large that saturation hinders generalization.",
+        REPRODUCED if rho >= 0.5 else PARTLY if rho >= 0.2 else NOT_REPRODUCED,
+        f"over all {len(best)} networks, Spearman correlation between the growth of saturated "
+        f"hidden units and the rise of test error after its minimum: {rho:+.2f}; at the end, "
+        + ", ".join(f"{h} hidden: RMS weight {rms[i, 0]:.2f} -> {rms[i, -1]:.2f}, saturated "
+                    f"{100 * sat[i, -1]:.0f}%" for i, h in enumerate(HIDDEN_UNITS))
+        + "; rule: reproduced if the correlation >= 0.5, partly if >= 0.2"))
+    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
+            "claims": claims}
+
+
+def plot(record, path):
+    error_curve_panels(record, path, "Figs. 4.2-4.4: hidden units (SAMPLES = 100, ETA = 0.05, "
+                       "MOM = 0.5)", legend_title="hidden units")
+
+
+EXPERIMENT = Experiment(
+    name="fig_4_2_hidden_units", report_figure="Figs. 4.2-4.4",
+    title="World-model network: 3, 5, 10, 30 hidden units", run=run, plot=plot,
+    add_arguments=add_network_arguments, minutes=0.4, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

@@ -1,0 +1,87 @@
+"""Report Figs. 4.5-4.7: the world-model network with step size ETA = 0.001, 0.01, 0.05, 0.1.
+
+Protocol of §4.2: representation 4, 5 hidden units, SAMPLES = 100, MOM = 0.5, trained
+pattern by pattern; the four error measures after every cycle.
+
+Claims tested (report §4.2, "Step Size ETA"):
+1. "As expected, the training error decreases more quickly for larger step size."
+2. "Strange behavior is observed for ETA = 0.1."
+3. "ETA = 0.05 seemed to give adequate convergence."
+
+"More quickly" is measured by the mean training error over all cycles (the area under
+the curve, divided by the cycles); "strange behaviour" by how often a network's
+training error jumps up by more than 10% from one cycle to the next.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
+                                      network_scale, setting_config)
+from dyna_robot.plotting import error_curve_panels
+
+ETAS = (0.001, 0.01, 0.05, 0.1)
+JUMP = 0.10  # a training error more than 10% above the previous cycle's is a jump
+
+
+def run(args) -> dict:
+    seeds, cycles = network_scale(args)
+    settings = [NetworkSetting(eta=e, label=f"ETA = {e:g}") for e in ETAS]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("fig_4_5 step size"))
+    train = curves.mean("train_err")
+    area = train[:, 1:].mean(axis=1)
+    claims = []
+    # 1. larger ETA, faster fall of the training error
+    ordered = bool(np.all(np.diff(area) < 0))
+    claims.append(claim(
+        "The training error decreases more quickly for a larger step size.",
+        REPRODUCED if ordered else PARTLY if area[0] == area.max() and area[0] > area[-1]
+        else NOT_REPRODUCED,
+        "mean training error over the cycles " + ", ".join(
+            f"ETA {e:g}: {a:.3f}" for e, a in zip(ETAS, area))
+        + "; rule: reproduced if it falls strictly with ETA, partly if ETA 0.001 is the "
+          "slowest and slower than 0.1"))
+    # 2. strange behaviour at ETA = 0.1: jumps in the training error
+    per_seed = curves.train_err[:, :, 1:]
+    jumps = (per_seed[:, :, 1:] > (1 + JUMP) * per_seed[:, :, :-1]).mean(axis=(1, 2))
+    i01, i005 = ETAS.index(0.1), ETAS.index(0.05)
+    final_spread = curves.train_err[:, :, -1].std(axis=1)
+    strange = jumps[i01] > 0.01 and jumps[i01] >= 2 * jumps[i005]
+    claims.append(claim(
+        "Strange behaviour is observed for ETA = 0.1.",
+        REPRODUCED if strange else PARTLY if jumps[i01] > jumps[i005] else NOT_REPRODUCED,
+        "share of cycles where a network's training error jumps up by > 10%: " + ", ".join(
+            f"ETA {e:g}: {100 * j:.2f}%" for e, j in zip(ETAS, jumps))
+        + "; spread (s.d.) of the final training error over seeds: " + ", ".join(
+            f"{e:g}: {s:.3f}" for e, s in zip(ETAS, final_spread))
+        + "; rule: reproduced if ETA 0.1 jumps on > 1% of cycles and at least twice as often "
+          "as ETA 0.05, partly if more often than 0.05"))
+    # 3. ETA = 0.05 converges adequately: final training error close to the best
+    final = train[:, -1]
+    claims.append(claim(
+        "ETA = 0.05 gives adequate convergence.",
+        REPRODUCED if final[i005] <= 1.1 * final.min() else
+        PARTLY if final[i005] <= 1.5 * final.min() else NOT_REPRODUCED,
+        "final training error " + ", ".join(f"ETA {e:g}: {f:.3f}" for e, f in zip(ETAS, final))
+        + f"; final test miss ETA 0.05: {100 * curves.mean('test_miss')[i005, -1]:.1f}%; rule: "
+          "reproduced if ETA 0.05 ends within 10% of the best final training error, partly "
+          "within 50%"))
+    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
+            "claims": claims}
+
+
+def plot(record, path):
+    error_curve_panels(record, path, "Figs. 4.5-4.7: step size ETA (5 hidden, SAMPLES = 100, "
+                       "MOM = 0.5)", legend_title="step size")
+
+
+EXPERIMENT = Experiment(
+    name="fig_4_5_step_size", report_figure="Figs. 4.5-4.7",
+    title="World-model network: step size ETA 0.001, 0.01, 0.05, 0.1", run=run, plot=plot,
+    add_arguments=add_network_arguments, minutes=0.2, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

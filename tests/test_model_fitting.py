@@ -1,0 +1,91 @@
+"""The §4.2 protocol: random-walk samples and the per-cycle error curves."""
+
+import numpy as np
+import pytest
+
+from dyna_robot.encodings import Representation
+from dyna_robot.mlp import BackpropNetwork
+from dyna_robot.model_fitting import (NetworkSetting, encoded_pairs, fit_networks,
+                                      random_walk_samples, state_action_pairs, summary_cycles)
+from dyna_robot.worlds import GridWorld
+
+WORLD = GridWorld(bump_reward=-1.0)
+
+
+def test_random_walks_are_walks_that_never_act_in_g():
+    rng = np.random.default_rng(0)
+    states, actions = random_walk_samples(WORLD, 300, 4, rng)
+    assert states.shape == actions.shape == (4, 300)
+    assert not np.isin(states, [WORLD.goal_state]).any()
+    assert np.isin(states, WORLD.free_states).all()
+    nxt = WORLD.next_state[states[:, :-1], actions[:, :-1]]
+    follows = nxt == states[:, 1:]
+    # every step follows from the last, except the restarts after entering G
+    assert np.all(follows | (nxt == WORLD.goal_state))
+    again, _ = random_walk_samples(WORLD, 300, 4, np.random.default_rng(0))
+    np.testing.assert_array_equal(states, again)
+
+
+def test_curves_equal_a_direct_computation_over_the_samples():
+    """The pair-count shortcut gives the errors a sample-by-sample evaluation gives, and
+    training goes pattern by pattern in the walk's order."""
+    setting = NetworkSetting(samples=40)
+    curves = fit_networks([setting], n_seeds=2, n_cycles=3, rng=np.random.default_rng(9),
+                          n_test=60)
+    rng = np.random.default_rng(9)  # replay the same draws by hand
+    train_s, train_a = random_walk_samples(WORLD, 40, 2, rng)
+    test_s, test_a = random_walk_samples(WORLD, 60, 2, rng)
+    rep = Representation(4)
+    net = BackpropNetwork(3, (5,), 2, 2, rng, eta=0.05, momentum=0.5)
+    pair_s, pair_a = state_action_pairs(WORLD)
+    x_all, t_all = encoded_pairs(WORLD, rep)
+    index = {(s, a): i for i, (s, a) in enumerate(zip(pair_s, pair_a))}
+    lookup = lambda S, A: np.array([[index[(s, a)] for s, a in zip(rs, ra)]  # noqa: E731
+                                    for rs, ra in zip(S, A)])
+    tr, te = lookup(train_s, train_a), lookup(test_s, test_a)
+    for cycle in range(4):
+        if cycle:
+            for i in range(40):
+                net.train_pattern(x_all[tr[:, i]], t_all[tr[:, i]])
+        for idx, err, miss in ((tr, curves.train_err, curves.train_miss),
+                               (te, curves.test_err, curves.test_miss)):
+            out = net(x_all[idx])
+            np.testing.assert_allclose(((out - t_all[idx]) ** 2).sum(2).mean(1), err[0, :, cycle])
+            wrong = (rep.round_outputs(out) != t_all[idx]).any(2).mean(1)
+            np.testing.assert_allclose(wrong, miss[0, :, cycle])
+
+
+def test_training_lowers_the_training_error_and_repeats_with_the_seed():
+    settings = [NetworkSetting(), NetworkSetting(representation=3, hidden=(5, 5))]
+    a = fit_networks(settings, 3, 15, np.random.default_rng(2))
+    b = fit_networks(settings, 3, 15, np.random.default_rng(2))
+    np.testing.assert_array_equal(a.test_err, b.test_err)
+    assert np.all(a.train_err[:, :, -1].mean(1) < 0.5 * a.train_err[:, :, 0].mean(1))
+    assert np.all(a.weight_rms[:, :, -1] > a.weight_rms[:, :, 0])  # learning grows weights
+
+
+def test_reference_models_and_sample_size():
+    settings = [NetworkSetting(samples=50), NetworkSetting(samples=2000)]
+    c = fit_networks(settings, 2, 2, np.random.default_rng(3))
+    # "always moves" misses exactly the bumps (the goal is entered rarely): about 24%
+    assert 0.15 < c.always_moves_miss.mean() < 0.35
+    # a lookup table of 2000 samples has seen nearly every pair; of 50, few
+    assert np.all(c.lookup_table_miss[1] < 0.02)
+    assert np.all(c.lookup_table_miss[0] > c.lookup_table_miss[1])
+
+
+def test_summary_keeps_every_early_cycle_and_the_last():
+    cycles = summary_cycles(1000)
+    assert list(cycles[:21]) == list(range(21)) and cycles[-1] == 1000
+    assert list(summary_cycles(5)) == [0, 1, 2, 3, 4, 5]
+
+
+def test_bad_protocol_settings_are_errors():
+    with pytest.raises(ValueError):
+        NetworkSetting(representation=5)
+    with pytest.raises(ValueError):
+        NetworkSetting(samples=0)
+    with pytest.raises(ValueError):
+        fit_networks([], 2, 2, np.random.default_rng(0))
+    with pytest.raises(ValueError):
+        fit_networks([NetworkSetting()], 0, 2, np.random.default_rng(0))
