@@ -12,7 +12,7 @@ from .registry import all_experiments, load_experiment
 
 def _list(_args) -> int:
     for e in all_experiments():
-        print(f"{e.name:32s} {e.report_figure:12s} {e.group:7s} ~{e.minutes:g} min  {e.title}")
+        print(f"{e.name:32s} {e.report_figure:17s} {e.group:7s} ~{e.minutes:g} min  {e.title}")
     return 0
 
 

@@ -48,8 +48,21 @@ def random_walk_lengths(world, n_walks: int, rng: np.random.Generator,
     return length
 
 
+def rank(values) -> np.ndarray:
+    """Ranks 0..n-1 of ``values``; tied values share the mean of their ranks."""
+    values = np.asarray(values, dtype=float)
+    order = np.argsort(values, kind="stable")
+    ranks = np.empty(len(values))
+    ranks[order] = np.arange(len(values))
+    for v in np.unique(values):
+        tied = values == v
+        ranks[tied] = ranks[tied].mean()
+    return ranks
+
+
 def spearman(a, b) -> float:
-    """Spearman's rank correlation of two equal-length samples (ties broken by order)."""
-    ra = np.argsort(np.argsort(np.asarray(a, dtype=float)))
-    rb = np.argsort(np.argsort(np.asarray(b, dtype=float)))
+    """Spearman's rank correlation of two equal-length samples (ties: average ranks)."""
+    ra, rb = rank(a), rank(b)
+    if ra.std() == 0 or rb.std() == 0:
+        return 0.0
     return float(np.corrcoef(ra, rb)[0, 1])

@@ -16,14 +16,16 @@ units or outputs than the arrays have gets 0/1 masks that switch the extra units
 (their activations and every weight touching them stay exactly 0). ``tests/test_mlp.py``
 checks that a masked lane learns exactly what an unpadded network of its size learns.
 
-Notation, for pattern x with target t (all per lane):
+Notation, for pattern x with target t (all per lane), layers k = 0 .. K (0: inputs,
+K: outputs); ``weights[k]`` and ``biases[k]`` lead out of layer k into layer k + 1:
 
     a_0 = x
-    a_k = f(a_{k-1} W_k + b_k)          f = tanh on sigmoid units, identity on linear ones
-    E   = 1/2 sum_j (a_K,j - t_j)^2     the squared error of one pattern
-    delta_K = (a_K - t) * f'(z_K)       f'(z) = 1 - a^2 for tanh, 1 for linear units
-    delta_k = (delta_{k+1} W_{k+1}^T) * (1 - a_k^2)
-    dW_k = -ETA * a_{k-1}^T delta_k + MOM * dW_k(previous pattern);   W_k += dW_k
+    a_{k+1} = f(a_k W_k + b_k)            f = tanh on sigmoid units, identity on linear ones
+    E = 1/2 sum_j (a_K,j - t_j)^2         the squared error of one pattern
+    delta_K = (a_K - t) * f'(z_K)         f'(z) = 1 - a^2 for tanh, 1 for linear units
+    delta_k = (delta_{k+1} W_k^T) * (1 - a_k^2)              for the hidden layers
+    dW_k = -ETA * a_k^T delta_{k+1} + MOM * dW_k(previous pattern);   W_k += dW_k
+    db_k = -ETA * delta_{k+1}       + MOM * db_k(previous pattern);   b_k += db_k
 
 DEVIATION (the report is silent): the sigmoid is the bipolar one, tanh, so that binary
 units can reach towards the report's -1 / +1 ("rounded to plus or minus 1"); initial
@@ -195,3 +197,41 @@ class BackpropNetwork:
             total += (w ** 2).sum(axis=(1, 2))
             count += connected.sum(axis=(1, 2))
         return np.sqrt(total / count)
+
+    # -- a few lanes at a time, and saved state ----------------------------------------
+    _PER_LANE = ("eta", "momentum", "linear_outputs")
+    _PER_LAYER = ("masks", "weights", "biases", "weight_steps", "bias_steps")
+
+    def select(self, lanes) -> "BackpropNetwork":
+        """A copy holding only the networks of ``lanes``, for training a few lanes
+        without paying for all of them; ``assign`` writes it back."""
+        lanes = np.asarray(lanes, dtype=np.intp)
+        sub = object.__new__(BackpropNetwork)
+        sub.sizes, sub.n_lanes = self.sizes, len(lanes)
+        for name in self._PER_LANE:
+            setattr(sub, name, getattr(self, name)[lanes])
+        for name in self._PER_LAYER:
+            setattr(sub, name, [a[lanes] for a in getattr(self, name)])
+        return sub
+
+    def assign(self, lanes, sub: "BackpropNetwork") -> None:
+        """Write back the weights (and momentum) a ``select``-ed copy has learned."""
+        lanes = np.asarray(lanes, dtype=np.intp)
+        for name in ("weights", "biases", "weight_steps", "bias_steps"):
+            for mine, theirs in zip(getattr(self, name), getattr(sub, name)):
+                mine[lanes] = theirs
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything that learning changes, for a checkpoint."""
+        return {f"{name}_{k}": a for name in ("weights", "biases", "weight_steps", "bias_steps")
+                for k, a in enumerate(getattr(self, name))}
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        for name in ("weights", "biases", "weight_steps", "bias_steps"):
+            arrays = getattr(self, name)
+            for k in range(len(arrays)):
+                saved = np.asarray(state[f"{name}_{k}"])
+                if saved.shape != arrays[k].shape:
+                    raise ValueError(f"saved {name}_{k} has shape {saved.shape}, this network "
+                                     f"{arrays[k].shape}: not the same network")
+                arrays[k] = saved.astype(float).copy()

@@ -74,6 +74,9 @@ class ErrorCurves:
     # reference for pairs it has not seen
     always_moves_miss: np.ndarray
     lookup_table_miss: np.ndarray
+    # the training error of the best constant output (the training targets' mean), per
+    # (setting, seed): a network above it has learned nothing about the inputs
+    constant_train_err: np.ndarray
     measures = MEASURES
 
     @property
@@ -84,9 +87,14 @@ class ErrorCurves:
         """The curve averaged over seeds: (settings, cycles + 1)."""
         return getattr(self, measure).mean(axis=1)
 
+    def median(self, measure: str) -> np.ndarray:
+        """The median curve over seeds, (settings, cycles + 1): what the verdicts use, so
+        that one diverging network does not decide a claim."""
+        return np.median(getattr(self, measure), axis=1)
+
     def series(self) -> dict:
-        """What the experiment JSON keeps: for each setting and measure, the mean and the
-        25-75% range over seeds at ``summary_cycles`` (every early cycle, then spaced
+        """What the experiment JSON keeps: for each setting and measure, the mean, median
+        and 25-75% range over seeds at ``summary_cycles`` (every early cycle, then spaced
         logarithmically), and every seed's value after the last cycle."""
         cycles = summary_cycles(self.n_cycles)
         out = {"cycles": cycles}
@@ -95,10 +103,12 @@ class ErrorCurves:
             for m in self.measures:
                 values = getattr(self, m)[i]
                 lo, hi = np.percentile(values[:, cycles], [25, 75], axis=0)
-                entry[m] = {"mean": values[:, cycles].mean(axis=0), "p25": lo, "p75": hi,
+                entry[m] = {"mean": values[:, cycles].mean(axis=0),
+                            "median": np.median(values[:, cycles], axis=0), "p25": lo, "p75": hi,
                             "final": values[:, -1]}
             entry["reference test miss"] = {"always moves": self.always_moves_miss[i],
                                             "lookup table": self.lookup_table_miss[i]}
+            entry["reference train err"] = {"best constant output": self.constant_train_err[i]}
             out[s.label or str(i)] = entry
         return out
 
@@ -106,7 +116,7 @@ class ErrorCurves:
 def summary_cycles(n_cycles: int, n_points: int = 60) -> np.ndarray:
     """Cycles 0-20, then about ``n_points`` more spaced logarithmically up to the last."""
     early = np.arange(min(20, n_cycles) + 1)
-    late = np.geomspace(max(20, 1), n_cycles, n_points) if n_cycles > 20 else []
+    late = np.geomspace(20, n_cycles, n_points) if n_cycles > 20 else []
     return np.unique(np.concatenate([early, np.rint(late)]).astype(int))
 
 
@@ -167,6 +177,9 @@ def fit_networks(settings: list[NetworkSetting], n_seeds: int, n_cycles: int,
         raise ValueError(f"n_seeds and n_cycles must be >= 1, got {n_seeds}, {n_cycles}")
     # report §4.1: a negative reward for moving into an obstacle or a wall
     world = world if world is not None else GridWorld(bump_reward=-1.0)
+    if world.p != 1.0:
+        raise ValueError("the §4.2 protocol scores against the deterministic world's outcomes; "
+                         f"give a world with P = 1 (got P = {world.p})")
     n_pairs = len(state_action_pairs(world)[0])
     max_samples = max(s.samples for s in settings)
     # one training walk (the longest any setting needs) and one test walk per seed;
@@ -200,14 +213,23 @@ def fit_networks(settings: list[NetworkSetting], n_seeds: int, n_cycles: int,
                    train_pairs, test_counts, n_pairs, curves,
                    progress=None if progress is None else
                    (lambda done, _t, base=d_i * n_cycles: progress(base + done, total_steps)))
+    constant = np.zeros((len(settings), n_seeds))
+    for i, setting in enumerate(settings):
+        _, targets = encoded_pairs(world, Representation(
+            setting.representation, *world.maze.shape, goal_reward=world.goal_reward,
+            bump_reward=world.bump_reward))
+        for seed in range(n_seeds):
+            t = targets[train_pairs[seed, :setting.samples]]
+            constant[i, seed] = ((t - t.mean(axis=0)) ** 2).sum(axis=1).mean()
     return ErrorCurves(settings=list(settings), always_moves_miss=always_moves,
-                       lookup_table_miss=lookup_table, **curves)
+                       lookup_table_miss=lookup_table, constant_train_err=constant, **curves)
 
 
-def _fit_group(world, settings, where, n_seeds, n_cycles, rng, train_pairs, test_counts,
+def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, train_pairs, test_counts,
                n_pairs, curves, progress):
     """Settings with one depth as lanes of one network: lane = setting * n_seeds + seed."""
-    reps = [Representation(s.representation, *world.maze.shape) for s in settings]
+    reps = [Representation(s.representation, *world.maze.shape, goal_reward=world.goal_reward,
+                           bump_reward=world.bump_reward) for s in settings]
     encoded = [encoded_pairs(world, r) for r in reps]
     n_in = max(r.n_inputs for r in reps)
     n_out = max(r.n_outputs for r in reps)
@@ -255,7 +277,7 @@ def _fit_group(world, settings, where, n_seeds, n_cycles, rng, train_pairs, test
                   "weight_rms": net.weight_norm(),
                   "saturation": (np.abs(hidden_a) > SATURATED).sum(1) / (n_hidden * n_pairs)}
         for m, v in values.items():
-            curves[m][where, :, cycle] = v.reshape(len(settings), n_seeds)
+            curves[m][setting_rows, :, cycle] = v.reshape(len(settings), n_seeds)
 
     record(0)
     for cycle in range(1, n_cycles + 1):

@@ -60,7 +60,7 @@ ERROR_PANELS = (("train_err", "train err (squared)"), ("test_err", "test err (sq
 def error_curve_panels(record: dict, path: Path, title: str, labels: list[str] | None = None,
                        legend_title: str = ""):
     """The four error curves of report Figs. 4.2-4.9, plus weight size and saturation,
-    one line per network setting (mean over seeds, 25-75% band), against training cycles."""
+    one line per network setting (median over seeds, 25-75% band), against training cycles."""
     series = record["series"]
     labels = labels or [k for k in series if k != "cycles"]
     cycles = np.asarray(series["cycles"])
@@ -68,7 +68,12 @@ def error_curve_panels(record: dict, path: Path, title: str, labels: list[str] |
     for ax, (measure, name) in zip(axes.ravel(), ERROR_PANELS):
         for color, label in zip(PALETTE, labels):
             m = series[label][measure]
-            band(ax, cycles, m["mean"], m["p25"], m["p75"], label, color)
+            band(ax, cycles, m["median"], m["p25"], m["p75"], label, color)
+        if measure == "train_err" and "reference train err" in series[labels[0]]:
+            ref = series[labels[0]]["reference train err"]["best constant output"]
+            line = ax.axhline(np.median(ref), color="0.3", ls=":", lw=1,
+                              label="reference: best constant output")
+            ax.add_artist(ax.legend(handles=[line], fontsize=7, loc="upper right"))
         if measure == "test_miss" and "reference test miss" in series[labels[0]]:
             ref = series[labels[0]]["reference test miss"]
             lines = [ax.axhline(np.mean(ref[key]), color="0.3", ls=style, lw=1,
@@ -79,7 +84,7 @@ def error_curve_panels(record: dict, path: Path, title: str, labels: list[str] |
         ax.set_xlabel("training cycle")
         ax.set_xscale("symlog", linthresh=10)
         ax.set_xlim(0, cycles[-1])
-    axes[0, 0].legend(title=legend_title)
+    axes[0, 0].legend(title=legend_title, loc="center right")
     n_seeds = len(series[labels[0]]["train_err"]["final"])
-    fig.suptitle(f"{title}  ({n_seeds} seeds; line: mean, band: 25-75%)", fontsize=10)
+    fig.suptitle(f"{title}  ({n_seeds} seeds; line: median, band: 25-75%)", fontsize=10)
     save(fig, path)

@@ -35,18 +35,21 @@ def run(args) -> dict:
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("fig_4_2 hidden units"))
     claims = []
-    # 1. the training error falls monotonically (mean over seeds; a rise above the running
-    #    minimum of more than 2% counts as not monotone)
-    train = curves.mean("train_err")
-    worst_rise = [float(np.max(t / np.minimum.accumulate(t)) - 1) for t in train]
+    # Verdicts use the median over seeds: one diverging network must not decide a claim.
+    # 1. the training error falls monotonically, network by network (a rise of more than
+    #    2% above the network's running minimum counts as not monotone)
+    per_net = curves.train_err  # (setting, seed, cycle)
+    rises = np.max(per_net / np.minimum.accumulate(per_net, axis=2), axis=2) - 1
+    monotone = (rises <= 0.02).mean(axis=1)
     claims.append(claim(
         "In all cases the training error is monotonically decreasing.",
-        REPRODUCED if max(worst_rise) <= 0.02 else NOT_REPRODUCED,
-        ", ".join(f"{h} hidden: largest rise above the running minimum {100 * r:.1f}%"
-                  for h, r in zip(HIDDEN_UNITS, worst_rise))
-        + "; rule: reproduced if no mean curve rises more than 2% above its running minimum"))
+        REPRODUCED if monotone.min() >= 0.8 else PARTLY if monotone.max() >= 0.8 else NOT_REPRODUCED,
+        ", ".join(f"{h} hidden: {100 * m:.0f}% of networks monotone (median largest rise "
+                  f"{100 * np.median(r):.1f}%)" for h, m, r in zip(HIDDEN_UNITS, monotone, rises))
+        + "; rule: a network is monotone if its training error never rises more than 2% above "
+          "its running minimum; reproduced if >= 80% are for every size, partly for some"))
     # 2. test error rises late for 3 and 30 hidden units, keeps falling for 5 and 10
-    test = curves.mean("test_err")
+    test = curves.median("test_err")
     rise = {h: float(t[-1] / t.min() - 1) for h, t in zip(HIDDEN_UNITS, test)}
     low = [h for h in HIDDEN_UNITS if rise[h] > RISE]
     expected = {3, 30}
@@ -58,39 +61,46 @@ def run(args) -> dict:
         "cycles for 3 and 30.", verdict,
         ", ".join(f"{h} hidden: final test error {100 * rise[h]:+.1f}% from its minimum "
                   f"(min at cycle {int(np.argmin(t))})" for h, t in zip(HIDDEN_UNITS, test))
-        + f"; rule: reproduced if exactly 3 and 30 end > {100 * RISE:.0f}% above their minimum, "
-          "partly if 3 and 30 rise more than 5 and 10 or one of them rises"))
-    # 3. 3 units are not enough; 5 -> 10 adds little (final test miss and error)
-    miss = curves.mean("test_miss")[:, -1]
+        + f" (median curves); rule: reproduced if exactly 3 and 30 end > {100 * RISE:.0f}% above "
+          "their minimum, partly if 3 and 30 rise more than 5 and 10 or one of them rises"))
+    # 3. 3 units are not enough; 5 -> 10 adds little (final test error and miss)
+    miss = curves.median("test_miss")[:, -1]
     err = test[:, -1]
     gain_3_5, gain_5_10 = err[0] - err[1], err[1] - err[2]
     claims.append(claim(
         "3 hidden units are not sufficient; going from 5 to 10 hidden units improves little.",
         REPRODUCED if gain_3_5 > 0 and gain_3_5 > 2 * abs(gain_5_10) else
         PARTLY if gain_3_5 > 0 else NOT_REPRODUCED,
-        "final test error " + ", ".join(f"{h}: {e:.3f}" for h, e in zip(HIDDEN_UNITS, err))
+        "final test error (median) " + ", ".join(f"{h}: {e:.3f}" for h, e in zip(HIDDEN_UNITS, err))
         + "; final test miss " + ", ".join(f"{h}: {100 * m:.1f}%" for h, m in zip(HIDDEN_UNITS, miss))
         + f"; 3->5 gains {gain_3_5:+.3f}, 5->10 {gain_5_10:+.3f}; for reference, 'the robot "
           f"always moves' misses {100 * curves.always_moves_miss.mean():.1f}% and a lookup table "
-          f"of the training samples {100 * curves.lookup_table_miss.mean():.1f}%; rule: reproduced if 3->5 "
-          "improves and by more than twice the 5->10 change, partly if 3->5 improves"))
+          f"of the training samples {100 * curves.lookup_table_miss.mean():.1f}%; rule: reproduced "
+          "if 3->5 improves and by more than twice the 5->10 change, partly if 3->5 improves"))
     # 4. the explanation: does the test error rise where the weights grow and saturate?
+    #    per network: growth after its own test-error minimum (ties in the ranks averaged)
+    lanes = np.arange(len(HIDDEN_UNITS) * seeds)
     test_all = curves.test_err.reshape(-1, cycles + 1)
-    sat_all = curves.saturation.reshape(-1, cycles + 1)
     best = np.argmin(test_all, axis=1)
-    lane_rise = test_all[:, -1] - test_all[np.arange(len(best)), best]
-    sat_growth = sat_all[:, -1] - sat_all[np.arange(len(best)), best]
-    rho = spearman(sat_growth, lane_rise)
-    rms = curves.mean("weight_rms")
-    sat = curves.mean("saturation")
+    lane_rise = test_all[:, -1] - test_all[lanes, best]
+    growth = {m: getattr(curves, m).reshape(-1, cycles + 1)[:, -1]
+              - getattr(curves, m).reshape(-1, cycles + 1)[lanes, best]
+              for m in ("saturation", "weight_rms")}
+    rho = {m: spearman(g, lane_rise) for m, g in growth.items()}
+    rms = curves.median("weight_rms")
+    sat = curves.median("saturation")
     claims.append(claim(
         "Explanation: the weights grow so large that saturation hinders generalization.",
-        REPRODUCED if rho >= 0.5 else PARTLY if rho >= 0.2 else NOT_REPRODUCED,
-        f"over all {len(best)} networks, Spearman correlation between the growth of saturated "
-        f"hidden units and the rise of test error after its minimum: {rho:+.2f}; at the end, "
-        + ", ".join(f"{h} hidden: RMS weight {rms[i, 0]:.2f} -> {rms[i, -1]:.2f}, saturated "
-                    f"{100 * sat[i, -1]:.0f}%" for i, h in enumerate(HIDDEN_UNITS))
-        + "; rule: reproduced if the correlation >= 0.5, partly if >= 0.2"))
+        REPRODUCED if min(rho.values()) >= 0.5 else PARTLY if max(rho.values()) >= 0.2
+        else NOT_REPRODUCED,
+        f"over all {len(lanes)} networks, Spearman correlation between the rise of test error "
+        f"after its minimum and, over the same cycles, the growth of saturated hidden units "
+        f"{rho['saturation']:+.2f} and of the RMS weight {rho['weight_rms']:+.2f} "
+        f"({int(np.sum(best == cycles))} networks have their minimum at the last cycle); at the "
+        "end (medians), " + ", ".join(
+            f"{h} hidden: RMS weight {rms[i, 0]:.2f} -> {rms[i, -1]:.2f}, saturated "
+            f"{100 * sat[i, -1]:.0f}%" for i, h in enumerate(HIDDEN_UNITS))
+        + "; rule: reproduced if both correlations are >= 0.5, partly if one is >= 0.2"))
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

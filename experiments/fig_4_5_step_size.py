@@ -8,9 +8,10 @@ Claims tested (report §4.2, "Step Size ETA"):
 2. "Strange behavior is observed for ETA = 0.1."
 3. "ETA = 0.05 seemed to give adequate convergence."
 
-"More quickly" is measured by the mean training error over all cycles (the area under
-the curve, divided by the cycles); "strange behaviour" by how often a network's
-training error jumps up by more than 10% from one cycle to the next.
+"More quickly" is measured by the cycles the median training error needs to reach a
+level every setting reaches; "strange behaviour" by how often a network's training
+error jumps up by more than 10% from one cycle to the next. Verdicts use medians over
+seeds.
 """
 
 from __future__ import annotations
@@ -31,32 +32,35 @@ def run(args) -> dict:
     settings = [NetworkSetting(eta=e, label=f"ETA = {e:g}") for e in ETAS]
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("fig_4_5 step size"))
-    train = curves.mean("train_err")
-    area = train[:, 1:].mean(axis=1)
+    train = curves.median("train_err")  # verdicts use medians over seeds
+    # "more quickly": cycles until the median training error first reaches a level every
+    # setting reaches (the highest final median)
+    level = float(train[:, -1].max())
+    reach = np.array([int(np.argmax(t <= level)) for t in train])
     claims = []
     # 1. larger ETA, faster fall of the training error
-    ordered = bool(np.all(np.diff(area) < 0))
+    ordered = bool(np.all(np.diff(reach) < 0))
     claims.append(claim(
         "The training error decreases more quickly for a larger step size.",
-        REPRODUCED if ordered else PARTLY if area[0] == area.max() and area[0] > area[-1]
+        REPRODUCED if ordered else PARTLY if reach[0] == reach.max() and reach[0] > reach[-1]
         else NOT_REPRODUCED,
-        "mean training error over the cycles " + ", ".join(
-            f"ETA {e:g}: {a:.3f}" for e, a in zip(ETAS, area))
-        + "; rule: reproduced if it falls strictly with ETA, partly if ETA 0.001 is the "
+        f"cycles until the median training error reaches {level:.3f} (the level all reach): "
+        + ", ".join(f"ETA {e:g}: {r}" for e, r in zip(ETAS, reach))
+        + "; rule: reproduced if they fall strictly with ETA, partly if ETA 0.001 is the "
           "slowest and slower than 0.1"))
     # 2. strange behaviour at ETA = 0.1: jumps in the training error
     per_seed = curves.train_err[:, :, 1:]
-    jumps = (per_seed[:, :, 1:] > (1 + JUMP) * per_seed[:, :, :-1]).mean(axis=(1, 2))
+    jumped = per_seed[:, :, 1:] > (1 + JUMP) * per_seed[:, :, :-1]  # (setting, seed, cycle)
+    jumps = jumped.mean(axis=(1, 2))
+    jumping_nets = jumped.any(axis=2).sum(axis=1)
     i01, i005 = ETAS.index(0.1), ETAS.index(0.05)
-    final_spread = curves.train_err[:, :, -1].std(axis=1)
     strange = jumps[i01] > 0.01 and jumps[i01] >= 2 * jumps[i005]
     claims.append(claim(
         "Strange behaviour is observed for ETA = 0.1.",
         REPRODUCED if strange else PARTLY if jumps[i01] > jumps[i005] else NOT_REPRODUCED,
         "share of cycles where a network's training error jumps up by > 10%: " + ", ".join(
-            f"ETA {e:g}: {100 * j:.2f}%" for e, j in zip(ETAS, jumps))
-        + "; spread (s.d.) of the final training error over seeds: " + ", ".join(
-            f"{e:g}: {s:.3f}" for e, s in zip(ETAS, final_spread))
+            f"ETA {e:g}: {100 * j:.2f}% ({n} of {seeds} networks ever jump)"
+            for e, j, n in zip(ETAS, jumps, jumping_nets))
         + "; rule: reproduced if ETA 0.1 jumps on > 1% of cycles and at least twice as often "
           "as ETA 0.05, partly if more often than 0.05"))
     # 3. ETA = 0.05 converges adequately: final training error close to the best
@@ -65,8 +69,8 @@ def run(args) -> dict:
         "ETA = 0.05 gives adequate convergence.",
         REPRODUCED if final[i005] <= 1.1 * final.min() else
         PARTLY if final[i005] <= 1.5 * final.min() else NOT_REPRODUCED,
-        "final training error " + ", ".join(f"ETA {e:g}: {f:.3f}" for e, f in zip(ETAS, final))
-        + f"; final test miss ETA 0.05: {100 * curves.mean('test_miss')[i005, -1]:.1f}%; rule: "
+        "final training error (median) " + ", ".join(f"ETA {e:g}: {f:.3f}" for e, f in zip(ETAS, final))
+        + f"; final test miss ETA 0.05: {100 * curves.median('test_miss')[i005, -1]:.1f}%; rule: "
           "reproduced if ETA 0.05 ends within 10% of the best final training error, partly "
           "within 50%"))
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),

@@ -8,8 +8,10 @@ Claims tested (report §4.2, "Momentum Gain MOM"):
    convergence of the network increases."
 2. "However, for large MOM the network does not converge at all."
 
-Convergence speed is measured by the mean training error over all cycles (the area
-under the curve, divided by the cycles).
+Convergence speed is measured by the cycles the median training error needs to reach
+a level MOM 0, 0.1 and 0.5 all reach; "does not converge" by comparison with the best
+constant output (a network that does no better has learned nothing about its inputs).
+Verdicts use medians over seeds.
 """
 
 from __future__ import annotations
@@ -29,31 +31,35 @@ def run(args) -> dict:
     settings = [NetworkSetting(momentum=m, label=f"MOM = {m:g}") for m in MOMENTA]
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("fig_4_8 momentum"))
-    train = curves.mean("train_err")
-    area = train[:, 1:].mean(axis=1)
+    train = curves.median("train_err")  # verdicts use medians over seeds
+    converging = train[:3]  # MOM 0, 0.1, 0.5
+    level = float(converging[:, -1].max())
+    reach = np.array([int(np.argmax(t <= level)) for t in converging])
     claims = []
     # 1. convergence speeds up with momentum over 0, 0.1, 0.5
-    ordered = bool(area[0] > area[1] > area[2])
+    ordered = bool(reach[0] > reach[1] > reach[2])
     claims.append(claim(
         "Without momentum the network converges very slowly; convergence speeds up as the "
         "momentum grows.",
-        REPRODUCED if ordered else PARTLY if area[0] > area[2] else NOT_REPRODUCED,
-        "mean training error over the cycles " + ", ".join(
-            f"MOM {m:g}: {a:.3f}" for m, a in zip(MOMENTA, area))
-        + "; rule: reproduced if it falls strictly over MOM 0, 0.1, 0.5, partly if MOM 0.5 "
-          "beats MOM 0"))
-    # 2. MOM = 0.9 does not converge
-    start, final = train[:, 0], train[:, -1]
-    stuck = final[3] >= 0.8 * start[3]
-    much_worse = final[3] >= 1.5 * final[2]
+        REPRODUCED if ordered else PARTLY if reach[0] > reach[2] else NOT_REPRODUCED,
+        f"cycles until the median training error reaches {level:.3f} (the level MOM 0, 0.1 "
+        "and 0.5 all reach): " + ", ".join(f"MOM {m:g}: {r}" for m, r in zip(MOMENTA, reach))
+        + "; rule: reproduced if they fall strictly over MOM 0, 0.1, 0.5, partly if MOM 0.5 "
+          "is faster than MOM 0"))
+    # 2. MOM = 0.9 does not converge: no better than the best constant output
+    final = train[:, -1]
+    constant = float(np.median(curves.constant_train_err[3]))
+    above = int(np.sum(curves.train_err[3, :, -1] >= curves.constant_train_err[3]))
     claims.append(claim(
         "For large momentum (MOM = 0.9) the network does not converge at all.",
-        REPRODUCED if stuck else PARTLY if much_worse else NOT_REPRODUCED,
-        f"MOM 0.9: training error {start[3]:.3f} before training, {final[3]:.3f} at the end "
-        f"(MOM 0.5 ends at {final[2]:.3f}); final test miss " + ", ".join(
-            f"MOM {m:g}: {100 * t:.1f}%" for m, t in zip(MOMENTA, curves.mean("test_miss")[:, -1]))
-        + "; rule: reproduced if MOM 0.9 ends at >= 80% of its starting error (no convergence), "
-          "partly if it ends >= 1.5x MOM 0.5's error (converges to a much worse fit)"))
+        REPRODUCED if final[3] >= constant else PARTLY if final[3] >= 1.5 * final[2]
+        else NOT_REPRODUCED,
+        f"MOM 0.9: final training error {final[3]:.3f} (median), against {constant:.3f} for "
+        f"the best constant output, which {above} of {seeds} MOM 0.9 networks do not beat; MOM "
+        f"0.5 ends at {final[2]:.3f}; final test miss " + ", ".join(
+            f"MOM {m:g}: {100 * t:.1f}%" for m, t in zip(MOMENTA, curves.median("test_miss")[:, -1]))
+        + "; rule: reproduced if MOM 0.9 ends no better than the best constant output, partly "
+          "if it ends >= 1.5x MOM 0.5's error (converges to a much worse fit)"))
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

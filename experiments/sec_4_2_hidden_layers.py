@@ -9,9 +9,10 @@ Claims tested (report §4.2):
 1. "the training error decreased slightly for two hidden layers,"
 2. "but the test error increases."
 3. "Also, the training time of the network with two hidden layers was significantly
-   longer." Counted so that it does not depend on the machine: the work of one cycle
-   (proportional to the number of weights), and the work until the training error comes
-   within 10% of its own final value (cycles to that plateau times the weights).
+   longer." Counted so that it does not depend on the machine: the work (cycles times
+   weights, to which one backprop step is proportional) until the training error first
+   reaches a level both networks reach.
+Verdicts use medians over seeds.
 """
 
 from __future__ import annotations
@@ -37,38 +38,42 @@ def run(args) -> dict:
                                f"({' + '.join(map(str, h))} units)") for h in LAYERS]
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("sec_4_2 hidden layers"))
-    train, test = curves.train_err[:, :, -1], curves.test_err[:, :, -1]
+    train, test = curves.train_err[:, :, -1], curves.test_err[:, :, -1]  # (setting, seed)
     claims = []
+    # verdicts use medians over seeds; both networks see the same walks, seed by seed
     # 1. slightly lower training error with two layers
-    change = train[1].mean() / train[0].mean() - 1
+    med = np.median(train, axis=1)
+    change = med[1] / med[0] - 1
     share = float(np.mean(train[1] < train[0]))
     claims.append(claim(
         "Two hidden layers lower the training error slightly.",
         REPRODUCED if -0.5 <= change < 0 else PARTLY if change < 0 else NOT_REPRODUCED,
-        f"final training error one layer {train[0].mean():.3f}, two layers {train[1].mean():.3f} "
+        f"final training error (median) one layer {med[0]:.3f}, two layers {med[1]:.3f} "
         f"({100 * change:+.0f}%; lower on {100 * share:.0f}% of the training sets); rule: "
         "reproduced if two layers are lower by less than half, partly if lower by more"))
     # 2. but raise the test error
+    med_test = np.median(test, axis=1)
     claims.append(claim(
         "Two hidden layers raise the test error.",
-        REPRODUCED if test[1].mean() > test[0].mean() else NOT_REPRODUCED,
-        f"final test error one layer {test[0].mean():.3f}, two layers {test[1].mean():.3f}; "
-        f"final test miss {100 * curves.mean('test_miss')[0, -1]:.1f}% vs "
-        f"{100 * curves.mean('test_miss')[1, -1]:.1f}%; rule: reproduced if two layers end higher"))
-    # 3. and train much longer: per cycle (work of one pass) and to the plateau
-    mean_train = curves.mean("train_err")
-    settle = [int(np.argmax(t <= 1.1 * t[-1])) for t in mean_train]
-    per_cycle = n_weights(LAYERS[1]) / n_weights(LAYERS[0])
-    to_plateau = settle[1] * n_weights(LAYERS[1]) / max(settle[0] * n_weights(LAYERS[0]), 1)
-    longer = [per_cycle >= 1.5, to_plateau >= 1.5]
+        REPRODUCED if med_test[1] > med_test[0] else NOT_REPRODUCED,
+        f"final test error (median) one layer {med_test[0]:.3f}, two layers {med_test[1]:.3f} "
+        f"(higher on {100 * np.mean(test[1] > test[0]):.0f}% of the sets); final test miss "
+        f"{100 * curves.median('test_miss')[0, -1]:.1f}% vs "
+        f"{100 * curves.median('test_miss')[1, -1]:.1f}%; rule: reproduced if two layers end higher"))
+    # 3. and train much longer: the work (cycles x weights) to reach a training error that
+    #    both networks reach
+    median_train = curves.median("train_err")
+    level = float(median_train[:, -1].max())
+    reach = [int(np.argmax(t <= level)) for t in median_train]
+    work = [r * n_weights(h) for r, h in zip(reach, LAYERS)]
+    ratio = work[1] / max(work[0], 1)
     claims.append(claim(
         "Two hidden layers take significantly longer to train.",
-        REPRODUCED if all(longer) else PARTLY if any(longer) else NOT_REPRODUCED,
-        f"a cycle costs {per_cycle:.2f}x as much ({n_weights(LAYERS[1])} against "
-        f"{n_weights(LAYERS[0])} weights and biases); the mean training error comes within 10% "
-        f"of its final value after {settle[0]} cycles (one layer) and {settle[1]} (two "
-        f"layers), so the work to that plateau is {to_plateau:.2f}x; rule: reproduced if "
-        "both ratios are >= 1.5, partly if one is"))
+        REPRODUCED if ratio >= 1.5 else PARTLY if ratio > 1 else NOT_REPRODUCED,
+        f"the median training error first reaches {level:.3f} (the level both reach) after "
+        f"{reach[0]} cycles with one layer and {reach[1]} with two; with {n_weights(LAYERS[0])} "
+        f"and {n_weights(LAYERS[1])} weights and biases that is {ratio:.2f}x the work; rule: "
+        "reproduced if two layers need >= 1.5x the work, partly if more than 1x"))
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

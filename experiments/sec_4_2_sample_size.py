@@ -29,7 +29,8 @@ from dyna_robot.plotting import PALETTE, band, save, subplots
 SAMPLE_SIZES = (120, 240, 480, 960, 1920, 3360)
 QUICK_SIZES = (120, 240, 480)
 MANY_CYCLES = 40
-CLOSE = 0.05  # one pass "suffices" if its test miss is within 5 points of many cycles'
+CLOSE = 0.05  # one pass "suffices" if its test miss is within 5 points of many cycles
+LEARNED = 0.02  # ... and at least 2 points below the trivial "the robot always moves"
 
 
 def run(args) -> dict:
@@ -38,30 +39,35 @@ def run(args) -> dict:
     settings = [NetworkSetting(samples=n, label=f"SAMPLES = {n}") for n in sizes]
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("sec_4_2 sample size"))
-    many_err = curves.mean("test_err")[:, -1]
-    once_miss, many_miss = curves.mean("test_miss")[:, 1], curves.mean("test_miss")[:, -1]
+    many_err = curves.median("test_err")[:, -1]  # verdicts use medians over seeds
+    once_miss, many_miss = curves.median("test_miss")[:, 1], curves.median("test_miss")[:, -1]
+    trivial = np.median(curves.always_moves_miss, axis=1)
     claims = []
     # 1. the error falls as the sample size grows
     rho = spearman(sizes, many_err)
     claims.append(claim(
         "The error decreases as the sample size increases.",
         REPRODUCED if np.all(np.diff(many_err) < 0) else PARTLY if rho < 0 else NOT_REPRODUCED,
-        f"test error after {cycles} cycles " + ", ".join(
+        f"test error after {cycles} cycles (median) " + ", ".join(
             f"{n}: {e:.3f}" for n, e in zip(sizes, many_err))
         + f" (rank correlation with the size {rho:+.2f}); test miss " + ", ".join(
             f"{n}: {100 * m:.1f}%" for n, m in zip(sizes, many_miss))
         + "; rule: reproduced if it falls at every step, partly if the rank correlation is negative"))
-    # 2. one pass over the samples is enough
-    gap = once_miss - many_miss
-    close = gap <= CLOSE
+    # 2. one pass over the samples is enough: as good as many cycles, and better than the
+    #    trivial "the robot always moves" (else both may just have learned nothing)
+    close = once_miss - many_miss <= CLOSE
+    learned = once_miss <= trivial - LEARNED
+    good = close & learned
     large = np.asarray(sizes) >= 960
     claims.append(claim(
         "Showing each training sample to the network once is sufficient.",
-        REPRODUCED if close.all() else PARTLY if close[large].all() else NOT_REPRODUCED,
-        "test miss after one cycle vs after " + str(cycles) + ": " + ", ".join(
-            f"{n}: {100 * o:.1f}% vs {100 * m:.1f}%" for n, o, m in zip(sizes, once_miss, many_miss))
-        + f"; rule: reproduced if one cycle is within {100 * CLOSE:.0f} points at every size, "
-          "partly if at the sizes >= 960 (long walks)"))
+        REPRODUCED if good.all() else PARTLY if large.any() and good[large].all() else NOT_REPRODUCED,
+        f"test miss after one cycle / after {cycles} / of 'the robot always moves': " + ", ".join(
+            f"{n}: {100 * o:.1f}% / {100 * m:.1f}% / {100 * t:.1f}%"
+            for n, o, m, t in zip(sizes, once_miss, many_miss, trivial))
+        + f"; rule: reproduced if at every size one cycle is within {100 * CLOSE:.0f} points of "
+          f"{cycles} cycles and at least {100 * LEARNED:.0f} points better than 'always moves', "
+          "partly if so at every size >= 960 (long walks)"))
     return {"series": {"sizes": list(sizes), "curves": curves.series()},
             "config": setting_config(settings, seeds, cycles), "claims": claims}
 

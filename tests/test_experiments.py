@@ -101,5 +101,7 @@ def test_readme_lists_every_figure_with_the_verdict_its_json_holds():
         record = json.loads((figures / f"{name}.json").read_text())
         assert record["quick"] is False, f"figures/{name}.json is not a full-scale run"
         cell = rows[0].split("|")[-2].lower()
+        if "**" in cell:  # a bold verdict leads the cell; the rest may name claims' verdicts
+            cell = cell.split("**")[1]
         said = next(v for v in ("not reproduced", "partly", "reproduced", "") if v in cell)
         assert said == record["verdict"], f"README says {cell!r}, JSON {record['verdict']!r}"

@@ -36,50 +36,79 @@ def test_a_step_without_momentum_follows_the_error_gradient(hidden, linear):
         np.testing.assert_allclose(a - b, -0.1 * g, atol=1e-8)
 
 
-def test_momentum_adds_the_previous_change():
+def copy_params(src, dst):
+    for a, b in zip(src.weights + src.biases, dst.weights + dst.biases):
+        b[...] = a
+
+
+def test_momentum_adds_the_previous_change_on_every_layer_and_bias():
     rng = np.random.default_rng(1)
-    plain = BackpropNetwork(2, (3,), 1, 1, rng, eta=0.2, momentum=0.0)
-    heavy = BackpropNetwork(2, (3,), 1, 1, np.random.default_rng(2), eta=0.2, momentum=0.5)
-    for src, dst in zip(plain.weights + plain.biases, heavy.weights + heavy.biases):
-        dst[...] = src
+    heavy = BackpropNetwork(2, (3, 2), 1, 1, rng, eta=0.2, momentum=0.5)
     x, t = np.array([[0.3, -0.7]]), np.array([[1.0]])
-    plain.train_pattern(x, t)
-    heavy.train_pattern(x, t)
-    # with no previous change the first step is plain backprop
-    np.testing.assert_allclose(heavy.weights[0], plain.weights[0], atol=1e-15)
-    w_before = heavy.weights[0].copy()
-    previous = heavy.weight_steps[0].copy()
-    # the gradient at the current weights, from a momentum-free twin at the same point
-    twin = BackpropNetwork(2, (3,), 1, 1, np.random.default_rng(3), eta=0.2, momentum=0.0)
-    for src, dst in zip(heavy.weights + heavy.biases, twin.weights + twin.biases):
-        dst[...] = src
-    twin.train_pattern(x, t)
-    heavy.train_pattern(x, t)
-    np.testing.assert_allclose(heavy.weights[0] - w_before,
-                               (twin.weights[0] - w_before) + 0.5 * previous, atol=1e-12)
+    for _ in range(2):
+        before = [p.copy() for p in heavy.weights + heavy.biases]
+        previous = [p.copy() for p in heavy.weight_steps + heavy.bias_steps]
+        # plain backprop from the same point gives -ETA * gradient
+        twin = BackpropNetwork(2, (3, 2), 1, 1, np.random.default_rng(3), eta=0.2, momentum=0.0)
+        copy_params(heavy, twin)
+        twin.train_pattern(x, t)
+        heavy.train_pattern(x, t)
+        for b, a, tw, prev in zip(before, heavy.weights + heavy.biases,
+                                  twin.weights + twin.biases, previous):
+            np.testing.assert_allclose(a - b, (tw - b) + 0.5 * prev, atol=1e-12)
 
 
-def test_a_masked_lane_learns_exactly_what_a_small_network_learns():
+def test_each_lane_uses_its_own_eta_momentum_and_output_units():
+    settings = [(0.05, 0.5, False), (0.2, 0.0, True), (0.01, 0.9, False)]
+    batch = BackpropNetwork(3, (4,), 2, 3, np.random.default_rng(0),
+                            eta=[s[0] for s in settings], momentum=[s[1] for s in settings],
+                            linear_outputs=[s[2] for s in settings])
+    singles = []
+    for lane, (eta, mom, linear) in enumerate(settings):
+        net = BackpropNetwork(3, (4,), 2, 1, np.random.default_rng(1), eta=eta, momentum=mom,
+                              linear_outputs=linear)
+        for a, b in zip(batch.weights + batch.biases, net.weights + net.biases):
+            b[0] = a[lane]
+        singles.append(net)
+    rng = np.random.default_rng(2)
+    for _ in range(30):
+        x, t = rng.uniform(-1, 1, (3, 3)), rng.choice([-1.0, 1.0], (3, 2))
+        batch.train_pattern(x, t)
+        for lane, net in enumerate(singles):
+            net.train_pattern(x[lane:lane + 1], t[lane:lane + 1])
+    for lane, net in enumerate(singles):
+        for a, b in zip(batch.weights + batch.biases, net.weights + net.biases):
+            np.testing.assert_allclose(a[lane], b[0], atol=1e-12)
+
+
+@pytest.mark.parametrize("hidden, big_hidden", [((5,), (30,)), ((4, 3), (6, 7))])
+def test_a_masked_lane_learns_exactly_what_a_small_network_learns(hidden, big_hidden):
     rng = np.random.default_rng(4)
-    small = BackpropNetwork(3, (5,), 2, 1, rng, eta=0.05, momentum=0.5)
-    big = BackpropNetwork(9, (30,), 9, 2, np.random.default_rng(5), eta=0.05, momentum=0.5,
-                          active_inputs=[3, 9], active_hidden=[[5, 30]], active_outputs=[2, 9])
-    big.weights[0][0, :3, :5] = small.weights[0][0]
-    big.weights[1][0, :5, :2] = small.weights[1][0]
-    big.biases[0][0, :, :5] = small.biases[0][0]
-    big.biases[1][0, :, :2] = small.biases[1][0]
+    small = BackpropNetwork(3, hidden, 2, 1, rng, eta=0.05, momentum=0.5)
+    big = BackpropNetwork(9, big_hidden, 9, 2, np.random.default_rng(5), eta=0.05, momentum=0.5,
+                          active_inputs=[3, 9], active_hidden=[[h, H] for h, H in zip(hidden, big_hidden)],
+                          active_outputs=[2, 9])
+    for k in range(small.n_layers):
+        fan_in, fan_out = small.sizes[k], small.sizes[k + 1]
+        big.weights[k][0, :fan_in, :fan_out] = small.weights[k][0]
+        big.biases[k][0, :, :fan_out] = small.biases[k][0]
     patterns = rng.uniform(0, 1, (200, 3))
     targets = np.where(patterns[:, :2] > 0.5, 1.0, -1.0)
     for p, t in zip(patterns, targets):
         small.train_pattern(p[None], t[None])
-        xb = np.zeros((2, 9)); xb[:, :3] = p
-        tb = np.zeros((2, 9)); tb[:, :2] = t
+        # junk in the padded inputs and targets: the masks must keep it out
+        xb = rng.uniform(-1, 1, (2, 9)); xb[:, :3] = p
+        tb = rng.uniform(-1, 1, (2, 9)); tb[:, :2] = t
         big.train_pattern(xb, tb)
-    np.testing.assert_allclose(big.weights[0][0, :3, :5], small.weights[0][0], atol=1e-12)
-    assert np.all(big.weights[0][0, 3:, :] == 0) and np.all(big.weights[0][0, :, 5:] == 0)
+    for k in range(small.n_layers):
+        fan_in, fan_out = small.sizes[k], small.sizes[k + 1]
+        np.testing.assert_allclose(big.weights[k][0, :fan_in, :fan_out], small.weights[k][0], atol=1e-12)
+        np.testing.assert_allclose(big.biases[k][0, :, :fan_out], small.biases[k][0], atol=1e-12)
+        assert np.all(big.weights[k][0, fan_in:, :] == 0) and np.all(big.weights[k][0, :, fan_out:] == 0)
+        assert np.all(big.biases[k][0, :, fan_out:] == 0)
     out_small = small(patterns[None])[0]
-    xb = np.zeros((1, 200, 9)); xb[0, :, :3] = patterns
-    out_big = big(np.concatenate([xb, xb]))[0]
+    xb = rng.uniform(-1, 1, (2, 200, 9)); xb[0, :, :3] = patterns
+    out_big = big(xb)[0]
     np.testing.assert_allclose(out_big[:, :2], out_small, atol=1e-12)
     assert np.all(out_big[:, 2:] == 0)
 
@@ -102,11 +131,13 @@ def test_pattern_by_pattern_backprop_learns_xor():
 def test_frozen_lanes_keep_weights_and_momentum():
     net = BackpropNetwork(2, (3,), 1, 2, np.random.default_rng(7))
     net.train_pattern(np.ones((2, 2)), np.ones((2, 1)))
-    w, m = net.weights[0].copy(), net.weight_steps[0].copy()
+    params = lambda: [p.copy() for p in net.weights + net.biases + net.weight_steps + net.bias_steps]  # noqa: E731
+    before = params()
     net.train_pattern(np.ones((2, 2)), -np.ones((2, 1)), learning=np.array([True, False]))
-    assert not np.allclose(net.weights[0][0], w[0])
-    np.testing.assert_array_equal(net.weights[0][1], w[1])
-    np.testing.assert_array_equal(net.weight_steps[0][1], m[1])
+    after = params()
+    assert not np.allclose(after[0][0], before[0][0])
+    for b, a in zip(before, after):
+        np.testing.assert_array_equal(a[1], b[1])
 
 
 def test_bad_settings_are_errors():

@@ -89,3 +89,60 @@ def test_bad_protocol_settings_are_errors():
         fit_networks([], 2, 2, np.random.default_rng(0))
     with pytest.raises(ValueError):
         fit_networks([NetworkSetting()], 0, 2, np.random.default_rng(0))
+
+
+def test_mixed_settings_in_one_batch_equal_separate_networks(monkeypatch):
+    """Representations, depths, ETA, MOM and SAMPLES mixed in one call: every lane must
+    score exactly like its own unpadded network trained on its own samples."""
+    import dyna_robot.model_fitting as mf
+    built = []
+
+    class Spy(BackpropNetwork):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            built.append((self, [w.copy() for w in self.weights], [b.copy() for b in self.biases]))
+
+    monkeypatch.setattr(mf, "BackpropNetwork", Spy)
+    settings = [NetworkSetting(representation=1, hidden=(4,), eta=0.03, momentum=0.3, samples=30),
+                NetworkSetting(representation=2, hidden=(7,), eta=0.05, momentum=0.5, samples=55),
+                NetworkSetting(representation=3, hidden=(3, 6), eta=0.05, momentum=0.5, samples=20),
+                NetworkSetting(representation=4, hidden=(5, 2), eta=0.1, momentum=0.0, samples=55)]
+    n_seeds, n_cycles, n_test = 2, 3, 70
+    curves = fit_networks(settings, n_seeds, n_cycles, np.random.default_rng(11), n_test=n_test)
+    rng = np.random.default_rng(11)
+    train_s, train_a = random_walk_samples(WORLD, 55, n_seeds, rng)
+    test_s, test_a = random_walk_samples(WORLD, n_test, n_seeds, rng)
+    pairs = {(s, a): i for i, (s, a) in enumerate(zip(*state_action_pairs(WORLD)))}
+    groups = [[0, 1], [2, 3]]  # one hidden layer, then two: the order fit_networks batches
+    for (batch, w0, b0), group in zip(built, groups):
+        for g, si in enumerate(group):
+            s = settings[si]
+            rep = Representation(s.representation)
+            x_all, t_all = encoded_pairs(WORLD, rep)
+            for seed in range(n_seeds):
+                lane = g * n_seeds + seed
+                net = BackpropNetwork(rep.n_inputs, s.hidden, rep.n_outputs, 1, np.random.default_rng(0),
+                                      eta=s.eta, momentum=s.momentum, linear_outputs=rep.linear_outputs)
+                for k in range(net.n_layers):
+                    net.weights[k][0] = w0[k][lane, :net.sizes[k], :net.sizes[k + 1]]
+                    net.biases[k][0] = b0[k][lane, :, :net.sizes[k + 1]]
+                tr = [pairs[p] for p in zip(train_s[seed, :s.samples], train_a[seed, :s.samples])]
+                te = [pairs[p] for p in zip(test_s[seed], test_a[seed])]
+                for cycle in range(n_cycles + 1):
+                    for i in tr if cycle else []:
+                        net.train_pattern(x_all[i][None], t_all[i][None])
+                    for idx, err, miss in ((tr, curves.train_err, curves.train_miss),
+                                           (te, curves.test_err, curves.test_miss)):
+                        out = net(x_all[idx][None])[0]
+                        assert abs(((out - t_all[idx]) ** 2).sum(1).mean() - err[si, seed, cycle]) < 1e-10
+                        wrong = (rep.round_outputs(out) != t_all[idx]).any(1).mean()
+                        assert abs(wrong - miss[si, seed, cycle]) < 1e-12
+                rms = np.sqrt(sum((w ** 2).sum() for w in net.weights) / sum(w.size for w in net.weights))
+                assert abs(rms - curves.weight_rms[si, seed, -1]) < 1e-10
+                hidden = np.concatenate(net.forward(x_all[None])[1:-1], axis=2)[0]
+                assert abs((np.abs(hidden) > 0.95).mean() - curves.saturation[si, seed, -1]) < 1e-12
+
+
+def test_a_stochastic_world_is_refused():
+    with pytest.raises(ValueError):
+        fit_networks([NetworkSetting()], 2, 2, np.random.default_rng(0), world=GridWorld(p=0.8))
