@@ -13,7 +13,9 @@
 * ``model``   -- the world model: ``observe(lanes, x, a, r, x')`` learns from a real
   experience; ``sample_starts(lanes, n, rng) -> (x, a or None)`` gives hypothetical start
   states (step 2); ``predict(lanes, x, a, rng) -> (r, x', known)`` answers (step 4);
-  ``rewards_all_zero(lanes)`` says whether it has seen any reward yet.
+  ``rewards_all_zero(lanes)`` says whether it has seen any reward yet; optionally
+  ``end_trial(lanes)``, called when those lanes' trials end (the network model of §4
+  learns there from the trial's stored experience).
 * ``learner`` -- the value function and its policy: ``act(lanes, x) -> a`` (step 3),
   ``update(lanes, x, a, r, x', mask=None)`` (step 5), ``is_zero(lanes)``, ``n_lanes``.
 
@@ -30,6 +32,9 @@ from typing import Callable
 import numpy as np
 
 
+PLANNING_SCHEDULES = ("every_step", "after_trial")
+
+
 @dataclass
 class DynaResult:
     """What a run of the loop measured, per lane and trial (a trial ends at the goal)."""
@@ -43,7 +48,7 @@ class DynaResult:
 def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,
              max_steps_per_trial: int | None = None,
              progress: Callable[[int, int], None] | None = None,
-             skip_idle_planning: bool = True) -> DynaResult:
+             skip_idle_planning: bool = True, planning: str = "every_step") -> DynaResult:
     """Run every lane for ``n_trials`` trials of the Dyna loop.
 
     Parameters
@@ -60,7 +65,15 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
         its Q-hat is still all 0 and its model has seen no nonzero reward, so every
         target r + gamma max Q is 0 and eq. (1) leaves Q-hat at 0. Such lanes take their
         real steps ahead of the others (lanes are independent, so only speed changes).
+    planning:
+        When the hypothetical experiences happen. "every_step": N after every real one
+        (report §1, step 1). "after_trial": N in a planning phase when a trial ends, after
+        the model's ``end_trial`` (report §4: the trial ends at the goal, the network is
+        trained on the stored tuples, "then the planning routine is executed"). Lanes
+        that finish a trial wait for the others, so the phase runs for all in one batch.
     """
+    if planning not in PLANNING_SCHEDULES:
+        raise ValueError(f"planning must be one of {PLANNING_SCHEDULES}, got {planning!r}")
     if n_trials < 1:
         raise ValueError(f"n_trials must be at least 1, got {n_trials}")
     n_lanes = learner.n_lanes
@@ -84,6 +97,8 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
     idle = (learner.is_zero(all_lanes) & model.rewards_all_zero(all_lanes)
             if skip_idle_planning else np.zeros(n_lanes, dtype=bool))
     counts = {"real": 0, "hypothetical": 0}
+    end_trial = getattr(model, "end_trial", lambda lanes: None)
+    between_trials = np.zeros(n_lanes, dtype=bool)  # "after_trial": a trial's aftermath is due
 
     def hypothetical_experiences(lanes):
         """Steps 2-5 with the world model, N[lane] times for each lane in ``lanes``."""
@@ -127,15 +142,28 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
             steps[done] = 0
             x_next = x_next.copy()
             x_next[ended] = world.reset(int(ended.sum()))
+            if planning == "after_trial":
+                between_trials[done] = True  # learning and planning once all have arrived
+            else:
+                end_trial(done)
             if progress is not None:
                 progress(int(trial.sum()), n_lanes * n_trials)
         state[lanes] = x_next
-        owes_planning[lanes] = True
+        owes_planning[lanes] = planning == "every_step"
 
     while True:
-        lanes = order[trial[order] < n_trials]
+        lanes = order[(trial[order] < n_trials) & ~between_trials[order]]
         if len(lanes) == 0:
-            break
+            due = order[between_trials[order]]
+            if len(due) == 0:
+                break
+            # "after_trial": lanes that finished a trial wait until every lane has, then
+            # all learn from their trial and plan together, one batch (lanes are
+            # independent, so only speed changes): the report's §4 phase between trials
+            end_trial(due)
+            hypothetical_experiences(due)
+            between_trials[due] = False
+            continue
         if idle.any():
             still = lanes[idle[lanes]]
             idle[still] = learner.is_zero(still) & model.rewards_all_zero(still)

@@ -28,12 +28,19 @@ _INTEGER = {"lane", "trial", "step", "x", "y", "action", "next_x", "next_y"}
 class TransitionLog:
     """Appends real transitions to a CSV file as they happen (use as a context manager)."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, append: bool = False):
+        """A new file (``append=False``), or more rows at the end of an existing,
+        well-formed one (``append=True``, for resuming an interrupted run)."""
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = self.path.open("w", newline="")
-        self._file.write(",".join(COLUMNS) + "\n")
-        self._file.flush()
+        if append:
+            self.rows_written = len(load_transitions(self.path)["lane"])
+            self._file = self.path.open("a", newline="")
+        else:
+            self.rows_written = 0
+            self._file = self.path.open("w", newline="")
+            self._file.write(",".join(COLUMNS) + "\n")
+            self._file.flush()
 
     def write(self, lane, trial, step, x, y, action, reward, next_x, next_y):
         """One row per element; every argument is a scalar or an array of equal length."""
@@ -45,6 +52,7 @@ class TransitionLog:
                                  for name, v in zip(COLUMNS, values)))
         self._file.write("\n".join(rows) + "\n")
         self._file.flush()
+        self.rows_written += len(rows)
 
     def close(self):
         self._file.close()
@@ -81,3 +89,18 @@ def load_transitions(path: str | Path) -> dict[str, np.ndarray]:
                 raise ValueError(f"{path}, line {number}: {name} = {field!r} is not a number") from None
     return {name: np.array(v, dtype=np.int64 if name in _INTEGER else float)
             for name, v in values.items()}
+
+
+def truncate_transitions(path: str | Path, n_rows: int) -> dict[str, np.ndarray]:
+    """Keep the first ``n_rows`` rows of an experience file (drop the rows an interrupted
+    trial wrote after the last saved state) and return them, as ``load_transitions``."""
+    path = Path(path)
+    data = load_transitions(path)
+    if len(data["lane"]) < n_rows:
+        raise ValueError(f"{path} holds {len(data['lane'])} rows, but the saved state was "
+                         f"taken after {n_rows}: the file does not belong to this state")
+    kept = {name: column[:n_rows] for name, column in data.items()}
+    with TransitionLog(path) as log:
+        if n_rows:
+            log.write(*(kept[name] for name in COLUMNS))
+    return kept

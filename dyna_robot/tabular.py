@@ -148,6 +148,20 @@ class TabularQ:
         """True for the lanes whose whole table is still exactly 0 (its initial value)."""
         return ~self.q[lanes].any(axis=(1, 2))
 
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything learning changes, for a checkpoint."""
+        state = {"q": self.q.copy()}
+        if self._gain_counts is not None:
+            state["gain_counts"] = self._gain_counts.copy()
+        return state
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        if state["q"].shape != self.q.shape:
+            raise ValueError(f"saved Q-hat has shape {state['q'].shape}, this one {self.q.shape}")
+        self.q[...] = state["q"]  # in place: the flat views stay valid
+        if self._gain_counts is not None:
+            self._gain_counts[...] = state["gain_counts"]
+
     def greedy_actions(self) -> np.ndarray:
         """argmax_a Q-hat(x, a) for every lane and state (ties: lowest action index)."""
         return self.q.argmax(axis=2)

@@ -1,0 +1,240 @@
+"""The neural-network world model inside the Dyna loop (report §4).
+
+"While the robot is moving around in the world during an actual trial, each state,
+action, next state tuple is stored to a file. When the robot has found the goal state,
+the trial ends. Before planning begins, the system recalls each ... tuple and after
+preprocessing uses this tuple as a training sample to the network. ... Once the world
+model has been trained, the planning routine is executed. The planning routine sends
+the network a tuple specifying the current state and action ... The network returns the
+next state and the reward." (report §4)
+
+``NeuralWorldModel`` is that model as a part of ``dyna.run_dyna``:
+
+* ``observe`` stores each real transition (and writes it to the experience file);
+* ``end_trial`` trains the network on the trial's transitions, pattern by pattern, each
+  shown once ("it is sufficient to show each training sample to the network once"), or,
+  as an option, on all stored transitions until an error criterion is met;
+* ``predict`` answers for any (state, action), tried or not: this is where the network
+  generalizes, which a lookup table cannot (§4, second paragraph).
+
+The network does not change while the robot plans, so after each training the model
+asks it once for every (state, action) of the maze and answers planning queries from
+that table of answers: the same answers, without a forward pass per query.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .encodings import Representation
+from .experience import TransitionLog, truncate_transitions
+from .mlp import BackpropNetwork
+from .model_fitting import state_action_pairs
+from .table_model import HypotheticalStarts
+
+TRAINING_RULES = ("once", "until")
+
+
+class NeuralWorldModel:
+    """A backprop network as the world model, one per lane (report §4.1-4.2).
+
+    Parameters
+    ----------
+    world:
+        The grid world; its maze fixes the encodings, its rewards the decoded rewards.
+    n_lanes, rng:
+        Independent runs, and the generator for the initial weights.
+    representation, hidden, eta, momentum:
+        The network of §4.2; the defaults are the report's final design.
+    training:
+        "once": after each trial, each of its transitions is shown once (the report's
+        final algorithm). "until": all stored transitions are shown cyclically until the
+        training miss is at most ``criterion`` or ``max_cycles`` is reached (§4: "shown
+        to the network cyclically until some error criteria is met").
+    experience_path:
+        The experience file (CSV, see ``experience.py``); None keeps the tuples in memory.
+    """
+
+    def __init__(self, world, n_lanes: int, rng: np.random.Generator, *, representation: int = 4,
+                 hidden=(5,), eta: float = 0.05, momentum: float = 0.5, training: str = "once",
+                 criterion: float = 0.0, max_cycles: int = 50,
+                 experience_path: str | Path | None = None):
+        if training not in TRAINING_RULES:
+            raise ValueError(f"training must be one of {TRAINING_RULES}, got {training!r}")
+        if max_cycles < 1:
+            raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
+        self.world = world
+        self.n_lanes = n_lanes
+        self.n_rows, self.n_cols = world.maze.shape
+        self.rep = Representation(representation, self.n_rows, self.n_cols,
+                                  goal_reward=world.goal_reward, bump_reward=world.bump_reward)
+        self.net = BackpropNetwork(self.rep.n_inputs, hidden, self.rep.n_outputs, n_lanes, rng,
+                                   eta=eta, momentum=momentum,
+                                   linear_outputs=self.rep.linear_outputs)
+        self.training, self.criterion, self.max_cycles = training, float(criterion), max_cycles
+        # report §1 step 2, "a random state": the network answers for any state
+        self.starts = HypotheticalStarts(n_lanes, world.n_states, world.n_actions, "any_state",
+                                         world.nonterminal_states)
+        self.pair_states, self.pair_actions = state_action_pairs(world)
+        y, x = np.divmod(self.pair_states, self.n_cols)
+        self._pair_inputs = self.rep.encode_inputs(x, y, self.pair_actions)
+        self.trial = np.zeros(n_lanes, dtype=np.intp)  # trials finished, per lane
+        self._step = np.zeros(n_lanes, dtype=np.intp)
+        self._trial_rows = [[] for _ in range(n_lanes)]  # (x, a, r, x') of the current trial
+        self._stored_rows = [[] for _ in range(n_lanes)]  # of every finished trial
+        self.experience_path = None if experience_path is None else Path(experience_path)
+        self._log = None if experience_path is None else TransitionLog(experience_path)
+        # the network's answer for every (state, action); G's row stays "stay, reward 0"
+        self.next_state = np.tile(np.arange(world.n_states)[None, :, None], (n_lanes, 1, world.n_actions))
+        self.reward = np.zeros((n_lanes, world.n_states, world.n_actions))
+        self._refresh(np.arange(n_lanes), self.net)
+
+    # -- the Dyna loop's model protocol ----------------------------------------------
+    def observe(self, lanes, states, actions, rewards, next_states):
+        """Store one real transition per lane, and write it to the experience file."""
+        for lane, s, a, r, s2 in zip(lanes, states, actions, rewards, next_states):
+            self._trial_rows[lane].append((s, a, r, s2))
+        if self._log is not None:
+            y, x = np.divmod(states, self.n_cols)
+            y2, x2 = np.divmod(next_states, self.n_cols)
+            self._log.write(lanes, self.trial[lanes], self._step[lanes], x, y, actions, rewards, x2, y2)
+        self._step[lanes] += 1
+
+    def end_trial(self, lanes):
+        """The trial ended for ``lanes``: train their networks on its transitions (§4)."""
+        lanes = np.asarray(lanes, dtype=np.intp)
+        batches = []
+        for lane in lanes:
+            new = self._trial_rows[lane]
+            self._stored_rows[lane].extend(new)
+            self._trial_rows[lane] = []
+            batches.append(new if self.training == "once" else self._stored_rows[lane])
+        self.trial[lanes] += 1
+        self._step[lanes] = 0
+        self._train(lanes, batches)
+
+    def sample_starts(self, lanes, n: int, rng: np.random.Generator):
+        return self.starts.sample(lanes, n, rng)
+
+    def predict(self, lanes, states, actions, rng: np.random.Generator):
+        """The network's ``(rewards, next_states, known)``; it answers every pair."""
+        return (self.reward[lanes, states, actions], self.next_state[lanes, states, actions],
+                np.ones(np.shape(states), dtype=bool))
+
+    def rewards_all_zero(self, lanes) -> np.ndarray:
+        """True where every answer the model would give has reward 0 (then planning
+        cannot change a Q-hat that is all 0)."""
+        return ~self.reward[lanes].any(axis=(1, 2))
+
+    # -- learning ---------------------------------------------------------------------
+    def _patterns(self, rows):
+        rows = np.asarray(rows, dtype=float).reshape(-1, 4)
+        s, a, r, s2 = rows[:, 0].astype(int), rows[:, 1].astype(int), rows[:, 2], rows[:, 3].astype(int)
+        y, x = np.divmod(s, self.n_cols)
+        y2, x2 = np.divmod(s2, self.n_cols)
+        return self.rep.encode_inputs(x, y, a), self.rep.encode_targets(x, y, a, r, x2, y2)
+
+    def _train(self, lanes, batches):
+        lengths = np.array([len(b) for b in batches])
+        if lengths.max(initial=0) == 0:
+            return
+        n = lengths.max()
+        x = np.zeros((len(lanes), n, self.rep.n_inputs))
+        t = np.zeros((len(lanes), n, self.rep.n_outputs))
+        for i, rows in enumerate(batches):
+            if len(rows):
+                x[i, :len(rows)], t[i, :len(rows)] = self._patterns(rows)
+        net = self.net.select(lanes)  # train only the lanes whose trial ended
+        training = lengths > 0
+        for _ in range(1 if self.training == "once" else self.max_cycles):
+            for i in range(n):  # pattern by pattern, in the order they were stored
+                net.train_pattern(x[:, i], t[:, i], learning=training & (i < lengths))
+            if self.training == "until":
+                wrong = (self.rep.round_outputs(net(x)) != t).any(axis=2)
+                valid = np.arange(n)[None, :] < lengths[:, None]
+                miss = (wrong & valid).sum(axis=1) / np.maximum(lengths, 1)
+                training &= miss > self.criterion
+                if not training.any():
+                    break
+        self.net.assign(lanes, net)
+        self._refresh(lanes, net)
+
+    def _refresh(self, lanes, net):
+        """Ask the (just trained) networks of ``lanes`` for every (state, action)."""
+        outputs = net(np.broadcast_to(self._pair_inputs, (len(lanes),) + self._pair_inputs.shape))
+        y, x = np.divmod(self.pair_states, self.n_cols)
+        for i, lane in enumerate(lanes):
+            nx, ny, r = self.rep.decode(x, y, self.pair_actions, outputs[i])
+            self.next_state[lane, self.pair_states, self.pair_actions] = ny * self.n_cols + nx
+            self.reward[lane, self.pair_states, self.pair_actions] = r
+
+    # -- inspection -------------------------------------------------------------------
+    def wrong_answers(self) -> np.ndarray:
+        """Bool (lanes, states, actions): where the model's answer (next state or reward)
+        differs from the deterministic world's; False for G and obstacles."""
+        world = self.world
+        wrong = np.zeros(self.next_state.shape, dtype=bool)
+        s, a = self.pair_states, self.pair_actions
+        wrong[:, s, a] = ((self.next_state[:, s, a] != world.next_state[s, a])
+                          | (self.reward[:, s, a] != world.reward[s, a]))
+        return wrong
+
+    def error_rate(self) -> np.ndarray:
+        """Share of the maze's (state, action) pairs the model answers wrongly, per lane."""
+        return self.wrong_answers()[:, self.pair_states, self.pair_actions].mean(axis=1)
+
+    def stored_transitions(self) -> np.ndarray:
+        """Real transitions stored so far (finished trials), per lane."""
+        return np.array([len(rows) for rows in self._stored_rows])
+
+    # -- saved state (for resuming between trials) --------------------------------------
+    def state_dict(self) -> dict[str, np.ndarray]:
+        if any(self._trial_rows):
+            raise RuntimeError("the model's state is saved between trials only")
+        state = {f"net_{k}": v for k, v in self.net.state_dict().items()}
+        state.update(trial=self.trial.copy(), next_state=self.next_state.copy(),
+                     reward=self.reward.copy(),
+                     rows_written=np.array(-1 if self._log is None else self._log.rows_written))
+        if self._log is None:  # no file to rebuild the stored tuples from: keep them here
+            state["stored_lane"], state["stored_rows"] = self._flat_stored()
+        return state
+
+    def _flat_stored(self):
+        lanes = np.concatenate([[lane] * len(rows) for lane, rows in enumerate(self._stored_rows)]
+                               + [np.zeros(0)]).astype(np.intp)
+        rows = np.array([row for rows in self._stored_rows for row in rows], dtype=float).reshape(-1, 4)
+        return lanes, rows
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a saved state; with an experience file, the stored tuples are read
+        back from it (and rows written after the saved state, by an interrupted trial,
+        are dropped: the resumed run writes them again)."""
+        self.net.load_state_dict({k[4:]: v for k, v in state.items() if k.startswith("net_")})
+        self.trial[:] = state["trial"]
+        self.next_state[:] = state["next_state"]
+        self.reward[:] = state["reward"]
+        self._step[:] = 0
+        self._trial_rows = [[] for _ in range(self.n_lanes)]
+        self._stored_rows = [[] for _ in range(self.n_lanes)]
+        rows_written = int(state["rows_written"])
+        if rows_written >= 0:
+            if self.experience_path is None:
+                raise ValueError("the saved state was taken with an experience file; give "
+                                 "the model its experience_path to resume")
+            self._log.close()
+            data = truncate_transitions(self.experience_path, rows_written)
+            self._log = TransitionLog(self.experience_path, append=True)
+            s = data["y"] * self.n_cols + data["x"]
+            s2 = data["next_y"] * self.n_cols + data["next_x"]
+            for lane, *row in zip(data["lane"], s, data["action"], data["reward"], s2):
+                self._stored_rows[lane].append(tuple(row))
+        else:
+            for lane, row in zip(state["stored_lane"], state["stored_rows"]):
+                self._stored_rows[lane].append((int(row[0]), int(row[1]), row[2], int(row[3])))
+
+    def close(self):
+        if self._log is not None:
+            self._log.close()
+

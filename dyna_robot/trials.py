@@ -1,0 +1,84 @@
+"""The Dyna loop trial by trial: measurements after each trial, a saved state between trials.
+
+The report's figures are per trial (steps per trial, policy maps "after 1, 2 and 5
+trials"), and the §4 agent learns its network between trials, so trial boundaries are
+where an experiment measures and where a long run can safely be saved and resumed.
+``run_trials`` calls ``dyna.run_dyna`` once per trial; Q-hat and the world model carry
+over from one call to the next, so the result is the same as one call for all trials.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .dyna import run_dyna
+
+
+def _save(path: Path, arrays: dict) -> None:
+    """Write the checkpoint atomically: an interruption leaves the old one or the new one."""
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,
+               planning: str = "every_step", max_steps_per_trial: int | None = None,
+               measure: Callable[[int], dict] | None = None,
+               checkpoint: str | Path | None = None,
+               progress: Callable[[int, int], None] | None = None) -> dict:
+    """Run ``n_trials`` trials; return steps, truncation flags and the measurements.
+
+    ``measure(trial)`` is called after each trial (0-based) and returns a dict of arrays;
+    each entry comes back stacked over trials, shape (n_trials, ...). ``checkpoint``: a
+    ``.npz`` path; after every trial the whole state (Q-hat, model, generator, results so
+    far) is saved there, and a run that finds one resumes after its last trial. Every part
+    must then offer ``state_dict`` / ``load_state_dict``, and every random draw must come
+    from ``rng``.
+    """
+    if n_trials < 1:
+        raise ValueError(f"n_trials must be >= 1, got {n_trials}")
+    n_lanes = learner.n_lanes
+    steps = np.zeros((n_lanes, n_trials), dtype=np.intp)
+    truncated = np.zeros((n_lanes, n_trials), dtype=bool)
+    measures: dict[str, list] = {}
+    first = 0
+    path = None if checkpoint is None else Path(checkpoint)
+    if path is not None and path.exists():
+        with np.load(path, allow_pickle=False) as saved:
+            saved = dict(saved)
+        first = int(saved["trials_done"])
+        if first > n_trials or saved["steps"].shape[0] != n_lanes:
+            raise ValueError(f"{path} holds {first} trials of {saved['steps'].shape[0]} lanes; "
+                             f"this run asks for {n_trials} trials of {n_lanes} lanes")
+        steps[:, :first] = saved["steps"][:, :first]
+        truncated[:, :first] = saved["truncated"][:, :first]
+        rng.bit_generator.state = json.loads(str(saved["rng"]))
+        learner.load_state_dict({k[8:]: v for k, v in saved.items() if k.startswith("learner_")})
+        model.load_state_dict({k[6:]: v for k, v in saved.items() if k.startswith("model_")})
+        for k, v in saved.items():
+            if k.startswith("measure_"):
+                measures[k[8:]] = list(v[:first])
+    for t in range(first, n_trials):
+        result = run_dyna(world, model, learner, n_trials=1, n_hypothetical=n_hypothetical,
+                          rng=rng, planning=planning, max_steps_per_trial=max_steps_per_trial)
+        steps[:, t] = result.steps_per_trial[:, 0]
+        truncated[:, t] = result.truncated[:, 0]
+        if measure is not None:
+            for k, v in measure(t).items():
+                measures.setdefault(k, []).append(np.asarray(v))
+        if path is not None:
+            arrays = {"trials_done": np.array(t + 1), "steps": steps, "truncated": truncated,
+                      "rng": np.array(json.dumps(rng.bit_generator.state))}
+            arrays.update({f"learner_{k}": v for k, v in learner.state_dict().items()})
+            arrays.update({f"model_{k}": v for k, v in model.state_dict().items()})
+            arrays.update({f"measure_{k}": np.stack(v) for k, v in measures.items()})
+            _save(path, arrays)
+        if progress is not None:
+            progress(t + 1, n_trials)
+    return {"steps": steps, "truncated": truncated,
+            "measures": {k: np.stack(v) for k, v in measures.items()}}
