@@ -50,9 +50,9 @@ class NeuralWorldModel:
         The network of §4.2; the defaults are the report's final design.
     training:
         "once": after each trial, each of its transitions is shown once (the report's
-        final algorithm). "until": all stored transitions are shown cyclically until the
-        training miss is at most ``criterion`` or ``max_cycles`` is reached (§4: "shown
-        to the network cyclically until some error criteria is met").
+        final algorithm). "until": the distinct stored transitions are shown cyclically
+        until the training miss is at most ``criterion`` or ``max_cycles`` is reached
+        (§4: "shown to the network cyclically until some error criteria is met").
     experience_path:
         The experience file (CSV, see ``experience.py``); None keeps the tuples in memory.
     """
@@ -84,8 +84,11 @@ class NeuralWorldModel:
         self._step = np.zeros(n_lanes, dtype=np.intp)
         self._trial_rows = [[] for _ in range(n_lanes)]  # (x, a, r, x') of the current trial
         self._stored_rows = [[] for _ in range(n_lanes)]  # of every finished trial
+        self.last_trial_rows = [[] for _ in range(n_lanes)]  # of the trial finished last
         self.experience_path = None if experience_path is None else Path(experience_path)
-        self._log = None if experience_path is None else TransitionLog(experience_path)
+        # opened at the first real step (a new file), or by ``load_state_dict`` (appending
+        # to the file of the interrupted run): building a model never erases a file
+        self._log = None
         # the network's answer for every (state, action); G's row stays "stay, reward 0"
         self.next_state = np.tile(np.arange(world.n_states)[None, :, None], (n_lanes, 1, world.n_actions))
         self.reward = np.zeros((n_lanes, world.n_states, world.n_actions))
@@ -96,7 +99,9 @@ class NeuralWorldModel:
         """Store one real transition per lane, and write it to the experience file."""
         for lane, s, a, r, s2 in zip(lanes, states, actions, rewards, next_states):
             self._trial_rows[lane].append((s, a, r, s2))
-        if self._log is not None:
+        if self.experience_path is not None:
+            if self._log is None:
+                self._log = TransitionLog(self.experience_path)
             y, x = np.divmod(states, self.n_cols)
             y2, x2 = np.divmod(next_states, self.n_cols)
             self._log.write(lanes, self.trial[lanes], self._step[lanes], x, y, actions, rewards, x2, y2)
@@ -108,9 +113,10 @@ class NeuralWorldModel:
         batches = []
         for lane in lanes:
             new = self._trial_rows[lane]
+            self.last_trial_rows[lane] = list(new)
             self._stored_rows[lane].extend(new)
             self._trial_rows[lane] = []
-            batches.append(new if self.training == "once" else self._stored_rows[lane])
+            batches.append(new if self.training == "once" else self._distinct(self._stored_rows[lane]))
         self.trial[lanes] += 1
         self._step[lanes] = 0
         self._train(lanes, batches)
@@ -135,6 +141,18 @@ class NeuralWorldModel:
         y, x = np.divmod(s, self.n_cols)
         y2, x2 = np.divmod(s2, self.n_cols)
         return self.rep.encode_inputs(x, y, a), self.rep.encode_targets(x, y, a, r, x2, y2)
+
+    @staticmethod
+    def _distinct(rows):
+        """The distinct transitions among ``rows``, in the order first seen. DEVIATION:
+        training to a criterion cycles over these rather than over every stored repeat
+        (the maze has only 184 (state, action) pairs, a trial thousands of steps), which
+        weighs each outcome once and costs a fraction of the time."""
+        if not rows:
+            return rows
+        array = np.asarray(rows, dtype=float)
+        _, first = np.unique(array, axis=0, return_index=True)
+        return [rows[i] for i in np.sort(first)]
 
     def _train(self, lanes, batches):
         lengths = np.array([len(b) for b in batches])
@@ -196,8 +214,9 @@ class NeuralWorldModel:
         state = {f"net_{k}": v for k, v in self.net.state_dict().items()}
         state.update(trial=self.trial.copy(), next_state=self.next_state.copy(),
                      reward=self.reward.copy(),
-                     rows_written=np.array(-1 if self._log is None else self._log.rows_written))
-        if self._log is None:  # no file to rebuild the stored tuples from: keep them here
+                     rows_written=np.array(-1 if self.experience_path is None else
+                                           0 if self._log is None else self._log.rows_written))
+        if self.experience_path is None:  # no file to rebuild the stored tuples from
             state["stored_lane"], state["stored_rows"] = self._flat_stored()
         return state
 
@@ -223,7 +242,7 @@ class NeuralWorldModel:
             if self.experience_path is None:
                 raise ValueError("the saved state was taken with an experience file; give "
                                  "the model its experience_path to resume")
-            self._log.close()
+            self.close()
             data = truncate_transitions(self.experience_path, rows_written)
             self._log = TransitionLog(self.experience_path, append=True)
             s = data["y"] * self.n_cols + data["x"]
@@ -237,4 +256,5 @@ class NeuralWorldModel:
     def close(self):
         if self._log is not None:
             self._log.close()
+            self._log = None
 

@@ -140,6 +140,21 @@ class TableModel:
         """True for lanes whose model has seen no nonzero reward yet."""
         return ~self._saw_reward[lanes]
 
+    _STATE = ("known", "next_state", "reward", "counts", "reward_sums", "_saw_reward")
+    _START_STATE = ("_seen", "_list", "_count")
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything learning changes, for a checkpoint."""
+        state = {k: getattr(self, k).copy() for k in self._STATE if hasattr(self, k)}
+        state.update({f"starts{k}": getattr(self.starts, k).copy()
+                      for k in self._START_STATE if hasattr(self.starts, k)})
+        return state
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        for k, v in state.items():
+            owner, name = (self.starts, k[6:]) if k.startswith("starts") else (self, k)
+            getattr(owner, name)[...] = v
+
 
 class PerfectModel:
     """A world model that is the world itself (report §4: "a perfect world model").

@@ -132,6 +132,24 @@ def shortest_path(maze: Maze) -> list[tuple[int, int]] | None:
     return None
 
 
+def cell_distances(maze: Maze, source: tuple[int, int]) -> np.ndarray:
+    """Fewest moves from ``source`` to every cell (the maze, or geodesic, distance), as a
+    float array of the maze's shape; ``inf`` for obstacles and unreachable cells."""
+    n_rows, n_cols = maze.shape
+    dist = np.full(maze.shape, np.inf)
+    dist[source] = 0
+    frontier = deque([source])
+    while frontier:
+        r, c = frontier.popleft()
+        for dr, dc in ((-1, 0), (1, 0), (0, 1), (0, -1)):
+            nr, nc = r + dr, c + dc
+            if (0 <= nr < n_rows and 0 <= nc < n_cols and not maze.obstacles[nr, nc]
+                    and np.isinf(dist[nr, nc])):
+                dist[nr, nc] = dist[r, c] + 1
+                frontier.append((nr, nc))
+    return dist
+
+
 def shortest_path_length(maze: Maze) -> int | None:
     """Fewest moves from S to G, or None if G cannot be reached."""
     path = shortest_path(maze)

@@ -1,0 +1,104 @@
+"""The report's §4 system, shared by the §4.3 experiments: lookup-table Q-hat, a world
+model (network or table), and the schedule of §4 (real trial -> train -> plan).
+
+Three agents, all in the one loop (``dyna.run_dyna`` via ``trials.run_trials``), with
+the same Q-hat, policy, gain and planning budget; only the world model differs:
+
+* ``REPORT_NETWORK``: the report's final network (§4.2: representation 4, 5 hidden units,
+  ETA 0.05, MOM 0.5), each real transition shown once after its trial (§4);
+* ``TRAINED_NETWORK``: a network that can fit its data, for contrast -- representation 3
+  (binary inputs, which Fig. 4.1 shows fit the training set far better), 30 hidden units,
+  and the option of §4: the stored transitions "shown to the network cyclically until some
+  error criteria is met" (train miss <= 2% on the distinct transitions, at most 20 cycles
+  per trial);
+* ``LOOKUP_TABLE``: the lookup-table model of §3, planning from visited states.
+
+DEVIATION (the report is silent on all of these): gamma 0.9, gain 0.5, Boltzmann
+temperature 0.05 (as in our Fig. 3); N = 2000 hypothetical experiences in each planning
+phase; a trial is cut off after 3000 real steps (recorded as truncated).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .agents import neural_model_dyna_q, tabular_dyna_q
+from .evaluation import greedy_path_lengths
+from .policies import Boltzmann
+from .tabular import ConstantGain
+from .trials import run_trials
+
+GAMMA, BETA, TEMPERATURE = 0.9, 0.5, 0.05
+N_PLANNING = 2000
+MAX_STEPS = 3000
+POLICY = Boltzmann(TEMPERATURE)
+
+
+@dataclass(frozen=True)
+class AgentSetting:
+    label: str
+    short: str  # for figure titles
+    model: str  # "network" or "table"
+    representation: int = 4
+    hidden: tuple[int, ...] = (5,)
+    training: str = "once"
+    criterion: float = 0.02
+    max_cycles: int = 20
+
+
+REPORT_NETWORK = AgentSetting("network, report's design (rep. 4, 5 hidden, each sample once)",
+                              "report's network", "network")
+TRAINED_NETWORK = AgentSetting("network trained to criterion (rep. 3, 30 hidden)",
+                               "network to criterion", "network", representation=3, hidden=(30,),
+                               training="until")
+LOOKUP_TABLE = AgentSetting("lookup-table model", "lookup table", "table")
+
+
+def build_agent(setting: AgentSetting, world, n_lanes: int, rng: np.random.Generator,
+                experience_path=None):
+    """(model, learner) of one agent for ``n_lanes`` independent runs."""
+    common = dict(policy=POLICY, gain=ConstantGain(BETA), gamma=GAMMA, rng=rng)
+    if setting.model == "table":
+        return tabular_dyna_q(world, n_lanes, start="visited_state", **common)
+    model, learner = neural_model_dyna_q(
+        world, n_lanes, representation=setting.representation, hidden=setting.hidden,
+        training=setting.training, experience_path=experience_path, **common)
+    model.criterion, model.max_cycles = setting.criterion, setting.max_cycles
+    return model, learner
+
+
+def bumps_of_last_trial(world, model) -> np.ndarray:
+    """Bool (lanes, states, actions): the pairs where the robot bumped into a wall or an
+    obstacle during the trial that just ended (from the stored transitions)."""
+    bumped = np.zeros(model.next_state.shape, dtype=bool)
+    for lane, rows in enumerate(model.last_trial_rows):
+        if rows:
+            rows = np.asarray(rows, dtype=float)
+            s, a, r = rows[:, 0].astype(int), rows[:, 1].astype(int), rows[:, 2]
+            hit = r < 0
+            bumped[lane, s[hit], a[hit]] = True
+    return bumped
+
+
+def run_agent(setting: AgentSetting, world, n_lanes: int, n_trials: int, rng: np.random.Generator,
+              *, checkpoint=None, experience_path=None, progress=None) -> dict:
+    """Run one agent; after each trial record the greedy path (in the real world), Q-hat,
+    and for network models the model's wrong answers and where the robot bumped."""
+    model, learner = build_agent(setting, world, n_lanes, rng, experience_path)
+
+    def measure(trial):
+        out = {"greedy_path": greedy_path_lengths(world, learner.greedy_actions()),
+               "q": learner.q.copy()}
+        if setting.model == "network":
+            out.update(wrong=model.wrong_answers(), bumped=bumps_of_last_trial(world, model),
+                       stored=model.stored_transitions())
+        return out
+
+    result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_PLANNING,
+                        rng=rng, planning="after_trial", max_steps_per_trial=MAX_STEPS,
+                        measure=measure, checkpoint=checkpoint, progress=progress)
+    if hasattr(model, "close"):
+        model.close()
+    return result

@@ -1,0 +1,170 @@
+"""Report Fig. 4.10: "Path Length vs. P".
+
+The §4 system (lookup-table Q-hat, network world model, the §4 schedule) in a random
+world that applies the chosen action with probability P (otherwise one of the other
+three, see ``GridWorld.applied_actions``), for P from 1 down to 0.5, 30 runs per P, both
+network agents of ``dyna_robot/neural_dyna.py``.
+
+Claims tested (report §4.3):
+1. "P = 1 is the deterministic case, and it can be seen that this case is actually the
+   worst."
+2. "the noise actually helps the system to converge."
+3. The explanation: "When the system is performing its random walk, the robot will
+   sometimes try to go up, and actually go down. If down is a barrier the world rewards
+   a negative reward. ... This 'false' teaching, increases the initial walk of the robot.
+   The increase in the initial walk, increases the number of training samples shown to
+   the network, which improves the world model."
+Convergence is measured by the trials until the greedy path (followed in the
+deterministic maze) first takes at most 17 steps; a run that never gets there counts as
+one trial more than were run. The explanation is tested with the first walk's length and
+the share of the maze's (state, action) pairs the network answers wrongly after trial 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyna_robot.evaluation import spearman
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.neural_dyna import MAX_STEPS, N_PLANNING, REPORT_NETWORK, TRAINED_NETWORK, run_agent
+from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.worlds import GridWorld
+
+P_VALUES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)
+QUICK_P = (1.0, 0.5)
+AGENTS = (REPORT_NETWORK, TRAINED_NETWORK)
+CLOSE = 17
+
+
+def add_arguments(parser):
+    parser.add_argument("--runs", type=int, default=None, help="runs per P (default 30; 2 with --quick)")
+    parser.add_argument("--trials", type=int, default=None, help="trials per run (default 8; 3 with --quick)")
+
+
+def trials_to_converge(greedy: np.ndarray) -> np.ndarray:
+    """(trials, lanes) greedy path lengths -> first trial (1-based) with a path <= CLOSE."""
+    ok = greedy <= CLOSE
+    return np.where(ok.any(axis=0), ok.argmax(axis=0) + 1, greedy.shape[0] + 1)
+
+
+def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps,
+                 n_trials: int) -> list[dict]:
+    med_conv = np.array([np.median(c) for c in conv])
+    med_walk = np.array([np.median(w) for w in first_walk])
+    med_err = np.array([np.median(e) for e in model_error])
+    table = ", ".join(f"P {p:g}: {c:.1f}" for p, c in zip(ps, med_conv))
+    claims = []
+    converged = float(np.mean(np.concatenate(conv) <= n_trials))
+    none = f"; no run converged at any P in {n_trials} trials" if converged == 0 else ""
+    worst = med_conv[0] == med_conv.max() and not (med_conv == med_conv[0]).all()
+    strictly = worst and (med_conv[1:] < med_conv[0]).all()
+    claims.append(claim(
+        f"{name}: the deterministic world (P = 1) is the worst.",
+        NOT_REPRODUCED if converged == 0 else REPRODUCED if strictly else PARTLY if worst
+        else NOT_REPRODUCED,
+        f"median trials until the greedy path takes <= {CLOSE} steps ({n_trials + 1}: never): "
+        f"{table}{none}; median steps in the last trial " + ", ".join(
+            f"P {p:g}: {np.median(w):.0f}" for p, w in zip(ps, last_steps))
+        + "; rule: reproduced if P = 1 needs strictly the most, partly if tied for the most "
+          "with another P needing fewer, not reproduced otherwise or if no run converges"))
+    rho = spearman(ps, med_conv)
+    claims.append(claim(
+        f"{name}: noise helps the system converge.",
+        NOT_REPRODUCED if converged == 0 else REPRODUCED if rho >= 0.5 else
+        PARTLY if rho > 0 else NOT_REPRODUCED,
+        f"rank correlation of P with the median trials to converge {rho:+.2f} (positive: less "
+        f"P, fewer trials){none}; rule: reproduced if >= 0.5, partly if > 0, not reproduced if "
+        "no run converges"))
+    rho_walk, rho_err = spearman(ps, med_walk), spearman(ps, med_err)
+    longer, better = rho_walk <= -0.5, rho_err >= 0.5
+    claims.append(claim(
+        f"{name}: explanation -- noise lengthens the first walk, and the longer walk gives a "
+        "better world model.",
+        REPRODUCED if longer and better else PARTLY if longer or better else NOT_REPRODUCED,
+        "median first walk " + ", ".join(f"P {p:g}: {w:.0f}" for p, w in zip(ps, med_walk))
+        + f" steps (rank correlation with P {rho_walk:+.2f}); median share of pairs the model "
+          "answers wrongly after trial 1 " + ", ".join(
+              f"P {p:g}: {100 * e:.0f}%" for p, e in zip(ps, med_err))
+        + f" (rank correlation with P {rho_err:+.2f}); rule: reproduced if the first walk "
+          "lengthens (correlation <= -0.5) and the model improves (>= +0.5) as P falls, "
+          "partly if one"))
+    return claims
+
+
+def run(args) -> dict:
+    runs = args.runs if args.runs is not None else (2 if args.quick else 30)
+    n_trials = args.trials if args.trials is not None else (3 if args.quick else 8)
+    if runs < 1 or n_trials < 2:
+        raise ValueError("--runs must be >= 1 and --trials >= 2")
+    ps = QUICK_P if args.quick else P_VALUES
+    rng = np.random.default_rng(args.seed)
+    series, claims = {}, []
+    n_pairs = None
+    for agent in AGENTS:
+        entry, conv, walks, errors, last = {"short": agent.short}, [], [], [], []
+        for p in ps:
+            world = GridWorld(p=p, bump_reward=-1.0)
+            n_pairs = 4 * len(world.nonterminal_states)
+            result = run_agent(agent, world, runs, n_trials, rng,
+                               progress=Progress(f"fig_4_10 {agent.label[:20]} P={p:g}"))
+            m = result["measures"]
+            conv.append(trials_to_converge(m["greedy_path"]))
+            walks.append(result["steps"][:, 0])
+            last.append(result["steps"][:, -1])
+            errors.append(m["wrong"][0].sum(axis=(1, 2)) / n_pairs)
+            entry[f"P = {p:g}"] = {"steps": result["steps"], "truncated": result["truncated"],
+                                   "greedy_path": m["greedy_path"].T, "trials_to_converge": conv[-1],
+                                   "model_wrong_share_after_trial_1": errors[-1]}
+        series[agent.label] = entry
+        claims += agent_claims(agent.label, ps, conv, walks, errors, last, n_trials)
+    return {"series": series, "claims": claims,
+            "config": {"P": list(ps), "runs": runs, "trials": n_trials, "close": CLOSE,
+                       "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,
+                       "agents": [vars(a) for a in AGENTS]}}
+
+
+def plot(record, path):
+    series = record["series"]
+    ps = record["config"]["P"]
+    fig, axes = subplots(1, 4, width=17.0, height=4.2)
+    ax2 = axes[0, 3].twinx()  # model error on a second axis
+    for j, (label, entry) in enumerate(series.items()):
+        ax = axes[0, j]
+        for color, p in zip(PALETTE, ps):
+            steps = np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)
+            trials = np.arange(1, steps.shape[1] + 1)
+            lo, hi = np.percentile(steps, [25, 75], axis=0)
+            band(ax, trials, np.median(steps, axis=0), lo, hi, f"P = {p:g}", color)
+        ax.set_yscale("log")
+        ax.set_xlabel("trial")
+        ax.set_ylabel("steps (path length)")
+        ax.set_title(label, fontsize=8)
+        ax.legend(fontsize=7)
+        conv = [np.asarray(entry[f"P = {p:g}"]["trials_to_converge"], dtype=float) for p in ps]
+        err = [np.asarray(entry[f"P = {p:g}"]["model_wrong_share_after_trial_1"]) for p in ps]
+        walk = [np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)[:, 0] for p in ps]
+        band(axes[0, 2], ps, [np.median(c) for c in conv], [np.percentile(c, 25) for c in conv],
+             [np.percentile(c, 75) for c in conv], entry.get("short", label[:20]), PALETTE[j])
+        axes[0, 3].plot(ps, [np.median(w) for w in walk], "o-", color=PALETTE[j], label=entry.get("short", label[:20]))
+        ax2.plot(ps, [100 * np.median(e) for e in err], "s--", color=PALETTE[j], alpha=0.6)
+    axes[0, 2].set_xlabel("P")
+    axes[0, 2].set_title(f"trials until the greedy path is <= {record['config']['close']} steps")
+    axes[0, 3].set_xlabel("P")
+    axes[0, 3].set_ylabel("median first walk (steps), circles")
+    ax2.set_ylabel("model wrong after trial 1 (%), squares")
+    axes[0, 3].set_title("the explanation: first walk and model error")
+    axes[0, 2].legend(fontsize=7)
+    axes[0, 3].legend(fontsize=7, loc="upper center")
+    runs = record["config"]["runs"]
+    fig.suptitle(f"Fig. 4.10: path length against P ({runs} runs per P; line: median, band: 25-75%)",
+                 fontsize=10)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="fig_4_10_path_length_vs_p", report_figure="Fig. 4.10",
+    title="Path length against P, the probability the world applies the chosen action",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=8.0, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

@@ -1,0 +1,94 @@
+"""Report Fig. 4.11: the policy "After 1 trial", "After 2 trials", "After 5 trials".
+
+Each free cell shows the probability (percent) of the best action under the Boltzmann
+policy and the action's letter (U, D, R, L), as the report prints it; "*" marks a cell
+with no best action yet (all Q-hat values equal), "##" an obstacle (see
+``dyna_robot/policy_map.py``). The maps of the first run of each network agent are drawn
+and printed (the first run, not a chosen one); the claims are measured over all runs.
+
+Claims tested (read from the report's printouts, Fig. 4.11):
+1. After 1 trial the map shows no preferred action anywhere (every cell "*").
+2. After 5 trials the policy leads from S to G: the report's last map has a route of
+   high-probability actions to the goal. Tested as: the greedy path after 5 trials takes
+   at most 17 steps (optimum 14) in more than half of the runs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.neural_dyna import POLICY, REPORT_NETWORK, TRAINED_NETWORK, run_agent
+from dyna_robot.plotting import save, subplots
+from dyna_robot.policy_map import best_actions, draw_policy_map, policy_map_text
+from dyna_robot.worlds import GridWorld
+
+AGENTS = (REPORT_NETWORK, TRAINED_NETWORK)
+SHOWN = (1, 2, 5)
+CLOSE = 17
+
+
+def add_arguments(parser):
+    parser.add_argument("--runs", type=int, default=None, help="runs per agent (default 30; 3 with --quick)")
+
+
+def run(args) -> dict:
+    runs = args.runs if args.runs is not None else (3 if args.quick else 30)
+    if runs < 1:
+        raise ValueError("--runs must be >= 1")
+    world = GridWorld(p=1.0, bump_reward=-1.0)
+    rng = np.random.default_rng(args.seed)
+    free = world.nonterminal_states
+    series, claims = {}, []
+    for agent in AGENTS:
+        result = run_agent(agent, world, runs, max(SHOWN), rng,
+                           progress=Progress(f"fig_4_11 {agent.label[:30]}"))
+        q = result["measures"]["q"]  # (trials, lanes, states, actions)
+        maps = {f"after {t} trial{'s' * (t > 1)}": policy_map_text(world, q[t - 1, 0], POLICY)
+                for t in SHOWN}
+        for title, text in maps.items():
+            print(f"\n{agent.label}, run 1, {title}:\n{text}")
+        decided = np.array([best_actions(q[0, lane], POLICY)[2][free].mean() for lane in range(runs)])
+        greedy5 = result["measures"]["greedy_path"][max(SHOWN) - 1]
+        claims.append(claim(
+            f"{agent.label}: after 1 trial no cell has a preferred action.",
+            REPRODUCED if np.median(decided) <= 0.1 else PARTLY if decided.min() <= 0.1
+            else NOT_REPRODUCED,
+            f"after trial 1 a median {100 * np.median(decided):.0f}% of the free cells have a best "
+            f"action (the real walk's bumps and the planning phase set Q-hat everywhere); rule: "
+            f"reproduced if the median is <= 10%, partly if some run is"))
+        good = greedy5 <= CLOSE
+        claims.append(claim(
+            f"{agent.label}: after 5 trials the policy leads from S to G.",
+            REPRODUCED if good.mean() > 0.5 else PARTLY if good.any() else NOT_REPRODUCED,
+            f"greedy path after 5 trials <= {CLOSE} steps in {100 * good.mean():.0f}% of {runs} runs "
+            f"(reaches G at all in {100 * np.isfinite(greedy5).mean():.0f}%); rule: reproduced if in "
+            "more than half, partly if in any"))
+        series[agent.label] = {"short": agent.short, "maps_run_1": maps, "q_run_1": q[[t - 1 for t in SHOWN], 0],
+                               "decided_after_trial_1": decided, "greedy_path_after_5": greedy5}
+    return {"series": series, "claims": claims,
+            "config": {"runs": runs, "shown_trials": list(SHOWN), "temperature": POLICY.temperature,
+                       "agents": [vars(a) for a in AGENTS]}}
+
+
+def plot(record, path):
+    world = GridWorld(p=1.0, bump_reward=-1.0)
+    series = record["series"]
+    fig, axes = subplots(len(series), len(SHOWN), width=13.0, height=3.6 * len(series))
+    for i, (label, entry) in enumerate(series.items()):
+        for j, t in enumerate(SHOWN):
+            q = np.asarray(entry["q_run_1"][j], dtype=float)
+            draw_policy_map(axes[i, j], world, q, POLICY,
+                            f"{entry['short']}: run 1, after {t} trial{'s' * (t > 1)}")
+    fig.suptitle("Fig. 4.11: probability (%) and letter of the best action; * = no best action "
+                 "yet; green square = S", fontsize=10)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="fig_4_11_policy_maps", report_figure="Fig. 4.11",
+    title="Policy maps after 1, 2 and 5 trials (probability of the best action)", run=run,
+    plot=plot, add_arguments=add_arguments, minutes=1.5, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

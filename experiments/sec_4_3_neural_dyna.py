@@ -1,0 +1,181 @@
+"""Report §4.3: the neural world model inside the Dyna loop, against the lookup-table model.
+
+The report's system of §4: Q-hat a lookup table, the world model a network, both in the
+Dyna loop; each real trial's transitions go to the experience file, the network is
+trained on them when the trial ends, then N hypothetical experiences from random states
+ask the network for next state and reward, tried pairs or not. Walls and obstacles give
+reward -1, the goal +1. See ``dyna_robot/neural_dyna.py`` for the three agents (the
+report's network, a network trained to a criterion, the lookup-table model).
+
+Claims tested (report §4.3), for each network agent over 30 seeds:
+1. "During the planning phase after the first 'real world' experience ... The robot is
+   oblivious to some of the obstacles and therefore begins planning a route that is
+   obscured by an obstacle."
+2. "The robot repeatedly tries to move through the object, and repeatedly fails. Each of
+   these action-failures are then taught to the world model. The next time ... the world
+   model has been corrected in the very locations which are the most critical" ("self
+   correcting").
+3. "the second 'real world' trial is usually longer than the previous trail,"
+4. "however the third trial is usually optimum, or close to optimum."
+"Usually" is read as "in more than half of the runs"; "close to optimum" as at most
+17 steps (the optimum is 14; the report's own §5 result, 17 steps, it calls near-optimal).
+"""
+
+from __future__ import annotations
+
+import re
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.neural_dyna import (LOOKUP_TABLE, MAX_STEPS, N_PLANNING, REPORT_NETWORK,
+                                    TRAINED_NETWORK, run_agent)
+from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
+
+AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, LOOKUP_TABLE)
+CLOSE = 17
+
+
+def add_arguments(parser):
+    parser.add_argument("--runs", type=int, default=None, help="seeds per agent (default 30; 4 with --quick)")
+    parser.add_argument("--trials", type=int, default=None, help="trials per run (default 10; 4 with --quick)")
+    parser.add_argument("--checkpoint-dir", type=Path, default=None,
+                        help="keep each agent's experience file (CSV) and saved state here; "
+                             "running the same command again resumes an interrupted run")
+
+
+def story_claims(name: str, steps: np.ndarray, m: dict) -> list[dict]:
+    """The four §4.3 claims for one network agent."""
+    runs = steps.shape[0]
+    claims = []
+    # 1. in trial 2 the robot runs, repeatedly, into obstacles the model (after trial 1)
+    #    did not know: bumps at pairs the model answered "moves"
+    wrong1, wrong2, bumped2 = m["wrong"][0], m["wrong"][1], m["bumped"][1]
+    ignored = m["ignored_bumps"][1]  # bump count in trial 2 at pairs the model got wrong
+    hit = ignored > 0
+    claims.append(claim(
+        f"{name}: the model ignores obstacles, so in the next trial the robot runs into them "
+        "repeatedly.",
+        REPRODUCED if hit.mean() > 0.5 and np.median(ignored[hit]) >= 2 else
+        PARTLY if hit.any() else NOT_REPRODUCED,
+        f"in trial 2 the robot bumps where the model of trial 1 said it would move in "
+        f"{100 * hit.mean():.0f}% of runs, a median {np.median(ignored[hit]) if hit.any() else 0:.0f} "
+        f"times in those runs; rule: reproduced if in more than half of the runs and a median "
+        f">= 2 times, partly if in any run"))
+    # 2. self-correcting: trial 2 corrects the model where the robot bumped
+    at_bumps = wrong1 & bumped2
+    fixed_there = (at_bumps & ~wrong2).sum() / max(at_bumps.sum(), 1)
+    elsewhere = wrong1 & ~bumped2
+    fixed_else = (elsewhere & ~wrong2).sum() / max(elsewhere.sum(), 1)
+    share = m["wrong_share"]
+    claims.append(claim(
+        f"{name}: the second trial corrects the model where the robot bumped (self-correcting).",
+        REPRODUCED if fixed_there >= 0.5 and fixed_there > 2 * fixed_else else
+        PARTLY if fixed_there > fixed_else else NOT_REPRODUCED,
+        f"of the model's wrong answers at pairs the robot bumped into in trial 2, "
+        f"{100 * fixed_there:.0f}% are right after trial 2, against {100 * fixed_else:.0f}% of "
+        f"its other wrong answers ({int(at_bumps.sum())} and {int(elsewhere.sum())} over all "
+        f"runs); share of the maze's pairs the model gets wrong, median after trials 1-5: "
+        + ", ".join(f"{100 * np.median(w):.0f}%" for w in share[:5])
+        + "; rule: reproduced if >= 50% are corrected where it bumped and more than twice the "
+          "rate elsewhere, partly if more than elsewhere"))
+    # 3. the second trial is usually longer than the first
+    longer = steps[:, 1] > steps[:, 0]
+    claims.append(claim(
+        f"{name}: the second trial is usually longer than the first.",
+        REPRODUCED if longer.mean() > 0.5 else NOT_REPRODUCED,
+        f"trial 2 longer than trial 1 in {100 * longer.mean():.0f}% of {runs} runs (median "
+        f"steps {np.median(steps[:, 0]):.0f} then {np.median(steps[:, 1]):.0f}); rule: "
+        "reproduced if in more than half of the runs"))
+    # 4. the third trial is usually optimal or close
+    close = steps[:, 2] <= CLOSE
+    claims.append(claim(
+        f"{name}: the third trial is usually optimal or close to it.",
+        REPRODUCED if close.mean() > 0.5 else PARTLY if close.any() else NOT_REPRODUCED,
+        f"trial 3 takes <= {CLOSE} steps (optimum 14) in {100 * close.mean():.0f}% of runs "
+        f"(exactly 14 in {100 * np.mean(steps[:, 2] == 14):.0f}%; median {np.median(steps[:, 2]):.0f}); "
+        f"rule: reproduced if in more than half of the runs, partly if in any"))
+    return claims
+
+
+def run(args) -> dict:
+    runs = args.runs if args.runs is not None else (4 if args.quick else 30)
+    n_trials = args.trials if args.trials is not None else (4 if args.quick else 10)
+    if runs < 1 or n_trials < 3:
+        raise ValueError("--runs must be >= 1 and --trials >= 3")
+    world = GridWorld(p=1.0, bump_reward=-1.0)  # §4.1: walls and obstacles give -1
+    rng = np.random.default_rng(args.seed)
+    series, claims = {}, []
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = Path(args.checkpoint_dir) if args.checkpoint_dir else Path(scratch)
+        folder.mkdir(parents=True, exist_ok=True)
+        results = {}
+        for agent in AGENTS:  # the experience file of report §4, and a state per trial
+            stem = re.sub(r"[^a-z0-9]+", "_", agent.short)
+            checkpoint = folder / f"{stem}.npz" if args.checkpoint_dir else None
+            experience = folder / f"{stem}_experience.csv" if agent.model == "network" else None
+            results[agent.label] = run_agent(agent, world, runs, n_trials, rng,
+                                             checkpoint=checkpoint, experience_path=experience,
+                                             progress=Progress(f"sec_4_3 {agent.short}"))
+    for agent in AGENTS:
+        result = results[agent.label]
+        m = result["measures"]
+        entry = {"steps": result["steps"], "truncated": result["truncated"],
+                 "greedy_path": m["greedy_path"].T}
+        if agent.model == "network":
+            n_pairs = 4 * len(world.nonterminal_states)
+            m["wrong_share"] = m["wrong"].sum(axis=(2, 3)) / n_pairs  # (trial, lane)
+            # bumps in trial t at pairs the model after trial t - 1 answered wrongly
+            before = np.concatenate([np.zeros_like(m["wrong"][:1]), m["wrong"][:-1]])
+            m["ignored_bumps"] = (m["bumped"] & before).sum(axis=(2, 3))
+            entry["model_wrong_share"] = m["wrong_share"].T
+            entry["bumps_the_model_ignored"] = m["ignored_bumps"].T
+            claims += story_claims(agent.label, result["steps"], m)
+        series[agent.label] = entry
+    return {"series": series, "claims": claims,
+            "config": {"runs": runs, "trials": n_trials, "planning_per_trial": N_PLANNING,
+                       "max_steps_per_trial": MAX_STEPS, "optimum": shortest_path_length(dyna_maze()),
+                       "agents": [vars(a) for a in AGENTS], "world": "Fig. 2 maze, P = 1, bump -1"}}
+
+
+def plot(record, path):
+    series = record["series"]
+    fig, axes = subplots(1, 3, width=14.0, height=4.2)
+    for color, (label, s) in zip(PALETTE, series.items()):
+        for ax, key in ((axes[0, 0], "steps"), (axes[0, 1], "greedy_path")):
+            v = np.asarray([[np.nan if x is None else x for x in row] for row in s[key]], dtype=float)
+            v = np.where(np.isfinite(v), v, MAX_STEPS)  # a looping greedy path drawn at the cap
+            trials = np.arange(1, v.shape[1] + 1)
+            lo, hi = np.nanpercentile(v, [25, 75], axis=0)
+            band(ax, trials, np.nanmedian(v, axis=0), lo, hi, label, color)
+        if "model_wrong_share" in s:
+            v = np.asarray(s["model_wrong_share"], dtype=float)
+            trials = np.arange(1, v.shape[1] + 1)
+            lo, hi = np.percentile(v, [25, 75], axis=0)
+            band(axes[0, 2], trials, np.median(v, axis=0), lo, hi, label, color)
+    optimum = record["config"]["optimum"]
+    for ax, title in ((axes[0, 0], "steps per trial"),
+                      (axes[0, 1], "greedy path S -> G after the trial (looping: drawn at the cap)")):
+        ax.axhline(optimum, color="0.3", ls=":", lw=1)
+        ax.set_yscale("log")
+        ax.set_xlabel("trial")
+        ax.set_title(title)
+    axes[0, 2].set_title("share of (state, action) pairs the network answers wrongly")
+    axes[0, 2].set_xlabel("trial")
+    axes[0, 0].legend(fontsize=7, loc="upper right")
+    runs = len(next(iter(series.values()))["steps"])
+    fig.suptitle(f"§4.3: the neural world model in the Dyna loop ({runs} runs each; line: median, "
+                 "band: 25-75%)", fontsize=10)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="sec_4_3_neural_dyna", report_figure="§4.3 (no figure)",
+    title="Neural world model in the Dyna loop against the lookup-table model", run=run,
+    plot=plot, add_arguments=add_arguments, minutes=0.3, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

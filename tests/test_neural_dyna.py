@@ -1,0 +1,145 @@
+"""The §4 system: the network world model in the Dyna loop, its schedule, its resumability."""
+
+import numpy as np
+import pytest
+
+from dyna_robot.agents import neural_model_dyna_q, tabular_dyna_q
+from dyna_robot.dyna import run_dyna
+from dyna_robot.experience import load_transitions
+from dyna_robot.mlp import BackpropNetwork
+from dyna_robot.neural_dyna import AgentSetting, build_agent, run_agent
+from dyna_robot.neural_model import NeuralWorldModel
+from dyna_robot.policies import Boltzmann
+from dyna_robot.policy_map import policy_map_text
+from dyna_robot.tabular import ConstantGain
+from dyna_robot.trials import run_trials
+from dyna_robot.worlds import GridWorld
+
+WORLD = GridWorld(bump_reward=-1.0)
+COMMON = dict(policy=Boltzmann(0.05), gain=ConstantGain(0.5), gamma=0.9)
+
+
+def test_the_model_answers_every_pair_with_the_networks_decoded_output():
+    model = NeuralWorldModel(WORLD, 3, np.random.default_rng(0))
+    s, a = np.repeat(WORLD.nonterminal_states, 4), np.tile(np.arange(4), len(WORLD.nonterminal_states))
+    for lane in range(3):
+        r, s2, known = model.predict(np.full(len(s), lane), s, a, None)
+        assert known.all()
+        y, x = np.divmod(s, 9)
+        out = model.net(model.rep.encode_inputs(x, y, a)[None].repeat(3, 0))[lane]
+        nx, ny, nr = model.rep.decode(x, y, a, out)
+        np.testing.assert_array_equal(s2, ny * 9 + nx)
+        np.testing.assert_array_equal(r, nr)
+
+
+def test_after_a_trial_each_transition_is_shown_once_in_order():
+    model = NeuralWorldModel(WORLD, 2, np.random.default_rng(1))
+    twin = BackpropNetwork(3, (5,), 2, 2, np.random.default_rng(2))
+    for mine, theirs in zip(model.net.weights + model.net.biases, twin.weights + twin.biases):
+        theirs[...] = mine
+    rng = np.random.default_rng(3)
+    rows = []
+    state = np.array([WORLD.start_state, WORLD.start_state])
+    for _ in range(25):
+        a = rng.integers(0, 4, 2)
+        s2, r, _ = WORLD.step(state, a, rng)
+        model.observe(np.arange(2), state, a, r, s2)
+        rows.append((state.copy(), a, r, s2))
+        state = s2
+    model.end_trial(np.array([0, 1]))
+    for s, a, r, s2 in rows:
+        y, x = np.divmod(s, 9)
+        y2, x2 = np.divmod(s2, 9)
+        twin.train_pattern(model.rep.encode_inputs(x, y, a), model.rep.encode_targets(x, y, a, r, x2, y2))
+    for mine, theirs in zip(model.net.weights, twin.weights):
+        np.testing.assert_allclose(mine, theirs, atol=1e-12)
+    assert list(model.stored_transitions()) == [25, 25]
+
+
+def test_after_trial_planning_happens_between_trials_only():
+    rng = np.random.default_rng(4)
+    model, learner = tabular_dyna_q(WORLD, 5, model="perfect", start="any_state", rng=rng, **COMMON)
+    result = run_dyna(WORLD, model, learner, n_trials=3, n_hypothetical=40, rng=rng,
+                      planning="after_trial")
+    assert result.hypothetical_updates == 5 * 3 * 40
+    # the first trial saw no planning: the same as a run without any
+    rng2 = np.random.default_rng(4)
+    model2, learner2 = tabular_dyna_q(WORLD, 5, model="perfect", start="any_state", rng=rng2, **COMMON)
+    first = run_dyna(WORLD, model2, learner2, n_trials=1, n_hypothetical=0, rng=rng2)
+    np.testing.assert_array_equal(result.steps_per_trial[:, 0], first.steps_per_trial[:, 0])
+    with pytest.raises(ValueError):
+        run_dyna(WORLD, model, learner, n_trials=1, n_hypothetical=1, rng=rng, planning="sometimes")
+
+
+def test_a_network_trained_to_criterion_learns_the_maze():
+    setting = AgentSetting("test", "test", "network", representation=3, hidden=(20,),
+                           training="until", max_cycles=5)
+    result = run_agent(setting, WORLD, 6, 4, np.random.default_rng(5))
+    steps = result["steps"]
+    assert np.median(steps[:, -1]) < 0.2 * np.median(steps[:, 0])
+    # the model gets some of the maze right that "always moves" gets wrong
+    wrong = result["measures"]["wrong"]
+    assert wrong[-1].sum() < wrong[0].sum()
+
+
+def test_an_interrupted_run_resumes_without_losing_a_transition(tmp_path):
+    setting = AgentSetting("test", "test", "network")
+
+    def fresh(folder):
+        rng = np.random.default_rng(6)
+        model, learner = build_agent(setting, WORLD, 3, rng, experience_path=folder / "exp.csv")
+        return rng, model, learner
+
+    def go(folder, rng, model, learner):
+        return run_trials(WORLD, model, learner, n_trials=4, n_hypothetical=200, rng=rng,
+                          planning="after_trial", checkpoint=folder / "state.npz",
+                          measure=lambda t: {"q": learner.q.copy()}, max_steps_per_trial=400)
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    straight = go(tmp_path / "a", *fresh(tmp_path / "a"))
+
+    rng, model, learner = fresh(tmp_path / "b")
+    calls = {"n": 0}
+    observe = model.observe
+
+    def observe_then_crash(*args):
+        observe(*args)
+        calls["n"] += 1
+        if model.trial.min() == 2 and calls["n"] > 5:  # in the middle of trial 3
+            raise KeyboardInterrupt
+
+    model.observe = observe_then_crash
+    with pytest.raises(KeyboardInterrupt):
+        go(tmp_path / "b", rng, model, learner)
+    model.close()
+    rows_at_crash = len(load_transitions(tmp_path / "b" / "exp.csv")["lane"])
+    # a new process would build new parts; the saved state and the file restore them
+    resumed = go(tmp_path / "b", *fresh(tmp_path / "b"))
+    np.testing.assert_array_equal(straight["steps"], resumed["steps"])
+    np.testing.assert_array_equal(straight["measures"]["q"], resumed["measures"]["q"])
+    a = (tmp_path / "a" / "exp.csv").read_text()
+    b = (tmp_path / "b" / "exp.csv").read_text()
+    assert a == b and rows_at_crash <= len(a.splitlines()) - 1
+
+
+def test_policy_map_prints_like_the_report():
+    q = np.zeros((WORLD.n_states, 4))
+    q[WORLD.start_state, 2] = 1.0  # RIGHT from S
+    text = policy_map_text(WORLD, q, Boltzmann(0.05))
+    lines = text.splitlines()
+    assert len(lines) == 6
+    assert lines[2].split()[0] == "100R"  # S is row 2, column 0
+    assert lines[0].split()[7] == "##" and lines[0].split()[8] == "G"
+    assert lines[5].split()[0] == "*"  # no best action yet
+
+
+def test_the_table_model_saves_and_restores_its_state():
+    rng = np.random.default_rng(7)
+    model, learner = tabular_dyna_q(WORLD, 2, start="visited_state", rng=rng, **COMMON)
+    run_dyna(WORLD, model, learner, n_trials=1, n_hypothetical=5, rng=rng)
+    saved = model.state_dict()
+    other, _ = tabular_dyna_q(WORLD, 2, start="visited_state", rng=rng, **COMMON)
+    other.load_state_dict(saved)
+    for k, v in other.state_dict().items():
+        np.testing.assert_array_equal(v, saved[k])
