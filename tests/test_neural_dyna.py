@@ -7,7 +7,7 @@ from dyna_robot.agents import neural_model_dyna_q, tabular_dyna_q
 from dyna_robot.dyna import run_dyna
 from dyna_robot.experience import load_transitions
 from dyna_robot.mlp import BackpropNetwork
-from dyna_robot.neural_dyna import AgentSetting, build_agent, run_agent
+from dyna_robot.neural_dyna import TRAINED_NETWORK, AgentSetting, build_agent, run_agent
 from dyna_robot.neural_model import NeuralWorldModel
 from dyna_robot.policies import Boltzmann
 from dyna_robot.policy_map import policy_map_text
@@ -72,9 +72,7 @@ def test_after_trial_planning_happens_between_trials_only():
 
 
 def test_a_network_trained_to_criterion_learns_the_maze():
-    setting = AgentSetting("test", "test", "network", representation=3, hidden=(20,),
-                           training="until", max_cycles=5)
-    result = run_agent(setting, WORLD, 6, 4, np.random.default_rng(5))
+    result = run_agent(TRAINED_NETWORK, WORLD, 6, 4, np.random.default_rng(5))
     steps = result["steps"]
     assert np.median(steps[:, -1]) < 0.2 * np.median(steps[:, 0])
     # the model gets some of the maze right that "always moves" gets wrong
