@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .neural_model import NeuralWorldModel
+from .neural_q import NeuralQ
 from .table_model import PerfectModel, TableModel
 from .tabular import TabularQ
 
@@ -38,7 +39,7 @@ def tabular_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
 def neural_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
                         rng: np.random.Generator, representation: int = 4, hidden=(5,),
                         eta: float = 0.05, momentum: float = 0.5, training: str = "once",
-                        experience_path=None):
+                        criterion: float = 0.0, max_cycles: int = 50, experience_path=None):
     """Lookup-table Q-hat with the neural-network world model of report §4.
 
     The network (``neural_model.NeuralWorldModel``) learns between trials from the
@@ -49,5 +50,50 @@ def neural_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
                        policy=policy, rng=rng)
     model = NeuralWorldModel(world, n_lanes, rng, representation=representation, hidden=hidden,
                              eta=eta, momentum=momentum, training=training,
+                             criterion=criterion, max_cycles=max_cycles,
                              experience_path=experience_path)
     return model, learner
+
+
+def table_model_neural_q(world, n_lanes: int, *, policy, gamma: float, rng: np.random.Generator,
+                         start: str = "visited_state", hidden: int = 10, eta: float = 0.05,
+                         momentum: float = 0.5, inputs: str = "binary"):
+    """The §5 agent: Q-hat a network (``neural_q.NeuralQ``), the world model a lookup table."""
+    learner = NeuralQ(world, n_lanes, rng, policy=policy, gamma=gamma, hidden=hidden, eta=eta,
+                      momentum=momentum, inputs=inputs)
+    model = TableModel(n_lanes, world.n_states, world.n_actions, stochastic=world.p < 1.0,
+                       start=start, candidate_states=world.nonterminal_states)
+    return model, learner
+
+
+MODELS = ("table", "perfect", "network")
+LEARNERS = ("table", "network")
+
+
+def dyna_agent(world, n_lanes: int, *, model: str, learner: str, rng: np.random.Generator,
+               policy, gamma: float, gain=None, start: str = "visited_state",
+               network_model: dict | None = None, network_q: dict | None = None):
+    """Any world model with any Q-hat: the four agents of the table-against-network
+    comparison are ``dyna_agent(model=m, learner=l)`` for m, l in table/network.
+
+    ``gain`` is the lookup table's beta (``tabular.ConstantGain``); ``network_model`` and
+    ``network_q`` are keyword arguments of ``NeuralWorldModel`` and ``NeuralQ``.
+    """
+    if model not in MODELS or learner not in LEARNERS:
+        raise ValueError(f"model must be one of {MODELS} and learner one of {LEARNERS}, "
+                         f"got {model!r}, {learner!r}")
+    if learner == "table":
+        if gain is None:
+            raise ValueError("a lookup-table Q-hat needs a gain (e.g. ConstantGain(0.5))")
+        q = TabularQ(n_lanes, world.n_states, world.n_actions, gamma=gamma, gain=gain,
+                     policy=policy, rng=rng)
+    else:
+        q = NeuralQ(world, n_lanes, rng, policy=policy, gamma=gamma, **(network_q or {}))
+    if model == "network":
+        m = NeuralWorldModel(world, n_lanes, rng, **(network_model or {}))
+    elif model == "perfect":
+        m = PerfectModel(world, n_lanes, start="any_state")
+    else:
+        m = TableModel(n_lanes, world.n_states, world.n_actions, stochastic=world.p < 1.0,
+                       start=start, candidate_states=world.nonterminal_states)
+    return m, q

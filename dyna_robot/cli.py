@@ -37,6 +37,17 @@ def _reproduce(args) -> int:
     return 0
 
 
+def _compare(args) -> int:
+    """Run the table-against-network comparison and print its table."""
+    experiment = load_experiment("table_vs_network")
+    record = run_experiment(experiment, parser_for(experiment).parse_args(args.options))
+    print(record["series"]["table_text"])
+    print(f"\n{experiment.name}: {record['verdict']}")
+    for c in record["claims"]:
+        print(f"  - {c['verdict']}: {c['claim']}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="dyna-robot", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -51,7 +62,15 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--all", action="store_true", help="also the long robot experiments")
     rep.add_argument("--out", default=None, help="folder for the figures")
     rep.set_defaults(func=_reproduce)
-    args = parser.parse_args(argv)
+    cmp_ = sub.add_parser("compare", help="lookup tables against networks: run the four "
+                          "compositions and print the table (options go to the experiment, "
+                          "e.g. --quick --runs 5)")
+    cmp_.set_defaults(func=_compare)
+    args, extra = parser.parse_known_args(argv)
+    if args.command == "compare":  # everything after "compare" goes to the experiment
+        args.options = extra
+    elif extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args)
     except (KeyError, FileNotFoundError, ValueError) as err:

@@ -66,3 +66,15 @@ def spearman(a, b) -> float:
     if ra.std() == 0 or rb.std() == 0:
         return 0.0
     return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def optimal_q(world, gamma: float, sweeps: int = 500) -> np.ndarray:
+    """Q* of the deterministic world by value iteration: (states, actions), Q*(G, .) = 0."""
+    q = np.zeros((world.n_states, world.n_actions))
+    terminal = np.zeros(world.n_states, dtype=bool)
+    terminal[world.goal_state] = True
+    for _ in range(sweeps):
+        v = np.where(terminal, 0.0, q.max(axis=1))
+        q = world.reward + gamma * v[world.next_state]
+        q[terminal] = 0.0
+    return q

@@ -17,6 +17,7 @@ written; ``load_transitions`` rejects a malformed or truncated file, naming the 
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -92,15 +93,24 @@ def load_transitions(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def truncate_transitions(path: str | Path, n_rows: int) -> dict[str, np.ndarray]:
-    """Keep the first ``n_rows`` rows of an experience file (drop the rows an interrupted
-    trial wrote after the last saved state) and return them, as ``load_transitions``."""
+    """Keep the first ``n_rows`` rows of an experience file and return them (as
+    ``load_transitions``): the rows an interrupted trial wrote after the last saved state,
+    a half-written last line among them, are dropped. The file is replaced atomically, so
+    an interruption here leaves either the old file or the new one."""
     path = Path(path)
-    data = load_transitions(path)
+    lines = path.read_text().split("\n")
+    head = "\n".join(lines[:n_rows + 1]) + "\n"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(head)
+    try:
+        data = load_transitions(tmp)
+    except ValueError as err:
+        tmp.unlink()
+        raise ValueError(f"{path}: the first {n_rows} rows, which the saved state was taken "
+                         f"after, are not intact ({err})") from None
     if len(data["lane"]) < n_rows:
+        tmp.unlink()
         raise ValueError(f"{path} holds {len(data['lane'])} rows, but the saved state was "
                          f"taken after {n_rows}: the file does not belong to this state")
-    kept = {name: column[:n_rows] for name, column in data.items()}
-    with TransitionLog(path) as log:
-        if n_rows:
-            log.write(*(kept[name] for name in COLUMNS))
-    return kept
+    os.replace(tmp, path)
+    return data

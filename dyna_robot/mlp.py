@@ -223,7 +223,7 @@ class BackpropNetwork:
 
     def state_dict(self) -> dict[str, np.ndarray]:
         """Everything that learning changes, for a checkpoint."""
-        return {f"{name}_{k}": a for name in ("weights", "biases", "weight_steps", "bias_steps")
+        return {f"{name}_{k}": a.copy() for name in ("weights", "biases", "weight_steps", "bias_steps")
                 for k, a in enumerate(getattr(self, name))}
 
     def load_state_dict(self, state: dict[str, np.ndarray]) -> None:

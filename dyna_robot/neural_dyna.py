@@ -64,41 +64,45 @@ def build_agent(setting: AgentSetting, world, n_lanes: int, rng: np.random.Gener
         return tabular_dyna_q(world, n_lanes, start="visited_state", **common)
     model, learner = neural_model_dyna_q(
         world, n_lanes, representation=setting.representation, hidden=setting.hidden,
-        training=setting.training, experience_path=experience_path, **common)
-    model.criterion, model.max_cycles = setting.criterion, setting.max_cycles
+        training=setting.training, criterion=setting.criterion, max_cycles=setting.max_cycles,
+        experience_path=experience_path, **common)
     return model, learner
 
 
 def bumps_of_last_trial(world, model) -> np.ndarray:
-    """Bool (lanes, states, actions): the pairs where the robot bumped into a wall or an
-    obstacle during the trial that just ended (from the stored transitions)."""
-    bumped = np.zeros(model.next_state.shape, dtype=bool)
+    """Int (lanes, states, actions): how many times the robot bumped into a wall or an
+    obstacle at each pair during the trial that just ended (from the stored transitions)."""
+    bumps = np.zeros(model.next_state.shape, dtype=np.int64)
     for lane, rows in enumerate(model.last_trial_rows):
         if rows:
             rows = np.asarray(rows, dtype=float)
             s, a, r = rows[:, 0].astype(int), rows[:, 1].astype(int), rows[:, 2]
             hit = r < 0
-            bumped[lane, s[hit], a[hit]] = True
-    return bumped
+            np.add.at(bumps[lane], (s[hit], a[hit]), 1)
+    return bumps
 
 
 def run_agent(setting: AgentSetting, world, n_lanes: int, n_trials: int, rng: np.random.Generator,
-              *, checkpoint=None, experience_path=None, progress=None) -> dict:
+              *, checkpoint=None, experience_path=None, fingerprint=None, progress=None) -> dict:
     """Run one agent; after each trial record the greedy path (in the real world), Q-hat,
-    and for network models the model's wrong answers and where the robot bumped."""
+    and for network models the model's wrong answers (also before trial 1) and where the
+    robot bumped."""
     model, learner = build_agent(setting, world, n_lanes, rng, experience_path)
+    untrained_wrong = model.wrong_answers() if setting.model == "network" else None
 
     def measure(trial):
         out = {"greedy_path": greedy_path_lengths(world, learner.greedy_actions()),
                "q": learner.q.copy()}
         if setting.model == "network":
-            out.update(wrong=model.wrong_answers(), bumped=bumps_of_last_trial(world, model),
-                       stored=model.stored_transitions())
+            out.update(wrong=model.wrong_answers(), bumps=bumps_of_last_trial(world, model),
+                       stored=model.stored_transitions(), untrained_wrong=untrained_wrong)
         return out
 
     result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_PLANNING,
                         rng=rng, planning="after_trial", max_steps_per_trial=MAX_STEPS,
-                        measure=measure, checkpoint=checkpoint, progress=progress)
+                        measure=measure, checkpoint=checkpoint, progress=progress,
+                        fingerprint={"agent": vars(setting), "lanes": n_lanes, "p": world.p,
+                                     **(fingerprint or {})})
     if hasattr(model, "close"):
         model.close()
     return result

@@ -213,6 +213,7 @@ class NeuralWorldModel:
             raise RuntimeError("the model's state is saved between trials only")
         state = {f"net_{k}": v for k, v in self.net.state_dict().items()}
         state.update(trial=self.trial.copy(), next_state=self.next_state.copy(),
+                     stored_per_lane=self.stored_transitions(),
                      reward=self.reward.copy(),
                      rows_written=np.array(-1 if self.experience_path is None else
                                            0 if self._log is None else self._log.rows_written))
@@ -252,6 +253,10 @@ class NeuralWorldModel:
         else:
             for lane, row in zip(state["stored_lane"], state["stored_rows"]):
                 self._stored_rows[lane].append((int(row[0]), int(row[1]), row[2], int(row[3])))
+        if not np.array_equal(self.stored_transitions(), state["stored_per_lane"]):
+            raise ValueError("the experience file's rows per lane do not match the saved state "
+                             f"({list(self.stored_transitions())} against "
+                             f"{list(state['stored_per_lane'])}): not this run's file")
 
     def close(self):
         if self._log is not None:

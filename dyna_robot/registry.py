@@ -8,6 +8,7 @@ repository root), never from the working directory.
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 from .experiment import REPO_ROOT, Experiment
@@ -19,12 +20,13 @@ ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sutton
          "fig_4_1_representations", "fig_4_2_hidden_units", "fig_4_5_step_size",
          "fig_4_8_momentum", "sec_4_2_hidden_layers", "sec_4_2_sample_size",
          "sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
-         "sec_4_3_model_errors")
+         "sec_4_3_model_errors", "sec_5_neural_q", "table_vs_network")
 
 
 def _load(path: Path) -> Experiment:
     spec = importlib.util.spec_from_file_location(f"dyna_robot_experiments.{path.stem}", path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses in a script look their module up there
     spec.loader.exec_module(module)
     experiment = getattr(module, "EXPERIMENT", None)
     if not isinstance(experiment, Experiment):

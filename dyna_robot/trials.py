@@ -4,7 +4,9 @@ The report's figures are per trial (steps per trial, policy maps "after 1, 2 and
 trials"), and the §4 agent learns its network between trials, so trial boundaries are
 where an experiment measures and where a long run can safely be saved and resumed.
 ``run_trials`` calls ``dyna.run_dyna`` once per trial; Q-hat and the world model carry
-over from one call to the next, so the result is the same as one call for all trials.
+over from one call to the next. With ``planning="after_trial"`` the result is the same as
+one call for all trials; with "every_step" the lanes' real steps interleave differently
+(an idle lane runs ahead only within a call), so the random draws, and the numbers, differ.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ def _save(path: Path, arrays: dict) -> None:
 def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,
                planning: str = "every_step", max_steps_per_trial: int | None = None,
                measure: Callable[[int], dict] | None = None,
-               checkpoint: str | Path | None = None,
+               checkpoint: str | Path | None = None, fingerprint: dict | None = None,
                progress: Callable[[int, int], None] | None = None) -> dict:
     """Run ``n_trials`` trials; return steps, truncation flags and the measurements.
 
@@ -38,8 +40,12 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
     ``.npz`` path; after every trial the whole state (Q-hat, model, generator, results so
     far) is saved there, and a run that finds one resumes after its last trial. Every part
     must then offer ``state_dict`` / ``load_state_dict``, and every random draw must come
-    from ``rng``.
+    from ``rng``. ``fingerprint`` (a JSON-able dict: seed, settings) is saved with the
+    state; a checkpoint with another fingerprint is refused rather than resumed.
     """
+    stamp = json.dumps({"fingerprint": fingerprint, "n_hypothetical": np.asarray(n_hypothetical).tolist(),
+                        "planning": planning, "max_steps_per_trial": max_steps_per_trial},
+                       sort_keys=True, default=str)
     if n_trials < 1:
         raise ValueError(f"n_trials must be >= 1, got {n_trials}")
     n_lanes = learner.n_lanes
@@ -51,6 +57,10 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
     if path is not None and path.exists():
         with np.load(path, allow_pickle=False) as saved:
             saved = dict(saved)
+        if str(saved.get("fingerprint", "")) != stamp:
+            raise ValueError(f"{path} was saved by a run with other settings or another seed "
+                             f"({saved.get('fingerprint', 'none')}); this run is {stamp}. Remove "
+                             "it, or point to another folder, to start afresh")
         first = int(saved["trials_done"])
         if first > n_trials or saved["steps"].shape[0] != n_lanes:
             raise ValueError(f"{path} holds {first} trials of {saved['steps'].shape[0]} lanes; "
@@ -73,6 +83,7 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
                 measures.setdefault(k, []).append(np.asarray(v))
         if path is not None:
             arrays = {"trials_done": np.array(t + 1), "steps": steps, "truncated": truncated,
+                      "fingerprint": np.array(stamp),
                       "rng": np.array(json.dumps(rng.bit_generator.state))}
             arrays.update({f"learner_{k}": v for k, v in learner.state_dict().items()})
             arrays.update({f"model_{k}": v for k, v in model.state_dict().items()})

@@ -75,14 +75,16 @@ def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps,
         f"rank correlation of P with the median trials to converge {rho:+.2f} (positive: less "
         f"P, fewer trials){none}; rule: reproduced if >= 0.5, partly if > 0, not reproduced if "
         "no run converges"))
-    rho_walk, rho_err = spearman(ps, med_walk), spearman(ps, med_err)
+    # the first walk never uses the model, so it is compared over every run, not medians
+    rho_walk = spearman(np.repeat(ps, [len(w) for w in first_walk]), np.concatenate(first_walk))
+    rho_err = spearman(ps, med_err)
     longer, better = rho_walk <= -0.5, rho_err >= 0.5
     claims.append(claim(
         f"{name}: explanation -- noise lengthens the first walk, and the longer walk gives a "
         "better world model.",
         REPRODUCED if longer and better else PARTLY if longer or better else NOT_REPRODUCED,
         "median first walk " + ", ".join(f"P {p:g}: {w:.0f}" for p, w in zip(ps, med_walk))
-        + f" steps (rank correlation with P {rho_walk:+.2f}); median share of pairs the model "
+        + f" steps (rank correlation with P over all runs {rho_walk:+.2f}); median share of pairs the model "
           "answers wrongly after trial 1 " + ", ".join(
               f"P {p:g}: {100 * e:.0f}%" for p, e in zip(ps, med_err))
         + f" (rank correlation with P {rho_err:+.2f}); rule: reproduced if the first walk "
@@ -164,7 +166,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="fig_4_10_path_length_vs_p", report_figure="Fig. 4.10",
     title="Path length against P, the probability the world applies the chosen action",
-    run=run, plot=plot, add_arguments=add_arguments, minutes=8.0, doc=__doc__)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=2.0, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))

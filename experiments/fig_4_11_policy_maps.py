@@ -55,8 +55,8 @@ def run(args) -> dict:
             REPRODUCED if np.median(decided) <= 0.1 else PARTLY if decided.min() <= 0.1
             else NOT_REPRODUCED,
             f"after trial 1 a median {100 * np.median(decided):.0f}% of the free cells have a best "
-            f"action (the real walk's bumps and the planning phase set Q-hat everywhere); rule: "
-            f"reproduced if the median is <= 10%, partly if some run is"))
+            f"action (lowest run {100 * decided.min():.0f}%); rule: reproduced if the median is "
+            f"<= 10%, partly if some run is"))
         good = greedy5 <= CLOSE
         claims.append(claim(
             f"{agent.label}: after 5 trials the policy leads from S to G.",

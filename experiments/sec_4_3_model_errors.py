@@ -8,7 +8,8 @@ differs from the real world's, after trials 1 to 5, for both network agents of
 
 Claim tested (report §4.3): "the world model has been corrected in the very locations
 which are the most critical to the optimal behavior of the system." The critical
-locations are taken to be the states on a shortest path from S to G (18 of the 46);
+locations are taken to be the states on a shortest path from S to G (17 of the 46 free
+states other than G);
 the claim holds if the model's wrong answers there fall (halve) from trial 1 to trial 5,
 and fall more than elsewhere (the base rates differ: fewer walls border the paths).
 """
@@ -58,7 +59,7 @@ def run(args) -> dict:
         fall_on, fall_off = med_on[0] - med_on[-1], med_off[0] - med_off[-1]
         claims.append(claim(
             f"{agent.label}: the model is corrected where it matters for the optimal path.",
-            REPRODUCED if med_on[-1] <= 0.5 * med_on[0] and fall_on > fall_off else
+            REPRODUCED if med_on[0] > 0 and med_on[-1] <= 0.5 * med_on[0] and fall_on > fall_off else
             PARTLY if fall_on > max(fall_off, 0) else NOT_REPRODUCED,
             "median share of wrong answers on shortest-path states / elsewhere after trials 1-5: "
             + ", ".join(f"{100 * a:.0f}% / {100 * b:.0f}%" for a, b in zip(med_on, med_off))

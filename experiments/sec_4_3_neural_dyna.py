@@ -47,28 +47,34 @@ def add_arguments(parser):
                              "running the same command again resumes an interrupted run")
 
 
-def story_claims(name: str, steps: np.ndarray, m: dict) -> list[dict]:
+def story_claims(name: str, steps: np.ndarray, m: dict, always_moves_share: float) -> list[dict]:
     """The four §4.3 claims for one network agent."""
     runs = steps.shape[0]
     claims = []
     # 1. in trial 2 the robot runs, repeatedly, into obstacles the model (after trial 1)
-    #    did not know: bumps at pairs the model answered "moves"
-    wrong1, wrong2, bumped2 = m["wrong"][0], m["wrong"][1], m["bumped"][1]
-    ignored = m["ignored_bumps"][1]  # bump count in trial 2 at pairs the model got wrong
+    #    did not know: bumps at pairs the model answered "moves". A model that ignores
+    #    every obstacle ("always moves") is not the report's "oblivious to some".
+    wrong1, wrong2, bumps2 = m["wrong"][0], m["wrong"][1], m["bumps"][1]
+    ignored = m["ignored_bumps"][1]  # bumps in trial 2 at pairs the model got wrong
     hit = ignored > 0
+    learned_some = float(np.median(m["wrong_share"][0])) < always_moves_share
     claims.append(claim(
-        f"{name}: the model ignores obstacles, so in the next trial the robot runs into them "
-        "repeatedly.",
+        f"{name}: the model ignores some obstacles, so in the next trial the robot runs into "
+        "them repeatedly.",
+        NOT_REPRODUCED if not learned_some else
         REPRODUCED if hit.mean() > 0.5 and np.median(ignored[hit]) >= 2 else
         PARTLY if hit.any() else NOT_REPRODUCED,
         f"in trial 2 the robot bumps where the model of trial 1 said it would move in "
         f"{100 * hit.mean():.0f}% of runs, a median {np.median(ignored[hit]) if hit.any() else 0:.0f} "
-        f"times in those runs; rule: reproduced if in more than half of the runs and a median "
-        f">= 2 times, partly if in any run"))
+        f"times in those runs; after trial 1 the model answers a median "
+        f"{100 * np.median(m['wrong_share'][0]):.0f}% of the pairs wrongly, 'the robot always "
+        f"moves' {100 * always_moves_share:.0f}%; rule: not reproduced if the model knows no "
+        "obstacle better than 'always moves', else reproduced if in more than half of the runs "
+        "and a median >= 2 times, partly if in any run"))
     # 2. self-correcting: trial 2 corrects the model where the robot bumped
-    at_bumps = wrong1 & bumped2
+    at_bumps = wrong1 & (bumps2 > 0)
     fixed_there = (at_bumps & ~wrong2).sum() / max(at_bumps.sum(), 1)
-    elsewhere = wrong1 & ~bumped2
+    elsewhere = wrong1 & ~(bumps2 > 0)
     fixed_else = (elsewhere & ~wrong2).sum() / max(elsewhere.sum(), 1)
     share = m["wrong_share"]
     claims.append(claim(
@@ -78,7 +84,9 @@ def story_claims(name: str, steps: np.ndarray, m: dict) -> list[dict]:
         f"of the model's wrong answers at pairs the robot bumped into in trial 2, "
         f"{100 * fixed_there:.0f}% are right after trial 2, against {100 * fixed_else:.0f}% of "
         f"its other wrong answers ({int(at_bumps.sum())} and {int(elsewhere.sum())} over all "
-        f"runs); share of the maze's pairs the model gets wrong, median after trials 1-5: "
+        f"runs; the others include pairs not tried at all, so any model that fits its "
+        f"training data does better where it bumped); share of the maze's pairs the model "
+        f"gets wrong, median after trials 1-5: "
         + ", ".join(f"{100 * np.median(w):.0f}%" for w in share[:5])
         + "; rule: reproduced if >= 50% are corrected where it bumped and more than twice the "
           "rate elsewhere, partly if more than elsewhere"))
@@ -119,6 +127,8 @@ def run(args) -> dict:
             experience = folder / f"{stem}_experience.csv" if agent.model == "network" else None
             results[agent.label] = run_agent(agent, world, runs, n_trials, rng,
                                              checkpoint=checkpoint, experience_path=experience,
+                                             fingerprint={"seed": args.seed, "trials": n_trials,
+                                                          "agents": [a.label for a in AGENTS]},
                                              progress=Progress(f"sec_4_3 {agent.short}"))
     for agent in AGENTS:
         result = results[agent.label]
@@ -128,12 +138,14 @@ def run(args) -> dict:
         if agent.model == "network":
             n_pairs = 4 * len(world.nonterminal_states)
             m["wrong_share"] = m["wrong"].sum(axis=(2, 3)) / n_pairs  # (trial, lane)
-            # bumps in trial t at pairs the model after trial t - 1 answered wrongly
-            before = np.concatenate([np.zeros_like(m["wrong"][:1]), m["wrong"][:-1]])
-            m["ignored_bumps"] = (m["bumped"] & before).sum(axis=(2, 3))
+            # bumps in trial t at pairs the model before trial t (untrained for t = 1)
+            # answered wrongly
+            before = np.concatenate([m["untrained_wrong"][:1], m["wrong"][:-1]])
+            m["ignored_bumps"] = (m["bumps"] * before).sum(axis=(2, 3))
             entry["model_wrong_share"] = m["wrong_share"].T
             entry["bumps_the_model_ignored"] = m["ignored_bumps"].T
-            claims += story_claims(agent.label, result["steps"], m)
+            always = float(world.bumps[world.nonterminal_states].mean())
+            claims += story_claims(agent.label, result["steps"], m, always)
         series[agent.label] = entry
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "trials": n_trials, "planning_per_trial": N_PLANNING,

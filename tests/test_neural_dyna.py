@@ -80,22 +80,26 @@ def test_a_network_trained_to_criterion_learns_the_maze():
     assert wrong[-1].sum() < wrong[0].sum()
 
 
-def test_an_interrupted_run_resumes_without_losing_a_transition(tmp_path):
-    setting = AgentSetting("test", "test", "network")
+@pytest.mark.parametrize("with_file", [True, False])
+def test_an_interrupted_run_resumes_without_losing_a_transition(tmp_path, with_file):
+    setting = TRAINED_NETWORK  # a model that learns, so a broken restore would show
 
     def fresh(folder):
         rng = np.random.default_rng(6)
-        model, learner = build_agent(setting, WORLD, 3, rng, experience_path=folder / "exp.csv")
+        model, learner = build_agent(setting, WORLD, 3, rng,
+                                     experience_path=folder / "exp.csv" if with_file else None)
         return rng, model, learner
 
-    def go(folder, rng, model, learner):
-        return run_trials(WORLD, model, learner, n_trials=4, n_hypothetical=200, rng=rng,
-                          planning="after_trial", checkpoint=folder / "state.npz",
-                          measure=lambda t: {"q": learner.q.copy()}, max_steps_per_trial=400)
+    def go(folder, rng, model, learner, fingerprint=None):
+        result = run_trials(WORLD, model, learner, n_trials=4, n_hypothetical=200, rng=rng,
+                            planning="after_trial", checkpoint=folder / "state.npz",
+                            measure=lambda t: {"q": learner.q.copy()}, max_steps_per_trial=400,
+                            fingerprint=fingerprint)
+        return result, model
 
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    straight = go(tmp_path / "a", *fresh(tmp_path / "a"))
+    straight, model_a = go(tmp_path / "a", *fresh(tmp_path / "a"))
 
     rng, model, learner = fresh(tmp_path / "b")
     calls = {"n": 0}
@@ -111,14 +115,64 @@ def test_an_interrupted_run_resumes_without_losing_a_transition(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         go(tmp_path / "b", rng, model, learner)
     model.close()
-    rows_at_crash = len(load_transitions(tmp_path / "b" / "exp.csv")["lane"])
-    # a new process would build new parts; the saved state and the file restore them
-    resumed = go(tmp_path / "b", *fresh(tmp_path / "b"))
+    if with_file:  # the interruption also left half a line at the end of the file
+        with open(tmp_path / "b" / "exp.csv", "a") as f:
+            f.write("2,2,7,3")
+    # a new process builds new parts; the saved state and the file restore them
+    resumed, model_b = go(tmp_path / "b", *fresh(tmp_path / "b"))
     np.testing.assert_array_equal(straight["steps"], resumed["steps"])
     np.testing.assert_array_equal(straight["measures"]["q"], resumed["measures"]["q"])
-    a = (tmp_path / "a" / "exp.csv").read_text()
-    b = (tmp_path / "b" / "exp.csv").read_text()
-    assert a == b and rows_at_crash <= len(a.splitlines()) - 1
+    for a, b in zip(model_a.net.weights + model_a.net.weight_steps,
+                    model_b.net.weights + model_b.net.weight_steps):
+        np.testing.assert_array_equal(a, b)  # weights and momentum
+    if with_file:
+        assert (tmp_path / "a" / "exp.csv").read_text() == (tmp_path / "b" / "exp.csv").read_text()
+    # resuming a finished run changes nothing; another seed's settings are refused
+    again, _ = go(tmp_path / "b", *fresh(tmp_path / "b"))
+    np.testing.assert_array_equal(again["steps"], straight["steps"])
+    with pytest.raises(ValueError, match="other settings"):
+        go(tmp_path / "b", *fresh(tmp_path / "b"), fingerprint={"seed": 5})
+
+
+def test_training_to_criterion_cycles_over_distinct_transitions_and_stops():
+    rows = [(1, 0, 0.0, 1), (2, 1, 0.0, 11), (1, 0, 0.0, 1), (3, 2, 0.0, 4)]
+    assert NeuralWorldModel._distinct(rows) == [rows[0], rows[1], rows[3]]
+    model = NeuralWorldModel(WORLD, 2, np.random.default_rng(8), representation=3, hidden=(20,),
+                             training="until", criterion=0.0, max_cycles=200)
+    rng = np.random.default_rng(9)
+    state = np.full(2, WORLD.start_state)
+    for _ in range(30):
+        a = rng.integers(0, 4, 2)
+        s2, r, _ = WORLD.step(state, a, rng)
+        model.observe(np.arange(2), state, a, r, s2)
+        state = np.where(s2 == WORLD.goal_state, WORLD.start_state, s2)
+    model.end_trial(np.arange(2))
+    # trained until no distinct training transition is answered wrongly
+    for lane in range(2):
+        for s, a, r, s2 in model._distinct(model._stored_rows[lane]):
+            assert model.next_state[lane, s, a] == s2 and model.reward[lane, s, a] == r
+
+
+def test_bumps_are_counted_per_pair():
+    from dyna_robot.neural_dyna import bumps_of_last_trial
+    model = NeuralWorldModel(WORLD, 1, np.random.default_rng(0))
+    s = WORLD.start_state  # LEFT from S (column 0) bumps into the wall
+    for _ in range(3):
+        model.observe(np.array([0]), np.array([s]), np.array([3]), np.array([-1.0]), np.array([s]))
+    model.observe(np.array([0]), np.array([s]), np.array([0]), np.array([0.0]), np.array([s - 9]))
+    model.end_trial(np.array([0]))
+    bumps = bumps_of_last_trial(WORLD, model)
+    assert bumps[0, s, 3] == 3 and bumps.sum() == 3
+
+
+def test_trials_to_converge_counts_from_one_and_marks_never():
+    import importlib.util
+    from dyna_robot.registry import EXPERIMENTS_DIR
+    spec = importlib.util.spec_from_file_location("f410", EXPERIMENTS_DIR / "fig_4_10_path_length_vs_p.py")
+    f410 = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(f410)
+    greedy = np.array([[40, np.inf, 20], [16, np.inf, 17], [14, np.inf, 30]])  # (trials, lanes)
+    np.testing.assert_array_equal(f410.trials_to_converge(greedy), [2, 4, 2])
 
 
 def test_policy_map_prints_like_the_report():

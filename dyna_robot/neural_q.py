@@ -1,0 +1,140 @@
+"""Q-hat as a neural network (report §5).
+
+"Using a neural net to represent Q, the inputs are x_k, a_k and, as in [2], the target
+is r + gamma max_b Q-hat(x_{k+1}, b). A feedforward net with 1 hidden layer was
+implemented. The non-linearity at the hidden unit is a sigmoid, while a linear function
+is used in the output. Backpropagation was used to update the network." (report §5)
+
+``NeuralQ`` is a learner part for ``dyna.run_dyna``, like ``tabular.TabularQ``: it
+chooses actions by the report's Boltzmann distribution over its Q-hat(x, .) and, for each
+real or hypothetical experience, takes one backpropagation step of the network's output
+for (x, a) towards the target. The report's settings: inputs binary-coded ("the inputs
+were binary coded to prevent influence of bigger integers in the range"), eta = 0.05,
+momentum, fewer than 20 hidden units, gamma = 0.9.
+
+DEVIATION (the report is silent): 10 hidden units; momentum 0.5 (the world model's MOM
+of §4.2); the target at the goal is r alone (no action is taken in G, so its value is 0,
+as in the lookup table, rather than the network's output for G).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .encodings import _bits
+from .mlp import BackpropNetwork
+
+INPUT_CODES = ("binary", "integer")
+
+
+class NeuralQ:
+    """Q-hat(x, a) as a one-hidden-layer network per lane, with an action-choosing policy.
+
+    Parameters
+    ----------
+    world:
+        The grid world (its maze fixes the input coding, its goal the terminal state).
+    n_lanes, rng:
+        Independent runs; the generator for initial weights and action choices.
+    policy:
+        ``Boltzmann`` (report §1 step 3) or ``EpsilonGreedy``.
+    gamma, hidden, eta, momentum:
+        The report's gamma = 0.9 and network of §5.
+    inputs:
+        "binary" (bipolar bits of x, y and the action, the report's final choice) or
+        "integer" (x, y, action as numbers, the report's first attempt).
+    """
+
+    def __init__(self, world, n_lanes: int, rng: np.random.Generator, *, policy, gamma: float = 0.9,
+                 hidden: int = 10, eta: float = 0.05, momentum: float = 0.5,
+                 inputs: str = "binary"):
+        if inputs not in INPUT_CODES:
+            raise ValueError(f"inputs must be one of {INPUT_CODES}, got {inputs!r}")
+        if not 0.0 <= gamma <= 1.0:
+            raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
+        self.world, self.n_lanes = world, n_lanes
+        self.n_states, self.n_actions = world.n_states, world.n_actions
+        self.policy, self.gamma, self.rng = policy, float(gamma), rng
+        self.inputs = inputs
+        self._codes = self._input_codes()  # (states, actions, inputs): every (x, a) encoded
+        self.net = BackpropNetwork(self._codes.shape[2], (hidden,), 1, n_lanes, rng, eta=eta,
+                                   momentum=momentum, linear_outputs=True)
+        self.terminal = np.zeros(self.n_states, dtype=bool)
+        self.terminal[world.goal_state] = True
+        self.updates_per_action = np.zeros((n_lanes, self.n_actions), dtype=np.int64)
+
+    def _input_codes(self) -> np.ndarray:
+        n_rows, n_cols = self.world.maze.shape
+        states = np.arange(self.n_states)
+        y, x = np.divmod(states, n_cols)
+        codes = []
+        for a in range(self.n_actions):
+            action = np.full(self.n_states, a)
+            if self.inputs == "binary":
+                nx = max(1, int(np.ceil(np.log2(n_cols))))
+                ny = max(1, int(np.ceil(np.log2(n_rows))))
+                codes.append(np.hstack([_bits(x, nx), _bits(y, ny), _bits(action, 2)]))
+            else:
+                codes.append(np.stack([x, y, action], axis=1).astype(float))
+        return np.stack(codes, axis=1)
+
+    # -- Q-hat ------------------------------------------------------------------------
+    def values(self, lanes, states) -> np.ndarray:
+        """Q-hat(x, .) for one state per lane: (len(lanes), actions)."""
+        lanes, states = np.asarray(lanes), np.asarray(states)
+        net = self.net if len(lanes) == self.n_lanes and np.array_equal(lanes, np.arange(self.n_lanes)) \
+            else self.net.select(lanes)
+        return net(self._codes[states])[:, :, 0]
+
+    @property
+    def q(self) -> np.ndarray:
+        """Q-hat for every lane, state and action: (lanes, states, actions)."""
+        inputs = np.broadcast_to(self._codes.reshape(1, -1, self._codes.shape[2]),
+                                 (self.n_lanes, self.n_states * self.n_actions, self._codes.shape[2]))
+        return self.net(inputs).reshape(self.n_lanes, self.n_states, self.n_actions)
+
+    def greedy_actions(self) -> np.ndarray:
+        return self.q.argmax(axis=2)
+
+    def is_zero(self, lanes) -> np.ndarray:
+        """A network's Q-hat is never exactly 0, so planning is never skipped."""
+        return np.zeros(len(lanes), dtype=bool)
+
+    # -- the learner protocol ---------------------------------------------------------
+    def act(self, lanes, states):
+        """report §1 step 3: an action from the Boltzmann distribution over Q-hat(x, .)."""
+        return self.policy.choose(self.values(lanes, states), self.rng)
+
+    def update(self, lanes, states, actions, rewards, next_states, mask=None):
+        """One backprop step of Q-hat(x, a) towards r + gamma max_b Q-hat(x', b) (§5)."""
+        lanes, states, actions = np.asarray(lanes), np.asarray(states), np.asarray(actions)
+        rewards, next_states = np.asarray(rewards, dtype=float), np.asarray(next_states)
+        if mask is not None:
+            lanes, states, actions = lanes[mask], states[mask], actions[mask]
+            rewards, next_states = rewards[mask], next_states[mask]
+        if len(lanes) == 0:
+            return
+        everyone = len(lanes) == self.n_lanes and np.array_equal(lanes, np.arange(self.n_lanes))
+        net = self.net if everyone else self.net.select(lanes)
+        future = net(self._codes[next_states])[:, :, 0].max(axis=1)
+        target = rewards + self.gamma * np.where(self.terminal[next_states], 0.0, future)
+        net.train_pattern(self._codes[states, actions], target[:, None])
+        if not everyone:
+            self.net.assign(lanes, net)
+        np.add.at(self.updates_per_action, (lanes, actions), 1)
+
+    def update_sequence(self, lanes, states, actions, rewards, next_states, n_active, known=None):
+        """K experiences per lane, in order (see ``TabularQ.update_sequence``)."""
+        for k, m in enumerate(n_active):
+            self.update(lanes[:m], states[k, :m], actions[k, :m], rewards[k, :m], next_states[k, :m],
+                        mask=None if known is None else known[k, :m])
+
+    # -- saved state --------------------------------------------------------------------
+    def state_dict(self) -> dict[str, np.ndarray]:
+        state = {f"net_{k}": v for k, v in self.net.state_dict().items()}
+        state["updates_per_action"] = self.updates_per_action.copy()
+        return state
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        self.net.load_state_dict({k[4:]: v for k, v in state.items() if k.startswith("net_")})
+        self.updates_per_action[...] = state["updates_per_action"]

@@ -1,0 +1,214 @@
+"""Report §5: Q-hat as a neural network, the world model a lookup table.
+
+The report's network: one hidden layer of sigmoid units, a linear output, inputs (x_k,
+a_k) binary-coded, eta = 0.05 with momentum, gamma = 0.9, trained by backpropagation
+towards r + gamma max_b Q-hat(x_{k+1}, b); actions by the Boltzmann distribution; many
+hypothetical steps per real step (``dyna_robot/neural_q.py``). Its final screen, after
+161 trials and about 4 hours on a Sun workstation: a 17-step path (the optimum is 14),
+"the algorithm only fails to improve since the DOWN action from the start state has not
+been learned yet."
+
+Claims tested (report §5):
+1. The outcome: a 17-step path within 161 trials, DOWN from the start not learned.
+2. "when a reward is received, the weights are largely increased for the corresponding
+   action and subsequent recalls from the net will reflect the reinforcement of that
+   action, whatever the state is."
+3. "after a random walk by states far from the goal, all actions are penalized, and the
+   net 'unlearns' all that was previously learned."
+4. "actions like LEFT and DOWN are rarely experienced and the network can't learn how
+   good they are ... as fast as it learns RIGHT and UP actions."
+Claims 2 and 3 are measured by probes on copies of the networks (one rewarded update;
+500 updates in states far from the goal); claim 4 by the updates each action received
+and the error of Q-hat against Q* per action.
+
+DEVIATION (the report is silent): N = 20 hypothetical experiences per real step from
+random visited states; temperature 0.05; reward 0 for bumps (the §3 world, whose lookup
+table is the world model here); a trial is cut off after 4000 real steps.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from dyna_robot.agents import table_model_neural_q
+from dyna_robot.evaluation import greedy_path_lengths, optimal_q
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.policies import Boltzmann
+from dyna_robot.policy_map import draw_policy_map, policy_map_text
+from dyna_robot.trials import run_trials
+from dyna_robot.worlds import DOWN, LEFT, RIGHT, UP, GridWorld
+from dyna_robot.worlds.maze import cell_distances
+
+GAMMA, TEMPERATURE, N_HYPOTHETICAL, MAX_STEPS = 0.9, 0.05, 20, 4000
+REPORT_TRIALS, REPORT_PATH = 161, 17
+POLICY = Boltzmann(TEMPERATURE)
+ACTIONS = ("UP", "DOWN", "RIGHT", "LEFT")
+
+
+def add_arguments(parser):
+    parser.add_argument("--runs", type=int, default=None, help="runs (default 10; 2 with --quick)")
+    parser.add_argument("--trials", type=int, default=None,
+                        help=f"trials per run (default {REPORT_TRIALS}; 4 with --quick)")
+    parser.add_argument("--inputs", choices=("binary", "integer"), default="binary",
+                        help="input coding of (x, a): the report's final binary, or integers")
+
+
+def reward_probe(net, codes, free, s_pre) -> float:
+    """Share of the other free states whose Q-hat(x, UP) rises by at least a tenth of the
+    rise at the rewarded state, after one update of Q(s_pre, UP) towards r = 1."""
+    before = net(codes[None].reshape(1, -1, codes.shape[2]))[0, :, 0].reshape(codes.shape[:2])
+    net.train_pattern(codes[s_pre, UP][None], np.array([[1.0]]))
+    after = net(codes[None].reshape(1, -1, codes.shape[2]))[0, :, 0].reshape(codes.shape[:2])
+    rise = after - before
+    others = free[free != s_pre]
+    return float(np.mean(rise[others, UP] >= 0.1 * rise[s_pre, UP]))
+
+
+def unlearn_probe(learner, lane, far, rng, n=500) -> float:
+    """Relative drop of Q-hat(s_pre, UP) after ``n`` real-like updates (reward 0) in states
+    far from the goal, on a copy of one lane's network."""
+    world = learner.world
+    s_pre = world.goal_state + world.maze.shape[1]  # the cell below G: UP enters G
+    copy = learner.net.select([lane])
+    probe = object.__new__(type(learner))
+    probe.__dict__.update(learner.__dict__)
+    probe.net, probe.n_lanes = copy, 1
+    probe.updates_per_action = np.zeros((1, world.n_actions), dtype=np.int64)
+    start = probe.values([0], [s_pre])[0, UP]
+    for _ in range(n):
+        s = rng.choice(far, size=1)
+        a = rng.integers(0, world.n_actions, size=1)
+        probe.update(np.array([0]), s, a, world.reward[s, a], world.next_state[s, a])
+    end = probe.values([0], [s_pre])[0, UP]
+    return float((start - end) / abs(start)) if start != 0 else 0.0
+
+
+def run(args) -> dict:
+    runs = args.runs if args.runs is not None else (2 if args.quick else 10)
+    n_trials = args.trials if args.trials is not None else (4 if args.quick else REPORT_TRIALS)
+    if runs < 1 or n_trials < 2:
+        raise ValueError("--runs must be >= 1 and --trials >= 2")
+    world = GridWorld(p=1.0)  # §3: reward 1 at G, 0 otherwise
+    rng = np.random.default_rng(args.seed)
+    model, learner = table_model_neural_q(world, runs, policy=POLICY, gamma=GAMMA, rng=rng,
+                                          inputs=args.inputs)
+    initial = learner.net.select(np.arange(runs))
+    t0 = time.perf_counter()
+    result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_HYPOTHETICAL,
+                        rng=rng, max_steps_per_trial=MAX_STEPS,
+                        measure=lambda t: {"greedy": greedy_path_lengths(world, learner.greedy_actions()),
+                                           "wall": np.array(time.perf_counter() - t0)},
+                        progress=Progress("sec_5 neural Q"))
+    steps, m = result["steps"], result["measures"]
+    shortest = np.minimum.accumulate(np.where(result["truncated"], np.inf, steps), axis=1)
+    q, q_star = learner.q, optimal_q(world, GAMMA)
+    free = world.nonterminal_states
+    s_pre = world.goal_state + world.maze.shape[1]
+    claims = []
+    # 1. the outcome after the report's 161 trials
+    reached = shortest <= REPORT_PATH
+    first = np.where(reached.any(axis=1), reached.argmax(axis=1) + 1, n_trials + 1)
+    median_first = float(np.median(first))
+    wall_at = float(m["wall"][min(int(np.ceil(median_first)), n_trials) - 1])
+    down_optimal = q_star[world.start_state, DOWN] >= q_star[world.start_state].max() - 1e-12
+    greedy_start = q[:, world.start_state].argmax(axis=1)
+    claims.append(claim(
+        f"Within {REPORT_TRIALS} trials the robot finds a {REPORT_PATH}-step path (optimum 14), "
+        "but has not learned DOWN from the start.",
+        REPRODUCED if np.median(shortest[:, -1]) <= REPORT_PATH and np.mean(greedy_start != DOWN) > 0.5
+        else PARTLY if np.median(shortest[:, -1]) <= REPORT_PATH else NOT_REPRODUCED,
+        f"shortest trial so far after {n_trials} trials: median {np.median(shortest[:, -1]):.0f} "
+        f"steps ({100 * reached[:, -1].mean():.0f}% of runs <= {REPORT_PATH}); first trial with a "
+        f"path <= {REPORT_PATH}: median {median_first:.0f}, reached after {wall_at:.0f} s wall-clock "
+        f"for all {runs} runs together (the report: {REPORT_TRIALS} trials, about 4 hours); greedy "
+        f"path after the last trial: median {np.median(m['greedy'][-1]):.0f}; greedy action at S: "
+        + ", ".join(f"{ACTIONS[a]} {100 * np.mean(greedy_start == a):.0f}%" for a in range(4))
+        + f" (DOWN is {'an' if down_optimal else 'not an'} optimal action at S); rule: reproduced "
+          f"if the median shortest path is <= {REPORT_PATH} and most runs' greedy action at S is "
+          "not DOWN, partly if only the first"))
+    # 2. a reward raises the rewarded action's value in every state
+    spread_initial = [reward_probe(initial.select([k]), learner._codes, free, s_pre) for k in range(runs)]
+    spread_final = [reward_probe(learner.net.select([k]), learner._codes, free, s_pre) for k in range(runs)]
+    claims.append(claim(
+        "A reward raises the value of the rewarded action whatever the state is.",
+        REPRODUCED if np.median(spread_initial) >= 0.5 else
+        PARTLY if max(np.median(spread_initial), np.median(spread_final)) >= 0.25 else NOT_REPRODUCED,
+        f"one update of Q(below G, UP) towards 1 raises Q(x, UP) by at least a tenth as much in a "
+        f"median {100 * np.median(spread_initial):.0f}% of the other states for the untrained "
+        f"network, {100 * np.median(spread_final):.0f}% for the trained one; rule: reproduced if "
+        ">= 50% for the untrained network, partly if >= 25% for either"))
+    # 3. walks far from the goal make the net unlearn
+    dist = cell_distances(world.maze, world.maze.goal).ravel()
+    far = free[dist[free] >= 8]
+    probe_rng = np.random.default_rng(args.seed + 1)
+    drops = [unlearn_probe(learner, k, far, probe_rng) for k in range(runs)]
+    claims.append(claim(
+        "After a walk through states far from the goal the net 'unlearns' what it had learned.",
+        REPRODUCED if np.median(drops) >= 0.2 else PARTLY if np.median(drops) > 0.05 else NOT_REPRODUCED,
+        f"500 updates with reward 0 in states >= 8 steps from G lower the trained network's "
+        f"Q(below G, UP) by a median {100 * np.median(drops):.0f}% (range "
+        f"{100 * min(drops):.0f}% to {100 * max(drops):.0f}%); rule: reproduced if the median drop "
+        ">= 20%, partly if > 5%"))
+    # 4. rarely tried actions are learned slowly
+    share = learner.updates_per_action / learner.updates_per_action.sum(axis=1, keepdims=True)
+    share = np.median(share, axis=0)
+    error = np.median(np.abs(q[:, free] - q_star[free]).mean(axis=1), axis=0)  # per action
+    rare = set(np.argsort(share)[:2]) == {LEFT, DOWN}
+    worst = set(np.argsort(error)[-2:]) == {LEFT, DOWN}
+    claims.append(claim(
+        "LEFT and DOWN are rarely experienced and learned more slowly than RIGHT and UP.",
+        REPRODUCED if rare and worst else PARTLY if rare or worst else NOT_REPRODUCED,
+        "share of updates per action " + ", ".join(f"{ACTIONS[a]} {100 * share[a]:.0f}%" for a in range(4))
+        + "; mean |Q-hat - Q*| per action at the end " + ", ".join(
+            f"{ACTIONS[a]} {error[a]:.3f}" for a in range(4))
+        + "; rule: reproduced if LEFT and DOWN get the fewest updates and have the largest "
+          "errors, partly if one of the two"))
+    screen = (policy_map_text(world, q[0], POLICY) + f"\n\nShortest Path so far = "
+              f"{shortest[0, -1]:.0f} steps\n\nReal Steps = {steps[0, -1]}\n\nTotal Trials = {n_trials}")
+    print("\nrun 1, the report's final screen:\n" + screen)
+    return {"series": {"steps": steps, "truncated": result["truncated"], "shortest_so_far": shortest,
+                       "greedy_path": m["greedy"].T, "q_run_1": q[0], "final_screen_run_1": screen,
+                       "updates_per_action": learner.updates_per_action,
+                       "reward_spread": {"untrained": spread_initial, "trained": spread_final},
+                       "unlearning_drop": drops},
+            "claims": claims,
+            "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "temperature": TEMPERATURE,
+                       "n_hypothetical": N_HYPOTHETICAL, "max_steps_per_trial": MAX_STEPS,
+                       "hidden": learner.net.sizes[1], "eta": 0.05, "momentum": 0.5,
+                       "inputs": args.inputs}}
+
+
+def plot(record, path):
+    world = GridWorld(p=1.0)
+    s = record["series"]
+    fig, axes = subplots(1, 2, width=13.0, height=4.5)
+    steps = np.asarray(s["steps"], dtype=float)
+    shortest = np.asarray([[np.inf if v is None else v for v in row] for row in s["shortest_so_far"]])
+    trials = np.arange(1, steps.shape[1] + 1)
+    ax = axes[0, 0]
+    lo, hi = np.percentile(steps, [25, 75], axis=0)
+    band(ax, trials, np.median(steps, axis=0), lo, hi, "steps per trial", PALETTE[0])
+    ax.plot(trials, np.median(shortest, axis=0), color=PALETTE[1], label="shortest trial so far (median)")
+    ax.axhline(14, color="0.3", ls=":", lw=1, label="optimum (14)")
+    ax.axhline(REPORT_PATH, color=PALETTE[2], ls="--", lw=1, label=f"report: {REPORT_PATH} after {REPORT_TRIALS} trials")
+    ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_title(f"§5: neural Q-hat, lookup-table model ({steps.shape[0]} runs; band 25-75%)")
+    ax.legend(fontsize=7)
+    lines = s["final_screen_run_1"].split("\n\n")[1:]
+    draw_policy_map(axes[0, 1], world, np.asarray(s["q_run_1"], dtype=float), POLICY,
+                    "run 1, the report's final screen: " + "; ".join(lines))
+    axes[0, 1].title.set_fontsize(8)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="sec_5_neural_q", report_figure="§5 (final screen)",
+    title="Q-hat as a neural network with a lookup-table world model", run=run, plot=plot,
+    add_arguments=add_arguments, minutes=2.0, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

@@ -1,0 +1,258 @@
+"""Lookup tables against networks: the four compositions of world model and Q-hat.
+
+The same Dyna loop, the same schedule (the report's §4: a real trial, then the model
+learns, then N = 2000 hypothetical experiences), the same seeds and the same budget of
+real steps, for:
+
+* table model / table Q-hat (report §3),
+* network model / table Q-hat (report §4; both the report's network and a network
+  trained to a criterion, see ``dyna_robot/neural_dyna.py``),
+* table model / network Q-hat (report §5, ``dyna_robot/neural_q.py``),
+* network model / network Q-hat (report §6, the first item of future work: "Solve the
+  2-D world problem presented above using neural networks for both the Q function and
+  world model"),
+
+in the deterministic world and in a random one (P = 0.8). DEVIATION: the world of §3
+and §5 (reward 1 at G, 0 for bumps): with the bump penalty of §4 (-1) the network Q-hat
+learns nothing within the budget, in a trial run of ours, while with reward 0 it does
+(as in ``sec_5_neural_q``); the network world models only need "moved or not" and learn
+the same either way.
+
+Claims tested (report §6):
+1. "The results show that generalization occurs": the network model answers pairs the
+   robot never tried better than "the robot always moves" does.
+2. "the use of the neural network for a simple world improve[s] the performance of the
+   learning algorithms with respect to lookup tables."
+3. Both networks together solve the maze (future work).
+4. "Q function implementation using a neural net, even though hard to tune and slow to
+   converge": the network Q-hat converges more slowly than the table.
+A good path is one within 1.2 x the optimum (at most 16 steps; the optimum is 14).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dyna_robot.agents import dyna_agent
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, TRAINED_NETWORK
+from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.tabular import ConstantGain
+from dyna_robot.trials import run_trials
+from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
+
+OPTIMUM = shortest_path_length(dyna_maze())
+GOOD = int(1.2 * OPTIMUM)  # 16 steps
+BUDGET = 10000  # real steps per run
+P_RANDOM = 0.8
+
+
+def _network_model(setting) -> dict:
+    return dict(representation=setting.representation, hidden=setting.hidden,
+                training=setting.training, criterion=setting.criterion,
+                max_cycles=setting.max_cycles)
+
+
+@dataclass(frozen=True)
+class Composition:
+    label: str
+    model: str
+    learner: str
+    network_model: dict = field(default_factory=dict)
+
+
+AGENTS = (
+    Composition("table model / table Q", "table", "table"),
+    Composition("report's network model / table Q", "network", "table", _network_model(REPORT_NETWORK)),
+    Composition("network model (to criterion) / table Q", "network", "table", _network_model(TRAINED_NETWORK)),
+    Composition("table model / network Q", "table", "network"),
+    Composition("network model (to criterion) / network Q", "network", "network",
+                _network_model(TRAINED_NETWORK)),
+)
+
+
+def add_arguments(parser):
+    parser.add_argument("--runs", type=int, default=None, help="runs per agent and world (default 10; 1 with --quick)")
+    parser.add_argument("--trials", type=int, default=None, help="most trials per run (default 20; 2 with --quick)")
+
+
+def run_composition(agent: Composition, world, runs: int, n_trials: int, rng) -> dict:
+    model, learner = dyna_agent(world, runs, model=agent.model, learner=agent.learner, rng=rng,
+                                policy=POLICY, gamma=GAMMA, gain=ConstantGain(BETA),
+                                network_model=agent.network_model)
+    untried = {}
+
+    def measure(trial):
+        if agent.model == "network" and trial == 0:  # generalization after the first trial
+            tried = np.zeros(model.next_state.shape, dtype=bool)
+            for lane, rows in enumerate(model._stored_rows):
+                rows = np.asarray(rows, dtype=float).reshape(-1, 4)
+                tried[lane, rows[:, 0].astype(int), rows[:, 1].astype(int)] = True
+            pair = np.zeros_like(tried)
+            pair[:, world.nonterminal_states] = True
+            untried["mask"] = pair & ~tried
+            untried["wrong"] = model.wrong_answers()
+        return {}
+
+    t0 = time.perf_counter()
+    result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_PLANNING, rng=rng,
+                        planning="after_trial", max_steps_per_trial=MAX_STEPS, measure=measure,
+                        progress=Progress(f"table_vs_network {agent.label[:26]} P={world.p:g}"))
+    wall = time.perf_counter() - t0
+    steps = result["steps"]
+    within = np.cumsum(steps, axis=1) <= BUDGET  # trials finished within the real-step budget
+    good = within & (steps <= GOOD) & ~result["truncated"]
+    first = np.where(good.any(axis=1), good.argmax(axis=1) + 1, 0)  # 0: never
+    best = np.where(within.any(axis=1), np.where(within, steps, np.iinfo(np.int64).max).min(axis=1), -1)
+    real_to_good = np.array([np.cumsum(steps[i])[f - 1] if f else -1 for i, f in enumerate(first)])
+    out = {"steps": steps, "first_good_trial": first, "best_path": best,
+           "real_steps_to_good": real_to_good,
+           "hypothetical_steps_to_good": np.where(first > 0, N_PLANNING * (first - 1), -1),
+           "wall_s": wall}
+    if untried:
+        mask, wrong = untried["mask"], untried["wrong"]
+        moves = ~world.bumps & (world.next_state != world.goal_state)  # what "always moves" gets right
+        # NaN for a run whose first walk tried every pair
+        out["untried_right"] = np.array([(~wrong[i][mask[i]]).mean() if mask[i].any() else np.nan
+                                         for i in range(runs)])
+        out["untried_always_moves_right"] = np.array([moves[mask[i]].mean() if mask[i].any()
+                                                      else np.nan for i in range(runs)])
+    return out
+
+
+def summary_row(label, world_name, r) -> dict:
+    reached = r["first_good_trial"] > 0
+    med = lambda v: float(np.median(v[reached])) if reached.any() else None  # noqa: E731
+    return {"agent": label, "world": world_name, "runs reaching a good path": float(reached.mean()),
+            "trials to a good path (median of those)": med(r["first_good_trial"]),
+            "best path (median)": float(np.median(r["best_path"])),
+            "real steps to a good path": med(r["real_steps_to_good"]),
+            "hypothetical steps to a good path": med(r["hypothetical_steps_to_good"]),
+            "wall-clock (s, all runs)": round(float(r["wall_s"]), 1)}
+
+
+def table_text(rows) -> str:
+    head = ("agent", "world", "reach", "trials", "best", "real", "hypoth.", "wall s")
+    lines = [f"{head[0]:42s} {head[1]:6s} {head[2]:>6s} {head[3]:>7s} {head[4]:>5s} {head[5]:>7s} "
+             f"{head[6]:>8s} {head[7]:>7s}"]
+    fmt = lambda v, spec: "never" if v is None else format(v, spec)  # noqa: E731
+    for r in rows:
+        lines.append(
+            f"{r['agent']:42s} {r['world']:6s} {100 * r['runs reaching a good path']:5.0f}% "
+            f"{fmt(r['trials to a good path (median of those)'], '7.1f'):>7s} {r['best path (median)']:5.0f} "
+            f"{fmt(r['real steps to a good path'], '7.0f'):>7s} "
+            f"{fmt(r['hypothetical steps to a good path'], '8.0f'):>8s} {r['wall-clock (s, all runs)']:7.1f}")
+    return "\n".join(lines)
+
+
+def run(args) -> dict:
+    runs = args.runs if args.runs is not None else (1 if args.quick else 10)
+    n_trials = args.trials if args.trials is not None else (2 if args.quick else 20)
+    if runs < 1 or n_trials < 2:
+        raise ValueError("--runs must be >= 1 and --trials >= 2")
+    rng = np.random.default_rng(args.seed)
+    results, rows = {}, []
+    for world_name, p in (("P=1", 1.0), (f"P={P_RANDOM:g}", P_RANDOM)):
+        world = GridWorld(p=p)  # reward 1 at G, 0 otherwise (see the module text)
+        for agent in AGENTS:
+            r = run_composition(agent, world, runs, n_trials, rng)
+            results[f"{agent.label}, {world_name}"] = r
+            rows.append(summary_row(agent.label, world_name, r))
+    text = table_text(rows)
+    print("\n" + text)
+    by = {(r["agent"], r["world"]): r for r in rows}
+    share = lambda label, w="P=1": by[(label, w)]["runs reaching a good path"]  # noqa: E731
+    trials = lambda label, w="P=1": by[(label, w)]["trials to a good path (median of those)"]  # noqa: E731
+    said = lambda v: "never" if v is None else f"{v:g}"  # noqa: E731
+
+    def faster(a, b, w="P=1"):  # agent a better than b: more runs reach, or as many and sooner
+        if share(a, w) != share(b, w):
+            return share(a, w) > share(b, w)
+        return trials(a, w) is not None and trials(b, w) is not None and trials(a, w) < trials(b, w)
+
+    claims = []
+    # 1. generalization: answers for pairs never tried
+    g = {lab: (np.nanmedian(results[f"{lab}, P=1"]["untried_right"]),
+               np.nanmedian(results[f"{lab}, P=1"]["untried_always_moves_right"]))
+         for lab in (AGENTS[1].label, AGENTS[2].label)}
+    report_gen = g[AGENTS[1].label][0] >= g[AGENTS[1].label][1] + 0.05
+    trained_gen = g[AGENTS[2].label][0] >= g[AGENTS[2].label][1] + 0.05
+    claims.append(claim(
+        "Generalization occurs: the network model answers pairs never tried.",
+        REPRODUCED if report_gen else PARTLY if trained_gen else NOT_REPRODUCED,
+        "after trial 1, share of the untried pairs answered right (median): " + "; ".join(
+            f"{lab}: {100 * a:.0f}% (always moves: {100 * b:.0f}%)" for lab, (a, b) in g.items())
+        + "; rule: reproduced if the report's network beats 'always moves' by >= 5 points, "
+          "partly if the network trained to criterion does"))
+    # 2. networks improve on lookup tables
+    table = AGENTS[0].label
+    netq = AGENTS[3].label
+    claims.append(claim(
+        "A neural network world model improves on the lookup table in this simple world.",
+        REPRODUCED if faster(AGENTS[1].label, table) else PARTLY if faster(AGENTS[2].label, table)
+        else NOT_REPRODUCED,
+        "; ".join(f"{r['agent']}, {r['world']}: {100 * r['runs reaching a good path']:.0f}% of runs reach "
+                  f"a path <= {GOOD} steps (median trials {said(r['trials to a good path (median of those)'])}, "
+                  f"best path {r['best path (median)']:.0f})"
+                  for r in rows if r["agent"] in (table, AGENTS[1].label, AGENTS[2].label))
+        + "; rule: better = more runs reach a good path within the budget, or as many and in "
+          "fewer trials; reproduced if the report's network model is better than the table "
+          "model (P = 1), partly if the network trained to criterion is"))
+    # 3. both networks solve the maze
+    both = AGENTS[4].label
+    claims.append(claim(
+        "Both networks together (world model and Q-hat) solve the maze.",
+        REPRODUCED if share(both) > 0.5 else PARTLY if share(both) > 0 else NOT_REPRODUCED,
+        f"{both}: {100 * share(both):.0f}% of runs (P = 1) and {100 * share(both, f'P={P_RANDOM:g}'):.0f}% "
+        f"(P = {P_RANDOM:g}) reach a path <= {GOOD} steps within {BUDGET} real steps (median trials "
+        f"{said(trials(both))}); its best path is a median {by[(both, 'P=1')]['best path (median)']:.0f} "
+        f"steps at P = 1, against {by[(table, 'P=1')]['best path (median)']:.0f} for the table model / "
+        f"table Q; rule: reproduced if more than half of the runs at P = 1, partly if any"))
+    # 4. the network Q-hat converges more slowly
+    netq = AGENTS[3].label
+    claims.append(claim(
+        "A neural-network Q-hat is slow to converge compared with the table.",
+        REPRODUCED if faster(table, netq) else NOT_REPRODUCED,
+        f"{table}: {100 * share(table):.0f}% of runs reach a good path, median {said(trials(table))} "
+        f"trials; {netq}: {100 * share(netq):.0f}%, median {said(trials(netq))} trials, best path "
+        f"{by[(netq, 'P=1')]['best path (median)']:.0f} (P = 1); rule: reproduced if the table "
+        "Q-hat is better"))
+    return {"series": {"rows": rows, "table_text": text,
+                       "runs": {k: {kk: vv for kk, vv in v.items()} for k, v in results.items()}},
+            "claims": claims,
+            "config": {"runs": runs, "trials": n_trials, "budget_real_steps": BUDGET, "good_path": GOOD,
+                       "world": "Fig. 2 maze, reward 1 at G, 0 otherwise",
+                       "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,
+                       "p_random": P_RANDOM, "agents": [vars(a) for a in AGENTS]}}
+
+
+def plot(record, path):
+    runs = record["series"]["runs"]
+    fig, axes = subplots(1, 2, width=13.0, height=4.5)
+    for j, world_name in enumerate(("P=1", f"P={P_RANDOM:g}")):
+        ax = axes[0, j]
+        for color, agent in zip(PALETTE, AGENTS):
+            steps = np.asarray(runs[f"{agent.label}, {world_name}"]["steps"], dtype=float)
+            trials = np.arange(1, steps.shape[1] + 1)
+            lo, hi = np.percentile(steps, [25, 75], axis=0)
+            band(ax, trials, np.median(steps, axis=0), lo, hi, agent.label, color)
+        ax.axhline(OPTIMUM, color="0.3", ls=":", lw=1)
+        ax.set_yscale("log")
+        ax.set_xlabel("trial")
+        ax.set_ylabel("steps")
+        ax.set_title(f"{world_name}: steps per trial (median, band 25-75%)")
+        ax.legend(fontsize=6.5)
+    fig.suptitle("Lookup tables against networks: the same loop, schedule, seeds and budget", fontsize=10)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="table_vs_network", report_figure="§6 (no figure)",
+    title="Lookup tables against networks: the four compositions of model and Q-hat", run=run,
+    plot=plot, add_arguments=add_arguments, minutes=2.0, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

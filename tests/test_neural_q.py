@@ -1,0 +1,92 @@
+"""The neural Q-hat of report §5, and the compositions of model and Q-hat."""
+
+import numpy as np
+import pytest
+
+from dyna_robot import cli
+from dyna_robot.agents import dyna_agent, table_model_neural_q
+from dyna_robot.mlp import BackpropNetwork
+from dyna_robot.neural_q import NeuralQ
+from dyna_robot.policies import Boltzmann
+from dyna_robot.tabular import ConstantGain, TabularQ
+from dyna_robot.trials import run_trials
+from dyna_robot.worlds import UP, GridWorld
+
+WORLD = GridWorld()
+POLICY = Boltzmann(0.05)
+
+
+def test_an_update_is_one_backprop_step_towards_r_plus_gamma_max_q():
+    q = NeuralQ(WORLD, 2, np.random.default_rng(0), policy=POLICY)
+    twin = BackpropNetwork(9, (10,), 1, 2, np.random.default_rng(1), eta=0.05, momentum=0.5,
+                           linear_outputs=True)
+    for a, b in zip(q.net.weights + q.net.biases, twin.weights + twin.biases):
+        b[...] = a
+    s, a, s2 = np.array([10, 20]), np.array([2, 1]), np.array([11, 29])
+    r = np.array([0.0, 0.0])
+    target = r + 0.9 * q.values([0, 1], s2).max(axis=1)
+    twin.train_pattern(q._codes[s, a], target[:, None])
+    q.update(np.array([0, 1]), s, a, r, s2)
+    for a_, b_ in zip(q.net.weights, twin.weights):
+        np.testing.assert_allclose(a_, b_, atol=1e-12)
+
+
+def test_the_goal_is_terminal_and_the_reward_pulls_q_up():
+    q = NeuralQ(WORLD, 1, np.random.default_rng(2), policy=POLICY)
+    below_goal = WORLD.goal_state + 9
+    before = q.values([0], [below_goal])[0, UP]
+    for _ in range(50):
+        q.update(np.array([0]), np.array([below_goal]), np.array([UP]), np.array([1.0]),
+                 np.array([WORLD.goal_state]))
+    after = q.values([0], [below_goal])[0, UP]
+    assert abs(after - 1.0) < abs(before - 1.0) and abs(after - 1.0) < 0.1  # target r, not r + gamma Q(G)
+    assert q.updates_per_action[0, UP] == 50
+
+
+def test_subsets_of_lanes_update_only_themselves():
+    q = NeuralQ(WORLD, 3, np.random.default_rng(3), policy=POLICY, inputs="integer")
+    before = [w.copy() for w in q.net.weights]
+    q.update(np.array([1]), np.array([5]), np.array([0]), np.array([1.0]), np.array([5]))
+    assert np.array_equal(q.net.weights[0][0], before[0][0])
+    assert np.array_equal(q.net.weights[0][2], before[0][2])
+    assert not np.array_equal(q.net.weights[0][1], before[0][1])
+    assert q.q.shape == (3, WORLD.n_states, 4) and q.act(np.arange(3), np.array([0, 1, 2])).shape == (3,)
+
+
+def test_the_neural_q_agent_learns_the_maze():
+    rng = np.random.default_rng(4)
+    model, learner = table_model_neural_q(WORLD, 3, policy=POLICY, gamma=0.9, rng=rng)
+    result = run_trials(WORLD, model, learner, n_trials=6, n_hypothetical=10, rng=rng,
+                        max_steps_per_trial=3000)
+    steps = result["steps"]
+    assert np.median(steps[:, -2:]) < 0.3 * np.median(steps[:, 0])
+
+
+@pytest.mark.parametrize("model", ["table", "perfect", "network"])
+@pytest.mark.parametrize("learner", ["table", "network"])
+def test_any_model_composes_with_any_q_hat(model, learner):
+    m, q = dyna_agent(WORLD, 2, model=model, learner=learner, rng=np.random.default_rng(5),
+                      policy=POLICY, gamma=0.9, gain=ConstantGain(0.5))
+    assert isinstance(q, TabularQ if learner == "table" else NeuralQ)
+    rng = np.random.default_rng(6)
+    result = run_trials(WORLD, m, q, n_trials=1, n_hypothetical=5, rng=rng, max_steps_per_trial=50,
+                        planning="after_trial" if model == "network" else "every_step")
+    assert result["steps"].shape == (2, 1)
+
+
+def test_bad_compositions_are_errors():
+    with pytest.raises(ValueError):
+        dyna_agent(WORLD, 1, model="oracle", learner="table", rng=np.random.default_rng(0),
+                   policy=POLICY, gamma=0.9, gain=ConstantGain(0.5))
+    with pytest.raises(ValueError):
+        dyna_agent(WORLD, 1, model="table", learner="table", rng=np.random.default_rng(0),
+                   policy=POLICY, gamma=0.9)
+    with pytest.raises(ValueError):
+        NeuralQ(WORLD, 1, np.random.default_rng(0), policy=POLICY, inputs="gray")
+
+
+def test_cli_compare_prints_the_table(tmp_path, capsys):
+    assert cli.main(["compare", "--quick", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "table model / table Q" in out and "network model (to criterion) / network Q" in out
+    assert (tmp_path / "table_vs_network.json").exists()
