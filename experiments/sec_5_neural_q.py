@@ -208,7 +208,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="sec_5_neural_q", report_figure="§5 (final screen)",
     title="Q-hat as a neural network with a lookup-table world model", run=run, plot=plot,
-    add_arguments=add_arguments, minutes=2.0, doc=__doc__)
+    add_arguments=add_arguments, minutes=2.5, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))

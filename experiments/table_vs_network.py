@@ -252,7 +252,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="table_vs_network", report_figure="§6 (no figure)",
     title="Lookup tables against networks: the four compositions of model and Q-hat", run=run,
-    plot=plot, add_arguments=add_arguments, minutes=2.0, doc=__doc__)
+    plot=plot, add_arguments=add_arguments, minutes=2.8, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))
