@@ -41,8 +41,7 @@ def _compare(args) -> int:
     """Run the table-against-network comparison and print its table."""
     experiment = load_experiment("table_vs_network")
     record = run_experiment(experiment, parser_for(experiment).parse_args(args.options))
-    print(record["series"]["table_text"])
-    print(f"\n{experiment.name}: {record['verdict']}")
+    print(f"\n{experiment.name}: {record['verdict']}")  # the run printed the table
     for c in record["claims"]:
         print(f"  - {c['verdict']}: {c['claim']}")
     return 0

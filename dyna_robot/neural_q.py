@@ -73,7 +73,8 @@ class NeuralQ:
             if self.inputs == "binary":
                 nx = max(1, int(np.ceil(np.log2(n_cols))))
                 ny = max(1, int(np.ceil(np.log2(n_rows))))
-                codes.append(np.hstack([_bits(x, nx), _bits(y, ny), _bits(action, 2)]))
+                na = max(1, int(np.ceil(np.log2(self.n_actions))))
+                codes.append(np.hstack([_bits(x, nx), _bits(y, ny), _bits(action, na)]))
             else:
                 codes.append(np.stack([x, y, action], axis=1).astype(float))
         return np.stack(codes, axis=1)

@@ -9,10 +9,13 @@ hypothetical steps per real step (``dyna_robot/neural_q.py``). Its final screen,
 been learned yet."
 
 Claims tested (report §5):
-1. The outcome: a 17-step path within 161 trials, DOWN from the start not learned.
+1. The outcome: a 17-step path within 161 trials, DOWN from the start not learned (in
+   this package's maze DOWN and RIGHT tie as first moves, so the test is of a
+   near-optimal, not optimal, result).
 2. "when a reward is received, the weights are largely increased for the corresponding
    action and subsequent recalls from the net will reflect the reinforcement of that
-   action, whatever the state is."
+   action, whatever the state is." Measured as how much more that action's value rises
+   than the other actions' values, in the other states.
 3. "after a random walk by states far from the goal, all actions are penalized, and the
    net 'unlearns' all that was previously learned."
 4. "actions like LEFT and DOWN are rarely experienced and the network can't learn how
@@ -56,30 +59,43 @@ def add_arguments(parser):
                         help="input coding of (x, a): the report's final binary, or integers")
 
 
-def reward_probe(net, codes, free, s_pre) -> float:
-    """Share of the other free states whose Q-hat(x, UP) rises by at least a tenth of the
-    rise at the rewarded state, after one update of Q(s_pre, UP) towards r = 1."""
-    before = net(codes[None].reshape(1, -1, codes.shape[2]))[0, :, 0].reshape(codes.shape[:2])
+def _fresh_momentum(net):
+    """A probe copy starts with no momentum, so its change is this update's alone."""
+    for steps in (net.weight_steps, net.bias_steps):
+        for a in steps:
+            a[...] = 0.0
+    return net
+
+
+def reward_probe(net, codes, free, s_pre):
+    """One update of Q(s_pre, UP) towards r = 1 on a copy of a network: the share of the
+    other free states where Q(x, UP) rises more than the mean rise of the other actions
+    there (the reward reinforcing UP "whatever the state is"), or None when the update
+    hardly moves Q(s_pre, UP) (an already trained network)."""
+    net = _fresh_momentum(net)
+    flat = codes.reshape(1, -1, codes.shape[2])
+    before = net(flat)[0, :, 0].reshape(codes.shape[:2])
     net.train_pattern(codes[s_pre, UP][None], np.array([[1.0]]))
-    after = net(codes[None].reshape(1, -1, codes.shape[2]))[0, :, 0].reshape(codes.shape[:2])
-    rise = after - before
+    rise = net(flat)[0, :, 0].reshape(codes.shape[:2]) - before
+    if rise[s_pre, UP] <= 1e-3:
+        return None
     others = free[free != s_pre]
-    return float(np.mean(rise[others, UP] >= 0.1 * rise[s_pre, UP]))
+    rest = np.delete(rise, UP, axis=1).mean(axis=1)
+    return float(np.mean(rise[others, UP] > rest[others]))
 
 
-def unlearn_probe(learner, lane, far, rng, n=500) -> float:
-    """Relative drop of Q-hat(s_pre, UP) after ``n`` real-like updates (reward 0) in states
-    far from the goal, on a copy of one lane's network."""
+def unlearn_probe(learner, net, states, rng, n=500) -> float:
+    """Relative drop of Q-hat(below G, UP) after ``n`` real-like updates (reward 0, the
+    true next state, random actions) in ``states``, on a copy of one lane's network."""
     world = learner.world
     s_pre = world.goal_state + world.maze.shape[1]  # the cell below G: UP enters G
-    copy = learner.net.select([lane])
     probe = object.__new__(type(learner))
     probe.__dict__.update(learner.__dict__)
-    probe.net, probe.n_lanes = copy, 1
+    probe.net, probe.n_lanes = _fresh_momentum(net), 1
     probe.updates_per_action = np.zeros((1, world.n_actions), dtype=np.int64)
     start = probe.values([0], [s_pre])[0, UP]
     for _ in range(n):
-        s = rng.choice(far, size=1)
+        s = rng.choice(states, size=1)
         a = rng.integers(0, world.n_actions, size=1)
         probe.update(np.array([0]), s, a, world.reward[s, a], world.next_state[s, a])
     end = probe.values([0], [s_pre])[0, UP]
@@ -96,11 +112,17 @@ def run(args) -> dict:
     model, learner = table_model_neural_q(world, runs, policy=POLICY, gamma=GAMMA, rng=rng,
                                           inputs=args.inputs)
     initial = learner.net.select(np.arange(runs))
+    early = {}  # the networks right after trial 1 (the first reward), for the unlearning probe
+
+    def measure(t):
+        if t == 0:
+            early["net"] = learner.net.select(np.arange(runs))
+        return {"greedy": greedy_path_lengths(world, learner.greedy_actions()),
+                "wall": np.array(time.perf_counter() - t0)}
+
     t0 = time.perf_counter()
     result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_HYPOTHETICAL,
-                        rng=rng, max_steps_per_trial=MAX_STEPS,
-                        measure=lambda t: {"greedy": greedy_path_lengths(world, learner.greedy_actions()),
-                                           "wall": np.array(time.perf_counter() - t0)},
+                        rng=rng, max_steps_per_trial=MAX_STEPS, measure=measure,
                         progress=Progress("sec_5 neural Q"))
     steps, m = result["steps"], result["measures"]
     shortest = np.minimum.accumulate(np.where(result["truncated"], np.inf, steps), axis=1)
@@ -108,62 +130,81 @@ def run(args) -> dict:
     free = world.nonterminal_states
     s_pre = world.goal_state + world.maze.shape[1]
     claims = []
-    # 1. the outcome after the report's 161 trials
+    # 1. the outcome after the report's 161 trials: a near-optimal path, not an optimal one
     reached = shortest <= REPORT_PATH
     first = np.where(reached.any(axis=1), reached.argmax(axis=1) + 1, n_trials + 1)
     median_first = float(np.median(first))
-    wall_at = float(m["wall"][min(int(np.ceil(median_first)), n_trials) - 1])
-    down_optimal = q_star[world.start_state, DOWN] >= q_star[world.start_state].max() - 1e-12
+    when = (f"reached after {float(m['wall'][int(np.ceil(median_first)) - 1]):.0f} s wall-clock "
+            f"for all {runs} runs together" if median_first <= n_trials else "never reached")
+    best_at_start = np.flatnonzero(q_star[world.start_state] >= q_star[world.start_state].max() - 1e-12)
     greedy_start = q[:, world.start_state].argmax(axis=1)
+    greedy_ok = np.isfinite(m["greedy"][-1])
+    near = np.median(shortest[:, -1]) <= REPORT_PATH
     claims.append(claim(
-        f"Within {REPORT_TRIALS} trials the robot finds a {REPORT_PATH}-step path (optimum 14), "
-        "but has not learned DOWN from the start.",
-        REPRODUCED if np.median(shortest[:, -1]) <= REPORT_PATH and np.mean(greedy_start != DOWN) > 0.5
-        else PARTLY if np.median(shortest[:, -1]) <= REPORT_PATH else NOT_REPRODUCED,
+        f"Within {REPORT_TRIALS} trials the robot finds a path of about {REPORT_PATH} steps (optimum "
+        "14) and its policy leads there, but it has not learned the best first move from S.",
+        REPRODUCED if near and greedy_ok.mean() > 0.5 else PARTLY if near else NOT_REPRODUCED,
         f"shortest trial so far after {n_trials} trials: median {np.median(shortest[:, -1]):.0f} "
         f"steps ({100 * reached[:, -1].mean():.0f}% of runs <= {REPORT_PATH}); first trial with a "
-        f"path <= {REPORT_PATH}: median {median_first:.0f}, reached after {wall_at:.0f} s wall-clock "
-        f"for all {runs} runs together (the report: {REPORT_TRIALS} trials, about 4 hours); greedy "
-        f"path after the last trial: median {np.median(m['greedy'][-1]):.0f}; greedy action at S: "
+        f"path <= {REPORT_PATH}: median {median_first:.0f}, {when} (the report: {REPORT_TRIALS} "
+        f"trials, about 4 hours); but the greedy policy after the last trial reaches G in only "
+        f"{int(greedy_ok.sum())} of {runs} runs (median path {np.median(m['greedy'][-1]):.0f}): the "
+        f"Boltzmann choice escapes loops that the greedy one does not. Greedy action at S: "
         + ", ".join(f"{ACTIONS[a]} {100 * np.mean(greedy_start == a):.0f}%" for a in range(4))
-        + f" (DOWN is {'an' if down_optimal else 'not an'} optimal action at S); rule: reproduced "
-          f"if the median shortest path is <= {REPORT_PATH} and most runs' greedy action at S is "
-          "not DOWN, partly if only the first"))
-    # 2. a reward raises the rewarded action's value in every state
+        + f"; in this maze the optimal first moves are "
+        + " and ".join(ACTIONS[a] for a in best_at_start)
+        + f" (they tie), so 'DOWN not learned' is no failure here; rule: reproduced if the median "
+          f"shortest path is <= {REPORT_PATH} and the greedy policy reaches G in more than half of "
+          "the runs, partly if only the first"))
+    # 2. a reward raises the rewarded action's value in every state (and more than the
+    #    other actions' values)
     spread_initial = [reward_probe(initial.select([k]), learner._codes, free, s_pre) for k in range(runs)]
     spread_final = [reward_probe(learner.net.select([k]), learner._codes, free, s_pre) for k in range(runs)]
+    spread_final_ok = [v for v in spread_final if v is not None]
+    med_initial = float(np.median([v for v in spread_initial if v is not None]))
     claims.append(claim(
         "A reward raises the value of the rewarded action whatever the state is.",
-        REPRODUCED if np.median(spread_initial) >= 0.5 else
-        PARTLY if max(np.median(spread_initial), np.median(spread_final)) >= 0.25 else NOT_REPRODUCED,
-        f"one update of Q(below G, UP) towards 1 raises Q(x, UP) by at least a tenth as much in a "
-        f"median {100 * np.median(spread_initial):.0f}% of the other states for the untrained "
-        f"network, {100 * np.median(spread_final):.0f}% for the trained one; rule: reproduced if "
-        ">= 50% for the untrained network, partly if >= 25% for either"))
-    # 3. walks far from the goal make the net unlearn
+        REPRODUCED if med_initial >= 0.5 else PARTLY if med_initial >= 0.25 else NOT_REPRODUCED,
+        f"one update of Q(below G, UP) towards 1 (no momentum) raises Q(x, UP) more than the "
+        f"mean of the other actions at x in a median {100 * med_initial:.0f}% of the other states "
+        f"for the untrained network; for the trained networks the update hardly moves "
+        f"Q(below G, UP) in {runs - len(spread_final_ok)} of {runs} runs"
+        + (f" and the share is a median {100 * np.median(spread_final_ok):.0f}% in the others"
+           if spread_final_ok else "")
+        + "; rule: reproduced if >= 50% for the untrained network, partly if >= 25%"))
+    # 3. walks far from the goal make the net unlearn: the networks right after the first
+    #    reward, 500 reward-0 updates far from G against 500 anywhere (a control)
     dist = cell_distances(world.maze, world.maze.goal).ravel()
     far = free[dist[free] >= 8]
     probe_rng = np.random.default_rng(args.seed + 1)
-    drops = [unlearn_probe(learner, k, far, probe_rng) for k in range(runs)]
+    drops = [unlearn_probe(learner, early["net"].select([k]), far, probe_rng) for k in range(runs)]
+    control = [unlearn_probe(learner, early["net"].select([k]), free, probe_rng) for k in range(runs)]
+    drop, ctrl = float(np.median(drops)), float(np.median(control))
     claims.append(claim(
         "After a walk through states far from the goal the net 'unlearns' what it had learned.",
-        REPRODUCED if np.median(drops) >= 0.2 else PARTLY if np.median(drops) > 0.05 else NOT_REPRODUCED,
-        f"500 updates with reward 0 in states >= 8 steps from G lower the trained network's "
-        f"Q(below G, UP) by a median {100 * np.median(drops):.0f}% (range "
-        f"{100 * min(drops):.0f}% to {100 * max(drops):.0f}%); rule: reproduced if the median drop "
-        ">= 20%, partly if > 5%"))
+        REPRODUCED if drop >= 0.2 and drop > ctrl else PARTLY if drop > max(ctrl, 0.05)
+        else NOT_REPRODUCED,
+        f"on the networks right after trial 1 (the first reward), 500 updates with reward 0 in "
+        f"states >= 8 steps from G lower Q(below G, UP) by a median {100 * drop:.0f}% (range "
+        f"{100 * min(drops):.0f}% to {100 * max(drops):.0f}%), 500 in random states by "
+        f"{100 * ctrl:.0f}%; rule: reproduced if the far walk lowers it by >= 20% and more than "
+        "the control, partly if by more than the control and 5%"))
     # 4. rarely tried actions are learned slowly
-    share = learner.updates_per_action / learner.updates_per_action.sum(axis=1, keepdims=True)
-    share = np.median(share, axis=0)
-    error = np.median(np.abs(q[:, free] - q_star[free]).mean(axis=1), axis=0)  # per action
+    shares = learner.updates_per_action / learner.updates_per_action.sum(axis=1, keepdims=True)
+    share = np.median(shares, axis=0)
+    errors = np.abs(q[:, free] - q_star[free]).mean(axis=1)  # (runs, actions)
+    error = np.median(errors, axis=0)
     rare = set(np.argsort(share)[:2]) == {LEFT, DOWN}
     worst = set(np.argsort(error)[-2:]) == {LEFT, DOWN}
     claims.append(claim(
         "LEFT and DOWN are rarely experienced and learned more slowly than RIGHT and UP.",
         REPRODUCED if rare and worst else PARTLY if rare or worst else NOT_REPRODUCED,
-        "share of updates per action " + ", ".join(f"{ACTIONS[a]} {100 * share[a]:.0f}%" for a in range(4))
-        + "; mean |Q-hat - Q*| per action at the end " + ", ".join(
-            f"{ACTIONS[a]} {error[a]:.3f}" for a in range(4))
+        "share of updates per action (median, range over runs) " + ", ".join(
+            f"{ACTIONS[a]} {100 * share[a]:.0f}% ({100 * shares[:, a].min():.0f}-{100 * shares[:, a].max():.0f})"
+            for a in range(4))
+        + "; mean |Q-hat - Q*| per action at the end (median, range) " + ", ".join(
+            f"{ACTIONS[a]} {error[a]:.3f} ({errors[:, a].min():.3f}-{errors[:, a].max():.3f})"
+            for a in range(4))
         + "; rule: reproduced if LEFT and DOWN get the fewest updates and have the largest "
           "errors, partly if one of the two"))
     screen = (policy_map_text(world, q[0], POLICY) + f"\n\nShortest Path so far = "
@@ -173,7 +214,7 @@ def run(args) -> dict:
                        "greedy_path": m["greedy"].T, "q_run_1": q[0], "final_screen_run_1": screen,
                        "updates_per_action": learner.updates_per_action,
                        "reward_spread": {"untrained": spread_initial, "trained": spread_final},
-                       "unlearning_drop": drops},
+                       "unlearning_drop": {"far from G": drops, "random states": control}},
             "claims": claims,
             "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "temperature": TEMPERATURE,
                        "n_hypothetical": N_HYPOTHETICAL, "max_steps_per_trial": MAX_STEPS,

@@ -168,10 +168,13 @@ def run(args) -> dict:
     trials = lambda label, w="P=1": by[(label, w)]["trials to a good path (median of those)"]  # noqa: E731
     said = lambda v: "never" if v is None else f"{v:g}"  # noqa: E731
 
-    def faster(a, b, w="P=1"):  # agent a better than b: more runs reach, or as many and sooner
-        if share(a, w) != share(b, w):
+    margin = 0.2  # with 10 runs, two runs more is the smallest difference we call a difference
+
+    def faster(a, b, w="P=1"):  # agent a better than b: clearly more runs reach a good path,
+        if abs(share(a, w) - share(b, w)) >= margin:  # or about as many, a trial sooner
             return share(a, w) > share(b, w)
-        return trials(a, w) is not None and trials(b, w) is not None and trials(a, w) < trials(b, w)
+        return (trials(a, w) is not None and trials(b, w) is not None
+                and trials(a, w) <= trials(b, w) - 1)
 
     claims = []
     # 1. generalization: answers for pairs never tried
@@ -198,9 +201,9 @@ def run(args) -> dict:
                   f"a path <= {GOOD} steps (median trials {said(r['trials to a good path (median of those)'])}, "
                   f"best path {r['best path (median)']:.0f})"
                   for r in rows if r["agent"] in (table, AGENTS[1].label, AGENTS[2].label))
-        + "; rule: better = more runs reach a good path within the budget, or as many and in "
-          "fewer trials; reproduced if the report's network model is better than the table "
-          "model (P = 1), partly if the network trained to criterion is"))
+        + "; rule: better = at least 20% more runs reach a good path within the budget, or "
+          "about as many at least a trial sooner; reproduced if the report's network model is "
+          "better than the table model (P = 1), partly if the network trained to criterion is"))
     # 3. both networks solve the maze
     both = AGENTS[4].label
     claims.append(claim(

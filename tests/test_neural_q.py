@@ -23,12 +23,13 @@ def test_an_update_is_one_backprop_step_towards_r_plus_gamma_max_q():
     for a, b in zip(q.net.weights + q.net.biases, twin.weights + twin.biases):
         b[...] = a
     s, a, s2 = np.array([10, 20]), np.array([2, 1]), np.array([11, 29])
-    r = np.array([0.0, 0.0])
-    target = r + 0.9 * q.values([0, 1], s2).max(axis=1)
-    twin.train_pattern(q._codes[s, a], target[:, None])
-    q.update(np.array([0, 1]), s, a, r, s2)
-    for a_, b_ in zip(q.net.weights, twin.weights):
-        np.testing.assert_allclose(a_, b_, atol=1e-12)
+    r = np.array([0.0, 1.0])
+    for _ in range(2):  # the second step also checks the momentum
+        target = r + 0.9 * q.values([0, 1], s2).max(axis=1)
+        twin.train_pattern(q._codes[s, a], target[:, None])
+        q.update(np.array([0, 1]), s, a, r, s2)
+        for a_, b_ in zip(q.net.weights + q.net.biases, twin.weights + twin.biases):
+            np.testing.assert_allclose(a_, b_, atol=1e-12)
 
 
 def test_the_goal_is_terminal_and_the_reward_pulls_q_up():
