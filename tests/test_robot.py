@@ -94,3 +94,67 @@ def test_shaping_adds_gamma_phi_next_minus_phi():
 def test_bad_arguments_are_errors(kwargs):
     with pytest.raises(ValueError):
         RobotMaze(**kwargs)
+
+
+# -- the Gymnasium environments ------------------------------------------------------
+import gymnasium as gym  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+from dyna_robot.worlds.robot_env import RobotMazeEnv  # noqa: E402  (registers the ids)
+
+
+@pytest.mark.parametrize("observation", ["state", "pixels"])
+def test_the_environments_pass_gymnasiums_checker(observation):
+    check_env(RobotMazeEnv(observation=observation, p=0.8, action_noise=0.1), skip_render_check=True)
+
+
+@pytest.mark.parametrize("env_id", ["DynaRobot/RobotRandom-v0", "DynaRobot/RobotPixelsRandom-v0"])
+def test_reset_with_a_seed_repeats_the_episode_after_random_prior_steps(env_id):
+    actions = np.random.default_rng(2).uniform(-1, 1, (80, 2)).astype(np.float32)
+    a, b = gym.make(env_id), gym.make(env_id)
+    a.reset(seed=1)
+    for act in actions[:30]:
+        a.step(act)
+    runs = []
+    for env in (a, b):
+        obs, _ = env.reset(seed=7)
+        trace = [obs]
+        for act in actions:
+            trace.append(env.step(act)[0])
+        runs.append(np.array(trace))
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_the_step_limit_truncates_and_info_counts_bumps():
+    env = gym.make("DynaRobot/Robot-v0")
+    env.reset(seed=0)
+    for t in range(200):
+        _, _, terminated, truncated, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))
+        assert not terminated
+    assert truncated and info["bumps"] >= 190 and info["is_success"] is False
+
+
+def test_the_robot_moves_in_the_pixel_observation():
+    env = gym.make("DynaRobot/RobotPixels-v0")
+    first, _ = env.reset(seed=0)
+    assert first.shape == (64, 64, 3) and first.dtype == np.uint8
+    small, *_ = env.step(np.array([0.0, 0.05], dtype=np.float32))  # a sub-pixel move shows
+    assert not np.array_equal(first, small)
+    for _ in range(4):
+        moved, *_ = env.step(np.array([0.0, 1.0], dtype=np.float32))
+    changed = np.abs(moved.astype(int) - first.astype(int)).sum(axis=2) > 0
+    rows = np.nonzero(changed.any(axis=1))[0]
+    assert rows.max() > 30  # the robot went down the image (S is on row 2 of 6)
+
+
+def test_render_gives_a_larger_picture():
+    env = RobotMazeEnv(render_mode="rgb_array", render_size=128)
+    env.reset(seed=0)
+    assert env.render().shape == (128, 128, 3)
+
+
+@pytest.mark.parametrize("kwargs", [dict(observation="lidar"), dict(size=0), dict(p=2.0),
+                                    dict(render_mode="human"), dict(maze_map="S..\n...\n")])
+def test_bad_environment_arguments_are_errors(kwargs):
+    with pytest.raises(ValueError):
+        RobotMazeEnv(**kwargs)

@@ -1,0 +1,157 @@
+"""The robot world as Gymnasium environments, with state or pixel observations.
+
+* ``observation="state"``: position (x / n_cols, y / n_rows, in [0, 1]) and velocity (in
+  units of the top speed, clipped to [-2, 2]), float32.
+* ``observation="pixels"``: a top-down RGB image, ``size`` x ``size`` (64 by default),
+  uint8, drawn by a small numpy rasterizer with anti-aliased edges, so that sub-pixel
+  motion changes the image; no display and no pygame are needed.
+
+``render_mode="rgb_array"`` returns a larger picture for people. Registered ids:
+``DynaRobot/Robot-v0`` (state), ``DynaRobot/RobotPixels-v0`` (pixels), and their random
+variants ``DynaRobot/RobotRandom-v0`` / ``DynaRobot/RobotPixelsRandom-v0`` (P = 0.8, action
+noise 0.1). ``gymnasium.make`` adds a ``TimeLimit`` of 200 steps: the step limit truncates,
+it never terminates. ``info`` carries ``is_success`` and ``bumps`` (so far this episode).
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .maze import Maze, dyna_maze, parse_maze
+from .robot import RADIUS, RobotMaze
+
+OBSERVATIONS = ("state", "pixels")
+MAX_EPISODE_STEPS = 200
+FREE, OBSTACLE, GOAL, ROBOT = (235, 235, 235), (60, 60, 60), (120, 200, 120), (30, 90, 200)
+
+
+class Rasterizer:
+    """Draws the maze and the robot into an ``size`` x ``size`` RGB image (uint8).
+
+    The maze is scaled to fit and centred; the background (walls, obstacles, goal) is
+    drawn once with exact area coverage per pixel, the robot each frame as a disc whose
+    edge pixels are blended by their covered fraction.
+    """
+
+    def __init__(self, maze: Maze, size: int):
+        self.size = int(size)
+        n_rows, n_cols = maze.shape
+        self.scale = self.size / max(n_rows, n_cols)
+        self.offset = ((self.size - n_cols * self.scale) / 2, (self.size - n_rows * self.scale) / 2)
+        image = np.zeros((self.size, self.size, 3))
+        image[:] = OBSTACLE  # outside the maze: wall
+        self._paint_box(image, (0, 0, n_cols, n_rows), FREE)
+        for row, col in zip(*np.nonzero(maze.obstacles)):
+            self._paint_box(image, (col, row, col + 1, row + 1), OBSTACLE)
+        g_row, g_col = maze.goal
+        self._paint_box(image, (g_col, g_row, g_col + 1, g_row + 1), GOAL)
+        self.background = image
+        pixels = np.arange(self.size) + 0.5
+        self._centres = pixels
+
+    def _to_pixels(self, x, y):
+        return self.offset[0] + x * self.scale, self.offset[1] + y * self.scale
+
+    def _paint_box(self, image, box, colour):
+        """Blend ``colour`` over the pixels a box (in cells) covers, by covered area."""
+        x0, y0 = self._to_pixels(box[0], box[1])
+        x1, y1 = self._to_pixels(box[2], box[3])
+        edges = np.arange(self.size)
+        cover_x = np.clip(np.minimum(edges + 1, x1) - np.maximum(edges, x0), 0, 1)
+        cover_y = np.clip(np.minimum(edges + 1, y1) - np.maximum(edges, y0), 0, 1)
+        alpha = cover_y[:, None, None] * cover_x[None, :, None]
+        image[:] = (1 - alpha) * image + alpha * np.asarray(colour, dtype=float)
+
+    def draw(self, x: float, y: float) -> np.ndarray:
+        """The frame with the robot's centre at (x, y), in cells."""
+        image = self.background.copy()
+        cx, cy = self._to_pixels(x, y)
+        r = RADIUS * self.scale
+        lo_x, hi_x = max(int(cx - r - 1), 0), min(int(cx + r + 2), self.size)
+        lo_y, hi_y = max(int(cy - r - 1), 0), min(int(cy + r + 2), self.size)
+        px, py = self._centres[lo_x:hi_x], self._centres[lo_y:hi_y]
+        distance = np.hypot(px[None, :] - cx, py[:, None] - cy)
+        alpha = np.clip(r + 0.5 - distance, 0.0, 1.0)[:, :, None]  # edge pixels partly covered
+        patch = image[lo_y:hi_y, lo_x:hi_x]
+        image[lo_y:hi_y, lo_x:hi_x] = (1 - alpha) * patch + alpha * np.asarray(ROBOT, dtype=float)
+        return np.rint(image).astype(np.uint8)
+
+
+class RobotMazeEnv(gym.Env):
+    """The continuous maze (``robot.RobotMaze``) as a Gymnasium environment.
+
+    Parameters: ``observation`` ("state" or "pixels"), ``size`` (pixel observation side),
+    ``render_mode`` (None or "rgb_array"), ``maze_map`` (a text map; the report's Fig. 2
+    maze by default), and the world's ``p``, ``action_noise``, ``top_speed``,
+    ``bump_reward``, ``shaping``, ``gamma``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, observation: str = "state", size: int = 64, render_mode: str | None = None,
+                 maze_map: str | None = None, render_size: int = 256, **world_kwargs):
+        if observation not in OBSERVATIONS:
+            raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
+        if int(size) < 8 or int(render_size) < 8:
+            raise ValueError(f"size and render_size must be >= 8 pixels, got {size}, {render_size}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        maze = parse_maze(maze_map) if maze_map is not None else dyna_maze()
+        self.world = RobotMaze(maze, **world_kwargs)
+        self.observation_kind, self.render_mode = observation, render_mode
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        if observation == "state":
+            self.observation_space = spaces.Box(
+                np.array([0, 0, -2, -2], dtype=np.float32), np.array([1, 1, 2, 2], dtype=np.float32))
+        else:
+            self.observation_space = spaces.Box(0, 255, shape=(int(size), int(size), 3), dtype=np.uint8)
+        self._raster = Rasterizer(maze, size) if observation == "pixels" else None
+        self._render_raster = Rasterizer(maze, render_size) if render_mode else None
+        self.bumps = 0
+
+    def _observation(self):
+        x, y, vx, vy = self.world.state()
+        if self._raster is not None:
+            return self._raster.draw(x, y)
+        n_rows, n_cols = self.world.maze.shape
+        speed = self.world.top_speed
+        return np.clip(np.array([x / n_cols, y / n_rows, vx / speed, vy / speed]),
+                       self.observation_space.low, self.observation_space.high).astype(np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        # the world draws from the environment's seeded generator (gymnasium's np_random)
+        self.world.rng = self.np_random
+        self.world.reset()
+        self.bumps = 0
+        return self._observation(), {"is_success": False, "bumps": 0}
+
+    def step(self, action):
+        _, reward, terminated, info = self.world.step(action)
+        self.bumps += int(info["bumped"])
+        return (self._observation(), float(reward), bool(terminated), False,
+                {"is_success": bool(info["is_success"]), "bumps": self.bumps})
+
+    def render(self):
+        if self._render_raster is None:
+            return None
+        x, y, _, _ = self.world.state()
+        return self._render_raster.draw(x, y)
+
+
+def register() -> None:
+    """Register the four environment ids (idempotent)."""
+    variants = {"Robot-v0": dict(observation="state"),
+                "RobotPixels-v0": dict(observation="pixels"),
+                "RobotRandom-v0": dict(observation="state", p=0.8, action_noise=0.1),
+                "RobotPixelsRandom-v0": dict(observation="pixels", p=0.8, action_noise=0.1)}
+    for name, kwargs in variants.items():
+        env_id = f"DynaRobot/{name}"
+        if env_id not in gym.registry:
+            gym.register(env_id, entry_point="dyna_robot.worlds.robot_env:RobotMazeEnv",
+                         max_episode_steps=MAX_EPISODE_STEPS, kwargs=kwargs)
+
+
+register()
