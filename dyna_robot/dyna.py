@@ -9,7 +9,9 @@
 
 ``run_dyna`` is that loop. What it runs on is plugged in as three parts:
 
-* ``world``   -- ``reset(n) -> states``; ``step(states, actions, rng) -> (x', r, terminated)``
+* ``world``   -- ``reset(n) -> states``; ``step(states, actions, rng) -> (x', r, terminated)``;
+  a world with state of its own per lane (the robot) sets ``stateful = True`` and is
+  also told which lanes: ``reset(n, lanes=...)``, ``step(..., lanes=...)``
 * ``model``   -- the world model: ``observe(lanes, x, a, r, x')`` learns from a real
   experience; ``sample_starts(lanes, n, rng) -> (x, a or None)`` gives hypothetical start
   states (step 2); ``predict(lanes, x, a, rng) -> (r, x', known)`` answers (step 4);
@@ -88,7 +90,8 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
     # hypothetical step k are always a prefix of the lane array (a cheap slice).
     order = np.argsort(-n_hyp, kind="stable")
     all_lanes = np.arange(n_lanes)
-    state = world.reset(n_lanes)
+    stateful = getattr(world, "stateful", False)
+    state = world.reset(n_lanes, lanes=all_lanes) if stateful else world.reset(n_lanes)
     trial = np.zeros(n_lanes, dtype=np.intp)
     steps = np.zeros(n_lanes, dtype=np.intp)
     steps_per_trial = np.zeros((n_lanes, n_trials), dtype=np.intp)
@@ -128,7 +131,9 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
         """Steps 2-5 with the world, once for each lane in ``lanes``."""
         x = state[lanes]  # step 2: the current state
         a = learner.act(lanes, x)  # step 3
-        x_next, r, terminated = world.step(x, a, rng)  # step 4: the world answers
+        # step 4: the world answers
+        x_next, r, terminated = (world.step(x, a, rng, lanes=lanes) if stateful
+                                 else world.step(x, a, rng))
         learner.update(lanes, x, a, r, x_next)  # step 5, eq. (1)
         model.observe(lanes, x, a, r, x_next)  # the world model learns by trial and error
         counts["real"] += len(lanes)
@@ -141,7 +146,8 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
             trial[done] += 1
             steps[done] = 0
             x_next = x_next.copy()
-            x_next[ended] = world.reset(int(ended.sum()))
+            x_next[ended] = (world.reset(int(ended.sum()), lanes=done) if stateful
+                             else world.reset(int(ended.sum())))
             if planning == "after_trial":
                 between_trials[done] = True  # learning and planning once all have arrived
             else:

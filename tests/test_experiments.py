@@ -81,8 +81,8 @@ def test_cli_list_figure_and_reproduce(tmp_path, capsys):
     assert cli.main(["figure", "no_such_figure"]) == 2
     assert "no experiment named" in capsys.readouterr().err
     assert cli.main(["reproduce", "--quick", "--out", str(tmp_path / "all")]) == 0
-    for name in NAMES:
-        assert (tmp_path / "all" / f"{name}.json").exists()
+    for experiment in all_experiments():  # `reproduce` runs the report's group; --all the rest
+        assert (tmp_path / "all" / f"{experiment.name}.json").exists() == (experiment.group == "report")
 
 
 def test_bad_experiment_arguments_are_errors(tmp_path):

@@ -158,3 +158,50 @@ def test_render_gives_a_larger_picture():
 def test_bad_environment_arguments_are_errors(kwargs):
     with pytest.raises(ValueError):
         RobotMazeEnv(**kwargs)
+
+
+# -- the discretizing wrapper ---------------------------------------------------------
+from dyna_robot.agents import tabular_dyna_q  # noqa: E402
+from dyna_robot.policies import Boltzmann  # noqa: E402
+from dyna_robot.tabular import ConstantGain  # noqa: E402
+from dyna_robot.trials import run_trials  # noqa: E402
+from dyna_robot.worlds import GridWorld  # noqa: E402
+from dyna_robot.worlds.robot_grid import RobotGridWorld  # noqa: E402
+
+
+def test_the_wrapper_moves_like_the_grid_world():
+    robot, grid = RobotGridWorld(2, seed=1, bump_reward=-1.0), GridWorld(bump_reward=-1.0)
+    rng = np.random.default_rng(3)
+    states = robot.reset(2, lanes=np.arange(2))
+    for _ in range(300):
+        actions = rng.integers(0, 4, 2)
+        nxt, r, done = robot.step(states, actions, lanes=np.arange(2))
+        np.testing.assert_array_equal(nxt, grid.next_state[states, actions])
+        np.testing.assert_array_equal(r, grid.reward[states, actions])
+        states = nxt.copy()
+        if done.any():  # a lane that reached G starts again at S
+            states[done] = robot.reset(int(done.sum()), lanes=np.flatnonzero(done))
+
+
+def test_lookup_table_dyna_q_learns_the_robot_through_the_wrapper():
+    world = RobotGridWorld(4, seed=0)
+    rng = np.random.default_rng(0)
+    model, learner = tabular_dyna_q(world, 4, policy=Boltzmann(0.05), gain=ConstantGain(0.5),
+                                    gamma=0.9, rng=rng, start="visited_state")
+    steps = run_trials(world, model, learner, n_trials=6, n_hypothetical=50, rng=rng)["steps"]
+    assert np.median(steps[:, -1]) <= 20 < np.median(steps[:, 0])
+    assert (world.control_steps > steps.sum(axis=1)).all()  # each move takes robot steps
+
+
+def test_an_episode_is_written_as_an_animated_gif(tmp_path):
+    from PIL import Image
+
+    from dyna_robot.animation import record_episode, write_gif
+    env = RobotMazeEnv(render_mode="rgb_array", render_size=64)
+    out = record_episode(env, lambda obs: np.array([0.0, 1.0], dtype=np.float32),
+                         tmp_path / "episode.gif", max_steps=12)
+    assert out["steps"] == 12 and not out["is_success"]
+    with Image.open(tmp_path / "episode.gif") as gif:  # Pillow merges identical frames
+        assert 5 <= gif.n_frames <= 13 and gif.size == (64, 64)
+    with pytest.raises(ValueError):
+        write_gif([], tmp_path / "empty.gif")

@@ -40,29 +40,32 @@ class Rasterizer:
         n_rows, n_cols = maze.shape
         self.scale = self.size / max(n_rows, n_cols)
         self.offset = ((self.size - n_cols * self.scale) / 2, (self.size - n_rows * self.scale) / 2)
-        image = np.zeros((self.size, self.size, 3))
-        image[:] = OBSTACLE  # outside the maze: wall
-        self._paint_box(image, (0, 0, n_cols, n_rows), FREE)
+        # the share of each pixel that is wall or obstacle, and goal: the boxes do not
+        # overlap, so their coverages add up exactly (blending box by box would leave
+        # light seams between neighbouring obstacle cells)
+        inside = self._coverage((0, 0, n_cols, n_rows))
+        blocked = 1.0 - inside
         for row, col in zip(*np.nonzero(maze.obstacles)):
-            self._paint_box(image, (col, row, col + 1, row + 1), OBSTACLE)
+            blocked += self._coverage((col, row, col + 1, row + 1))
         g_row, g_col = maze.goal
-        self._paint_box(image, (g_col, g_row, g_col + 1, g_row + 1), GOAL)
-        self.background = image
-        pixels = np.arange(self.size) + 0.5
-        self._centres = pixels
+        goal = self._coverage((g_col, g_row, g_col + 1, g_row + 1))
+        free = np.clip(1.0 - blocked - goal, 0.0, 1.0)
+        self.background = (free[:, :, None] * np.asarray(FREE, dtype=float)
+                           + blocked[:, :, None] * np.asarray(OBSTACLE, dtype=float)
+                           + goal[:, :, None] * np.asarray(GOAL, dtype=float))
+        self._centres = np.arange(self.size) + 0.5
 
     def _to_pixels(self, x, y):
         return self.offset[0] + x * self.scale, self.offset[1] + y * self.scale
 
-    def _paint_box(self, image, box, colour):
-        """Blend ``colour`` over the pixels a box (in cells) covers, by covered area."""
+    def _coverage(self, box) -> np.ndarray:
+        """The share of each pixel that a box (in cells) covers: (size, size)."""
         x0, y0 = self._to_pixels(box[0], box[1])
         x1, y1 = self._to_pixels(box[2], box[3])
         edges = np.arange(self.size)
         cover_x = np.clip(np.minimum(edges + 1, x1) - np.maximum(edges, x0), 0, 1)
         cover_y = np.clip(np.minimum(edges + 1, y1) - np.maximum(edges, y0), 0, 1)
-        alpha = cover_y[:, None, None] * cover_x[None, :, None]
-        image[:] = (1 - alpha) * image + alpha * np.asarray(colour, dtype=float)
+        return cover_y[:, None] * cover_x[None, :]
 
     def draw(self, x: float, y: float) -> np.ndarray:
         """The frame with the robot's centre at (x, y), in cells."""
