@@ -25,12 +25,12 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.agents import tabular_dyna_q
-from dyna_robot.dyna import run_dyna
 from dyna_robot.evaluation import greedy_path_lengths, random_walk_lengths
 from dyna_robot.experiment import (NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress,
                                    claim, main)
 from dyna_robot.policies import Boltzmann
 from dyna_robot.tabular import ConstantGain
+from dyna_robot.trials import run_trials as run_dyna_by_trial
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 PLANNING_STEPS = (0, 5, 50)
@@ -56,16 +56,12 @@ def run_trials(world, n_hypothetical, n_trials, rng, *, model="table", temperatu
     model_part, learner = tabular_dyna_q(
         world, len(n_hypothetical), policy=Boltzmann(temperature), gain=ConstantGain(BETA),
         gamma=GAMMA, rng=rng, model=model, start=start)
-    steps = np.zeros((len(n_hypothetical), n_trials), dtype=int)
-    greedy = np.zeros((len(n_hypothetical), n_trials))
-    for t in range(n_trials):  # the loop keeps Q-hat and the model between calls
-        result = run_dyna(world, model_part, learner, n_trials=1, n_hypothetical=n_hypothetical,
-                          rng=rng, max_steps_per_trial=max_steps)
-        steps[:, t] = result.steps_per_trial[:, 0]
-        greedy[:, t] = greedy_path_lengths(world, learner.greedy_actions())
-        if progress is not None:
-            progress(t + 1, n_trials)
-    return steps, greedy
+    result = run_dyna_by_trial(world, model_part, learner, n_trials=n_trials,
+                               n_hypothetical=n_hypothetical,
+                               rng=rng, max_steps_per_trial=max_steps, progress=progress,
+                               measure=lambda t: {"greedy": greedy_path_lengths(
+                                   world, learner.greedy_actions())})
+    return result["steps"], result["measures"]["greedy"].T
 
 
 def run(args) -> dict:
