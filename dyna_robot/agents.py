@@ -46,24 +46,20 @@ def neural_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
     experience file; run it with ``planning="after_trial"`` for the report's schedule.
     Returns ``(model, learner)`` for ``run_dyna`` / ``trials.run_trials``.
     """
-    learner = TabularQ(n_lanes, world.n_states, world.n_actions, gamma=gamma, gain=gain,
-                       policy=policy, rng=rng)
-    model = NeuralWorldModel(world, n_lanes, rng, representation=representation, hidden=hidden,
-                             eta=eta, momentum=momentum, training=training,
-                             criterion=criterion, max_cycles=max_cycles,
-                             experience_path=experience_path)
-    return model, learner
+    return dyna_agent(world, n_lanes, model="network", learner="table", rng=rng, policy=policy,
+                      gamma=gamma, gain=gain,
+                      network_model=dict(representation=representation, hidden=hidden, eta=eta,
+                                         momentum=momentum, training=training, criterion=criterion,
+                                         max_cycles=max_cycles, experience_path=experience_path))
 
 
 def table_model_neural_q(world, n_lanes: int, *, policy, gamma: float, rng: np.random.Generator,
                          start: str = "visited_state", hidden: int = 10, eta: float = 0.05,
                          momentum: float = 0.5, inputs: str = "binary"):
     """The §5 agent: Q-hat a network (``neural_q.NeuralQ``), the world model a lookup table."""
-    learner = NeuralQ(world, n_lanes, rng, policy=policy, gamma=gamma, hidden=hidden, eta=eta,
-                      momentum=momentum, inputs=inputs)
-    model = TableModel(n_lanes, world.n_states, world.n_actions, stochastic=world.p < 1.0,
-                       start=start, candidate_states=world.nonterminal_states)
-    return model, learner
+    return dyna_agent(world, n_lanes, model="table", learner="network", rng=rng, policy=policy,
+                      gamma=gamma, start=start,
+                      network_q=dict(hidden=hidden, eta=eta, momentum=momentum, inputs=inputs))
 
 
 MODELS = ("table", "perfect", "network")

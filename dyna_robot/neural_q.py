@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .encodings import _bits
+from .encodings import Representation
 from .mlp import BackpropNetwork
 
 INPUT_CODES = ("binary", "integer")
@@ -64,28 +64,29 @@ class NeuralQ:
         self.updates_per_action = np.zeros((n_lanes, self.n_actions), dtype=np.int64)
 
     def _input_codes(self) -> np.ndarray:
+        """Every (x, a) as network inputs, (states, actions, inputs): binary codes are
+        the world model's (``encodings.Representation``, bipolar bits of x, y, action)."""
         n_rows, n_cols = self.world.maze.shape
-        states = np.arange(self.n_states)
-        y, x = np.divmod(states, n_cols)
+        y, x = np.divmod(np.arange(self.n_states), n_cols)
+        binary = Representation(3, n_rows, n_cols)  # binary inputs (representations 2, 3)
         codes = []
         for a in range(self.n_actions):
             action = np.full(self.n_states, a)
-            if self.inputs == "binary":
-                nx = max(1, int(np.ceil(np.log2(n_cols))))
-                ny = max(1, int(np.ceil(np.log2(n_rows))))
-                na = max(1, int(np.ceil(np.log2(self.n_actions))))
-                codes.append(np.hstack([_bits(x, nx), _bits(y, ny), _bits(action, na)]))
-            else:
-                codes.append(np.stack([x, y, action], axis=1).astype(float))
+            codes.append(binary.encode_inputs(x, y, action) if self.inputs == "binary"
+                         else np.stack([x, y, action], axis=1).astype(float))
         return np.stack(codes, axis=1)
+
+    def _net_for(self, lanes):
+        """The network of ``lanes``: all of it, or a copy of those lanes (``assign``
+        writes a trained copy back)."""
+        everyone = len(lanes) == self.n_lanes and np.array_equal(lanes, np.arange(self.n_lanes))
+        return (self.net, True) if everyone else (self.net.select(lanes), False)
 
     # -- Q-hat ------------------------------------------------------------------------
     def values(self, lanes, states) -> np.ndarray:
         """Q-hat(x, .) for one state per lane: (len(lanes), actions)."""
-        lanes, states = np.asarray(lanes), np.asarray(states)
-        net = self.net if len(lanes) == self.n_lanes and np.array_equal(lanes, np.arange(self.n_lanes)) \
-            else self.net.select(lanes)
-        return net(self._codes[states])[:, :, 0]
+        net, _ = self._net_for(np.asarray(lanes))
+        return net(self._codes[np.asarray(states)])[:, :, 0]
 
     @property
     def q(self) -> np.ndarray:
@@ -115,8 +116,7 @@ class NeuralQ:
             rewards, next_states = rewards[mask], next_states[mask]
         if len(lanes) == 0:
             return
-        everyone = len(lanes) == self.n_lanes and np.array_equal(lanes, np.arange(self.n_lanes))
-        net = self.net if everyone else self.net.select(lanes)
+        net, everyone = self._net_for(lanes)
         future = net(self._codes[next_states])[:, :, 0].max(axis=1)
         target = rewards + self.gamma * np.where(self.terminal[next_states], 0.0, future)
         net.train_pattern(self._codes[states, actions], target[:, None])
