@@ -94,7 +94,8 @@ def run_agent(setting: AgentSetting, world, n_lanes: int, n_trials: int, rng: np
         out = {"greedy_path": greedy_path_lengths(world, learner.greedy_actions()),
                "q": learner.q.copy()}
         if setting.model == "network":
-            out.update(wrong=model.wrong_answers(), bumps=bumps_of_last_trial(world, model),
+            out.update(wrong=model.wrong_answers(), wrong_share=model.error_rate(),
+                       bumps=bumps_of_last_trial(world, model),
                        stored=model.stored_transitions(), untrained_wrong=untrained_wrong)
         return out
 

@@ -101,19 +101,17 @@ def run(args) -> dict:
     ps = QUICK_P if args.quick else P_VALUES
     rng = np.random.default_rng(args.seed)
     series, claims = {}, []
-    n_pairs = None
     for agent in AGENTS:
         entry, conv, walks, errors, last = {"short": agent.short}, [], [], [], []
         for p in ps:
             world = GridWorld(p=p, bump_reward=-1.0)
-            n_pairs = 4 * len(world.nonterminal_states)
             result = run_agent(agent, world, runs, n_trials, rng,
                                progress=Progress(f"fig_4_10 {agent.label[:20]} P={p:g}"))
             m = result["measures"]
             conv.append(trials_to_converge(m["greedy_path"]))
             walks.append(result["steps"][:, 0])
             last.append(result["steps"][:, -1])
-            errors.append(m["wrong"][0].sum(axis=(1, 2)) / n_pairs)
+            errors.append(m["wrong_share"][0])
             entry[f"P = {p:g}"] = {"steps": result["steps"], "truncated": result["truncated"],
                                    "greedy_path": m["greedy_path"].T, "trials_to_converge": conv[-1],
                                    "model_wrong_share_after_trial_1": errors[-1]}

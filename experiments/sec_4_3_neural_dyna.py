@@ -136,8 +136,6 @@ def run(args) -> dict:
         entry = {"steps": result["steps"], "truncated": result["truncated"],
                  "greedy_path": m["greedy_path"].T}
         if agent.model == "network":
-            n_pairs = 4 * len(world.nonterminal_states)
-            m["wrong_share"] = m["wrong"].sum(axis=(2, 3)) / n_pairs  # (trial, lane)
             # bumps in trial t at pairs the model before trial t (untrained for t = 1)
             # answered wrongly
             before = np.concatenate([m["untrained_wrong"][:1], m["wrong"][:-1]])
