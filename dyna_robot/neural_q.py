@@ -130,6 +130,16 @@ class NeuralQ:
             self.update(lanes[:m], states[k, :m], actions[k, :m], rewards[k, :m], next_states[k, :m],
                         mask=None if known is None else known[k, :m])
 
+    def copy_of_lanes(self, lanes, net=None) -> "NeuralQ":
+        """An independent NeuralQ holding only ``lanes`` (or the given network), for
+        experiments on a copy (the §5 probes); it shares the coding and the policy."""
+        copy = object.__new__(NeuralQ)
+        copy.__dict__.update(self.__dict__)
+        copy.net = self.net.select(lanes) if net is None else net
+        copy.n_lanes = copy.net.n_lanes
+        copy.updates_per_action = np.zeros((copy.n_lanes, self.n_actions), dtype=np.int64)
+        return copy
+
     # -- saved state --------------------------------------------------------------------
     def state_dict(self) -> dict[str, np.ndarray]:
         state = {f"net_{k}": v for k, v in self.net.state_dict().items()}

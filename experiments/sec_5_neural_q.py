@@ -89,10 +89,7 @@ def unlearn_probe(learner, net, states, rng, n=500) -> float:
     true next state, random actions) in ``states``, on a copy of one lane's network."""
     world = learner.world
     s_pre = world.goal_state + world.maze.shape[1]  # the cell below G: UP enters G
-    probe = object.__new__(type(learner))
-    probe.__dict__.update(learner.__dict__)
-    probe.net, probe.n_lanes = _fresh_momentum(net), 1
-    probe.updates_per_action = np.zeros((1, world.n_actions), dtype=np.int64)
+    probe = learner.copy_of_lanes(None, net=_fresh_momentum(net))
     start = probe.values([0], [s_pre])[0, UP]
     for _ in range(n):
         s = rng.choice(states, size=1)
