@@ -21,7 +21,7 @@ import numpy as np
 from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
 from dyna_robot.neural_dyna import REPORT_NETWORK, TRAINED_NETWORK, run_agent
 from dyna_robot.plotting import subplots
-from dyna_robot.worlds import GridWorld, dyna_maze
+from dyna_robot.worlds import GridWorld
 from dyna_robot.worlds.maze import cell_distances
 
 AGENTS = (REPORT_NETWORK, TRAINED_NETWORK)

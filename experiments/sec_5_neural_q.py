@@ -42,7 +42,7 @@ from dyna_robot.plotting import PALETTE, band, save, subplots
 from dyna_robot.policies import Boltzmann
 from dyna_robot.policy_map import draw_policy_map, policy_map_text
 from dyna_robot.trials import run_trials
-from dyna_robot.worlds import DOWN, LEFT, RIGHT, UP, GridWorld
+from dyna_robot.worlds import DOWN, LEFT, UP, GridWorld
 from dyna_robot.worlds.maze import cell_distances
 
 GAMMA, TEMPERATURE, N_HYPOTHETICAL, MAX_STEPS = 0.9, 0.05, 20, 4000

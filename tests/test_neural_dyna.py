@@ -3,11 +3,10 @@
 import numpy as np
 import pytest
 
-from dyna_robot.agents import neural_model_dyna_q, tabular_dyna_q
+from dyna_robot.agents import tabular_dyna_q
 from dyna_robot.dyna import run_dyna
-from dyna_robot.experience import load_transitions
 from dyna_robot.mlp import BackpropNetwork
-from dyna_robot.neural_dyna import TRAINED_NETWORK, AgentSetting, build_agent, run_agent
+from dyna_robot.neural_dyna import TRAINED_NETWORK, build_agent, run_agent
 from dyna_robot.neural_model import NeuralWorldModel
 from dyna_robot.policies import Boltzmann
 from dyna_robot.policy_map import policy_map_text
