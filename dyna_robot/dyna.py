@@ -19,7 +19,16 @@
   ``end_trial(lanes)``, called when those lanes' trials end (the network model of §4
   learns there from the trial's stored experience).
 * ``learner`` -- the value function and its policy: ``act(lanes, x) -> a`` (step 3),
-  ``update(lanes, x, a, r, x', mask=None)`` (step 5), ``is_zero(lanes)``, ``n_lanes``.
+  ``update(lanes, x, a, r, x', mask=None, hypothetical=False)`` (step 5),
+  ``is_zero(lanes)``, ``n_lanes``. Eq. (1) treats real and hypothetical experience alike
+  (the report's learners ignore ``hypothetical``); MBPO's learner keeps them apart.
+
+Hypothetical experience is one step long in the report. MBPO branches k-step rollouts
+from real states (``rollout_length``): each step continues from the state the model
+predicted, while the model trusts its answer (``known``) and the world's known
+termination function, ``world.is_terminal(x)``, says the branch has not reached the goal.
+The states the parts exchange may carry more axes than the lane axis (MBPO: a batch of
+branches per lane, and a state vector); the loop only indexes the lane axis.
 
 A *lane* is one independent run. Every part holds its state for ``n_lanes`` runs and is
 called on an array of lane indices, so 30 seeds of an experiment cost about what one
@@ -50,7 +59,8 @@ class DynaResult:
 def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,
              max_steps_per_trial: int | None = None,
              progress: Callable[[int, int], None] | None = None,
-             skip_idle_planning: bool = True, planning: str = "every_step") -> DynaResult:
+             skip_idle_planning: bool = True, planning: str = "every_step",
+             rollout_length: int = 1) -> DynaResult:
     """Run every lane for ``n_trials`` trials of the Dyna loop.
 
     Parameters
@@ -73,6 +83,9 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
         the model's ``end_trial`` (report §4: the trial ends at the goal, the network is
         trained on the stored tuples, "then the planning routine is executed"). Lanes
         that finish a trial wait for the others, so the phase runs for all in one batch.
+    rollout_length:
+        Steps of each hypothetical experience (1 in the report; k in MBPO). Rollouts
+        longer than 1 need ``world.is_terminal`` and a model that samples only states.
     """
     if planning not in PLANNING_SCHEDULES:
         raise ValueError(f"planning must be one of {PLANNING_SCHEDULES}, got {planning!r}")
@@ -84,6 +97,8 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
         raise ValueError("n_hypothetical must be >= 0")
     if max_steps_per_trial is not None and max_steps_per_trial < 1:
         raise ValueError(f"max_steps_per_trial must be at least 1, got {max_steps_per_trial}")
+    if rollout_length < 1:
+        raise ValueError(f"rollout_length must be at least 1, got {rollout_length}")
     max_steps = np.iinfo(np.intp).max if max_steps_per_trial is None else max_steps_per_trial
 
     # Lanes are visited in order of decreasing N, so the lanes still planning at
@@ -114,12 +129,21 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
         x, a = model.sample_starts(lanes, n, rng)  # step 2: random states
         if a is None:
             for k, m in enumerate(n_planning):
-                sub = lanes[:m]
-                a_k = learner.act(sub, x[k, :m])  # step 3: Boltzmann (or other) choice
-                r_k, x_next_k, known_k = model.predict(sub, x[k, :m], a_k, rng)  # step 4
-                learner.update(sub, x[k, :m], a_k, r_k, x_next_k,  # step 5, eq. (1)
-                               mask=None if known_k.all() else known_k)
+                sub, x_k, going = lanes[:m], x[k, :m], None
+                for depth in range(rollout_length):  # 1 step in the report, k in MBPO
+                    a_k = learner.act(sub, x_k)  # step 3: Boltzmann (or other) choice
+                    r_k, x_next_k, known_k = model.predict(sub, x_k, a_k, rng)  # step 4
+                    valid = known_k if going is None else known_k & going
+                    learner.update(sub, x_k, a_k, r_k, x_next_k,  # step 5, eq. (1)
+                                   mask=None if valid.all() else valid, hypothetical=True)
+                    if depth + 1 < rollout_length:  # the branch goes on from x'
+                        going = valid & ~world.is_terminal(x_next_k)
+                        if not going.any():
+                            break
+                        x_k = x_next_k
         else:
+            if rollout_length > 1:
+                raise ValueError("a model whose starts fix the action gives one-step experiences")
             # The start fixed the action too, and the model does not change while planning,
             # so all N answers can be asked for at once (step 4); the updates (step 5) still
             # happen one after another, each seeing the Q-hat the previous one left.

@@ -107,8 +107,10 @@ class NeuralQ:
         """report §1 step 3: an action from the Boltzmann distribution over Q-hat(x, .)."""
         return self.policy.choose(self.values(lanes, states), self.rng)
 
-    def update(self, lanes, states, actions, rewards, next_states, mask=None):
-        """One backprop step of Q-hat(x, a) towards r + gamma max_b Q-hat(x', b) (§5)."""
+    def update(self, lanes, states, actions, rewards, next_states, mask=None,
+               hypothetical: bool = False):
+        """One backprop step of Q-hat(x, a) towards r + gamma max_b Q-hat(x', b) (§5);
+        real and hypothetical experience alike (``hypothetical`` is ignored)."""
         lanes, states, actions = np.asarray(lanes), np.asarray(states), np.asarray(actions)
         rewards, next_states = np.asarray(rewards, dtype=float), np.asarray(next_states)
         if mask is not None:

@@ -97,13 +97,14 @@ class TabularQ:
         """Choose an action for each (lane, state) from its row of Q-hat (report §1 step 3)."""
         return self.policy.choose(self._rows[self._row(lanes, states)], self.rng)
 
-    def update(self, lanes, states, actions, rewards, next_states, mask=None):
+    def update(self, lanes, states, actions, rewards, next_states, mask=None,
+               hypothetical: bool = False):
         """report eq. (1): Q(x,a) += beta_k [r + gamma max_b Q(x', b) - Q(x,a)].
 
         There is no special case for the end of a trial: no action is ever taken in G, so
         Q(G, .) stays 0 and bootstrapping from it adds nothing. ``mask`` (optional, bool)
         skips the entries where it is False (a hypothetical experience the model could not
-        answer).
+        answer). ``hypothetical`` is ignored: eq. (1) learns from both kinds alike (§1).
         """
         if mask is not None:
             lanes, states, actions = lanes[mask], states[mask], actions[mask]

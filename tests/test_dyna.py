@@ -96,3 +96,81 @@ def test_bad_loop_arguments_are_errors():
         run_dyna(world, model, learner, n_trials=0, n_hypothetical=5, rng=rng)
     with pytest.raises(ValueError, match="n_hypothetical"):
         run_dyna(world, model, learner, n_trials=1, n_hypothetical=-1, rng=rng)
+
+
+class _LineWorld:
+    """States 0..5 on a line (as 1-vectors), the goal at 5; for the k-step rollouts."""
+
+    def reset(self, n):
+        return np.zeros((n, 1))
+
+    def step(self, x, a, rng):
+        x_next = np.minimum(x + 1, 5)
+        return x_next, (x_next[:, 0] == 5).astype(float), x_next[:, 0] == 5
+
+    def is_terminal(self, x):
+        return x[..., 0] >= 5
+
+
+class _CountingModel:
+    """Starts every branch at 2 (and, for half the branches, answers 'unknown' at x = 3):
+    x' = x + 1 (the true dynamics)."""
+
+    def __init__(self):
+        self.seen = []
+
+    def observe(self, *args):
+        pass
+
+    def rewards_all_zero(self, lanes):
+        return np.zeros(len(lanes), bool)
+
+    def sample_starts(self, lanes, n, rng):
+        return np.full((n, len(lanes), 4, 1), 2.0), None
+
+    def predict(self, lanes, x, a, rng):
+        self.seen.append(x[..., 0].copy())
+        known = np.ones(x.shape[:-1], bool)
+        known[:, 2:] = x[:, 2:, 0] != 3
+        return np.zeros(x.shape[:-1]), x + 1, known
+
+
+class _RecordingLearner:
+    n_lanes = 1
+
+    def __init__(self):
+        self.hypothetical = []
+
+    def act(self, lanes, x):
+        return np.zeros(np.shape(x)[:-1], dtype=int)
+
+    def update(self, lanes, x, a, r, x_next, mask=None, hypothetical=False):
+        if hypothetical:
+            self.hypothetical.append((x[..., 0].copy(), None if mask is None else mask.copy()))
+
+    def is_zero(self, lanes):
+        return np.zeros(len(lanes), bool)
+
+
+def test_k_step_rollouts_continue_from_the_prediction_and_stop_at_unknown_or_terminal():
+    model, learner = _CountingModel(), _RecordingLearner()
+    run_dyna(_LineWorld(), model, learner, n_trials=1, n_hypothetical=1, rng=np.random.default_rng(0),
+             skip_idle_planning=False, rollout_length=10)
+    # every rollout: starts at 2, continues 3, 4 (x' = 5 is the goal: the branch ends there)
+    first = model.seen[:3]
+    assert [float(s[0, 0]) for s in first] == [2.0, 3.0, 4.0]
+    assert len(model.seen) % 3 == 0  # no rollout goes past the terminal state
+    masks = [m for _, m in learner.hypothetical[:3]]
+    assert masks[0] is None  # all known at x = 2
+    assert masks[1][0].tolist() == [True, True, False, False]  # unknown at x = 3 ...
+    assert masks[2][0].tolist() == [True, True, False, False]  # ... and those branches stay ended
+
+
+def test_rollout_length_one_is_the_reports_single_step():
+    model, learner = _CountingModel(), _RecordingLearner()
+    run_dyna(_LineWorld(), model, learner, n_trials=1, n_hypothetical=3, rng=np.random.default_rng(0),
+             skip_idle_planning=False)
+    assert all(float(s[0, 0]) == 2.0 for s in model.seen)
+    with pytest.raises(ValueError, match="rollout_length"):
+        run_dyna(_LineWorld(), model, learner, n_trials=1, n_hypothetical=1,
+                 rng=np.random.default_rng(0), rollout_length=0)
