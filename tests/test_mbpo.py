@@ -41,6 +41,9 @@ def test_batched_members_equal_a_loop_over_members():
             if i < len(net.layers) - 1:
                 h = torch.nn.functional.silu(h)
         torch.testing.assert_close(together[m], h)
+    # computing chosen members only (the elites) gives their slices of the whole
+    chosen = torch.tensor([1, 3])
+    torch.testing.assert_close(net(x[chosen], chosen), together[chosen])
     # the same input for every member broadcasts
     torch.testing.assert_close(net(x[0]), net(x[0].expand(5, 7, 3)))
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from dyna_robot.worlds import dyna_maze, shortest_path
+from dyna_robot.worlds.maze import continuous_distances, parse_maze
 from dyna_robot.worlds.robot import RADIUS, RobotMaze
 
 MAZE = dyna_maze()
@@ -87,6 +88,32 @@ def test_shaping_adds_gamma_phi_next_minus_phi():
         _, r0, _, _ = plain.step(act)
         _, r1, _, _ = shaped.step(act)
         assert r1 == pytest.approx(r0 + 0.9 * shaped.potential() - phi)
+
+
+def test_continuous_distances_fall_one_per_cell_along_a_corridor():
+    maze = parse_maze("S...G\n")
+    fine = continuous_distances(maze, maze.goal, resolution=8)
+    assert (fine[:, 32:] == 0).all()  # the goal cell
+    at_centres = fine[4, [3, 11, 19, 27]]  # points just left of each cell centre
+    np.testing.assert_allclose(np.diff(at_centres), -1.0, atol=1e-9)
+    blocked = continuous_distances(MAZE, MAZE.goal)
+    assert np.isinf(blocked[8 * 1 + 3, 8 * 2 + 3])  # inside the obstacle at (1, 2)
+    assert np.isfinite(blocked[np.repeat(np.repeat(~MAZE.obstacles, 8, 0), 8, 1)]).all()
+
+
+def test_smooth_shaping_pays_in_proportion_to_progress():
+    world = RobotMaze(seed=0, shaping="smooth", gamma=1.0, maze=parse_maze("S...G\n"))
+    rewards = []
+    for _ in range(4):
+        phi = world.potential()
+        _, r, _, _ = world.step((1, 0))  # to the right, towards G
+        assert r == pytest.approx(world.potential() - phi)
+        rewards.append(r)
+    assert rewards[0] > 0 and rewards[-1] == pytest.approx(0.5, abs=0.02)  # 0.5 cells per step
+    _, r_back, _, _ = world.step((-1, 0))
+    assert r_back < 0
+    with pytest.raises(ValueError, match="shaping"):
+        RobotMaze(shaping="steep")
 
 
 @pytest.mark.parametrize("kwargs", [dict(p=1.5), dict(p=-0.1), dict(top_speed=0), dict(substeps=0),

@@ -29,8 +29,12 @@ class BatchedLinear(nn.Module):
             self.weight.uniform_(-bound, bound, generator=generator)
             self.bias.uniform_(-bound, bound, generator=generator)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.baddbmm(self.bias, x, self.weight)  # (members, batch, out)
+    def forward(self, x: torch.Tensor, members: torch.Tensor | None = None) -> torch.Tensor:
+        """x: (members, batch, in) -> (members, batch, out); ``members`` (indices): compute
+        only those members (x then has one slice per chosen member)."""
+        if members is None:
+            return torch.baddbmm(self.bias, x, self.weight)
+        return torch.baddbmm(self.bias[members], x, self.weight[members])
 
 
 class BatchedMLP(nn.Module):
@@ -46,10 +50,11 @@ class BatchedMLP(nn.Module):
         self.activation = activation()
         self.members = members
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """x: (members, batch, in) -- or (batch, in), the same input for every member."""
+    def forward(self, x: torch.Tensor, members: torch.Tensor | None = None) -> torch.Tensor:
+        """x: (members, batch, in) -- or (batch, in), the same input for every member.
+        ``members``: indices of the members to compute (all by default)."""
         if x.dim() == 2:
-            x = x.expand(self.members, *x.shape)
+            x = x.expand(self.members if members is None else len(members), *x.shape)
         for layer in self.layers[:-1]:
-            x = self.activation(layer(x))
-        return self.layers[-1](x)
+            x = self.activation(layer(x, members))
+        return self.layers[-1](x, members)

@@ -34,9 +34,20 @@ class MBPOConfig:
     # -- the world ------------------------------------------------------------------------
     maze_map: str | None = None
     """A text map of the maze (``worlds.maze``); None: the report's Fig. 2 maze."""
-    shaping: bool = True
+    shaping: bool | str = "smooth"
     """Potential-based shaping with the maze distance to G (issue 7: "on the robot with
-    shaping")."""
+    shaping"). DEVIATION (our choice): "smooth", the distance from the exact position,
+    not the robot's cell: with the cell's distance the shaped reward is a step function
+    that the ensemble's smooth networks predict no better than its mean (measured: 10 %
+    of its variance explained on random-action data, against 50 % for "smooth")."""
+    shaping_gamma: float = 1.0
+    """The discount inside the shaping term, ``shaping_gamma * phi(s') - phi(s)``.
+    DEVIATION (our choice): 1.0, not SAC's 0.99. With 0.99 every step pays
+    (1 - gamma) x distance for standing still and the optimal Q differs between moving and
+    standing by about (1 - gamma) gamma^T: well under a percent of the goal reward, under
+    the critic's noise; SAC learned the maze by 1700 steps and then lost it. Undiscounted,
+    moving one cell closer pays +1 and standing 0; the undiscounted return of every
+    trajectory changes only by phi(end) - phi(start), so the ranking of trials is kept."""
     action_noise: float = 0.1
     """Gaussian noise on the command. DEVIATION (our choice): with none, the world and the
     evaluation policy are deterministic and every evaluation trial is the same trial, so a
@@ -44,7 +55,7 @@ class MBPOConfig:
     p: float = 1.0
     """Probability that the command is applied as given (the report's P)."""
     gamma: float = 0.99
-    """Discount of SAC and of the shaping potential. Paper: 0.99."""
+    """Discount of SAC. Paper: 0.99."""
 
     # -- the world model --------------------------------------------------------------------
     ensemble_size: int = 7
@@ -153,7 +164,7 @@ class MBPOConfig:
     def make_env(self):
         """The robot world of these settings (state observations), as a Gymnasium env."""
         return RobotMazeEnv(observation="state", maze_map=self.maze_map, shaping=self.shaping,
-                            gamma=self.gamma, action_noise=self.action_noise, p=self.p)
+                            gamma=self.shaping_gamma, action_noise=self.action_noise, p=self.p)
 
     def rollout_length(self, step: int) -> int:
         """k at a real step: linear in the epoch from min to max length (MBPO's schedule)."""

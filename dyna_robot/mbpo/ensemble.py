@@ -88,14 +88,15 @@ class ProbabilisticEnsemble(nn.Module):
                   for layer, d in zip(self.net.layers, decays)]
         groups.append({"params": [self.max_logvar, self.min_logvar], "weight_decay": 0.0})
         # weight decay as an L2 term in the gradient, like the reference's decay losses
-        self.optimizer = torch.optim.Adam(groups, lr=lr)
+        self.optimizer = torch.optim.Adam(groups, lr=lr, fused=True)  # one kernel for all tensors
         self.trained = False
 
     # -- the forward pass -----------------------------------------------------------------
-    def forward(self, obs: torch.Tensor, act: torch.Tensor):
-        """Mean and bounded log-variance for every member: (members, batch, obs_dim + 1)."""
+    def forward(self, obs: torch.Tensor, act: torch.Tensor, members: torch.Tensor | None = None):
+        """Mean and bounded log-variance for every member (or the chosen ``members``):
+        (members, batch, obs_dim + 1)."""
         x = (torch.cat([obs, act], dim=-1) - self.input_mean) / self.input_std
-        out = self.net(x)
+        out = self.net(x, members)
         mean, logvar = out[..., :self.out_dim], out[..., self.out_dim:]
         # soft bounds: smooth, so the bounds themselves receive gradients
         logvar = self.max_logvar - F.softplus(self.max_logvar - logvar)
@@ -185,8 +186,7 @@ class ProbabilisticEnsemble(nn.Module):
         """Sample (next_obs, reward) for a batch: each row from a randomly chosen elite's
         Gaussian (MBPO), and the elites' disagreement: the standard deviation of their means
         of the next state, averaged over its coordinates. Shapes (n, obs_dim), (n,), (n,)."""
-        mean, logvar = self(obs, act)
-        mean, logvar = mean[self.elite_index], logvar[self.elite_index]  # (elites, n, out)
+        mean, logvar = self(obs, act, self.elite_index)  # only the elites: (elites, n, out)
         if not (torch.isfinite(mean).all() and torch.isfinite(logvar).all()):
             raise NonFiniteError("the ensemble predicted a non-finite value")
         n = obs.shape[0]
@@ -199,17 +199,9 @@ class ProbabilisticEnsemble(nn.Module):
 
     @torch.no_grad()
     def mean_step(self, obs: torch.Tensor, act: torch.Tensor):
-        """Every elite's mean next state and reward, no sampling: (elites, n, obs_dim), (elites, n).
-        ``obs`` may be (n, obs_dim) or one state per elite, (elites, n, obs_dim)."""
-        if obs.dim() == 3:  # each elite follows its own trajectory: pad to all members
-            full = obs.new_zeros((self.members,) + obs.shape[1:])
-            full[self.elite_index] = obs
-            act_full = act.new_zeros((self.members,) + act.shape[1:])
-            act_full[self.elite_index] = act
-            obs_in, act_in = full, act_full
-        else:
-            obs_in, act_in = obs, act
-        x = (torch.cat([obs_in, act_in], dim=-1) - self.input_mean) / self.input_std
-        mean = self.net(x)[..., :self.out_dim][self.elite_index]
+        """Every elite's mean next state and reward, no sampling: (elites, n, obs_dim),
+        (elites, n). ``obs`` and ``act``: (n, .) for all elites, or one trajectory per
+        elite, (elites, n, .)."""
+        mean, _ = self(obs, act, self.elite_index)
         base = obs if obs.dim() == 3 else obs.expand(self.n_elites, *obs.shape)
         return base + mean[..., :self.obs_dim], mean[..., self.obs_dim]

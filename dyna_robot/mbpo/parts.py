@@ -40,24 +40,23 @@ class RobotWorld:
         self.n_rows, self.n_cols = maze.shape
         self.goal = maze.goal
         self.episode_return, self.finished = 0.0, []  # finished: (return, success, steps)
-        self._steps = 0
+        self._steps, self._reached = 0, False
 
     def reset(self, n: int, lanes=None) -> np.ndarray:
         if n != 1:
             raise ValueError("RobotWorld runs one lane")
+        if self._steps > 0:  # the loop resets when a trial ends: record it
+            self.finished.append((self.episode_return, self._reached, self._steps))
         obs, _ = self.env.reset()
-        self.episode_return, self._steps = 0.0, 0
+        self.episode_return, self._steps, self._reached = 0.0, 0, False
         return obs[None].astype(np.float64)
 
     def step(self, x, a, rng, lanes=None):
         obs, reward, terminated, _, info = self.env.step(np.asarray(a, dtype=np.float64)[0])
         self.episode_return += reward
         self._steps += 1
+        self._reached = bool(terminated)
         return obs[None].astype(np.float64), np.array([reward]), np.array([terminated])
-
-    def end_episode(self, success: bool) -> None:
-        """Called by the driver when a trial ends (the loop itself needs no statistics)."""
-        self.finished.append((self.episode_return, bool(success), self._steps))
 
     def is_terminal(self, obs) -> np.ndarray:
         """The known termination function: the robot's centre is in G's cell (MBPO

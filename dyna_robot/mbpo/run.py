@@ -172,11 +172,10 @@ def train(config: MBPOConfig, seed: int, out_dir: str | Path, *, resume: bool = 
             # one trial of the report's loop (§1), with MBPO's parts: every real step is
             # followed by one hypothetical experience -- a batch of k-step branches
             limit = min(config.max_episode_steps, config.total_steps - learner.real_steps)
-            result = run_dyna(world, model, learner, n_trials=1, rng=rng,
+            run_dyna(world, model, learner, n_trials=1, rng=rng,
                               n_hypothetical=1 if config.use_model else 0,
                               max_steps_per_trial=limit, skip_idle_planning=False,
                               rollout_length=config.rollout_length(learner.real_steps))
-            world.end_episode(success=not bool(result.truncated[0, 0]))
             loop["trials"] += 1
             if learner.real_steps >= config.total_steps and learner.real_steps < loop["next_eval"]:
                 loop["next_eval"] = learner.real_steps  # always measure the end

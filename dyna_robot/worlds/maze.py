@@ -150,6 +150,36 @@ def cell_distances(maze: Maze, source: tuple[int, int]) -> np.ndarray:
     return dist
 
 
+def continuous_distances(maze: Maze, source: tuple[int, int], resolution: int = 8) -> np.ndarray:
+    """Maze distance (in cells) to the ``source`` cell from the centres of a fine grid of
+    ``resolution`` x ``resolution`` points per cell: Dijkstra over the 8-connected points of
+    free cells, the source cell's points at 0. Shape (n_rows * resolution, n_cols *
+    resolution); ``inf`` inside obstacles. The 8-connected grid makes it an
+    over-estimate of the Euclidean geodesic by at most 8 %."""
+    import heapq
+
+    fine = np.repeat(np.repeat(~maze.obstacles, resolution, axis=0), resolution, axis=1)
+    dist = np.full(fine.shape, np.inf)
+    r0, c0 = source
+    dist[r0 * resolution:(r0 + 1) * resolution, c0 * resolution:(c0 + 1) * resolution] = 0.0
+    heap = [(0.0, int(i), int(j)) for i, j in zip(*np.nonzero(dist == 0))]
+    step = 1.0 / resolution
+    moves = [(di, dj, step * np.hypot(di, dj)) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+    rows, cols = fine.shape
+    while heap:
+        d, i, j = heapq.heappop(heap)
+        if d > dist[i, j]:
+            continue
+        for di, dj, cost in moves:
+            ni, nj = i + di, j + dj
+            # a diagonal move may not cut the corner of a blocked point
+            if (0 <= ni < rows and 0 <= nj < cols and fine[ni, nj] and fine[i, nj] and fine[ni, j]
+                    and d + cost < dist[ni, nj]):
+                dist[ni, nj] = d + cost
+                heapq.heappush(heap, (d + cost, ni, nj))
+    return dist
+
+
 def shortest_path_length(maze: Maze) -> int | None:
     """Fewest moves from S to G, or None if G cannot be reached."""
     path = shortest_path(maze)

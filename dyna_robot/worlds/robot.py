@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 import pymunk
 
-from .maze import Maze, cell_distances, dyna_maze
+from .maze import Maze, cell_distances, continuous_distances, dyna_maze
 
 RADIUS = 0.3  # the robot's radius, in cells
 WALL = 0.5  # thickness of the border walls, outside the maze (thick: no tunnelling)
@@ -52,8 +52,12 @@ class RobotMaze:
         +1 on reaching G (ending the episode); ``bump_reward`` (negative) on each step
         the robot pushes into a wall or an obstacle, the grid world's bump.
     shaping:
-        Add potential-based shaping (Ng, Harada & Russell 1999) with the potential
-        minus the maze (geodesic) distance to G: gamma * phi(s') - phi(s).
+        Add potential-based shaping (Ng, Harada & Russell 1999), gamma * phi(s') - phi(s),
+        with phi minus the maze (geodesic) distance to G. ``True`` or ``"cell"``: the
+        distance of the robot's cell, a step function of the position (a reward only
+        when a cell border is crossed). ``"smooth"``: the distance from the robot's exact
+        position (``maze.continuous_distances``, interpolated), so every step towards G
+        pays in proportion to the progress -- a reward a smooth world model can learn.
     gamma:
         The discount the shaping uses.
     substeps:
@@ -62,7 +66,7 @@ class RobotMaze:
 
     def __init__(self, maze: Maze | None = None, *, p: float = 1.0, action_noise: float = 0.0,
                  top_speed: float = 0.5, goal_reward: float = 1.0, bump_reward: float = -0.1,
-                 shaping: bool = False, gamma: float = 0.99, substeps: int = 5,
+                 shaping: bool | str = False, gamma: float = 0.99, substeps: int = 5,
                  seed: int | None = None):
         if not 0.0 <= p <= 1.0:
             raise ValueError(f"P is a probability and must lie in [0, 1], got {p}")
@@ -75,11 +79,15 @@ class RobotMaze:
         self.maze = maze if maze is not None else dyna_maze()
         self.p, self.action_noise, self.top_speed = float(p), float(action_noise), float(top_speed)
         self.goal_reward, self.bump_reward = float(goal_reward), float(bump_reward)
-        self.shaping, self.gamma, self.substeps = bool(shaping), float(gamma), int(substeps)
+        if shaping not in (False, True, "cell", "smooth"):
+            raise ValueError(f"shaping must be False, True, 'cell' or 'smooth', got {shaping!r}")
+        self.shaping = "cell" if shaping is True else shaping
+        self.gamma, self.substeps = float(gamma), int(substeps)
         self.n_rows, self.n_cols = self.maze.shape
         self.rng = np.random.default_rng(seed)
         # geodesic distance to G of every cell, for shaping (inf: obstacle)
         self._distance = cell_distances(self.maze, self.maze.goal)
+        self._fine = continuous_distances(self.maze, self.maze.goal) if self.shaping == "smooth" else None
         self.space = None
         self.reset()
 
@@ -138,8 +146,20 @@ class RobotMaze:
                 min(max(int(np.floor(x)), 0), self.n_cols - 1))
 
     def potential(self) -> float:
-        """Minus the maze distance (in cells) from the robot's cell to G."""
-        return -float(self._distance[self.cell()])
+        """Minus the maze distance (in cells) to G: from the robot's cell, or ("smooth")
+        from its position, interpolated bilinearly between the fine grid's points."""
+        if self._fine is None:
+            return -float(self._distance[self.cell()])
+        x, y = self.body.position
+        res = self._fine.shape[0] // self.n_rows
+        fy, fx = y * res - 0.5, x * res - 0.5
+        i0 = int(np.clip(np.floor(fy), 0, self._fine.shape[0] - 2))
+        j0 = int(np.clip(np.floor(fx), 0, self._fine.shape[1] - 2))
+        wy, wx = np.clip(fy - i0, 0, 1), np.clip(fx - j0, 0, 1)
+        patch = self._fine[i0:i0 + 2, j0:j0 + 2]
+        weights = np.array([[(1 - wy) * (1 - wx), (1 - wy) * wx], [wy * (1 - wx), wy * wx]])
+        finite = np.isfinite(patch)  # next to an obstacle: only the free points count
+        return -float((weights * np.where(finite, patch, 0)).sum() / (weights * finite).sum())
 
     def applied(self, action) -> np.ndarray:
         """The command the world applies: turned with probability 1 - P, plus noise."""

@@ -1,0 +1,122 @@
+"""What the MBPO experiment scripts share: runs as (configuration, seed) through the sweep
+runner, and their learning curves summarised over seeds.
+
+Each run keeps its own folder, ``figures/runs/<experiment>/<run>/``, with ``config.json``
+and ``metrics.csv`` (committed, so figures can be redrawn from them) and
+``checkpoint.pt`` (not committed). A sweep interrupted and started again with
+``--resume`` skips finished runs, and a run killed midway continues from its checkpoint.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from ..experiment import FIGURES_DIR
+from ..sweep import Run, run_sweep
+from .config import MBPOConfig
+from .run import train
+
+RUNS_DIR = FIGURES_DIR / "runs"
+
+
+def sweep_entry(spec: dict, seed: int) -> dict:
+    """One run for the sweep runner: ``spec`` = {"config": MBPOConfig fields, "run_dir",
+    "label"}; resumes from the run's checkpoint where there is one of the same run."""
+    config = MBPOConfig.from_dict(spec["config"])
+    result = train(config, seed, spec["run_dir"], resume=True, progress=spec.get("progress", True),
+                   label=spec["label"])
+    return {"rows": result["rows"], "summary": result["summary"]}
+
+
+def run_agents(experiment: str, agents: dict[str, MBPOConfig], seeds, args, quick: bool) -> dict:
+    """Every agent x seed through ``sweep.run_sweep``; returns {label: [rows per seed]}.
+
+    ``args`` carries the sweep options (--jobs, --scheduler, --resume). Without --resume a
+    run's old folder is removed first, so the numbers are always this code's.
+    """
+    root = (FIGURES_DIR / "quick" / "runs" if quick else RUNS_DIR) / experiment
+    runs, names = [], {}
+    for label, config in agents.items():
+        for seed in seeds:
+            name = f"{_slug(label)}-seed{seed}"
+            run_dir = root / name
+            if not args.resume and run_dir.exists():
+                shutil.rmtree(run_dir)
+            spec = {"config": config.to_dict(), "run_dir": str(run_dir), "label": label,
+                    "progress": not quick}
+            runs.append(Run(name=name, fn="dyna_robot.mbpo.study:sweep_entry", config=spec, seed=seed))
+            names[name] = label
+    result = run_sweep(runs, root / "sweep", jobs=args.jobs, scheduler=args.scheduler,
+                       resume=args.resume, progress=not quick)
+    if not result.ok:
+        failed = "; ".join(f"{k}: {v.splitlines()[-1] if v else v}" for k, v in result.failed.items())
+        raise RuntimeError(f"{len(result.failed)} run(s) failed: {failed}")
+    out: dict[str, list] = {label: [] for label in agents}
+    for run in runs:
+        out[names[run.name]].append(result.results[run.name]["rows"])
+    return out
+
+
+def _slug(label: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in label.lower()).strip("-").replace("--", "-")
+
+
+def curve(rows_per_seed: list[list[dict]], key: str, x: str = "step", grid=None):
+    """Each seed's ``key`` against ``x``, as a step function on a common grid: (grid,
+    values (seeds, len(grid)))."""
+    if grid is None:
+        grid = np.unique(np.concatenate([[r[x] for r in rows] for rows in rows_per_seed]))
+    values = np.full((len(rows_per_seed), len(grid)), np.nan)
+    for i, rows in enumerate(rows_per_seed):
+        xs = np.array([r[x] for r in rows], dtype=float)
+        ys = np.array([np.nan if r[key] is None else r[key] for r in rows], dtype=float)
+        at = np.searchsorted(xs, grid, side="right") - 1  # the latest measurement so far
+        ok = (at >= 0) & (grid <= xs[-1])
+        values[i, ok] = ys[at[ok]]
+    return np.asarray(grid, dtype=float), values
+
+
+def first_reaching(rows: list[dict], threshold: float = 0.9, key: str = "eval_success"):
+    """The first row whose ``key`` reaches ``threshold``, or None."""
+    return next((r for r in rows if r[key] is not None and r[key] >= threshold), None)
+
+
+def steps_to(rows_per_seed, threshold: float = 0.9, x: str = "step"):
+    """Per seed: ``x`` at the first evaluation reaching the threshold, and whether it was
+    reached (if not, the run's last ``x``: a lower bound)."""
+    values, reached = [], []
+    for rows in rows_per_seed:
+        hit = first_reaching(rows, threshold)
+        values.append(float(hit[x]) if hit else float(rows[-1][x]))
+        reached.append(hit is not None)
+    return np.array(values), np.array(reached)
+
+
+def load_run(run_dir: str | Path, config: MBPOConfig, seed: int):
+    """The learner and world model of a finished run, from its checkpoint."""
+    from .parts import EnsembleModel, RobotWorld, SACLearner
+    from .run import ACT_DIM, OBS_DIM, Checkpoint
+
+    saved = Checkpoint(Path(run_dir) / "checkpoint.pt").load()
+    if saved is None:
+        raise FileNotFoundError(f"no checkpoint in {run_dir}: run it first")
+    world = RobotWorld(config, seed)
+    learner = SACLearner(config, OBS_DIM, ACT_DIM, seed, world.is_terminal)
+    model = EnsembleModel(config, OBS_DIM, ACT_DIM, seed, learner.real)
+    learner.load_state_dict(saved["learner"])
+    model.load_state_dict(saved["model"])
+    return learner, model
+
+
+def wall_distance(maze, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Distance (cells) from points to the nearest wall or obstacle face."""
+    n_rows, n_cols = maze.shape
+    best = np.minimum.reduce([x, y, n_cols - x, n_rows - y])
+    for r, c in zip(*np.nonzero(maze.obstacles)):
+        dx = np.maximum.reduce([c - x, np.zeros_like(x), x - (c + 1)])
+        dy = np.maximum.reduce([r - y, np.zeros_like(y), y - (r + 1)])
+        best = np.minimum(best, np.hypot(dx, dy))
+    return best

@@ -1,0 +1,143 @@
+"""MBPO against model-free SAC on the pymunk robot (issue 7; Janner et al. 2019).
+
+The report's Dyna loop with MBPO's parts (``dyna_robot/mbpo``): after every real step a
+batch of k-step branches is rolled out from real states through an ensemble of 7
+probabilistic networks, and SAC takes G updates on batches that are 5 % real. Baselines:
+the same SAC with the model switched off, at one update per real step, and at MBPO's G
+updates per step (so that the update ratio alone is not mistaken for the model's gift).
+The world: the report's Fig. 2 maze as the continuous robot, with distance shaping and a
+little action noise; success = reaching G within 200 steps, measured every 500 real
+steps over 10 evaluation trials with the policy's mean action.
+
+Claims tested (MBPO's and the background notes', not the report's):
+1. the model saves real experience: MBPO reaches a success rate of 0.9 with at most a
+   third of the real steps that SAC at one update per step needs;
+2. not by the update ratio alone: MBPO also needs fewer real steps than SAC at G updates;
+3. it saves samples, not compute: MBPO costs more CPU time to get there than SAC.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.mbpo import MBPOConfig
+from dyna_robot.mbpo.study import curve, run_agents, steps_to
+from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.sweep import add_sweep_arguments
+
+THRESHOLD = 0.9
+# a run small enough for CI (--quick): tiny networks, a few hundred steps
+QUICK = dict(total_steps=300, init_steps=100, updates_per_step=2, epoch_length=100, ensemble_size=3, n_elites=2,
+             model_hidden=32, model_layers=2, model_train_freq=100, model_max_epochs=5,
+             rollout_batch=32, rollout_max_length=3, rollout_max_epoch=3, sac_hidden=32,
+             sac_batch_size=64, eval_every=200, eval_episodes=2, checkpoint_every=200)
+
+
+def add_arguments(parser):
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per agent (default 3; 1 with --quick)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="real steps of MBPO and SAC at G updates (default 6000); SAC at one "
+                             "update per step runs 10 000 more")
+    parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+    add_sweep_arguments(parser)
+
+
+def agents(args) -> dict[str, MBPOConfig]:
+    base = dict(QUICK) if args.quick else {}
+    steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
+    common = {**base, "device": args.device}
+    g = MBPOConfig(**common).updates_per_step
+    return {
+        "MBPO": MBPOConfig(**{**common, "total_steps": steps}),
+        f"SAC, G = {g}": MBPOConfig(**{**common, "total_steps": steps, "use_model": False}),
+        "SAC, G = 1": MBPOConfig(**{**common, "use_model": False, "updates_per_step": 1,
+                                    "total_steps": steps + (200 if args.quick else 10_000)}),
+    }
+
+
+def run(args) -> dict:
+    n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
+    if n_seeds < 1:
+        raise ValueError("--seeds must be >= 1")
+    seeds = [args.seed + i for i in range(n_seeds)]
+    configs = agents(args)
+    rows = run_agents("mbpo_robot", configs, seeds, args, args.quick)
+    labels = list(configs)
+    mbpo, sac_g, sac_1 = labels
+    reach = {k: steps_to(v, THRESHOLD) for k, v in rows.items()}
+    cpu = {k: steps_to(v, THRESHOLD, x="cpu_s") for k, v in rows.items()}
+
+    def med(k):
+        return float(np.median(reach[k][0]))
+
+    def describe(k):
+        steps, hit = reach[k]
+        return (f"{k}: " + ", ".join(f"{s:.0f}" + ("" if h else "+") for s, h in zip(steps, hit))
+                + f" (median {med(k):.0f})")
+
+    mbpo_hit = reach[mbpo][1].all()
+    ratio = med(mbpo) / med(sac_1)
+    ratio_g = med(mbpo) / med(sac_g)
+    note = "; '+' marks a run that never got there (its last step, a lower bound)"
+    claims = [
+        claim("The model saves real experience: MBPO reaches a success rate of 0.9 with at "
+              "most a third of the real steps that SAC at one update per step needs.",
+              REPRODUCED if mbpo_hit and ratio <= 1 / 3 else PARTLY if mbpo_hit and ratio < 1 else NOT_REPRODUCED,
+              f"real steps to a success rate of {THRESHOLD} per seed: {describe(mbpo)}; {describe(sac_1)}; "
+              f"ratio of medians {ratio:.2f}{note}; rule: reproduced if every MBPO seed gets there "
+              f"and the ratio is <= 1/3, partly if below 1"),
+        claim("The gain is not the update ratio alone: MBPO needs fewer real steps than SAC "
+              "with as many updates per real step.",
+              REPRODUCED if mbpo_hit and ratio_g < 1 else NOT_REPRODUCED,
+              f"{describe(sac_g)}; ratio of medians MBPO / SAC at G {ratio_g:.2f}; rule: "
+              f"reproduced if every MBPO seed gets there and the ratio is below 1"),
+    ]
+    mbpo_cpu, sac_cpu = float(np.median(cpu[mbpo][0])), float(np.median(cpu[sac_1][0]))
+    sac_hit = reach[sac_1][1].all()
+    claims.append(claim(
+        "The model saves samples, not compute: MBPO spends more CPU time than SAC (one update "
+        "per step) to reach a success rate of 0.9.",
+        (REPRODUCED if mbpo_cpu > sac_cpu else NOT_REPRODUCED) if mbpo_hit and sac_hit else
+        (REPRODUCED if mbpo_hit and mbpo_cpu > sac_cpu else PARTLY),
+        f"median CPU seconds to the threshold: MBPO {mbpo_cpu:.0f}, SAC (G = 1) {sac_cpu:.0f}"
+        f"{'' if sac_hit else ' (SAC did not get there in every run: a lower bound)'}; MBPO's "
+        f"CPU seconds per real step {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[mbpo]]):.3f}, "
+        f"SAC (G = 1) {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[sac_1]]):.3f}; rule: "
+        f"reproduced if MBPO's CPU time is larger, partly if SAC never got there"))
+    series = {label: {"seeds": seeds, "runs": [
+        {k: [r[k] for r in run_rows] for k in ("step", "cpu_s", "wall_s", "eval_success",
+                                                "eval_return", "train_success", "updates")}
+        for run_rows in v]} for label, v in rows.items()}
+    return {"series": series, "claims": claims,
+            "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
+                       "threshold": THRESHOLD, "runs_dir": "figures/runs/mbpo_robot"}}
+
+
+def plot(record, path):
+    fig, axes = subplots(1, 2, width=11.0, height=4.0)
+    for color, (label, s) in zip(PALETTE, record["series"].items()):
+        runs = [{k: r[k] for k in r} for r in s["runs"]]
+        rows = [[dict(zip(r, vals)) for vals in zip(*r.values())] for r in runs]
+        for ax, x in zip(axes[0], ("step", "cpu_s")):
+            grid, values = curve(rows, "eval_success", x=x)
+            lo, hi = np.nanmin(values, axis=0), np.nanmax(values, axis=0)
+            band(ax, grid, np.nanmean(values, axis=0), lo, hi, f"{label} ({len(rows)} seeds)", color)
+    for ax, xlabel in zip(axes[0], ("real environment steps", "CPU seconds")):
+        ax.axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("evaluation success rate")
+        ax.set_ylim(-0.03, 1.03)
+    axes[0, 0].legend(loc="lower right")
+    axes[0, 0].set_title("Against real experience (mean, band: min-max over seeds)", fontsize=9)
+    axes[0, 1].set_title("Against compute", fontsize=9)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="mbpo_robot", report_figure="— (MBPO)", group="robot",
+    title="MBPO against model-free SAC on the pymunk robot, per real step and per CPU second",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=30, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

@@ -1,0 +1,113 @@
+"""MBPO's rollout length k: short branches against long ones (issue 7; Janner et al.
+2019, §4 and Fig. 7; the background notes' "model errors compound").
+
+The MBPO agent of ``mbpo_robot`` with k held fixed at 1, 5, 20 or 50 (no schedule). The
+number of hypothetical transitions per real step is the same for every k (400 =
+branches x k), so only how far the branches reach changes, not how much imagined
+experience the learner gets.
+
+Claim tested (MBPO's): short rollouts (k about 5) beat long ones, because model errors
+compound along a branch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.mbpo import MBPOConfig
+from dyna_robot.mbpo.study import curve, run_agents, steps_to
+from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.sweep import add_sweep_arguments
+
+LENGTHS = (1, 5, 20, 50)
+TRANSITIONS_PER_STEP = 400
+THRESHOLD = 0.9
+QUICK = dict(total_steps=300, init_steps=100, epoch_length=100, ensemble_size=3, n_elites=2,
+             model_hidden=32, model_layers=2, model_train_freq=100, model_max_epochs=5,
+             sac_hidden=32, sac_batch_size=64, eval_every=100, eval_episodes=2,
+             checkpoint_every=100)
+
+
+def add_arguments(parser):
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per k (default 3; 1 with --quick)")
+    parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 4000)")
+    parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+    add_sweep_arguments(parser)
+
+
+def run(args) -> dict:
+    n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
+    if n_seeds < 1:
+        raise ValueError("--seeds must be >= 1")
+    seeds = [args.seed + i for i in range(n_seeds)]
+    base = dict(QUICK) if args.quick else {}
+    steps = args.steps if args.steps is not None else base.get("total_steps", 4000)
+    lengths = (1, 5) if args.quick else LENGTHS
+    per_step = 40 if args.quick else TRANSITIONS_PER_STEP
+    configs = {f"k = {k}": MBPOConfig(**{**base, "total_steps": steps, "device": args.device,
+                                         "rollout_min_length": k, "rollout_max_length": k,
+                                         "rollout_batch": max(per_step // k, 1)})
+               for k in lengths}
+    rows = run_agents("mbpo_rollout_length", configs, seeds, args, args.quick)
+    # the area under the success curve: the mean evaluation success over the run
+    auc = {label: np.array([np.mean([r["eval_success"] for r in run_rows]) for run_rows in v])
+           for label, v in rows.items()}
+    final = {label: np.array([run_rows[-1]["eval_success"] for run_rows in v]) for label, v in rows.items()}
+    reach = {label: steps_to(v, THRESHOLD) for label, v in rows.items()}
+    mean_auc = {label: float(a.mean()) for label, a in auc.items()}
+    best = max(mean_auc, key=mean_auc.get)
+    short, longest = "k = 5", f"k = {lengths[-1]}"
+    ok = mean_auc[short] > mean_auc[longest]
+    evidence = "; ".join(
+        f"{label}: mean success over the run {mean_auc[label]:.2f}, final "
+        f"{', '.join(f'{x:.1f}' for x in final[label])}, steps to {THRESHOLD}: "
+        + ", ".join(f"{s:.0f}" + ("" if h else "+") for s, h in zip(*reach[label]))
+        for label in configs)
+    claims = [claim(
+        "Short model rollouts (k about 5) beat long ones, because model errors compound.",
+        (REPRODUCED if best in ("k = 1", short) else PARTLY) if ok else NOT_REPRODUCED,
+        f"{evidence} ('+': never got there); best k by mean success: {best}; rule: reproduced "
+        f"if k = 5 beats k = {lengths[-1]} and a short k (1 or 5) is best, partly if k = 5 "
+        f"beats k = {lengths[-1]} only")]
+    series = {label: {"runs": [{k: [r[k] for r in run_rows] for k in ("step", "eval_success", "cpu_s")}
+                               for run_rows in v], "mean_success": auc[label], "final": final[label]}
+              for label, v in rows.items()}
+    return {"series": series, "claims": claims,
+            "config": {"lengths": list(lengths), "transitions_per_step": per_step, "seeds": seeds,
+                       "agents": {k: c.to_dict() for k, c in configs.items()}, "threshold": THRESHOLD}}
+
+
+def plot(record, path):
+    fig, axes = subplots(1, 2, width=11.0, height=4.0)
+    labels = list(record["series"])
+    for color, label in zip(PALETTE, labels):
+        s = record["series"][label]
+        rows = [[dict(zip(r, vals)) for vals in zip(*r.values())] for r in s["runs"]]
+        grid, values = curve(rows, "eval_success")
+        band(axes[0, 0], grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0),
+             np.nanmax(values, axis=0), label, color)
+    axes[0, 0].axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
+    axes[0, 0].set_xlabel("real environment steps")
+    axes[0, 0].set_ylabel("evaluation success rate")
+    axes[0, 0].legend(loc="lower right")
+    axes[0, 0].set_title("Learning curves (mean, band: min-max over seeds)", fontsize=9)
+    ax = axes[0, 1]
+    for i, (color, label) in enumerate(zip(PALETTE, labels)):
+        values = record["series"][label]["mean_success"]
+        ax.bar(i, np.mean(values), color=color, alpha=0.6)
+        ax.scatter(np.full(len(values), i), values, color=color, zorder=3)
+    ax.set_xticks(range(len(labels)), labels)
+    ax.set_ylabel("mean evaluation success over the run")
+    ax.set_title(f"{record['config']['transitions_per_step']} hypothetical transitions per real "
+                 "step for every k", fontsize=9)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="mbpo_rollout_length", report_figure="— (MBPO)", group="robot",
+    title="MBPO's rollout length: k = 1, 5, 20, 50", run=run, plot=plot,
+    add_arguments=add_arguments, minutes=35, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

@@ -1,0 +1,199 @@
+"""How the learned world model's error grows with the prediction horizon, where it is
+wrong, and whether the ensemble knows (issue 7; the background notes: "errors compound",
+"contacts are where a smooth model is wrong", ensembles as an uncertainty signal).
+
+An MBPO run of ``mbpo_robot``'s settings trains the ensemble. Held-out real trajectories
+are then recorded in a fresh world (other seeds) with that run's policy, sampling its
+actions. From points along them, every elite predicts open loop: it is given the real
+actions and its own previous prediction, never the real state again, for k = 1 .. 50
+steps. Error: distance (cells) between the elites' mean predicted position and the real
+one. Disagreement: the spread (standard deviation, cells) of the elites' predicted
+positions. A state is *near a wall* when the robot's rim is within 0.1 cells of a wall
+or an obstacle (it touches it or is about to).
+
+Claims tested:
+1. model errors compound: the open-loop error grows with k, far beyond the one-step error;
+2. contacts are where a smooth model is wrong: the one-step error is larger near walls;
+3. disagreement predicts error: the two are rank-correlated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from dyna_robot.evaluation import spearman
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.mbpo import MBPOConfig
+from dyna_robot.mbpo.study import RUNS_DIR, load_run, run_agents, wall_distance
+from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.sweep import add_sweep_arguments
+from dyna_robot.worlds.robot import RADIUS
+
+HORIZON = 50
+NEAR = 0.1  # cells between the robot's rim and a wall for "near a wall"
+QUICK = dict(total_steps=400, init_steps=100, epoch_length=100, ensemble_size=3, n_elites=2,
+             model_hidden=32, model_layers=2, model_train_freq=100, model_max_epochs=5,
+             rollout_batch=32, rollout_max_length=3, rollout_max_epoch=3, sac_hidden=32,
+             sac_batch_size=64, eval_every=200, eval_episodes=2, checkpoint_every=200)
+
+
+def add_arguments(parser):
+    parser.add_argument("--steps", type=int, default=None,
+                        help="real steps of the MBPO run that trains the model (default 6000)")
+    parser.add_argument("--trajectories", type=int, default=None,
+                        help="held-out real trajectories (default 40; 4 with --quick)")
+    add_sweep_arguments(parser)
+
+
+def record_trajectories(config, learner, n: int, length: int, seed: int):
+    """Real (obs, action) sequences with the policy's sampled actions; seeds apart from
+    training and evaluation."""
+    env = config.make_env()
+    obs_all, act_all = [], []
+    for i in range(n):
+        obs, _ = env.reset(seed=seed + 500_000 + i)
+        observations, actions = [obs], []
+        for _ in range(length):
+            a = learner.act(None, obs[None].astype(np.float64))[0]
+            obs, _, terminated, _, _ = env.step(a)
+            actions.append(a)
+            observations.append(obs)
+            if terminated:
+                break
+        obs_all.append(np.array(observations))
+        act_all.append(np.array(actions))
+    return obs_all, act_all
+
+
+def open_loop(model, obs: np.ndarray, actions: np.ndarray, starts, horizon: int):
+    """Each elite's own open-loop predictions from ``obs[t0]`` with the real actions:
+    (len(starts), horizon, elites, obs_dim); NaN past the trajectory's end."""
+    ens = model.ensemble
+    out = np.full((len(starts), horizon, ens.n_elites, obs.shape[1]), np.nan)
+    for i, t0 in enumerate(starts):
+        steps = min(horizon, len(actions) - t0)
+        state = torch.as_tensor(obs[t0], dtype=torch.float32).expand(ens.n_elites, 1, -1).clone()
+        for k in range(steps):
+            a = torch.as_tensor(actions[t0 + k], dtype=torch.float32).expand(ens.n_elites, 1, -1)
+            state, _ = ens.mean_step(state, a)
+            out[i, k] = state[:, 0].numpy()
+    return out
+
+
+def run(args) -> dict:
+    base = dict(QUICK) if args.quick else {}
+    steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
+    n_traj = args.trajectories if args.trajectories is not None else (4 if args.quick else 40)
+    config = MBPOConfig(**{**base, "total_steps": steps})
+    run_agents("model_error_compounding", {"MBPO": config}, [args.seed], args, args.quick)
+    root = RUNS_DIR if not args.quick else RUNS_DIR.parent / "quick" / "runs"
+    learner, model = load_run(root / "model_error_compounding" / f"mbpo-seed{args.seed}", config, args.seed)
+    horizon = 10 if args.quick else HORIZON
+    trajectories = record_trajectories(config, learner, n_traj, 2 * horizon, args.seed)
+    maze = config.make_env().world.maze
+    scale = np.array([maze.shape[1], maze.shape[0]])  # observation position -> cells
+    errors, spreads, near, reached = [], [], [], []
+    for obs, actions in zip(*trajectories):
+        starts = list(range(0, max(len(actions) - 1, 1), 5))
+        pred = open_loop(model, obs, actions, starts, horizon)
+        for i, t0 in enumerate(starts):
+            real = obs[t0 + 1:t0 + 1 + horizon, :2] * scale
+            k = len(real)
+            p = pred[i, :k, :, :2] * scale  # (k, elites, 2)
+            err = np.full(horizon, np.nan)
+            err[:k] = np.linalg.norm(p.mean(axis=1) - real, axis=1)
+            spread = np.full(horizon, np.nan)
+            spread[:k] = p.std(axis=1).mean(axis=1)
+            dist = wall_distance(maze, real[:, 0], real[:, 1]) - RADIUS
+            close = np.zeros(horizon, dtype=bool)
+            close[:k] = np.maximum.accumulate(dist < NEAR)  # touched a wall on the way so far
+            errors.append(err), spreads.append(spread), near.append(close), reached.append(k)
+    errors, spreads, near = np.array(errors), np.array(spreads), np.array(near)
+    ks = np.arange(1, horizon + 1)
+    mean_err = np.nanmean(errors, axis=0)
+    mean_spread = np.nanmean(spreads, axis=0)
+    err_near = np.array([np.nanmean(np.where(near[:, j], errors[:, j], np.nan)) for j in range(horizon)])
+    err_away = np.array([np.nanmean(np.where(~near[:, j], errors[:, j], np.nan)) for j in range(horizon)])
+    ok = np.isfinite(errors) & np.isfinite(spreads)
+    rho_all = spearman(spreads[ok], errors[ok])
+    first = ok[:, 0]
+    rho_1 = spearman(spreads[first, 0], errors[first, 0])
+    growth = mean_err[-1] / mean_err[0]
+    trend = spearman(ks, mean_err)
+    one_near, one_away = float(err_near[0]), float(err_away[0])
+    contact_ratio = one_near / one_away if one_away > 0 else np.inf
+    claims = [
+        claim("Model errors compound: the open-loop prediction error grows with the horizon k, "
+              "far beyond the one-step error.",
+              REPRODUCED if trend > 0.9 and growth > 5 else PARTLY if growth > 1 else NOT_REPRODUCED,
+              f"mean position error {mean_err[0]:.3f} cells at k = 1, {mean_err[min(4, horizon - 1)]:.3f} at "
+              f"k = 5, {mean_err[-1]:.3f} at k = {horizon} ({growth:.0f}x); Spearman of error against k "
+              f"{trend:+.2f}; rule: reproduced if the rank trend is > 0.9 and k = {horizon} is > 5x k = 1"),
+        claim("Contacts are where a smooth model is wrong: the one-step error is larger near "
+              "walls than away from them.",
+              REPRODUCED if contact_ratio > 1.5 else PARTLY if contact_ratio > 1 else NOT_REPRODUCED,
+              f"one-step error near walls {one_near:.4f} cells ({int(near[:, 0].sum())} cases), away "
+              f"{one_away:.4f} ({int((~near[:, 0] & first).sum())}): ratio {contact_ratio:.1f}; rule: "
+              f"reproduced if > 1.5, partly if > 1"),
+        claim("The ensemble's disagreement predicts its error.",
+              REPRODUCED if rho_all > 0.5 and rho_1 > 0.3 else PARTLY if rho_all > 0.2 else NOT_REPRODUCED,
+              f"Spearman of disagreement against error over all (start, k): {rho_all:+.2f}; at k = 1 "
+              f"alone: {rho_1:+.2f}; rule: reproduced if > 0.5 overall and > 0.3 at k = 1, partly "
+              f"if > 0.2 overall"),
+    ]
+    series = {"k": ks, "error": mean_err, "disagreement": mean_spread, "error_near": err_near,
+              "error_away": err_away,
+              "error_quartiles": np.nanpercentile(errors, [25, 75], axis=0),
+              "one_step": {"error": errors[first, 0], "disagreement": spreads[first, 0],
+                           "near": near[first, 0]}}
+    return {"series": series, "claims": claims,
+            "config": {"mbpo": config.to_dict(), "trajectories": n_traj, "horizon": horizon,
+                       "near_cells": NEAR, "segments": int(len(errors)),
+                       "run_dir": f"figures/runs/model_error_compounding/mbpo-seed{args.seed}"}}
+
+
+def plot(record, path):
+    s = record["series"]
+    fig, axes = subplots(1, 3, width=14.0, height=4.0)
+    ax = axes[0, 0]
+    k = np.asarray(s["k"])
+    q = np.asarray(s["error_quartiles"], dtype=float)
+    band(ax, k, np.asarray(s["error"], dtype=float), q[0], q[1], "open-loop error (band: 25-75%)", PALETTE[0])
+    ax.plot(k, np.asarray(s["disagreement"], dtype=float), color=PALETTE[1], lw=1.6,
+            label="ensemble disagreement")
+    ax.set_yscale("log")
+    ax.set_xlabel("prediction horizon k (steps)")
+    ax.set_ylabel("cells")
+    ax.legend()
+    ax.set_title("Errors compound", fontsize=9)
+    ax = axes[0, 1]
+    ax.plot(k, np.asarray(s["error_near"], dtype=float), color=PALETTE[2], lw=1.6, label="touched a wall on the way")
+    ax.plot(k, np.asarray(s["error_away"], dtype=float), color=PALETTE[3], lw=1.6, label="no wall so far")
+    ax.set_yscale("log")
+    ax.set_xlabel("prediction horizon k (steps)")
+    ax.set_ylabel("mean position error (cells)")
+    ax.legend()
+    ax.set_title("Near walls and away from them", fontsize=9)
+    ax = axes[0, 2]
+    one = s["one_step"]
+    near = np.asarray(one["near"], dtype=bool)
+    d, e = np.asarray(one["disagreement"], dtype=float), np.asarray(one["error"], dtype=float)
+    ax.scatter(d[~near], e[~near], s=8, color=PALETTE[3], alpha=0.6, label="away from walls")
+    ax.scatter(d[near], e[near], s=8, color=PALETTE[2], alpha=0.8, label="near a wall")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("disagreement (cells)")
+    ax.set_ylabel("one-step error (cells)")
+    ax.legend()
+    ax.set_title("Does disagreement predict error? (k = 1)", fontsize=9)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="model_error_compounding", report_figure="— (MBPO)", group="robot",
+    title="The ensemble's open-loop error against the horizon, near walls and away, and its disagreement",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=12, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))
