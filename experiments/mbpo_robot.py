@@ -13,7 +13,10 @@ Claims tested (MBPO's and the background notes', not the report's):
 1. the model saves real experience: MBPO reaches a success rate of 0.9 with at most a
    third of the real steps that SAC at one update per step needs;
 2. not by the update ratio alone: MBPO also needs fewer real steps than SAC at G updates;
-3. it saves samples, not compute: MBPO costs more CPU time to get there than SAC.
+3. it saves samples, not compute: MBPO costs more CPU time to get there than SAC;
+4. (ours) the learned model is what limits MBPO here: the same loop with the simulator
+   itself as the world model (a perfect model, as the report's §3 comparisons) needs
+   fewer real steps than MBPO with its ensemble.
 """
 
 from __future__ import annotations
@@ -22,16 +25,11 @@ import numpy as np
 
 from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.study import curve, run_agents, steps_to
+from dyna_robot.mbpo.study import QUICK, curve, run_agents, steps_to
 from dyna_robot.plotting import PALETTE, band, save, subplots
 from dyna_robot.sweep import add_sweep_arguments
 
 THRESHOLD = 0.9
-# a run small enough for CI (--quick): tiny networks, a few hundred steps
-QUICK = dict(total_steps=300, init_steps=100, updates_per_step=2, epoch_length=100, ensemble_size=3, n_elites=2,
-             model_hidden=32, model_layers=2, model_train_freq=100, model_max_epochs=5,
-             rollout_batch=32, rollout_max_length=3, rollout_max_epoch=3, sac_hidden=32,
-             sac_batch_size=64, eval_every=200, eval_episodes=2, checkpoint_every=200)
 
 
 def add_arguments(parser):
@@ -50,6 +48,9 @@ def agents(args) -> dict[str, MBPOConfig]:
     g = MBPOConfig(**common).updates_per_step
     return {
         "MBPO": MBPOConfig(**{**common, "total_steps": steps}),
+        "MBPO, simulator as model": MBPOConfig(**{**common, "world_model": "simulator",
+                                                  "total_steps": max(steps // 2, 1),
+                                                  "rollout_batch": 100 if not args.quick else 16}),
         f"SAC, G = {g}": MBPOConfig(**{**common, "total_steps": steps, "use_model": False}),
         "SAC, G = 1": MBPOConfig(**{**common, "use_model": False, "updates_per_step": 1,
                                     "total_steps": steps + (200 if args.quick else 10_000)}),
@@ -64,7 +65,7 @@ def run(args) -> dict:
     configs = agents(args)
     rows = run_agents("mbpo_robot", configs, seeds, args, args.quick)
     labels = list(configs)
-    mbpo, sac_g, sac_1 = labels
+    mbpo, oracle, sac_g, sac_1 = labels
     reach = {k: steps_to(v, THRESHOLD) for k, v in rows.items()}
     cpu = {k: steps_to(v, THRESHOLD, x="cpu_s") for k, v in rows.items()}
 
@@ -105,6 +106,14 @@ def run(args) -> dict:
         f"CPU seconds per real step {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[mbpo]]):.3f}, "
         f"SAC (G = 1) {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[sac_1]]):.3f}; rule: "
         f"reproduced if MBPO's CPU time is larger, partly if SAC never got there"))
+    oracle_hit = reach[oracle][1].all()
+    claims.append(claim(
+        "(ours) The learned model is what limits MBPO here: with the simulator itself as its "
+        "world model the same loop needs fewer real steps than with the ensemble.",
+        REPRODUCED if oracle_hit and med(oracle) < med(mbpo) else NOT_REPRODUCED,
+        f"{describe(oracle)} (its runs are half as long; 100 branches per step, the simulator "
+        f"is slow); {describe(mbpo)}; rule: reproduced if every simulator run gets there in "
+        f"fewer median steps"))
     series = {label: {"seeds": seeds, "runs": [
         {k: [r[k] for r in run_rows] for k in ("step", "cpu_s", "wall_s", "eval_success",
                                                 "eval_return", "train_success", "updates")}

@@ -16,22 +16,18 @@ import numpy as np
 
 from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.study import curve, run_agents, steps_to
+from dyna_robot.mbpo.study import QUICK, curve, run_agents, steps_to
 from dyna_robot.plotting import PALETTE, band, save, subplots
 from dyna_robot.sweep import add_sweep_arguments
 
 LENGTHS = (1, 5, 20, 50)
 TRANSITIONS_PER_STEP = 400
 THRESHOLD = 0.9
-QUICK = dict(total_steps=300, init_steps=100, epoch_length=100, ensemble_size=3, n_elites=2,
-             model_hidden=32, model_layers=2, model_train_freq=100, model_max_epochs=5,
-             sac_hidden=32, sac_batch_size=64, eval_every=100, eval_episodes=2,
-             checkpoint_every=100)
 
 
 def add_arguments(parser):
     parser.add_argument("--seeds", type=int, default=None, help="seeds per k (default 3; 1 with --quick)")
-    parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 4000)")
+    parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 3000)")
     parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
     add_sweep_arguments(parser)
 
@@ -42,8 +38,8 @@ def run(args) -> dict:
         raise ValueError("--seeds must be >= 1")
     seeds = [args.seed + i for i in range(n_seeds)]
     base = dict(QUICK) if args.quick else {}
-    steps = args.steps if args.steps is not None else base.get("total_steps", 4000)
-    lengths = (1, 5) if args.quick else LENGTHS
+    steps = args.steps if args.steps is not None else base.get("total_steps", 3000)
+    lengths = (1, 5, 20) if args.quick else LENGTHS
     per_step = 40 if args.quick else TRANSITIONS_PER_STEP
     configs = {f"k = {k}": MBPOConfig(**{**base, "total_steps": steps, "device": args.device,
                                          "rollout_min_length": k, "rollout_max_length": k,
@@ -107,7 +103,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="mbpo_rollout_length", report_figure="— (MBPO)", group="robot",
     title="MBPO's rollout length: k = 1, 5, 20, 50", run=run, plot=plot,
-    add_arguments=add_arguments, minutes=35, doc=__doc__)
+    add_arguments=add_arguments, minutes=30, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))

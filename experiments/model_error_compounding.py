@@ -2,7 +2,8 @@
 wrong, and whether the ensemble knows (issue 7; the background notes: "errors compound",
 "contacts are where a smooth model is wrong", ensembles as an uncertainty signal).
 
-An MBPO run of ``mbpo_robot``'s settings trains the ensemble. Held-out real trajectories
+The ensemble is the one ``mbpo_robot``'s MBPO run of the same seed ends with (that run
+is continued or made first if its checkpoint is not here). Held-out real trajectories
 are then recorded in a fresh world (other seeds) with that run's policy, sampling its
 actions. From points along them, every elite predicts open loop: it is given the real
 actions and its own previous prediction, never the real state again, for k = 1 .. 50
@@ -25,17 +26,13 @@ import torch
 from dyna_robot.evaluation import spearman
 from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.study import RUNS_DIR, load_run, run_agents, wall_distance
+from dyna_robot.mbpo import train
+from dyna_robot.mbpo.study import QUICK, RUNS_DIR, load_run, wall_distance
 from dyna_robot.plotting import PALETTE, band, save, subplots
-from dyna_robot.sweep import add_sweep_arguments
 from dyna_robot.worlds.robot import RADIUS
 
 HORIZON = 50
 NEAR = 0.1  # cells between the robot's rim and a wall for "near a wall"
-QUICK = dict(total_steps=400, init_steps=100, epoch_length=100, ensemble_size=3, n_elites=2,
-             model_hidden=32, model_layers=2, model_train_freq=100, model_max_epochs=5,
-             rollout_batch=32, rollout_max_length=3, rollout_max_epoch=3, sac_hidden=32,
-             sac_batch_size=64, eval_every=200, eval_episodes=2, checkpoint_every=200)
 
 
 def add_arguments(parser):
@@ -43,7 +40,6 @@ def add_arguments(parser):
                         help="real steps of the MBPO run that trains the model (default 6000)")
     parser.add_argument("--trajectories", type=int, default=None,
                         help="held-out real trajectories (default 40; 4 with --quick)")
-    add_sweep_arguments(parser)
 
 
 def record_trajectories(config, learner, n: int, length: int, seed: int):
@@ -86,9 +82,11 @@ def run(args) -> dict:
     steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
     n_traj = args.trajectories if args.trajectories is not None else (4 if args.quick else 40)
     config = MBPOConfig(**{**base, "total_steps": steps})
-    run_agents("model_error_compounding", {"MBPO": config}, [args.seed], args, args.quick)
     root = RUNS_DIR if not args.quick else RUNS_DIR.parent / "quick" / "runs"
-    learner, model = load_run(root / "model_error_compounding" / f"mbpo-seed{args.seed}", config, args.seed)
+    run_dir = root / "mbpo_robot" / f"mbpo-seed{args.seed}"
+    # mbpo_robot's run: resumed (or returned at once, when finished) from its checkpoint
+    train(config, args.seed, run_dir, resume=True, progress=not args.quick, label="MBPO")
+    learner, model = load_run(run_dir, config, args.seed)
     horizon = 10 if args.quick else HORIZON
     trajectories = record_trajectories(config, learner, n_traj, 2 * horizon, args.seed)
     maze = config.make_env().world.maze
@@ -150,7 +148,7 @@ def run(args) -> dict:
     return {"series": series, "claims": claims,
             "config": {"mbpo": config.to_dict(), "trajectories": n_traj, "horizon": horizon,
                        "near_cells": NEAR, "segments": int(len(errors)),
-                       "run_dir": f"figures/runs/model_error_compounding/mbpo-seed{args.seed}"}}
+                       "run_dir": f"figures/runs/mbpo_robot/mbpo-seed{args.seed}"}}
 
 
 def plot(record, path):

@@ -226,3 +226,19 @@ def test_a_non_finite_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_
     assert saved["learner"]["real_steps"] < 150  # written before anything went wrong
     for value in saved["learner"]["sac"].values():
         assert torch.isfinite(value).all()
+
+
+def test_the_simulator_model_answers_as_the_world_does():
+    from dyna_robot.mbpo.parts import SimulatorModel
+    config = MBPOConfig(action_noise=0.0)
+    env = config.make_env()
+    obs, _ = env.reset(seed=0)
+    model = SimulatorModel(config, ReplayBuffer(10, 4, 2), seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        a = rng.uniform(-1, 1, 2)
+        real_next, real_r, _, _, _ = env.step(a)
+        r, x_next, known = model.predict(None, obs[None].astype(float), a[None], None)
+        np.testing.assert_allclose(x_next[0], real_next, atol=1e-6)
+        assert r[0] == pytest.approx(real_r, abs=1e-6) and known.all()
+        obs = real_next

@@ -22,6 +22,10 @@ class MBPOConfig:
     is solved in thousands of steps, and a run must fit the CPU budget."""
     use_model: bool = True
     """False: the world model is switched off, leaving model-free SAC (the baseline)."""
+    world_model: str = "ensemble"
+    """"ensemble": MBPO's learned model. "simulator": the pymunk simulator itself answers
+    the hypothetical steps -- a perfect model (the report's comparisons with a perfect
+    model, §3), to tell "is the loop right" apart from "is the learned model right"."""
     init_steps: int = 500
     """Real steps with uniformly random actions before learning starts. Paper: 5000.
     DEVIATION: 500, a tenth, in proportion to the shorter run."""
@@ -152,6 +156,8 @@ class MBPOConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.world_model not in ("ensemble", "simulator"):
+            raise ValueError(f"world_model must be 'ensemble' or 'simulator', got {self.world_model!r}")
         if self.n_elites > self.ensemble_size:
             raise ValueError(f"n_elites ({self.n_elites}) cannot exceed ensemble_size ({self.ensemble_size})")
         if not 0.0 <= self.real_ratio <= 1.0:

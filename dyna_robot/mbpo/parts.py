@@ -262,6 +262,52 @@ class EnsembleModel:
         self.observed, self.fits = int(state["observed"]), int(state["fits"])
 
 
+class SimulatorModel:
+    """A perfect world model: the pymunk simulator answers each hypothetical step from the
+    predicted state (``RobotMaze.place``), with the world's own noise. Starts as the
+    ensemble's: states of the real buffer. Nothing to learn, nothing to disagree on."""
+
+    def __init__(self, config, real: ReplayBuffer, seed: int):
+        self.config, self.real = config, real
+        self.env = config.make_env()
+        self.env.reset(seed=seed + 6)
+        self.world = self.env.world
+        self.rng = np.random.default_rng(seed + 5)
+        self.fits, self.last_fit = 0, None
+
+    def observe(self, lanes, x, a, r, x_next) -> None:
+        pass
+
+    def sample_starts(self, lanes, n: int, rng):
+        batch = self.config.rollout_batch if len(self.real) >= max(self.config.init_steps, 1) else 0
+        idx = self.rng.integers(0, max(len(self.real), 1), size=(n, 1, batch))
+        return self.real.obs[idx].astype(np.float64), None
+
+    def predict(self, lanes, x, a, rng):
+        shape = x.shape[:-1]
+        flat_x, flat_a = x.reshape(-1, x.shape[-1]), a.reshape(-1, a.shape[-1])
+        rewards, next_obs = np.zeros(len(flat_x)), np.zeros_like(flat_x)
+        w, speed = self.world, self.world.top_speed
+        for i, (obs, act) in enumerate(zip(flat_x, flat_a)):
+            w.place(obs[0] * w.n_cols, obs[1] * w.n_rows, obs[2] * speed, obs[3] * speed)
+            _, rewards[i], _, _ = w.step(act)
+            next_obs[i] = self.env._observation()
+        return rewards.reshape(shape), next_obs.reshape(x.shape), np.ones(shape, dtype=bool)
+
+    def take_disagreement(self) -> list:
+        return [float("nan")]
+
+    def rewards_all_zero(self, lanes) -> np.ndarray:
+        return np.zeros(len(lanes), dtype=bool)
+
+    def state_dict(self) -> dict:
+        return {"rng": self.rng.bit_generator.state, "world_rng": self.world.rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.rng.bit_generator.state = state["rng"]
+        self.world.rng.bit_generator.state = state["world_rng"]
+
+
 class NoModel:
     """The world model switched off: nothing is learned, no hypothetical experience."""
 

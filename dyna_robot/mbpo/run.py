@@ -25,7 +25,7 @@ import torch
 from ..dyna import run_dyna
 from .config import MBPOConfig
 from .ensemble import NonFiniteError
-from .parts import EnsembleModel, NoModel, RobotWorld, SACLearner
+from .parts import EnsembleModel, NoModel, RobotWorld, SACLearner, SimulatorModel
 
 OBS_DIM, ACT_DIM = 4, 2
 EVAL_SEED_OFFSET = 100_000  # evaluation trials use seeds apart from the training world's
@@ -99,7 +99,12 @@ def train(config: MBPOConfig, seed: int, out_dir: str | Path, *, resume: bool = 
         raise RuntimeError("--device cuda was asked for, but torch sees no GPU here")
     world = RobotWorld(config, seed)
     learner = SACLearner(config, OBS_DIM, ACT_DIM, seed, world.is_terminal)
-    model = EnsembleModel(config, OBS_DIM, ACT_DIM, seed, learner.real) if config.use_model else NoModel()
+    if not config.use_model:
+        model = NoModel()
+    elif config.world_model == "simulator":
+        model = SimulatorModel(config, learner.real, seed)
+    else:
+        model = EnsembleModel(config, OBS_DIM, ACT_DIM, seed, learner.real)
     rng = np.random.default_rng(seed)  # the loop's own generator (these parts draw from theirs)
     checkpoint = Checkpoint(out / "checkpoint.pt")
     metrics_path = out / "metrics.csv"

@@ -20,6 +20,13 @@ from .config import MBPOConfig
 from .run import train
 
 RUNS_DIR = FIGURES_DIR / "runs"
+# the settings of every MBPO script's --quick: tiny networks and a few hundred steps, a
+# check that everything runs (in CI), not a result
+QUICK = dict(total_steps=300, init_steps=100, updates_per_step=2, epoch_length=100,
+             ensemble_size=3, n_elites=2, model_hidden=32, model_layers=2, model_train_freq=100,
+             model_max_epochs=5, rollout_batch=32, rollout_max_length=3, rollout_max_epoch=3,
+             sac_hidden=32, sac_batch_size=64, eval_every=100, eval_episodes=2,
+             checkpoint_every=100)
 
 
 def sweep_entry(spec: dict, seed: int) -> dict:

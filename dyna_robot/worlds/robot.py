@@ -132,6 +132,15 @@ class RobotMaze:
         self.steps = 0
         return self.state()
 
+    def place(self, x: float, y: float, vx: float = 0.0, vy: float = 0.0) -> None:
+        """Put the robot at (x, y) with velocity (vx, vy) in the space as it is (no
+        rebuild: fast, for using the simulator itself as a world model; the solver's
+        warm-start caches of the previous contact are kept, a small inexactness)."""
+        self.body.position = (float(x), float(y))
+        self.body.velocity = (float(vx), float(vy))
+        self.control.position = self.body.position
+        self.control.velocity = self.body.velocity
+
     def state(self) -> np.ndarray:
         """Position (x, y) in cells and velocity in cells per control step (a control step
         lasts one time unit)."""
