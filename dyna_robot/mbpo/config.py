@@ -130,6 +130,25 @@ class MBPOConfig:
     replay_size: int = 1_000_000
     """Capacity of the real buffer (never full here). Paper: 1e6."""
 
+    # -- planning at every step instead (MPC, issue 8; ``learner="mpc"``) --------------------------
+    learner: str = "sac"
+    """"sac": MBPO's learner (Dyna: plan by replaying hypothetical experience). "mpc": plan
+    at every step with the model (``mpc.agent.MPCLearner``); no hypothetical experience."""
+    planner: str = "cem"
+    """MPC's optimiser: "cem" (cross-entropy method) or "random" (random shooting)."""
+    horizon: int = 10
+    """MPC: steps of each candidate action sequence (PETS: 15-30)."""
+    candidates: int = 500
+    """MPC: candidate sequences per optimiser iteration (PETS: 400-500)."""
+    cem_iterations: int = 5
+    """CEM iterations per real step (PETS: 5)."""
+    cem_elite_fraction: float = 0.1
+    """Share of candidates CEM refits to (PETS: 40 of 400)."""
+    value_bootstrap: bool = False
+    """MPC: add gamma^k V(s_k), a value function learned by TD(0) from real transitions."""
+    value_updates_per_step: int = 5
+    """MPC: TD(0) updates of V per real step (batch ``sac_batch_size``)."""
+
     # -- measuring and saving ------------------------------------------------------------------
     eval_every: int = 500
     """Real steps between evaluations (at the next trial boundary)."""
@@ -156,6 +175,13 @@ class MBPOConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.learner not in ("sac", "mpc") or self.planner not in ("cem", "random"):
+            raise ValueError(f"learner must be 'sac' or 'mpc' and planner 'cem' or 'random', "
+                             f"got {self.learner!r}, {self.planner!r}")
+        if self.learner == "mpc" and (not self.use_model or self.world_model != "ensemble"):
+            raise ValueError("MPC plans with the learned ensemble: use_model=True, world_model='ensemble'")
+        if self.horizon < 1 or self.candidates < 2 or self.cem_iterations < 1:
+            raise ValueError("horizon, candidates and cem_iterations must be >= 1 (candidates >= 2)")
         if self.world_model not in ("ensemble", "simulator"):
             raise ValueError(f"world_model must be 'ensemble' or 'simulator', got {self.world_model!r}")
         if self.n_elites > self.ensemble_size:

@@ -42,6 +42,7 @@ def evaluate(learner: SACLearner, config: MBPOConfig, seed: int) -> dict:
     returns, successes, steps = [], [], []
     for i in range(config.eval_episodes):
         obs, _ = env.reset(seed=seed + EVAL_SEED_OFFSET + i)
+        getattr(learner, "new_trial", lambda: None)()  # MPC: no warm start from another trial
         total, done, t = 0.0, False, 0
         while not done and t < config.max_episode_steps:
             obs, reward, done, _, _ = env.step(learner.mean_action(obs[None])[0])
@@ -98,13 +99,20 @@ def train(config: MBPOConfig, seed: int, out_dir: str | Path, *, resume: bool = 
     if config.device.startswith("cuda") and not torch.cuda.is_available():
         raise RuntimeError("--device cuda was asked for, but torch sees no GPU here")
     world = RobotWorld(config, seed)
-    learner = SACLearner(config, OBS_DIM, ACT_DIM, seed, world.is_terminal)
+    if config.learner == "mpc":
+        from ..mpc.agent import MPCLearner  # issue 8: plan at every step instead of replaying
+        learner = MPCLearner(config, OBS_DIM, ACT_DIM, seed, world.is_terminal)
+    else:
+        learner = SACLearner(config, OBS_DIM, ACT_DIM, seed, world.is_terminal)
     if not config.use_model:
         model = NoModel()
     elif config.world_model == "simulator":
         model = SimulatorModel(config, learner.real, seed)
     else:
         model = EnsembleModel(config, OBS_DIM, ACT_DIM, seed, learner.real)
+    if config.learner == "mpc":
+        learner.model = model  # the planner searches with the world model part
+    n_hypothetical = 1 if config.use_model and config.learner == "sac" else 0
     rng = np.random.default_rng(seed)  # the loop's own generator (these parts draw from theirs)
     checkpoint = Checkpoint(out / "checkpoint.pt")
     metrics_path = out / "metrics.csv"
@@ -142,16 +150,16 @@ def train(config: MBPOConfig, seed: int, out_dir: str | Path, *, resume: bool = 
         recent = world.finished[-10:]
         row["train_success"] = float(np.mean([f[1] for f in recent])) if recent else float("nan")
         row["train_return"] = float(np.mean([f[0] for f in recent])) if recent else float("nan")
-        row["rollout_length"] = config.rollout_length(learner.real_steps) if config.use_model else 0
+        row["rollout_length"] = config.rollout_length(learner.real_steps) if n_hypothetical else 0
         fit = getattr(model, "last_fit", None)
         row["model_fits"] = getattr(model, "fits", 0)
         row["model_holdout_mse"] = fit.holdout_mse if fit else float("nan")
         row["model_epochs"] = fit.epochs if fit else 0
-        depth = np.array(model.take_disagreement() if config.use_model else [np.nan])
+        depth = np.array(model.take_disagreement() if n_hypothetical else [np.nan])
         seen = depth[np.isfinite(depth)]
         row["disagreement_first"] = float(seen[0]) if len(seen) else float("nan")
         row["disagreement_last"] = float(seen[-1]) if len(seen) else float("nan")
-        row["model_buffer"] = len(learner.model_buffer) if config.use_model else 0
+        row["model_buffer"] = len(learner.model_buffer) if n_hypothetical else 0
         for name in ("critic_loss", "alpha", "entropy"):
             row[name] = learner.last_losses.get(name, float("nan"))
         rows.append(row)
@@ -177,8 +185,9 @@ def train(config: MBPOConfig, seed: int, out_dir: str | Path, *, resume: bool = 
             # one trial of the report's loop (§1), with MBPO's parts: every real step is
             # followed by one hypothetical experience -- a batch of k-step branches
             limit = min(config.max_episode_steps, config.total_steps - learner.real_steps)
+            getattr(learner, "new_trial", lambda: None)()
             run_dyna(world, model, learner, n_trials=1, rng=rng,
-                              n_hypothetical=1 if config.use_model else 0,
+                              n_hypothetical=n_hypothetical,
                               max_steps_per_trial=limit, skip_idle_planning=False,
                               rollout_length=config.rollout_length(learner.real_steps))
             loop["trials"] += 1

@@ -1,0 +1,179 @@
+"""Model-predictive control as the learner of the report's Dyna loop (issue 8).
+
+Dyna plans by replaying hypothetical experience into a value function; MPC plans at the
+moment of acting instead. In ``dyna.run_dyna`` this is the same loop with N = 0
+hypothetical experiences and a learner whose ``act`` is a search: from the current state,
+candidate action sequences are rolled through the learned ensemble (each candidate
+through one randomly chosen elite, its mean prediction -- trajectory sampling), their
+predicted rewards summed (and, optionally, ``gamma^k V(s_k)`` added from a learned value
+function), the best first action executed, and the search repeated at the next step.
+The world model is the MBPO ensemble, learned from real steps exactly as in MBPO
+(``mbpo.parts.EnsembleModel``).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import torch
+
+from ..mbpo.batched import BatchedMLP
+from ..mbpo.ensemble import NonFiniteError
+from ..mbpo.replay import ReplayBuffer
+from .planners import CEM, RandomShooting
+
+
+class ValueFunction(torch.nn.Module):
+    """V(s) learned by TD(0) from real transitions, with a slow target copy."""
+
+    def __init__(self, obs_dim: int, hidden: int, layers: int, lr: float, gamma: float, tau: float,
+                 generator: torch.Generator | None = None):
+        super().__init__()
+        self.net = BatchedMLP(1, obs_dim, 1, hidden, layers, generator=generator)
+        self.target = copy.deepcopy(self.net).requires_grad_(False)
+        self.gamma, self.tau = gamma, tau
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=lr)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs.reshape(1, -1, obs.shape[-1]))[0, :, 0].reshape(obs.shape[:-1])
+
+    def update(self, batch: dict) -> float:
+        with torch.no_grad():
+            future = self.target(batch["next_obs"].reshape(1, -1, batch["next_obs"].shape[-1]))[0, :, 0]
+            target = batch["reward"] + self.gamma * (1 - batch["terminal"]) * future
+        loss = ((self(batch["obs"]) - target) ** 2).mean()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step()
+        with torch.no_grad():
+            for p, p_target in zip(self.net.parameters(), self.target.parameters()):
+                p_target.lerp_(p, self.tau)
+        value = loss.item()
+        if not np.isfinite(value):
+            raise NonFiniteError(f"the value function's loss became {value}")
+        return value
+
+
+class MPCLearner:
+    """The loop's learner for MPC: ``act`` plans with the world model; ``update`` stores
+    the real transition (the model part refits on it) and trains the value function."""
+
+    n_lanes = 1
+
+    def __init__(self, config, obs_dim: int, act_dim: int, seed: int, is_terminal, model=None):
+        self.config, self.is_terminal, self.act_dim = config, is_terminal, act_dim
+        self.device = torch.device(config.device)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed)
+        self.rng = np.random.default_rng(seed + 2)
+        self.real = ReplayBuffer(config.replay_size, obs_dim, act_dim)
+        self.model_buffer = ReplayBuffer(1, obs_dim, act_dim)  # MPC imagines nothing to keep
+        self.model = model  # the EnsembleModel part, set by the driver once built
+        kind = {"cem": CEM, "random": RandomShooting}[config.planner]
+        extra = ({"iterations": config.cem_iterations, "elite_fraction": config.cem_elite_fraction}
+                 if config.planner == "cem" else {})
+        self.planner = kind(config.horizon, act_dim, candidates=config.candidates,
+                            generator=self.generator, device=self.device, **extra)
+        self.value = (ValueFunction(obs_dim, config.sac_hidden, config.sac_layers, config.sac_lr,
+                                    config.gamma, config.tau,
+                                    generator=torch.Generator().manual_seed(seed + 1)).to(self.device)
+                      if config.value_bootstrap else None)
+        self.real_steps, self.updates, self.plans = 0, 0, 0
+        self.last_losses: dict = {}
+
+    def new_trial(self) -> None:
+        self.planner.reset()
+
+    # -- planning --------------------------------------------------------------------------
+    def predicted_returns(self, obs: np.ndarray, actions: torch.Tensor,
+                          members: torch.Tensor | None = None) -> torch.Tensor:
+        """Sum of predicted rewards (discounted by gamma) of each candidate, plus
+        gamma^k V(s_k) where a value function is used; a candidate that reaches G stops
+        earning there. ``actions``: (n, k, act_dim); returns (n,).
+
+        Each candidate is followed through one elite (``members``: its elite's position,
+        drawn at random if not given -- trajectory sampling), all candidates of all elites
+        in one batched pass per step: candidates are sorted by elite into an (elites,
+        per elite) block, padded where the elites' shares differ."""
+        ens = self.model.ensemble
+        n, horizon, _ = actions.shape
+        e = ens.n_elites
+        if members is None:
+            members = torch.randint(0, e, (n,), generator=self.generator, device=self.device)
+        counts = torch.bincount(members, minlength=e)
+        per = int(counts.max())
+        slot = torch.zeros(n, dtype=torch.long, device=self.device)  # place within its elite's row
+        order = torch.argsort(members, stable=True)
+        starts = torch.cumsum(counts, 0) - counts
+        slot[order] = torch.arange(n, device=self.device) - starts[members[order]]
+        grouped = torch.zeros((e, per, horizon, self.act_dim), device=self.device)
+        grouped[members, slot] = actions
+        state = torch.as_tensor(obs, dtype=torch.float32, device=self.device).expand(e, per, -1)
+        total = torch.zeros((e, per), device=self.device)
+        alive = torch.ones((e, per), device=self.device)
+        discount = 1.0
+        for t in range(horizon):
+            state, reward = ens.mean_step(state, grouped[:, :, t])
+            total = total + discount * alive * reward
+            done = torch.as_tensor(self.is_terminal(state.cpu().numpy()), device=self.device)
+            alive = alive * (~done).float()
+            discount *= self.config.gamma
+        if self.value is not None:
+            total = total + discount * alive * self.value(state)
+        return total[members, slot]
+
+    @torch.no_grad()
+    def act(self, lanes, x) -> np.ndarray:
+        x = np.asarray(x)
+        if self.real_steps < self.config.init_steps or self.model is None or not self.model.ensemble.trained:
+            a = torch.rand((len(x), self.act_dim), generator=self.generator, device=self.device) * 2 - 1
+            return a.cpu().numpy().astype(np.float64)
+        plan = self.planner.plan(lambda actions: self.predicted_returns(x[0], actions))
+        self.plans += 1
+        return plan[0].cpu().numpy().astype(np.float64)[None]
+
+    def mean_action(self, obs) -> np.ndarray:
+        """Evaluation acts as training does: by planning (MPC has no separate policy)."""
+        return self.act(None, obs)
+
+    # -- learning --------------------------------------------------------------------------
+    def update(self, lanes, x, a, r, x_next, mask=None, hypothetical: bool = False):
+        if hypothetical:
+            raise RuntimeError("MPC makes no hypothetical experience to learn from: run it with N = 0")
+        x, a = np.asarray(x).reshape(-1, x.shape[-1]), np.asarray(a).reshape(-1, self.act_dim)
+        r, x_next = np.asarray(r).reshape(-1), np.asarray(x_next).reshape(-1, x.shape[-1])
+        self.real.add(x, a, r, x_next, self.is_terminal(x_next))
+        self.real_steps += 1
+        if self.value is None or self.real_steps < self.config.init_steps:
+            return
+        for _ in range(self.config.value_updates_per_step):
+            batch = self.real.sample(self.config.sac_batch_size, self.rng)
+            batch = {k: torch.as_tensor(v.astype(np.float32), device=self.device) for k, v in batch.items()}
+            self.last_losses = {"critic_loss": self.value.update(batch)}
+            self.updates += 1
+
+    def is_zero(self, lanes) -> np.ndarray:
+        return np.zeros(len(lanes), dtype=bool)
+
+    def state_dict(self) -> dict:
+        state = {"generator": self.generator.get_state(), "rng": self.rng.bit_generator.state,
+                 "real": self.real.state_dict(), "real_steps": self.real_steps,
+                 "updates": self.updates, "plans": self.plans}
+        if self.value is not None:
+            state["value"] = self.value.state_dict()
+            state["value_optimizer"] = self.value.optimizer.state_dict()
+        if isinstance(self.planner, CEM):
+            state["cem"] = {"mean": self.planner.mean, "std": self.planner.std}
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        self.generator.set_state(state["generator"])
+        self.rng.bit_generator.state = state["rng"]
+        self.real.load_state_dict(state["real"])
+        self.real_steps, self.updates, self.plans = (int(state["real_steps"]), int(state["updates"]),
+                                                      int(state["plans"]))
+        if self.value is not None:
+            self.value.load_state_dict(state["value"])
+            self.value.optimizer.load_state_dict(state["value_optimizer"])
+        if "cem" in state:
+            self.planner.mean, self.planner.std = state["cem"]["mean"], state["cem"]["std"]

@@ -1,0 +1,89 @@
+"""Two optimisers over action sequences for model-predictive control: random shooting and
+the cross-entropy method (background notes, Parts 2 and 13; Chua et al. 2018, PETS).
+
+Both maximise ``score(actions) -> (n,)`` over sequences ``actions`` of shape
+(n, horizon, action_dim) in [-1, 1]; the score is the model's predicted return of each
+candidate (``mpc.agent``). Every candidate of an iteration is scored in one call, so the
+model sees one batch, not a Python loop over candidates.
+
+* Random shooting: ``candidates`` sequences uniform in the action box; the best wins.
+* CEM: a Gaussian per time step and action coordinate; each iteration draws candidates
+  from it, keeps the ``elite_fraction`` best, and moves mean and spread towards theirs.
+  Between real steps the mean is shifted by one step (the plan made at t, less its first
+  action, starts the search at t + 1) -- the warm start.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+
+class RandomShooting:
+    """Best of ``candidates`` uniformly random sequences."""
+
+    def __init__(self, horizon: int, action_dim: int, *, candidates: int = 500,
+                 generator: torch.Generator | None = None, device="cpu"):
+        if horizon < 1 or candidates < 1:
+            raise ValueError(f"horizon and candidates must be >= 1, got {horizon}, {candidates}")
+        self.horizon, self.action_dim, self.candidates = horizon, action_dim, candidates
+        self.generator, self.device = generator, torch.device(device)
+
+    def reset(self) -> None:
+        """A new trial: nothing carries over (random shooting keeps no state)."""
+
+    def plan(self, score) -> torch.Tensor:
+        """The best sequence found: (horizon, action_dim)."""
+        actions = torch.rand((self.candidates, self.horizon, self.action_dim),
+                             generator=self.generator, device=self.device) * 2 - 1
+        return actions[torch.argmax(score(actions))]
+
+
+class CEM:
+    """The cross-entropy method with a warm start shifted from the previous plan."""
+
+    def __init__(self, horizon: int, action_dim: int, *, candidates: int = 500,
+                 iterations: int = 5, elite_fraction: float = 0.1, smoothing: float = 0.1,
+                 initial_std: float = 0.5, min_std: float = 0.05,
+                 generator: torch.Generator | None = None, device="cpu"):
+        if horizon < 1 or candidates < 2 or iterations < 1:
+            raise ValueError("need horizon >= 1, candidates >= 2, iterations >= 1")
+        if not 0 < elite_fraction <= 1:
+            raise ValueError(f"elite_fraction must lie in (0, 1], got {elite_fraction}")
+        self.horizon, self.action_dim, self.candidates = horizon, action_dim, candidates
+        self.iterations, self.smoothing = iterations, smoothing
+        self.n_elites = max(2, int(round(elite_fraction * candidates)))
+        self.initial_std, self.min_std = initial_std, min_std
+        self.generator, self.device = generator, torch.device(device)
+        self.reset()
+
+    def reset(self) -> None:
+        """A new trial: the search starts from zero mean, full spread."""
+        self.mean = torch.zeros((self.horizon, self.action_dim), device=self.device)
+        self.std = torch.full((self.horizon, self.action_dim), self.initial_std, device=self.device)
+        self.history: list[float] = []  # mean std after each iteration (for tests and plots)
+
+    def plan(self, score) -> torch.Tensor:
+        """Refit the Gaussian ``iterations`` times; return its mean, then shift it."""
+        mean, std = self.mean, self.std
+        best, best_score = mean, -float("inf")
+        self.history = []
+        for _ in range(self.iterations):
+            noise = torch.randn((self.candidates, self.horizon, self.action_dim),
+                                generator=self.generator, device=self.device)
+            actions = torch.clamp(mean + std * noise, -1.0, 1.0)
+            scores = score(actions)
+            top = torch.topk(scores, self.n_elites).indices
+            elites = actions[top]
+            if float(scores[top[0]]) > best_score:
+                best, best_score = actions[top[0]], float(scores[top[0]])
+            # move towards the elites' statistics (a little smoothing keeps it from collapsing)
+            mean = self.smoothing * mean + (1 - self.smoothing) * elites.mean(dim=0)
+            std = self.smoothing * std + (1 - self.smoothing) * elites.std(dim=0)
+            std = torch.clamp(std, min=self.min_std)
+            self.history.append(float(std.mean()))
+        # warm start: the plan for t + 1 is this plan less its first step, padded with zeros
+        self.mean = torch.cat([mean[1:], torch.zeros_like(mean[:1])])
+        self.std = torch.cat([torch.clamp(std[1:] * 2, max=self.initial_std),
+                              torch.full_like(std[:1], self.initial_std)])
+        return mean if score(mean[None])[0] >= best_score else best
