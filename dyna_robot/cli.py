@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import concurrent.futures as cf
 import sys
-import time
+from pathlib import Path
 
-from .experiment import parser_for, run_experiment
+from .experiment import FIGURES_DIR, QUICK_DIR, parser_for, run_experiment
 from .registry import all_experiments, load_experiment
+from .sweep import Run, add_sweep_arguments, run_sweep
 
 
 def _list(_args) -> int:
@@ -24,17 +26,38 @@ def _figure(args) -> int:
     return 0
 
 
+def reproduce_one(config: dict, seed: int) -> dict:
+    """One experiment script as a sweep run: ``config`` = {"name", "quick", "out"}."""
+    experiment = load_experiment(config["name"])
+    argv = (["--quick"] if config["quick"] else []) + ["--seed", str(seed)]
+    argv += ["--out", config["out"]] if config["out"] else []
+    record = run_experiment(experiment, parser_for(experiment).parse_args(argv))
+    return {"verdict": record["verdict"], "wall_s": record.get("runtime", {}).get("wall_s")}
+
+
 def _reproduce(args) -> int:
+    """Every experiment of the chosen groups, each a (configuration, seed) run of the one
+    sweep runner: in this process by default, over --jobs worker processes, or on a Dask
+    cluster (--scheduler); --resume skips the experiments already finished."""
     chosen = [e for e in all_experiments() if args.all or e.group == "report"]
-    t0 = time.perf_counter()
-    for i, experiment in enumerate(chosen, 1):
-        print(f"[{i}/{len(chosen)}] {experiment.name} ({experiment.report_figure}) ...", flush=True)
-        argv = (["--quick"] if args.quick else []) + (["--out", str(args.out)] if args.out else [])
-        record = run_experiment(experiment, parser_for(experiment).parse_args(argv))
-        print(f"      {record['verdict']}  ({record.get('runtime', {}).get('wall_s', 0):.1f} s)",
-              flush=True)
-    print(f"done: {len(chosen)} experiments in {time.perf_counter() - t0:.1f} s")
-    return 0
+    out = str(Path(args.out).resolve()) if args.out else None
+    runs = [Run(name=e.name, fn="dyna_robot.cli:reproduce_one",
+                config={"name": e.name, "quick": bool(args.quick), "out": out}, seed=0)
+            for e in chosen]
+    folder = Path(out) if out else (QUICK_DIR if args.quick else FIGURES_DIR)
+    options = {"resume": args.resume, "jobs": args.jobs}
+    if args.scheduler is not None:
+        options["scheduler"] = args.scheduler
+    elif args.jobs == 1:  # in this process, one after another, threads left as they are
+        options.update(executor=cf.ThreadPoolExecutor(max_workers=1), threads_per_run=None)
+    result = run_sweep(runs, folder / "reproduce", **options)
+    for run in runs:
+        got = result.results.get(run.name)
+        print(f"  {run.name:32s} {got['verdict'] if got else 'FAILED'}"
+              + (f"  ({got['wall_s']:.1f} s)" if got and got.get("wall_s") else ""))
+    print(f"done: {len(result.results)} of {len(runs)} experiments in {result.seconds:.1f} s"
+          + (f"; failed: {', '.join(result.failed)}" if result.failed else ""))
+    return result.exit_code
 
 
 def _compare(args) -> int:
@@ -60,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--quick", action="store_true", help="small settings, into figures/quick/")
     rep.add_argument("--all", action="store_true", help="also the long robot experiments")
     rep.add_argument("--out", default=None, help="folder for the figures")
+    add_sweep_arguments(rep)
     rep.set_defaults(func=_reproduce)
     cmp_ = sub.add_parser("compare", help="lookup tables against networks: run the four "
                           "compositions and print the table (options go to the experiment, "

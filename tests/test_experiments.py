@@ -83,6 +83,10 @@ def test_cli_list_figure_and_reproduce(tmp_path, capsys):
     assert cli.main(["reproduce", "--quick", "--out", str(tmp_path / "all")]) == 0
     for experiment in all_experiments():  # `reproduce` runs the report's group; --all the rest
         assert (tmp_path / "all" / f"{experiment.name}.json").exists() == (experiment.group == "report")
+    # through the sweep runner: --resume reruns nothing that finished
+    written = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "all").glob("*.json")}
+    assert cli.main(["reproduce", "--quick", "--out", str(tmp_path / "all"), "--resume"]) == 0
+    assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "all").glob("*.json")} == written
 
 
 def test_bad_experiment_arguments_are_errors(tmp_path):

@@ -202,6 +202,7 @@ class ProbabilisticEnsemble(nn.Module):
         """Every elite's mean next state and reward, no sampling: (elites, n, obs_dim),
         (elites, n). ``obs`` and ``act``: (n, .) for all elites, or one trajectory per
         elite, (elites, n, .)."""
-        mean, _ = self(obs, act, self.elite_index)
+        x = (torch.cat([obs, act], dim=-1) - self.input_mean) / self.input_std
+        mean = self.net(x, self.elite_index)[..., :self.out_dim]  # the log-variance is not needed
         base = obs if obs.dim() == 3 else obs.expand(self.n_elites, *obs.shape)
         return base + mean[..., :self.obs_dim], mean[..., self.obs_dim]

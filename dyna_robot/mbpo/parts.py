@@ -61,9 +61,10 @@ class RobotWorld:
     def is_terminal(self, obs) -> np.ndarray:
         """The known termination function: the robot's centre is in G's cell (MBPO
         terminates hypothetical branches by such a function of the predicted state)."""
-        obs = np.asarray(obs)
-        row = np.floor(obs[..., 1] * self.n_rows)
-        col = np.floor(obs[..., 0] * self.n_cols)
+        floor = torch.floor if isinstance(obs, torch.Tensor) else np.floor  # planners pass tensors
+        obs = obs if isinstance(obs, torch.Tensor) else np.asarray(obs)
+        row = floor(obs[..., 1] * self.n_rows)
+        col = floor(obs[..., 0] * self.n_cols)
         return (row == self.goal[0]) & (col == self.goal[1])
 
     def state_dict(self) -> dict:

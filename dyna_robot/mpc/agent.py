@@ -115,8 +115,7 @@ class MPCLearner:
         for t in range(horizon):
             state, reward = ens.mean_step(state, grouped[:, :, t])
             total = total + discount * alive * reward
-            done = torch.as_tensor(self.is_terminal(state.cpu().numpy()), device=self.device)
-            alive = alive * (~done).float()
+            alive = alive * (~self.is_terminal(state)).float()
             discount *= self.config.gamma
         if self.value is not None:
             total = total + discount * alive * self.value(state)

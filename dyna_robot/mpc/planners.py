@@ -64,7 +64,8 @@ class CEM:
         self.history: list[float] = []  # mean std after each iteration (for tests and plots)
 
     def plan(self, score) -> torch.Tensor:
-        """Refit the Gaussian ``iterations`` times; return its mean, then shift it."""
+        """Refit the Gaussian ``iterations`` times; return the best candidate seen, then shift
+        the Gaussian's mean for the next step."""
         mean, std = self.mean, self.std
         best, best_score = mean, -float("inf")
         self.history = []
@@ -86,4 +87,4 @@ class CEM:
         self.mean = torch.cat([mean[1:], torch.zeros_like(mean[:1])])
         self.std = torch.cat([torch.clamp(std[1:] * 2, max=self.initial_std),
                               torch.full_like(std[:1], self.initial_std)])
-        return mean if score(mean[None])[0] >= best_score else best
+        return best

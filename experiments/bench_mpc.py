@@ -1,0 +1,71 @@
+"""Benchmark: milliseconds per MPC planning step (one real step's search) against the
+number of candidates and the horizon, on one core (issue 8 target: 500 candidates,
+horizon 10, 5 CEM iterations in <= 30 ms), for the world model of the MPC settings.
+
+The ensemble is untrained (its cost does not depend on its weights). Usage:
+``python experiments/bench_mpc.py [--repeats 20] [--model-hidden 200]``; writes
+``figures/bench_mpc.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+
+from dyna_robot.experiment import FIGURES_DIR
+from dyna_robot.mbpo import MBPOConfig
+from dyna_robot.mbpo.parts import EnsembleModel, RobotWorld
+from dyna_robot.mpc.agent import MPCLearner
+
+TARGET_MS = 30.0
+
+
+def planning_ms(config: MBPOConfig, repeats: int) -> float:
+    world = RobotWorld(config, 0)
+    learner = MPCLearner(config, 4, 2, 0, world.is_terminal)
+    learner.model = EnsembleModel(config, 4, 2, 0, learner.real)
+    learner.model.ensemble.trained = True
+    learner.real_steps = config.init_steps  # past the random start: plan
+    obs = world.reset(1)
+    learner.act(None, obs)  # warm-up
+    t0 = time.process_time()
+    for _ in range(repeats):
+        learner.act(None, obs)
+    return 1000 * (time.process_time() - t0) / repeats
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--model-hidden", type=int, default=None,
+                        help="units per layer of the world model (default: the MPC settings')")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    base = {} if args.model_hidden is None else {"model_hidden": args.model_hidden}
+    rows = []
+    for planner in ("cem", "random"):
+        for candidates in (100, 500, 1000):
+            for horizon in (5, 10, 20):
+                config = MBPOConfig(learner="mpc", planner=planner, candidates=candidates,
+                                    horizon=horizon, **base)
+                ms = planning_ms(config, args.repeats)
+                rows.append({"planner": planner, "candidates": candidates, "horizon": horizon,
+                             "iterations": config.cem_iterations if planner == "cem" else 1, "ms": ms})
+                print(f"{planner:6s} candidates {candidates:5d} horizon {horizon:3d}: {ms:7.1f} ms per step")
+    target = next(r for r in rows if r["planner"] == "cem" and r["candidates"] == 500 and r["horizon"] == 10)
+    verdict = "met" if target["ms"] <= TARGET_MS else "MISSED"
+    config = MBPOConfig(learner="mpc", **base)
+    print(f"CEM, 500 candidates, horizon 10, 5 iterations: {target['ms']:.1f} ms (target <= {TARGET_MS}: "
+          f"{verdict}); world model {config.model_layers} x {config.model_hidden}, {config.n_elites} elites")
+    (FIGURES_DIR / "bench_mpc.json").write_text(json.dumps(
+        {"target_ms": TARGET_MS, "verdict": verdict, "model_hidden": config.model_hidden,
+         "model_layers": config.model_layers, "rows": rows}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,103 @@
+"""CEM-MPC's planning horizon, with and without a value bootstrap (issue 8; the
+background notes' "planning pitfall").
+
+CEM-MPC of ``mpc_robot`` with horizon k in {1, 5, 10, 20, 50}, each once as plain MPC
+(the sum of k predicted rewards) and once adding gamma^k V(s_k), a value function learned
+by TD(0) from the real transitions.
+
+Claim tested (the notes'): long horizons plan on compounding model error, and a short
+horizon with a value bootstrap does better.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.mbpo import MBPOConfig
+from dyna_robot.mbpo.study import QUICK, curve, run_agents
+from dyna_robot.plotting import PALETTE, save, subplots
+from dyna_robot.sweep import add_sweep_arguments
+
+HORIZONS = (1, 5, 10, 20, 50)
+MPC = dict(learner="mpc", planner="cem", model_hidden=64, model_layers=3, eval_episodes=5)
+
+
+def add_arguments(parser):
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per setting (default 3; 1 with --quick)")
+    parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 2000)")
+    parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+    add_sweep_arguments(parser)
+
+
+def run(args) -> dict:
+    n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
+    if n_seeds < 1:
+        raise ValueError("--seeds must be >= 1")
+    seeds = [args.seed + i for i in range(n_seeds)]
+    base = {**(dict(QUICK) if args.quick else {}), **MPC, "device": args.device}
+    horizons = (1, 5) if args.quick else HORIZONS
+    if args.quick:
+        base.update(candidates=50, cem_iterations=2, eval_episodes=2, total_steps=200)
+    base["total_steps"] = args.steps if args.steps is not None else (base.get("total_steps") or 2000)
+    configs = {f"k = {k}{', V' if v else ''}": MBPOConfig(**base, horizon=k, value_bootstrap=v)
+               for k in horizons for v in (False, True)}
+    rows = run_agents("mpc_horizon", configs, seeds, args, args.quick)
+    mean_success = {label: np.array([np.mean([r["eval_success"] for r in run_rows]) for run_rows in v])
+                    for label, v in rows.items()}
+    score = {label: float(v.mean()) for label, v in mean_success.items()}
+    plain = {k: score[f"k = {k}"] for k in horizons}
+    boot = {k: score[f"k = {k}, V"] for k in horizons}
+    best_plain = max(plain, key=plain.get)
+    short = min(horizons[1:], key=lambda k: k)  # the shortest non-trivial horizon
+    long_worse = plain[horizons[-1]] < plain[best_plain]
+    short_boot_best = boot[short] >= max(plain.values())
+    verdict = (REPRODUCED if long_worse and short_boot_best
+               else PARTLY if long_worse or short_boot_best else NOT_REPRODUCED)
+    evidence = "; ".join(f"{label}: mean success over the run {score[label]:.2f}" for label in configs)
+    claims = [claim(
+        "Long horizons plan on compounding model error; a short horizon with a value "
+        "bootstrap does better.", verdict,
+        f"{evidence}; best plain horizon k = {best_plain}; rule: reproduced if the longest "
+        f"horizon is worse than the best plain one and k = {short} with V is at least as good "
+        f"as every plain horizon, partly if one of the two")]
+    series = {label: {"runs": [{k: [r[k] for r in run_rows] for k in ("step", "eval_success")}
+                               for run_rows in v], "mean_success": mean_success[label]}
+              for label, v in rows.items()}
+    return {"series": series, "claims": claims,
+            "config": {"horizons": list(horizons), "seeds": seeds,
+                       "agents": {k: c.to_dict() for k, c in configs.items()}}}
+
+
+def plot(record, path):
+    fig, axes = subplots(1, 2, width=11.0, height=4.0)
+    horizons = record["config"]["horizons"]
+    for color, v in zip(PALETTE, ("", ", V")):
+        means = [np.mean(record["series"][f"k = {k}{v}"]["mean_success"]) for k in horizons]
+        axes[0, 0].plot(horizons, means, "o-", color=color,
+                        label="with value bootstrap" if v else "sum of predicted rewards")
+    axes[0, 0].set_xscale("log")
+    axes[0, 0].set_xlabel("planning horizon k")
+    axes[0, 0].set_ylabel("mean evaluation success over the run")
+    axes[0, 0].legend()
+    ax = axes[0, 1]
+    for color, (label, s) in zip(PALETTE * 2, record["series"].items()):
+        if ", V" in label:
+            continue
+        rows = [[dict(zip(r, vals)) for vals in zip(*r.values())] for r in s["runs"]]
+        grid, values = curve(rows, "eval_success")
+        ax.plot(grid, np.nanmean(values, axis=0), color=color, label=label)
+    ax.set_xlabel("real environment steps")
+    ax.set_ylabel("evaluation success rate")
+    ax.legend()
+    ax.set_title("Without bootstrap, by horizon (mean over seeds)", fontsize=9)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="mpc_horizon", report_figure="— (MPC)", group="robot",
+    title="CEM-MPC's planning horizon k, with and without a value bootstrap",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=60, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

@@ -1,0 +1,117 @@
+"""Planning at every step: CEM and random-shooting MPC with the learned ensemble, against
+MBPO and SAC on the pymunk robot (issue 8; the background notes, Parts 2 and 13).
+
+The same Dyna loop with N = 0 hypothetical experiences: the learner's ``act`` is a
+search through the world model (``dyna_robot/mpc``), the model is learned from real
+steps as in MBPO (refitted every 250 steps). MBPO and SAC are the runs of
+``mbpo_robot`` (same seeds, same world), read from ``figures/runs/mbpo_robot/``.
+
+Claim tested (the notes'): with a learned model, planning at every step (CEM-MPC)
+reaches a success rate of 0.9 in fewer real steps than model-free SAC.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.mbpo import MBPOConfig
+from dyna_robot.mbpo.study import QUICK, RUNS_DIR, curve, run_agents, steps_to
+from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.sweep import add_sweep_arguments, load_records
+
+THRESHOLD = 0.9
+# MPC's own settings: its search costs (candidates x horizon x iterations) model passes
+# per step, so its world model is smaller than MBPO's (DEVIATION: 3 x 64, CPU budget)
+MPC = dict(learner="mpc", model_hidden=64, model_layers=3, eval_episodes=5)
+
+
+def add_arguments(parser):
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per planner (default 3; 1 with --quick)")
+    parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 3000)")
+    parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+    add_sweep_arguments(parser)
+
+
+def mbpo_and_sac(seeds, quick: bool) -> dict:
+    """The finished runs of mbpo_robot for these seeds, by agent (empty where missing)."""
+    folder = (RUNS_DIR.parent / "quick" / "runs" if quick else RUNS_DIR) / "mbpo_robot" / "sweep"
+    out: dict[str, list] = {}
+    for record in load_records(folder).values():
+        spec = record["config"]
+        if record["seed"] in seeds and spec["label"] in ("MBPO", "SAC, G = 1"):
+            out.setdefault(spec["label"], []).append(record["result"]["rows"])
+    return out
+
+
+def run(args) -> dict:
+    n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
+    if n_seeds < 1:
+        raise ValueError("--seeds must be >= 1")
+    seeds = [args.seed + i for i in range(n_seeds)]
+    base = {**(dict(QUICK) if args.quick else {}), **MPC, "device": args.device}
+    if args.quick:
+        base.update(candidates=50, horizon=5, cem_iterations=2, eval_episodes=2, total_steps=200)
+    steps = args.steps if args.steps is not None else (base.get("total_steps") or 3000)
+    base["total_steps"] = steps
+    configs = {"CEM-MPC": MBPOConfig(**base, planner="cem"),
+               "random-shooting MPC": MBPOConfig(**base, planner="random")}
+    rows = run_agents("mpc_robot", configs, seeds, args, args.quick)
+    rows.update(mbpo_and_sac(seeds, args.quick))
+    reach = {k: steps_to(v, THRESHOLD) for k, v in rows.items()}
+
+    def med(k):
+        return float(np.median(reach[k][0]))
+
+    def describe(k):
+        s, hit = reach[k]
+        return f"{k}: " + ", ".join(f"{x:.0f}" + ("" if h else "+") for x, h in zip(s, hit)) + f" (median {med(k):.0f})"
+
+    cem_hit = reach["CEM-MPC"][1].all()
+    if "SAC, G = 1" in rows:
+        verdict = (REPRODUCED if cem_hit and med("CEM-MPC") < med("SAC, G = 1")
+                   else PARTLY if reach["CEM-MPC"][1].any() else NOT_REPRODUCED)
+        evidence = (f"real steps to a success rate of {THRESHOLD}: " + "; ".join(describe(k) for k in rows)
+                    + "; '+': never got there (its last step); rule: reproduced if every CEM run gets "
+                    "there in fewer median steps than SAC, partly if some CEM run gets there")
+    else:
+        verdict = PARTLY if cem_hit else NOT_REPRODUCED
+        evidence = (f"{describe('CEM-MPC')}; {describe('random-shooting MPC')}; SAC's runs of "
+                    f"mbpo_robot are not here (run it first) -- partly at best")
+    claims = [claim("With a learned model, planning at every step (CEM-MPC) reaches a success "
+                    "rate of 0.9 in fewer real steps than model-free SAC.", verdict, evidence)]
+    series = {label: {"runs": [{k: [r[k] for r in run_rows] for k in ("step", "eval_success", "cpu_s")}
+                               for run_rows in v]} for label, v in rows.items()}
+    return {"series": series, "claims": claims,
+            "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
+                       "threshold": THRESHOLD}}
+
+
+def plot(record, path):
+    fig, axes = subplots(1, 2, width=11.0, height=4.0)
+    for color, (label, s) in zip(PALETTE, record["series"].items()):
+        rows = [[dict(zip(r, vals)) for vals in zip(*r.values())] for r in s["runs"]]
+        for ax, x in zip(axes[0], ("step", "cpu_s")):
+            grid, values = curve(rows, "eval_success", x=x)
+            band(ax, grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0),
+                 np.nanmax(values, axis=0), f"{label} ({len(rows)} seeds)", color)
+    for ax, xlabel in zip(axes[0], ("real environment steps", "CPU seconds")):
+        ax.axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("evaluation success rate")
+        ax.set_ylim(-0.03, 1.03)
+    axes[0, 0].legend(loc="lower right")
+    axes[0, 0].set_title("MPC against MBPO and SAC (mean, band: min-max over seeds)", fontsize=9)
+    axes[0, 1].set_title("Against compute", fontsize=9)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="mpc_robot", report_figure="— (MPC)", group="robot",
+    title="CEM and random-shooting MPC with the learned ensemble against MBPO and SAC",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=40, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

@@ -1,0 +1,82 @@
+"""Model-predictive control: the optimisers on known objectives, the batched scoring
+against a loop over candidates, and a quick run that beats a random policy."""
+
+import numpy as np
+import pytest
+import torch
+
+from dyna_robot.mbpo import MBPOConfig, train
+from dyna_robot.mbpo.parts import EnsembleModel, RobotWorld
+from dyna_robot.mpc.agent import MPCLearner
+from dyna_robot.mpc.planners import CEM, RandomShooting
+
+torch.set_num_threads(1)
+TARGET = torch.tensor([[0.5, -0.3], [0.2, 0.9], [-0.7, 0.0]])  # a known best sequence
+
+
+def quadratic(actions):
+    """Score of a sequence: minus its squared distance to TARGET (best: TARGET itself)."""
+    return -((actions - TARGET) ** 2).sum(dim=(1, 2))
+
+
+def test_cem_finds_the_best_sequence_and_its_distribution_narrows():
+    cem = CEM(3, 2, candidates=200, iterations=8, generator=torch.Generator().manual_seed(0))
+    best = cem.plan(quadratic)
+    assert float((best - TARGET).abs().max()) < 0.05
+    assert cem.history[-1] < 0.5 * cem.history[0]  # the Gaussian narrowed
+    assert all(b <= a + 1e-6 for a, b in zip(cem.history, cem.history[1:]))
+
+
+def test_cem_warm_start_shifts_the_plan_by_one_step():
+    cem = CEM(3, 2, candidates=200, iterations=8, generator=torch.Generator().manual_seed(0))
+    plan = cem.plan(quadratic)
+    torch.testing.assert_close(cem.mean[:2], plan[1:], atol=0.05, rtol=0)
+    assert float(cem.mean[2].abs().max()) == 0.0
+    cem.reset()
+    assert float(cem.mean.abs().max()) == 0.0
+
+
+def test_random_shooting_gets_close_with_many_candidates_and_cem_beats_it():
+    shooting = RandomShooting(3, 2, candidates=2000, generator=torch.Generator().manual_seed(0))
+    cem = CEM(3, 2, candidates=400, iterations=5, generator=torch.Generator().manual_seed(0))
+    best_random = shooting.plan(quadratic)
+    best_cem = cem.plan(quadratic)  # 2000 scores in all, as random shooting
+    assert float(quadratic(best_random[None])) > -1.0
+    assert float(quadratic(best_cem[None])) > float(quadratic(best_random[None]))
+    with pytest.raises(ValueError):
+        CEM(3, 2, elite_fraction=0.0)
+
+
+def test_batched_scoring_equals_a_loop_over_candidates():
+    config = MBPOConfig(learner="mpc", model_hidden=16, model_layers=2, ensemble_size=3,
+                        n_elites=2, horizon=4, candidates=10, value_bootstrap=True)
+    world = RobotWorld(config, 0)
+    learner = MPCLearner(config, 4, 2, 0, world.is_terminal)
+    learner.model = EnsembleModel(config, 4, 2, 0, learner.real)
+    ens = learner.model.ensemble
+    obs = np.array([0.1, 0.4, 0.0, 0.0])
+    actions = torch.rand(7, 4, 2, generator=torch.Generator().manual_seed(1)) * 2 - 1
+    members = torch.tensor([0, 1, 1, 0, 1, 1, 1])
+    with torch.no_grad():
+        batched = learner.predicted_returns(obs, actions, members)
+        for i in range(7):
+            state, total = torch.as_tensor(obs, dtype=torch.float32)[None], 0.0
+            member = ens.elite_index[members[i]][None]
+            for t in range(4):
+                mean, _ = ens(state, actions[i, t][None], member)
+                total += config.gamma ** t * float(mean[0, 0, 4])
+                state = state + mean[0, :, :4]
+            total += config.gamma ** 4 * float(learner.value(state)[0])
+            assert float(batched[i]) == pytest.approx(total, rel=1e-5, abs=1e-6)
+
+
+def test_quick_mpc_run_beats_a_random_policy_on_the_corridor(tmp_path):
+    settings = dict(maze_map="S...G\n", total_steps=300, init_steps=100, epoch_length=100,
+                    max_episode_steps=40, ensemble_size=3, n_elites=2, model_hidden=32,
+                    model_layers=2, model_train_freq=50, model_max_epochs=10, eval_every=100,
+                    eval_episodes=2, checkpoint_every=0, horizon=8, candidates=100,
+                    cem_iterations=3)
+    result = train(MBPOConfig(learner="mpc", **settings), seed=0, out_dir=tmp_path, progress=False)
+    rows = result["rows"]
+    assert rows[0]["eval_success"] == 0.0  # before the model: random actions do not get there
+    assert rows[-1]["eval_success"] == 1.0 and rows[-1]["eval_steps"] < 20
