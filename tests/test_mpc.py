@@ -80,3 +80,53 @@ def test_quick_mpc_run_beats_a_random_policy_on_the_corridor(tmp_path):
     rows = result["rows"]
     assert rows[0]["eval_success"] == 0.0  # before the model: random actions do not get there
     assert rows[-1]["eval_success"] == 1.0 and rows[-1]["eval_steps"] < 20
+
+
+# -- the grid world's exhaustive search ------------------------------------------------
+from dyna_robot.agents import tabular_dyna_q  # noqa: E402
+from dyna_robot.mpc.grid import TableMPC  # noqa: E402
+from dyna_robot.policies import EpsilonGreedy  # noqa: E402
+from dyna_robot.tabular import ConstantGain  # noqa: E402
+from dyna_robot.worlds import GridWorld  # noqa: E402
+from dyna_robot.worlds.grid import UP  # noqa: E402
+
+
+def _grid_mpc(horizon, n_lanes=1):
+    world = GridWorld()
+    rng = np.random.default_rng(0)
+    model, q = tabular_dyna_q(world, n_lanes, policy=EpsilonGreedy(0.0), gain=ConstantGain(0.5),
+                              gamma=0.9, rng=rng, model="perfect")
+    return world, model, q, TableMPC(q, model, world, horizon)
+
+
+def test_grid_search_finds_the_goal_within_its_horizon():
+    world, model, q, mpc = _grid_mpc(horizon=2)
+    below_goal = world.maze.state(2, 8)  # two steps below G (0, 8)
+    scores = mpc.first_action_scores(np.array([0]), np.array([below_goal]))[0]
+    assert scores[UP] == pytest.approx(0.9)  # r = 1 at the second step, discounted once
+    assert np.argmax(scores) == UP and mpc.act(np.array([0]), np.array([below_goal]))[0] == UP
+    # one step short of seeing it: every first action scores 0 (nothing known beyond)
+    short = TableMPC(q, model, world, 1).first_action_scores(np.array([0]), np.array([below_goal]))
+    assert np.allclose(short, 0.0)
+
+
+def test_grid_search_scores_equal_a_loop_over_sequences():
+    world, model, q, mpc = _grid_mpc(horizon=3, n_lanes=2)
+    q.q[:] = np.random.default_rng(1).random(q.q.shape)  # some bootstrap values
+    lanes, states = np.array([0, 1]), np.array([world.maze.start_state, world.maze.state(4, 4)])
+    batched = mpc.first_action_scores(lanes, states)
+    for i, (lane, x0) in enumerate(zip(lanes, states)):
+        best = np.full(4, -np.inf)
+        for seq in mpc.sequences:
+            x, total, discount = x0, 0.0, 1.0
+            for a in seq:
+                r, x2, _ = model.predict(np.array([lane]), np.array([x]), np.array([a]), None)
+                total += discount * r[0]
+                discount *= q.gamma
+                x = x2[0]
+                if x == world.goal_state:
+                    break
+            else:
+                total += discount * q.q[lane, x].max()
+            best[seq[0]] = max(best[seq[0]], total)
+        np.testing.assert_allclose(batched[i], best)
