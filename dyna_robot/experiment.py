@@ -45,6 +45,9 @@ class Experiment:
     group: str = "report"  # "report": part of `dyna-robot reproduce`; "robot": by name/--all
     add_arguments: Callable[[argparse.ArgumentParser], None] | None = None
     minutes: float = 1.0  # rough full-scale runtime on a laptop, for `dyna-robot list`
+    # True while the script is built and tested (--quick) but its full-scale run has not
+    # been made yet: the README says so in its row, and no verdict is claimed for it
+    full_run_pending: bool = False
     doc: str = field(default="")
 
 

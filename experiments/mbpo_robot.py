@@ -25,8 +25,8 @@ import numpy as np
 
 from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.study import QUICK, curve, run_agents, steps_to
-from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.mbpo.study import QUICK, columns, plot_success, run_agents, seeds_of, steps_to
+from dyna_robot.plotting import save, subplots
 from dyna_robot.sweep import add_sweep_arguments
 
 THRESHOLD = 0.9
@@ -58,10 +58,7 @@ def agents(args) -> dict[str, MBPOConfig]:
 
 
 def run(args) -> dict:
-    n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
-    if n_seeds < 1:
-        raise ValueError("--seeds must be >= 1")
-    seeds = [args.seed + i for i in range(n_seeds)]
+    seeds = seeds_of(args)
     configs = agents(args)
     rows = run_agents("mbpo_robot", configs, seeds, args, args.quick)
     labels = list(configs)
@@ -114,10 +111,8 @@ def run(args) -> dict:
         f"{describe(oracle)} (its runs are half as long; 100 branches per step, the simulator "
         f"is slow); {describe(mbpo)}; rule: reproduced if every simulator run gets there in "
         f"fewer median steps"))
-    series = {label: {"seeds": seeds, "runs": [
-        {k: [r[k] for r in run_rows] for k in ("step", "cpu_s", "wall_s", "eval_success",
-                                                "eval_return", "train_success", "updates")}
-        for run_rows in v]} for label, v in rows.items()}
+    keys = ("step", "cpu_s", "wall_s", "eval_success", "eval_return", "train_success", "updates")
+    series = {label: {"seeds": seeds, "runs": columns(v, keys)} for label, v in rows.items()}
     return {"series": series, "claims": claims,
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
                        "threshold": THRESHOLD, "runs_dir": "figures/runs/mbpo_robot"}}
@@ -125,19 +120,7 @@ def run(args) -> dict:
 
 def plot(record, path):
     fig, axes = subplots(1, 2, width=11.0, height=4.0)
-    for color, (label, s) in zip(PALETTE, record["series"].items()):
-        runs = [{k: r[k] for k in r} for r in s["runs"]]
-        rows = [[dict(zip(r, vals)) for vals in zip(*r.values())] for r in runs]
-        for ax, x in zip(axes[0], ("step", "cpu_s")):
-            grid, values = curve(rows, "eval_success", x=x)
-            lo, hi = np.nanmin(values, axis=0), np.nanmax(values, axis=0)
-            band(ax, grid, np.nanmean(values, axis=0), lo, hi, f"{label} ({len(rows)} seeds)", color)
-    for ax, xlabel in zip(axes[0], ("real environment steps", "CPU seconds")):
-        ax.axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel("evaluation success rate")
-        ax.set_ylim(-0.03, 1.03)
-    axes[0, 0].legend(loc="lower right")
+    plot_success(axes[0], record["series"], record["config"]["threshold"])
     axes[0, 0].set_title("Against real experience (mean, band: min-max over seeds)", fontsize=9)
     axes[0, 1].set_title("Against compute", fontsize=9)
     save(fig, path)

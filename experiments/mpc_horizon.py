@@ -15,7 +15,7 @@ import numpy as np
 
 from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.study import QUICK, curve, run_agents
+from dyna_robot.mbpo.study import QUICK, columns, curve, rows_of, run_agents, seeds_of
 from dyna_robot.plotting import PALETTE, save, subplots
 from dyna_robot.sweep import add_sweep_arguments
 
@@ -31,10 +31,7 @@ def add_arguments(parser):
 
 
 def run(args) -> dict:
-    n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
-    if n_seeds < 1:
-        raise ValueError("--seeds must be >= 1")
-    seeds = [args.seed + i for i in range(n_seeds)]
+    seeds = seeds_of(args)
     base = {**(dict(QUICK) if args.quick else {}), **MPC, "device": args.device}
     horizons = (1, 5) if args.quick else HORIZONS
     if args.quick:
@@ -61,8 +58,7 @@ def run(args) -> dict:
         f"{evidence}; best plain horizon k = {best_plain}; rule: reproduced if the longest "
         f"horizon is worse than the best plain one and k = {short} with V is at least as good "
         f"as every plain horizon, partly if one of the two")]
-    series = {label: {"runs": [{k: [r[k] for r in run_rows] for k in ("step", "eval_success")}
-                               for run_rows in v], "mean_success": mean_success[label]}
+    series = {label: {"runs": columns(v, ("step", "eval_success")), "mean_success": mean_success[label]}
               for label, v in rows.items()}
     return {"series": series, "claims": claims,
             "config": {"horizons": list(horizons), "seeds": seeds,
@@ -84,8 +80,7 @@ def plot(record, path):
     for color, (label, s) in zip(PALETTE * 2, record["series"].items()):
         if ", V" in label:
             continue
-        rows = [[dict(zip(r, vals)) for vals in zip(*r.values())] for r in s["runs"]]
-        grid, values = curve(rows, "eval_success")
+        grid, values = curve([rows_of(r) for r in s["runs"]], "eval_success")
         ax.plot(grid, np.nanmean(values, axis=0), color=color, label=label)
     ax.set_xlabel("real environment steps")
     ax.set_ylabel("evaluation success rate")
@@ -97,7 +92,8 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="mpc_horizon", report_figure="— (MPC)", group="robot",
     title="CEM-MPC's planning horizon k, with and without a value bootstrap",
-    run=run, plot=plot, add_arguments=add_arguments, minutes=60, doc=__doc__)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=60, doc=__doc__,
+    full_run_pending=True)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))

@@ -12,14 +12,12 @@ reaches a success rate of 0.9 in fewer real steps than model-free SAC.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.study import QUICK, RUNS_DIR, curve, run_agents, steps_to
-from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.mbpo.study import QUICK, RUNS_DIR, columns, plot_success, run_agents, seeds_of, steps_to
+from dyna_robot.plotting import save, subplots
 from dyna_robot.sweep import add_sweep_arguments, load_records
 
 THRESHOLD = 0.9
@@ -47,10 +45,7 @@ def mbpo_and_sac(seeds, quick: bool) -> dict:
 
 
 def run(args) -> dict:
-    n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
-    if n_seeds < 1:
-        raise ValueError("--seeds must be >= 1")
-    seeds = [args.seed + i for i in range(n_seeds)]
+    seeds = seeds_of(args)
     base = {**(dict(QUICK) if args.quick else {}), **MPC, "device": args.device}
     if args.quick:
         base.update(candidates=50, horizon=5, cem_iterations=2, eval_episodes=2, total_steps=200)
@@ -82,8 +77,7 @@ def run(args) -> dict:
                     f"mbpo_robot are not here (run it first) -- partly at best")
     claims = [claim("With a learned model, planning at every step (CEM-MPC) reaches a success "
                     "rate of 0.9 in fewer real steps than model-free SAC.", verdict, evidence)]
-    series = {label: {"runs": [{k: [r[k] for r in run_rows] for k in ("step", "eval_success", "cpu_s")}
-                               for run_rows in v]} for label, v in rows.items()}
+    series = {label: {"runs": columns(v, ("step", "eval_success", "cpu_s"))} for label, v in rows.items()}
     return {"series": series, "claims": claims,
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
                        "threshold": THRESHOLD}}
@@ -91,18 +85,7 @@ def run(args) -> dict:
 
 def plot(record, path):
     fig, axes = subplots(1, 2, width=11.0, height=4.0)
-    for color, (label, s) in zip(PALETTE, record["series"].items()):
-        rows = [[dict(zip(r, vals)) for vals in zip(*r.values())] for r in s["runs"]]
-        for ax, x in zip(axes[0], ("step", "cpu_s")):
-            grid, values = curve(rows, "eval_success", x=x)
-            band(ax, grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0),
-                 np.nanmax(values, axis=0), f"{label} ({len(rows)} seeds)", color)
-    for ax, xlabel in zip(axes[0], ("real environment steps", "CPU seconds")):
-        ax.axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel("evaluation success rate")
-        ax.set_ylim(-0.03, 1.03)
-    axes[0, 0].legend(loc="lower right")
+    plot_success(axes[0], record["series"], record["config"]["threshold"])
     axes[0, 0].set_title("MPC against MBPO and SAC (mean, band: min-max over seeds)", fontsize=9)
     axes[0, 1].set_title("Against compute", fontsize=9)
     save(fig, path)
@@ -111,7 +94,8 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="mpc_robot", report_figure="— (MPC)", group="robot",
     title="CEM and random-shooting MPC with the learned ensemble against MBPO and SAC",
-    run=run, plot=plot, add_arguments=add_arguments, minutes=40, doc=__doc__)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=40, doc=__doc__,
+    full_run_pending=True)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))

@@ -101,6 +101,9 @@ def test_readme_lists_every_figure_with_the_verdict_its_json_holds():
         rows = [line for line in readme.splitlines()
                 if line.startswith("|") and f"experiments/{name}.py" in line]
         assert rows, f"README's figure table has no row for {name}"
+        if load_experiment(name).full_run_pending:  # built, not yet run at full scale
+            assert "not yet run at full scale" in rows[0], f"README claims a result for {name}"
+            continue
         assert f"figures/{name}.png" in rows[0]
         record = json.loads((figures / f"{name}.json").read_text())
         assert record["quick"] is False, f"figures/{name}.json is not a full-scale run"

@@ -1,7 +1,6 @@
 """MBPO's parts alone (ensemble, SAC, buffers), then whole runs on small fast settings:
 learning, checkpoint and resume after a kill, and the guard against non-finite numbers."""
 
-import os
 import subprocess
 import sys
 import textwrap

@@ -131,7 +131,7 @@ class ProbabilisticEnsemble(nn.Module):
 
         x_all, y_all = tensor(inputs), tensor(targets)
         x_hold, y_hold = x_all[hold], y_all[hold]
-        o, a = self.obs_dim, self.act_dim
+        o = self.obs_dim
         n_train = len(train)
         boot = train[rng.integers(0, n_train, size=(self.members, n_train))]  # bootstrap
         best = self.holdout_mse(x_hold[:, :o], x_hold[:, o:], y_hold)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .ensemble import NonFiniteError, ProbabilisticEnsemble
+from .ensemble import ProbabilisticEnsemble
 from .replay import ReplayBuffer
 from .sac import SAC
 

@@ -127,3 +127,42 @@ def wall_distance(maze, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         dy = np.maximum.reduce([r - y, np.zeros_like(y), y - (r + 1)])
         best = np.minimum(best, np.hypot(dx, dy))
     return best
+
+
+def seeds_of(args, full: int = 3) -> list[int]:
+    """The seeds of an experiment: ``--seeds`` of them from ``--seed`` (default ``full``,
+    1 with --quick)."""
+    n = args.seeds if args.seeds is not None else (1 if args.quick else full)
+    if n < 1:
+        raise ValueError("--seeds must be >= 1")
+    return [args.seed + i for i in range(n)]
+
+
+def columns(rows_per_seed: list[list[dict]], keys) -> list[dict]:
+    """Each run's rows as columns, {key: [value per row]}: how the JSON stores a curve."""
+    return [{k: [r[k] for r in rows] for k in keys} for rows in rows_per_seed]
+
+
+def rows_of(run_columns: dict) -> list[dict]:
+    """The inverse of ``columns`` for one run."""
+    return [dict(zip(run_columns, values)) for values in zip(*run_columns.values())]
+
+
+def plot_success(axes, series: dict, threshold: float, xs=("step", "cpu_s")) -> None:
+    """Evaluation success against each of ``xs`` (one axis each), per agent: the mean over
+    seeds as a line, min-max as a band."""
+    from ..plotting import PALETTE, band
+
+    labels = {"step": "real environment steps", "cpu_s": "CPU seconds"}
+    for color, (label, s) in zip(PALETTE * 2, series.items()):
+        runs = [rows_of(r) for r in s["runs"]]
+        for ax, x in zip(axes, xs):
+            grid, values = curve(runs, "eval_success", x=x)
+            band(ax, grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0),
+                 np.nanmax(values, axis=0), f"{label} ({len(runs)} seeds)", color)
+    for ax, x in zip(axes, xs):
+        ax.axhline(threshold, color="0.3", ls=":", lw=1)
+        ax.set_xlabel(labels.get(x, x))
+        ax.set_ylabel("evaluation success rate")
+        ax.set_ylim(-0.03, 1.03)
+    axes[0].legend(loc="lower right", fontsize=8)

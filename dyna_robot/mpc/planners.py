@@ -15,7 +15,6 @@ model sees one batch, not a Python loop over candidates.
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 
 
