@@ -53,7 +53,7 @@ def agents(args) -> dict[str, MBPOConfig]:
                                                   "rollout_batch": 100 if not args.quick else 16}),
         f"SAC, G = {g}": MBPOConfig(**{**common, "total_steps": steps, "use_model": False}),
         "SAC, G = 1": MBPOConfig(**{**common, "use_model": False, "updates_per_step": 1,
-                                    "total_steps": steps + (200 if args.quick else 10_000)}),
+                                    "total_steps": steps + (100 if args.quick else 10_000)}),
     }
 
 

@@ -38,7 +38,7 @@ def run(args) -> dict:
         raise ValueError("--seeds must be >= 1")
     seeds = [args.seed + i for i in range(n_seeds)]
     base = dict(QUICK) if args.quick else {}
-    steps = args.steps if args.steps is not None else base.get("total_steps", 3000)
+    steps = args.steps if args.steps is not None else (200 if args.quick else 3000)
     lengths = (1, 5, 20) if args.quick else LENGTHS
     per_step = 40 if args.quick else TRANSITIONS_PER_STEP
     configs = {f"k = {k}": MBPOConfig(**{**base, "total_steps": steps, "device": args.device,

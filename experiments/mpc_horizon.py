@@ -35,7 +35,7 @@ def run(args) -> dict:
     base = {**(dict(QUICK) if args.quick else {}), **MPC, "device": args.device}
     horizons = (1, 5) if args.quick else HORIZONS
     if args.quick:
-        base.update(candidates=50, cem_iterations=2, eval_episodes=2, total_steps=200)
+        base.update(candidates=50, cem_iterations=2, eval_episodes=2, total_steps=150)
     base["total_steps"] = args.steps if args.steps is not None else (base.get("total_steps") or 2000)
     configs = {f"k = {k}{', V' if v else ''}": MBPOConfig(**base, horizon=k, value_bootstrap=v)
                for k in horizons for v in (False, True)}

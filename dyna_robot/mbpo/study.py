@@ -9,6 +9,7 @@ and ``metrics.csv`` (committed, so figures can be redrawn from them) and
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import shutil
 from pathlib import Path
 
@@ -56,8 +57,11 @@ def run_agents(experiment: str, agents: dict[str, MBPOConfig], seeds, args, quic
                     "progress": not quick}
             runs.append(Run(name=name, fn="dyna_robot.mbpo.study:sweep_entry", config=spec, seed=seed))
             names[name] = label
-    result = run_sweep(runs, root / "sweep", jobs=args.jobs, scheduler=args.scheduler,
-                       resume=args.resume, progress=not quick)
+    options = {"jobs": args.jobs, "scheduler": args.scheduler, "resume": args.resume}
+    if args.jobs == 1 and args.scheduler is None:  # one at a time: in this process, no start-up
+        options.update(executor=cf.ThreadPoolExecutor(max_workers=1), threads_per_run=None,
+                       scheduler=None)
+    result = run_sweep(runs, root / "sweep", progress=not quick, **options)
     if not result.ok:
         failed = "; ".join(f"{k}: {v.splitlines()[-1] if v else v}" for k, v in result.failed.items())
         raise RuntimeError(f"{len(result.failed)} run(s) failed: {failed}")
