@@ -122,9 +122,14 @@ def train(config: MBPOConfig, seed: int, out_dir: str | Path, *, resume: bool = 
             "elapsed_cpu": 0.0, "trials": 0}
     saved = checkpoint.load() if resume else None
     if saved is not None:
-        if saved["identity"] != identity:
-            raise ValueError(f"{checkpoint.path} belongs to another run ({saved['identity']['seed']=}, "
-                             "other settings); remove it or choose another folder")
+        # a setting added to MBPOConfig after the checkpoint was written takes its default,
+        # which is the behaviour the run had (new settings default to the old behaviour)
+        then = {"config": MBPOConfig.from_dict(saved["identity"]["config"]).to_dict(),
+                "seed": saved["identity"]["seed"]}
+        if then != identity:
+            raise ValueError(f"{checkpoint.path} belongs to another run (seed "
+                             f"{saved['identity']['seed']}, other settings); remove it or choose "
+                             "another folder")
         learner.load_state_dict(saved["learner"])
         model.load_state_dict(saved["model"])
         world.load_state_dict(saved["world"])
