@@ -4,8 +4,9 @@ wrong, and whether the ensemble knows (issue 7; the background notes: "errors co
 
 The ensemble is the one ``mbpo_robot``'s MBPO run of the same seed ends with (that run
 is continued or made first if its checkpoint is not here). Held-out real trajectories
-are then recorded in a fresh world (other seeds) with that run's policy, sampling its
-actions. From points along them, every elite predicts open loop: it is given the real
+are then recorded in a fresh world (other seeds) with uniformly random actions, like the
+robot's first 500 steps (the trained policy reaches G in about 40 steps, too soon for a
+50-step horizon). From points along them, every elite predicts open loop: it is given the real
 actions and its own previous prediction, never the real state again, for k = 1 .. 50
 steps. Error: distance (cells) between the elites' mean predicted position and the real
 one. Disagreement: the spread (standard deviation, cells) of the elites' predicted
@@ -42,16 +43,17 @@ def add_arguments(parser):
                         help="held-out real trajectories (default 40; 4 with --quick)")
 
 
-def record_trajectories(config, learner, n: int, length: int, seed: int):
-    """Real (obs, action) sequences with the policy's sampled actions; seeds apart from
+def record_trajectories(config, n: int, length: int, seed: int):
+    """Real (obs, action) sequences with uniformly random actions; seeds apart from
     training and evaluation."""
     env = config.make_env()
+    rng = np.random.default_rng(seed + 500_000)
     obs_all, act_all = [], []
     for i in range(n):
         obs, _ = env.reset(seed=seed + 500_000 + i)
         observations, actions = [obs], []
         for _ in range(length):
-            a = learner.act(None, obs[None].astype(np.float64))[0]
+            a = rng.uniform(-1.0, 1.0, 2)
             obs, _, terminated, _, _ = env.step(a)
             actions.append(a)
             observations.append(obs)
@@ -86,9 +88,9 @@ def run(args) -> dict:
     run_dir = root / "mbpo_robot" / f"mbpo-seed{args.seed}"
     # mbpo_robot's run: resumed (or returned at once, when finished) from its checkpoint
     train(config, args.seed, run_dir, resume=True, progress=not args.quick, label="MBPO")
-    learner, model = load_run(run_dir, config, args.seed)
+    _, model = load_run(run_dir, config, args.seed)
     horizon = 10 if args.quick else HORIZON
-    trajectories = record_trajectories(config, learner, n_traj, 2 * horizon, args.seed)
+    trajectories = record_trajectories(config, n_traj, 2 * horizon, args.seed)
     maze = config.make_env().world.maze
     scale = np.array([maze.shape[1], maze.shape[0]])  # observation position -> cells
     errors, spreads, near, reached = [], [], [], []
