@@ -3,7 +3,7 @@ number of candidates and the horizon, on one core (issue 8 target: 500 candidate
 horizon 10, 5 CEM iterations in <= 30 ms), for the world model of the MPC settings.
 
 The ensemble is untrained (its cost does not depend on its weights). Usage:
-``python experiments/bench_mpc.py [--repeats 20] [--model-hidden 200]``; writes
+``python experiments/bench_mpc.py [--repeats 20] [--model-hidden 64] [--model-layers 3]``; writes
 ``figures/bench_mpc.json``.
 """
 
@@ -40,11 +40,13 @@ def planning_ms(config: MBPOConfig, repeats: int) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
-    parser.add_argument("--model-hidden", type=int, default=None,
-                        help="units per layer of the world model (default: the MPC settings')")
+    parser.add_argument("--model-hidden", type=int, default=64,
+                        help="units per layer of the world model (default 64, as mpc_robot's)")
+    parser.add_argument("--model-layers", type=int, default=3,
+                        help="hidden layers of the world model (default 3, as mpc_robot's)")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    base = {} if args.model_hidden is None else {"model_hidden": args.model_hidden}
+    base = {"model_hidden": args.model_hidden, "model_layers": args.model_layers}
     rows = []
     for planner in ("cem", "random"):
         for candidates in (100, 500, 1000):
