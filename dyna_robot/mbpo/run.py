@@ -78,9 +78,11 @@ def _keep_rows(path: Path, n_rows: int) -> None:
     rewrites what came after its checkpoint)."""
     if not path.exists():
         return
-    lines = path.read_text().splitlines(keepends=True)
+    with open(path, newline="") as f:  # keep the csv module's line endings as they are
+        lines = f.read().splitlines(keepends=True)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(lines[:1 + n_rows]))
+    with open(tmp, "w", newline="") as f:
+        f.write("".join(lines[:1 + n_rows]))
     os.replace(tmp, path)
 
 
