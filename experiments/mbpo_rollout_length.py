@@ -16,7 +16,7 @@ import numpy as np
 
 from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.study import QUICK, curve, run_agents, steps_to
+from dyna_robot.mbpo.study import QUICK, columns, curve, rows_of, run_agents, seeds_of, steps_to
 from dyna_robot.plotting import PALETTE, band, save, subplots
 from dyna_robot.sweep import add_sweep_arguments
 
@@ -33,10 +33,7 @@ def add_arguments(parser):
 
 
 def run(args) -> dict:
-    n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else 3)
-    if n_seeds < 1:
-        raise ValueError("--seeds must be >= 1")
-    seeds = [args.seed + i for i in range(n_seeds)]
+    seeds = seeds_of(args)
     base = dict(QUICK) if args.quick else {}
     steps = args.steps if args.steps is not None else (200 if args.quick else 3000)
     lengths = (1, 5, 20) if args.quick else LENGTHS
@@ -66,8 +63,8 @@ def run(args) -> dict:
         f"{evidence} ('+': never got there); best k by mean success: {best}; rule: reproduced "
         f"if k = 5 beats k = {lengths[-1]} and a short k (1 or 5) is best, partly if k = 5 "
         f"beats k = {lengths[-1]} only")]
-    series = {label: {"runs": [{k: [r[k] for r in run_rows] for k in ("step", "eval_success", "cpu_s")}
-                               for run_rows in v], "mean_success": auc[label], "final": final[label]}
+    series = {label: {"runs": columns(v, ("step", "eval_success", "cpu_s")),
+                      "mean_success": auc[label], "final": final[label]}
               for label, v in rows.items()}
     return {"series": series, "claims": claims,
             "config": {"lengths": list(lengths), "transitions_per_step": per_step, "seeds": seeds,
@@ -79,8 +76,7 @@ def plot(record, path):
     labels = list(record["series"])
     for color, label in zip(PALETTE, labels):
         s = record["series"][label]
-        rows = [[dict(zip(r, vals)) for vals in zip(*r.values())] for r in s["runs"]]
-        grid, values = curve(rows, "eval_success")
+        grid, values = curve([rows_of(r) for r in s["runs"]], "eval_success")
         band(axes[0, 0], grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0),
              np.nanmax(values, axis=0), label, color)
     axes[0, 0].axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
