@@ -22,7 +22,8 @@ ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sutton
          "sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
          "sec_4_3_model_errors", "sec_5_neural_q", "table_vs_network", "mpc_grid",
          "robot_world", "robot_tabular_dyna", "mbpo_robot", "mbpo_rollout_length",
-         "model_error_compounding", "mpc_robot", "mpc_horizon")
+         "model_error_compounding", "mpc_robot", "mpc_horizon", "dreamer_robot",
+         "dreamer_imagination")
 
 
 def _load(path: Path) -> Experiment:

@@ -39,8 +39,12 @@ def sweep_entry(spec: dict, seed: int) -> dict:
     return {"rows": result["rows"], "summary": result["summary"]}
 
 
-def run_agents(experiment: str, agents: dict[str, MBPOConfig], seeds, args, quick: bool) -> dict:
+def run_agents(experiment: str, agents: dict, seeds, args, quick: bool,
+               fn: str = "dyna_robot.mbpo.study:sweep_entry") -> dict:
     """Every agent x seed through ``sweep.run_sweep``; returns {label: [rows per seed]}.
+
+    ``fn`` runs one (configuration, seed): MBPO's ``sweep_entry`` or Dreamer's
+    (``dreamer.study.sweep_entry``); ``agents`` holds the configurations it takes.
 
     ``args`` carries the sweep options (--jobs, --scheduler, --resume). Without --resume a
     run's old folder is removed first, so the numbers are always this code's.
@@ -55,7 +59,7 @@ def run_agents(experiment: str, agents: dict[str, MBPOConfig], seeds, args, quic
                 shutil.rmtree(run_dir)
             spec = {"config": config.to_dict(), "run_dir": str(run_dir), "label": label,
                     "progress": not quick}
-            runs.append(Run(name=name, fn="dyna_robot.mbpo.study:sweep_entry", config=spec, seed=seed))
+            runs.append(Run(name=name, fn=fn, config=spec, seed=seed))
             names[name] = label
     options = {"jobs": args.jobs, "scheduler": args.scheduler, "resume": args.resume}
     if args.jobs == 1 and args.scheduler is None:  # one at a time: in this process, no start-up

@@ -35,8 +35,9 @@ class Rasterizer:
     edge pixels are blended by their covered fraction.
     """
 
-    def __init__(self, maze: Maze, size: int):
+    def __init__(self, maze: Maze, size: int, min_robot_pixels: float = 0.0):
         self.size = int(size)
+        self.min_robot_pixels = float(min_robot_pixels)
         n_rows, n_cols = maze.shape
         self.scale = self.size / max(n_rows, n_cols)
         self.offset = ((self.size - n_cols * self.scale) / 2, (self.size - n_rows * self.scale) / 2)
@@ -71,7 +72,9 @@ class Rasterizer:
         """The frame with the robot's centre at (x, y), in cells."""
         image = self.background.copy()
         cx, cy = self._to_pixels(x, y)
-        r = RADIUS * self.scale
+        # DEVIATION (issue 9): a small image may draw the robot larger than it is (at least
+        # ``min_robot_pixels`` across), so that it covers whole pixels; collisions do not change
+        r = max(RADIUS * self.scale, self.min_robot_pixels / 2)
         lo_x, hi_x = max(int(cx - r - 1), 0), min(int(cx + r + 2), self.size)
         lo_y, hi_y = max(int(cy - r - 1), 0), min(int(cy + r + 2), self.size)
         px, py = self._centres[lo_x:hi_x], self._centres[lo_y:hi_y]
@@ -86,6 +89,7 @@ class RobotMazeEnv(gym.Env):
     """The continuous maze (``robot.RobotMaze``) as a Gymnasium environment.
 
     Parameters: ``observation`` ("state" or "pixels"), ``size`` (pixel observation side),
+    ``min_robot_pixels`` (the robot is drawn at least this wide; 0: its true size),
     ``render_mode`` (None or "rgb_array"), ``maze_map`` (a text map; the report's Fig. 2
     maze by default), and the world's ``p``, ``action_noise``, ``top_speed``,
     ``bump_reward``, ``shaping``, ``gamma``.
@@ -94,7 +98,8 @@ class RobotMazeEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, observation: str = "state", size: int = 64, render_mode: str | None = None,
-                 maze_map: str | None = None, render_size: int = 256, **world_kwargs):
+                 maze_map: str | None = None, render_size: int = 256,
+                 min_robot_pixels: float = 0.0, **world_kwargs):
         if observation not in OBSERVATIONS:
             raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
         if int(size) < 8 or int(render_size) < 8:
@@ -110,7 +115,7 @@ class RobotMazeEnv(gym.Env):
                 np.array([0, 0, -2, -2], dtype=np.float32), np.array([1, 1, 2, 2], dtype=np.float32))
         else:
             self.observation_space = spaces.Box(0, 255, shape=(int(size), int(size), 3), dtype=np.uint8)
-        self._raster = Rasterizer(maze, size) if observation == "pixels" else None
+        self._raster = Rasterizer(maze, size, min_robot_pixels) if observation == "pixels" else None
         self._render_raster = Rasterizer(maze, render_size) if render_mode else None
         self.bumps = 0
 

@@ -1,0 +1,212 @@
+"""One run of a robot agent (MBPO, SAC, MPC, Dreamer): the Dyna loop trial by trial, with
+evaluation, metrics, checkpoints and a guard against non-finite numbers.
+
+``train_agent`` calls ``dyna.run_dyna`` -- the very loop the lookup-table agent of report
+§3 runs -- once per trial, with the agent's three parts (``Agent``). Between trials, where
+nothing is in flight, it evaluates the policy, streams a row of metrics to
+``metrics.csv``, and saves a checkpoint (networks, optimisers, buffers, generator states,
+counters; written to a temporary file, then renamed). ``resume=True`` continues from the
+checkpoint: the interrupted trial is run again from its start, so no real transition is
+lost or doubled and the run ends at the same step count.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from .dyna import run_dyna
+from .mbpo.ensemble import NonFiniteError
+
+EVAL_SEED_OFFSET = 100_000  # evaluation trials use seeds apart from the training world's
+BASE_COLUMNS = ("step", "trials", "updates", "wall_s", "cpu_s", "eval_success", "eval_return",
+                "eval_steps", "train_success", "train_return")
+
+
+@dataclass
+class Agent:
+    """An agent as the loop sees it: its world, world model and learner, how many
+    hypothetical experiences follow each real step, and how long they are."""
+
+    world: object
+    model: object
+    learner: object
+    n_hypothetical: int
+    rollout_length: Callable[[int], int]  # real steps so far -> k
+    metrics: Callable[[], dict]  # the agent's own columns of a metrics row
+    columns: tuple  # their names
+
+
+def evaluate(learner, config, seed: int) -> dict:
+    """``eval_episodes`` trials with the policy's mean action; each trial has its own fixed
+    seed, so every evaluation of a run (and every run of a seed) meets the same noise."""
+    env = config.make_env()
+    returns, successes, steps = [], [], []
+    for i in range(config.eval_episodes):
+        obs, _ = env.reset(seed=seed + EVAL_SEED_OFFSET + i)
+        getattr(learner, "new_trial", lambda: None)()  # no state carried from another trial
+        total, done, t = 0.0, False, 0
+        while not done and t < config.max_episode_steps:
+            obs, reward, done, _, _ = env.step(learner.mean_action(obs[None])[0])
+            total += reward
+            t += 1
+        returns.append(total)
+        successes.append(done)
+        steps.append(t)
+    return {"eval_success": float(np.mean(successes)), "eval_return": float(np.mean(returns)),
+            "eval_steps": float(np.mean(steps))}
+
+
+class Checkpoint:
+    """Atomic save and load of a run's whole state."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def save(self, state: dict) -> None:
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        torch.save(state, tmp)
+        os.replace(tmp, self.path)
+
+    def load(self) -> dict | None:
+        if not self.path.exists():
+            return None
+        # our own file, holding numpy arrays and generator states besides tensors
+        return torch.load(self.path, map_location="cpu", weights_only=False)
+
+
+def keep_rows(path: Path, n_rows: int) -> None:
+    """Cut the metrics file back to its header and first ``n_rows`` rows (a resumed run
+    rewrites what came after its checkpoint)."""
+    if not path.exists():
+        return
+    with open(path, newline="") as f:  # keep the csv module's line endings as they are
+        lines = f.read().splitlines(keepends=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as f:
+        f.write("".join(lines[:1 + n_rows]))
+    os.replace(tmp, path)
+
+
+def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object, int], Agent], *,
+                resume: bool = False, progress: bool = True, label: str = "agent") -> dict:
+    """Run ``build(config, seed)``'s agent to ``config.total_steps`` real steps; return the
+    metrics rows and a summary.
+
+    Writes ``config.json``, ``metrics.csv`` and ``checkpoint.pt`` into ``out_dir``. A
+    non-finite loss or prediction stops the run with ``NonFiniteError``; the last good
+    checkpoint is left as it was. ``config`` is a dataclass with ``to_dict``/``from_dict``
+    and the fields ``total_steps``, ``max_episode_steps``, ``eval_every``,
+    ``eval_episodes``, ``checkpoint_every``, ``device``, ``threads``, ``make_env()``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    if config.device.startswith("cuda") and not torch.cuda.is_available():
+        raise RuntimeError("--device cuda was asked for, but torch sees no GPU here")
+    agent = build(config, seed)
+    world, model, learner = agent.world, agent.model, agent.learner
+    columns = BASE_COLUMNS + tuple(agent.columns)
+    rng = np.random.default_rng(seed)  # the loop's own generator (the parts draw from theirs)
+    checkpoint = Checkpoint(out / "checkpoint.pt")
+    metrics_path = out / "metrics.csv"
+    identity = {"config": config.to_dict(), "seed": seed}
+    rows: list[dict] = []
+    loop = {"next_eval": 0, "next_checkpoint": config.checkpoint_every, "elapsed_wall": 0.0,
+            "elapsed_cpu": 0.0, "trials": 0}
+    saved = checkpoint.load() if resume else None
+    if saved is not None:
+        # a setting added to the config after the checkpoint was written takes its default,
+        # which is the behaviour the run had (new settings default to the old behaviour)
+        then = {"config": type(config).from_dict(saved["identity"]["config"]).to_dict(),
+                "seed": saved["identity"]["seed"]}
+        if then != identity:
+            raise ValueError(f"{checkpoint.path} belongs to another run (seed "
+                             f"{saved['identity']['seed']}, other settings); remove it or choose "
+                             "another folder")
+        learner.load_state_dict(saved["learner"])
+        model.load_state_dict(saved["model"])
+        world.load_state_dict(saved["world"])
+        rng.bit_generator.state = saved["rng"]
+        loop, rows = saved["loop"], saved["rows"]
+        keep_rows(metrics_path, len(rows))
+    else:
+        with open(metrics_path, "w", newline="") as f:
+            csv.writer(f).writerow(columns)
+    (out / "config.json").write_text(json.dumps({**identity, "label": label}, indent=2))
+    started_wall = time.perf_counter() - loop["elapsed_wall"]
+    started_cpu = time.process_time() - loop["elapsed_cpu"]
+
+    def state() -> dict:
+        return {"identity": identity, "learner": learner.state_dict(), "model": model.state_dict(),
+                "world": world.state_dict(), "rng": rng.bit_generator.state, "loop": dict(loop),
+                "rows": list(rows)}
+
+    def record() -> None:
+        row = {"step": learner.real_steps, "trials": loop["trials"], "updates": learner.updates,
+               "wall_s": time.perf_counter() - started_wall, "cpu_s": time.process_time() - started_cpu,
+               **evaluate(learner, config, seed)}
+        recent = world.finished[-10:]
+        row["train_success"] = float(np.mean([f[1] for f in recent])) if recent else float("nan")
+        row["train_return"] = float(np.mean([f[0] for f in recent])) if recent else float("nan")
+        row.update(agent.metrics())
+        rows.append(row)
+        with open(metrics_path, "a", newline="") as f:
+            csv.writer(f).writerow([row[c] for c in columns])
+        if progress:
+            print(f"[{label} seed {seed}] step {row['step']}/{config.total_steps}  eval success "
+                  f"{row['eval_success']:.1f}  return {row['eval_return']:.2f}  "
+                  f"updates {row['updates']}  {row['wall_s']:.0f} s", file=sys.stderr, flush=True)
+
+    try:
+        while True:
+            if learner.real_steps >= loop["next_eval"]:
+                record()
+                loop["next_eval"] = learner.real_steps + config.eval_every
+            if config.checkpoint_every and learner.real_steps >= loop["next_checkpoint"]:
+                loop["elapsed_wall"] = time.perf_counter() - started_wall
+                loop["elapsed_cpu"] = time.process_time() - started_cpu
+                checkpoint.save(state())
+                loop["next_checkpoint"] = learner.real_steps + config.checkpoint_every
+            if learner.real_steps >= config.total_steps:
+                break
+            # one trial of the report's loop (§1) with the agent's parts
+            limit = min(config.max_episode_steps, config.total_steps - learner.real_steps)
+            getattr(learner, "new_trial", lambda: None)()
+            run_dyna(world, model, learner, n_trials=1, rng=rng, n_hypothetical=agent.n_hypothetical,
+                     max_steps_per_trial=limit, skip_idle_planning=False,
+                     rollout_length=agent.rollout_length(learner.real_steps))
+            loop["trials"] += 1
+            if learner.real_steps >= config.total_steps and learner.real_steps < loop["next_eval"]:
+                loop["next_eval"] = learner.real_steps  # always measure the end
+    except NonFiniteError as error:
+        kept = (f"the last good checkpoint is kept at {checkpoint.path}" if checkpoint.path.exists()
+                else "no checkpoint had been written yet")
+        raise NonFiniteError(f"{error} at real step {learner.real_steps} (seed {seed}); {kept}") from error
+    if config.checkpoint_every:
+        loop["elapsed_wall"] = time.perf_counter() - started_wall
+        loop["elapsed_cpu"] = time.process_time() - started_cpu
+        checkpoint.save(state())
+    return {"rows": rows, "summary": summarise(rows), "label": label, "seed": seed}
+
+
+def summarise(rows: list[dict], threshold: float = 0.9) -> dict:
+    """Steps (and seconds) to the first evaluation at ``threshold`` success; the final one."""
+    hit = next((r for r in rows if r["eval_success"] >= threshold), None)
+    last = rows[-1]
+    return {"steps_to_threshold": None if hit is None else hit["step"],
+            "wall_to_threshold": None if hit is None else hit["wall_s"],
+            "cpu_to_threshold": None if hit is None else hit["cpu_s"],
+            "final_success": last["eval_success"], "final_return": last["eval_return"],
+            "steps": last["step"], "wall_s": last["wall_s"], "cpu_s": last["cpu_s"],
+            "cpu_per_step": last["cpu_s"] / max(last["step"], 1), "threshold": threshold}

@@ -1,0 +1,90 @@
+"""Benchmark: seconds per Dreamer update (one world-model step on a replayed batch, H
+imagined steps from its posterior states, one actor-critic step), for the CPU
+configuration from state and from pixels (32 x 32), and for the paper-like configuration
+(64 x 64, 512 units, 32 x 32 latents, sequences of 64) that is meant for a GPU.
+
+The update is driven as the Dyna loop drives it (``dyna.run_dyna``'s hypothetical
+experience: ``sample_starts``, then H times ``act`` / ``predict`` / ``update``), on a
+replay filled by a random policy. CPU time, one torch thread (``--threads``).
+
+Usage: ``python experiments/bench_dreamer.py [--updates 20] [--device cpu] [--threads 1]``;
+writes ``figures/bench_dreamer.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import torch
+
+from dyna_robot.dreamer import DreamerConfig
+from dyna_robot.dreamer.parts import DreamerLearner, DreamerModel, DreamerWorld
+from dyna_robot.dreamer.study import random_replay
+from dyna_robot.experiment import FIGURES_DIR
+
+
+def one_update(model: DreamerModel, learner: DreamerLearner, horizon: int) -> None:
+    """One hypothetical experience of the loop (its steps 2-5, H long)."""
+    x, _ = model.sample_starts([0], 1, None)
+    x = x[0]
+    for _ in range(horizon):
+        a = learner.act([0], x)
+        r, x_next, _ = model.predict([0], x, a, None)
+        learner.update([0], x, a, r, x_next, hypothetical=True)
+        x = x_next
+
+
+def seconds_per_update(config: DreamerConfig, updates: int, warmup: int = 2) -> dict:
+    world = DreamerWorld(config, 0)
+    model = DreamerModel(config, 0, world)
+    learner = DreamerLearner(config, 0, model)
+    model.replay = random_replay(config, max(4 * config.seq_len, 300), seed=0)
+    # past the random start, at a multiple of train_every: an update is due at every call
+    model.observed = config.train_every * (config.init_steps // config.train_every + 1)
+    for _ in range(warmup):
+        one_update(model, learner, config.horizon)
+    cpu, wall = time.process_time(), time.perf_counter()
+    for _ in range(updates):
+        one_update(model, learner, config.horizon)
+    if config.device.startswith("cuda"):
+        torch.cuda.synchronize()
+    cpu, wall = (time.process_time() - cpu) / updates, (time.perf_counter() - wall) / updates
+    params = sum(p.numel() for p in model.world_model.parameters())
+    params += sum(p.numel() for p in learner.behavior.parameters())
+    return {"cpu_s_per_update": cpu, "wall_s_per_update": wall, "parameters": params,
+            "updates_timed": updates}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--updates", type=int, default=20, help="timed updates per CPU configuration")
+    parser.add_argument("--paper-updates", type=int, default=3, help="timed updates of the paper-like one")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    common = dict(device=args.device, threads=args.threads)
+    configs = {
+        "CPU configuration, state": (DreamerConfig(observation="state", **common), args.updates),
+        "CPU configuration, pixels 32 x 32": (DreamerConfig(observation="pixels", **common), args.updates),
+        "paper-like, pixels 64 x 64": (DreamerConfig.paper_like(observation="pixels", **common),
+                                       args.paper_updates),
+    }
+    results = {}
+    for label, (config, n) in configs.items():
+        r = seconds_per_update(config, n)
+        results[label] = {**r, "config": config.to_dict()}
+        print(f"{label:36s} {r['cpu_s_per_update']:.3f} CPU-s per update "
+              f"({r['wall_s_per_update']:.3f} wall-s; {r['parameters'] / 1e6:.2f} M parameters; "
+              f"{n} updates on {args.device}, {args.threads} thread(s))")
+    out = FIGURES_DIR / f"bench_dreamer{'' if args.device == 'cpu' else '_' + args.device.split(':')[0]}.json"
+    out.write_text(json.dumps({"device": args.device, "threads": args.threads, "results": results},
+                              indent=2))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

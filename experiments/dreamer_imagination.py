@@ -1,0 +1,217 @@
+"""Does Dreamer's world model learn the robot's latent dynamics? Open-loop imagination of
+15 future frames against copying the last frame (issue 9).
+
+Data: 32 x 32 pixel observations of the robot maze under a random policy that holds each
+random action for 8 steps (training: 6000 steps, world seed 0; held out: 1500 steps, world
+seed 1). The world model of ``dreamer_robot`` (CPU configuration) is trained alone on the
+training replay, 16 sequences of 32 steps per update. Then, on held-out sequences that
+stay inside one episode: the model filters 5 real context frames, and imagines the next
+15 from their actions alone, never seeing those frames.
+
+Claims tested (the issue's targets):
+1. the open-loop prediction beats the trivial predictor that copies the last context
+   frame, at k = 5 and k = 15 (mean squared pixel error on held-out data): otherwise the
+   latent dynamics are not learned;
+2. the reward head's prediction on held-out real sequences beats predicting the
+   training data's mean reward.
+Also drawn: reconstructions of held-out frames as training goes on (a second figure,
+``dreamer_imagination_reconstructions.png``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+
+from dyna_robot.dreamer import DreamerConfig
+from dyna_robot.dreamer.networks import image_target
+from dyna_robot.dreamer.study import QUICK, decode_frames, encode_frames, random_replay
+from dyna_robot.dreamer.world_model import WorldModel
+from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.plotting import PALETTE, save, subplots
+
+CONTEXT, FUTURE = 5, 15
+CHECK_K = (5, 15)
+
+
+def add_arguments(parser):
+    parser.add_argument("--updates", type=int, default=None, help="world-model updates (default 3000)")
+    parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+
+
+def held_out_sequences(replay, length: int, limit: int):
+    """Every window of ``length`` steps that begins an episode's step and crosses no episode
+    start after its first step, taken ``length`` apart: dict of (n, length, ...) arrays."""
+    firsts = replay.is_first[:len(replay)]
+    starts = []
+    i = 0
+    while i + length <= len(replay) and len(starts) < limit:
+        if not firsts[i + 1:i + length].any():
+            starts.append(i)
+            i += length
+        else:
+            i += 1
+    index = np.array(starts)[:, None] + np.arange(length)[None, :]
+    return {name: getattr(replay, name)[index] for name in ("obs", "action", "reward", "is_first", "is_terminal")}
+
+
+def as_batch(arrays: dict, device) -> dict:
+    out = {k: torch.as_tensor(v, device=device) for k, v in arrays.items()}
+    out["is_first"] = out["is_first"].float()
+    out["is_terminal"] = out["is_terminal"].float()
+    out["action"] = out["action"].float()
+    out["reward"] = out["reward"].float()
+    out["is_first"][:, 0] = 1.0  # each held-out window starts the filter afresh
+    return out
+
+
+def to_image(prediction: torch.Tensor) -> np.ndarray:
+    """Decoder units [-0.5, 0.5] -> uint8."""
+    return np.clip(np.rint((prediction.cpu().numpy() + 0.5) * 255), 0, 255).astype(np.uint8)
+
+
+def run(args) -> dict:
+    base = {**(dict(QUICK) if args.quick else {}), "device": args.device}
+    config = DreamerConfig(**{**base, "observation": "pixels"})
+    train_steps, test_steps = (400, 200) if args.quick else (6000, 1500)
+    updates = args.updates if args.updates is not None else (20 if args.quick else 3000)
+    torch.set_num_threads(1)
+    train = random_replay(config, train_steps, seed=args.seed)
+    test = random_replay(config, test_steps, seed=args.seed + 1)
+    device = torch.device(config.device)
+    model = WorldModel(config, 2, torch.Generator().manual_seed(args.seed + 3)).to(device)
+    generator = torch.Generator(device=device).manual_seed(args.seed + 4)
+    rng = np.random.default_rng(args.seed + 5)
+    length = CONTEXT + FUTURE
+    held = as_batch(held_out_sequences(test, length, 64), device)
+    snapshot_at = sorted({int(u) for u in np.linspace(0, updates, 5)})
+    recon_frames, losses, started = [], [], time.process_time()
+    progress = Progress("dreamer_imagination: world-model updates")
+    for u in range(updates + 1):
+        if u in snapshot_at:  # reconstructions of held-out frames as training goes on
+            with torch.no_grad():
+                features, _, _ = model.observe({k: v[:1, :8] for k, v in held.items()}, generator)
+                recon_frames.append(to_image(model.decode(features)[0]))
+        if u == updates:
+            break
+        raw = train.sample(config.batch_size, config.seq_len, rng)
+        batch = as_batch(raw, device)
+        batch["is_first"] = torch.as_tensor(raw["is_first"], device=device).float()
+        metrics, _ = model.train_step(batch, generator)
+        losses.append([metrics["recon_loss"], metrics["reward_loss"], metrics["kl"]])
+        progress(u + 1, updates)
+    seconds_per_update = (time.process_time() - started) / max(updates, 1)
+
+    model.eval()
+    with torch.no_grad():
+        predicted, predicted_reward = model.open_loop(held, CONTEXT, generator)
+        future = image_target(held["obs"][:, CONTEXT:])
+        last = image_target(held["obs"][:, CONTEXT - 1:CONTEXT])
+        model_error = ((predicted - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
+        copy_error = ((last - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
+        features, _, _ = model.observe(held, generator)
+        filtered_reward = model.reward(features)[:, 1:]  # index 0 starts the filter: no reward
+    true_reward = held["reward"][:, 1:]
+    reward_mse = float(((filtered_reward - true_reward) ** 2).mean())
+    mean_reward = float(train.reward[:len(train)][~train.is_first[:len(train)]].mean())
+    mean_mse = float(((true_reward - mean_reward) ** 2).mean())
+    open_reward_mse = float(((predicted_reward - held["reward"][:, CONTEXT:]) ** 2).mean())
+
+    beats = {k: bool(model_error[k - 1] < copy_error[k - 1]) for k in CHECK_K}
+    claims = [
+        claim("The world model's open-loop prediction beats copying the last context frame at "
+              "k = 5 and k = 15 on held-out data.",
+              REPRODUCED if all(beats.values()) else PARTLY if any(beats.values()) else NOT_REPRODUCED,
+              "mean squared pixel error (0-1 units) at k = 5: model "
+              f"{model_error[4]:.5f}, copy {copy_error[4]:.5f}; at k = 15: model "
+              f"{model_error[14]:.5f}, copy {copy_error[14]:.5f}; {len(held['obs'])} held-out "
+              f"windows, {CONTEXT} context frames, {updates} updates; rule: reproduced if the model "
+              "is below the copy at both, partly at one"),
+        claim("The reward head predicts held-out rewards better than the training mean reward.",
+              REPRODUCED if reward_mse < mean_mse else NOT_REPRODUCED,
+              f"reward MSE on filtered held-out states {reward_mse:.4f} against {mean_mse:.4f} for "
+              f"the mean ({mean_reward:.3f}); open loop (imagined from the context) "
+              f"{open_reward_mse:.4f}; rule: reproduced if below the mean's"),
+    ]
+    example = 0
+    return {
+        "series": {"k": list(range(1, FUTURE + 1)), "model_error": model_error, "copy_error": copy_error,
+                   "losses": np.array(losses), "snapshot_updates": snapshot_at,
+                   "real_frames": encode_frames(held["obs"][example].cpu().numpy()),
+                   "predicted_frames": encode_frames(to_image(predicted[example])),
+                   "reconstructions": encode_frames(np.stack(recon_frames)),
+                   "reward_mse": reward_mse, "mean_reward_mse": mean_mse,
+                   "open_loop_reward_mse": open_reward_mse},
+        "claims": claims,
+        "config": {"world_model": config.to_dict(), "updates": updates, "train_steps": train_steps,
+                   "test_steps": test_steps, "context": CONTEXT, "future": FUTURE,
+                   "cpu_s_per_update": seconds_per_update, "hold": 8},
+    }
+
+
+def plot(record, path):
+    s = record["series"]
+    real = decode_frames(s["real_frames"])
+    predicted = decode_frames(s["predicted_frames"])
+    context = record["config"]["context"]
+    shown = [1, 2, 3, 5, 8, 10, 12, 15]
+    fig, axes = subplots(3, len(shown), width=11.0, height=4.6)
+    for j, k in enumerate(shown):
+        axes[0, j].imshow(real[context + k - 1])
+        axes[0, j].set_title(f"k = {k}", fontsize=8)
+        axes[1, j].imshow(predicted[k - 1])
+        axes[2, j].imshow(real[context - 1])
+        for i in range(3):
+            axes[i, j].set_xticks([])
+            axes[i, j].set_yticks([])
+    axes[0, 0].set_ylabel("real", fontsize=8)
+    axes[1, 0].set_ylabel("imagined", fontsize=8)
+    axes[2, 0].set_ylabel("copy last", fontsize=8)
+    fig.suptitle(f"Open loop after {context} real frames (one held-out window)", fontsize=9)
+    save(fig, path.with_name(path.stem + "_frames.png"))
+
+    fig, axes = subplots(1, 2, width=11.0, height=4.0)
+    ax = axes[0, 0]
+    ax.plot(s["k"], s["model_error"], "o-", color=PALETTE[0], label="world model, open loop")
+    ax.plot(s["k"], s["copy_error"], "s--", color=PALETTE[1], label="copy the last context frame")
+    ax.set_xlabel("steps beyond the context, k")
+    ax.set_ylabel("mean squared pixel error (held out)")
+    ax.legend(fontsize=8)
+    ax = axes[0, 1]
+    losses = np.asarray(s["losses"], dtype=float)
+    for i, (name, color) in enumerate(zip(("reconstruction", "reward", "KL"), PALETTE)):
+        ax.plot(np.arange(1, len(losses) + 1), losses[:, i], color=color, lw=0.8, label=name)
+    ax.set_yscale("log")
+    ax.set_xlabel("world-model update")
+    ax.set_ylabel("training loss")
+    ax.legend(fontsize=8)
+    ax.set_title(f"held-out reward MSE {s['reward_mse']:.4f} (mean predictor "
+                 f"{s['mean_reward_mse']:.4f})", fontsize=9)
+    save(fig, path)
+
+    recon = decode_frames(s["reconstructions"])
+    real_first = real[:recon.shape[1]]
+    fig, axes = subplots(len(recon) + 1, recon.shape[1], width=8.0, height=1.1 * (len(recon) + 1))
+    for j in range(recon.shape[1]):
+        axes[0, j].imshow(real_first[j])
+        for i in range(len(recon)):
+            axes[i + 1, j].imshow(recon[i, j])
+    for ax in axes.flat:
+        ax.set_xticks([])
+        ax.set_yticks([])
+    axes[0, 0].set_ylabel("real", fontsize=7)
+    for i, u in enumerate(s["snapshot_updates"]):
+        axes[i + 1, 0].set_ylabel(f"{u} upd.", fontsize=7)
+    fig.suptitle("Reconstructions (filtered, held out) during training", fontsize=9)
+    save(fig, path.with_name(path.stem + "_reconstructions.png"))
+
+
+EXPERIMENT = Experiment(
+    name="dreamer_imagination", report_figure="— (Dreamer)", group="robot",
+    title="Dreamer's world model: 15 imagined frames against copying the last one",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=15, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))

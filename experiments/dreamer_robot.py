@@ -1,0 +1,147 @@
+"""Dreamer on the pymunk robot, from state and from pixels, beside MBPO and SAC (issue 9;
+Hafner et al. 2020, DreamerV3 2023).
+
+The report's Dyna loop once more, with Dreamer's parts (``dyna_robot/dreamer``): real
+steps fill a replay of sequences; after every real step the RSSM world model takes one
+update on 16 replayed sequences of 32 steps, and from 256 of that batch's posterior
+states the actor imagines 15 steps in latent space; actor and critic learn from the
+imagined trajectories only (lambda-returns, the actor by backpropagation through the
+learned dynamics). The world is MBPO's (issue 7): the report's Fig. 2 maze as the
+continuous robot, smooth distance shaping, action noise 0.1; success = reaching G within
+200 steps, 10 evaluation trials with the mean action every 500 real steps.
+
+Targets tested (the issue's):
+1. from state, an evaluation success rate of at least 0.9, within a stated CPU budget
+   (aim: at most 3 CPU-hours per seed);
+2. from pixels (32 x 32), at least 0.8, within the budget.
+MBPO and SAC come from ``mbpo_robot``'s committed results (the same world and seeds).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from dyna_robot.dreamer import DreamerConfig
+from dyna_robot.dreamer.study import QUICK, run_dreamer_agents
+from dyna_robot.experiment import FIGURES_DIR, NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.mbpo.study import columns, curve, rows_of, seeds_of, steps_to
+from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.sweep import add_sweep_arguments
+
+TARGETS = {"state": 0.9, "pixels": 0.8}
+BUDGET_CPU_HOURS = 3.0  # per seed, the issue's aim
+KEYS = ("step", "updates", "cpu_s", "wall_s", "eval_success", "eval_return", "train_success",
+        "train_return", "model_loss", "recon_loss", "reward_loss", "kl", "critic_loss",
+        "imagined_return", "entropy")
+
+
+def add_arguments(parser):
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per observation (default 2; 1 with --quick)")
+    parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 6000)")
+    parser.add_argument("--observations", default="state,pixels",
+                        help="comma-separated: state, pixels (default both)")
+    parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+    add_sweep_arguments(parser)
+
+
+def agents(args) -> dict[str, DreamerConfig]:
+    base = {**(dict(QUICK) if args.quick else {}), "device": args.device}
+    if args.steps is not None:
+        base["total_steps"] = args.steps
+    kinds = [k.strip() for k in args.observations.split(",") if k.strip()]
+    bad = set(kinds) - set(TARGETS)
+    if bad or not kinds:
+        raise ValueError(f"--observations takes state and/or pixels, got {args.observations!r}")
+    return {f"Dreamer, {kind}": DreamerConfig(**base, observation=kind) for kind in kinds}
+
+
+def mbpo_reference() -> dict:
+    """MBPO and SAC's curves from ``mbpo_robot``'s committed JSON (empty if not run)."""
+    path = FIGURES_DIR / "mbpo_robot.json"
+    if not path.exists():
+        return {}
+    series = json.loads(path.read_text())["series"]
+    return {label: s for label, s in series.items() if label in ("MBPO", "SAC, G = 10", "SAC, G = 1")}
+
+
+def run(args) -> dict:
+    seeds = seeds_of(args, full=2)
+    configs = agents(args)
+    rows = run_dreamer_agents("dreamer_robot", configs, seeds, args, args.quick)
+    claims = []
+    for label, config in configs.items():
+        kind = config.observation
+        target = TARGETS[kind]
+        reach, hit = steps_to(rows[label], target)
+        cpu = [r[-1]["cpu_s"] for r in rows[label]]
+        within = [c <= BUDGET_CPU_HOURS * 3600 for c in cpu]
+        best = [max(r["eval_success"] for r in run_rows) for run_rows in rows[label]]
+        final = [run_rows[-1]["eval_success"] for run_rows in rows[label]]
+        ok = hit & np.array(within)
+        verdict = REPRODUCED if ok.all() else PARTLY if ok.any() else NOT_REPRODUCED
+        claims.append(claim(
+            f"From {kind}, Dreamer reaches an evaluation success rate of at least {target} on "
+            f"the shaped robot maze within {BUDGET_CPU_HOURS:.0f} CPU-hours per seed.", verdict,
+            f"real steps to {target} per seed: "
+            + ", ".join(f"{s:.0f}" + ("" if h else "+ (never)") for s, h in zip(reach, hit))
+            + f"; best evaluation {', '.join(f'{b:.1f}' for b in best)}; final "
+            f"{', '.join(f'{f:.1f}' for f in final)}; CPU-hours per run "
+            f"{', '.join(f'{c / 3600:.2f}' for c in cpu)} for {config.total_steps} real steps and "
+            f"{', '.join(str(r[-1]['updates']) for r in rows[label])} updates; rule: reproduced "
+            f"if every seed gets there within the budget, partly if some"))
+    series = {label: {"seeds": seeds, "runs": columns(v, KEYS)} for label, v in rows.items()}
+    return {"series": series, "claims": claims, "reference": mbpo_reference(),
+            "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
+                       "targets": TARGETS, "budget_cpu_hours": BUDGET_CPU_HOURS,
+                       "runs_dir": "figures/runs/dreamer_robot"}}
+
+
+def _plot_runs(ax, runs, key, x, label, color):
+    grid, values = curve([rows_of(r) for r in runs], key, x=x)
+    measured = np.isfinite(values).any(axis=0)  # e.g. no loss before the first update
+    grid, values = grid[measured], values[:, measured]
+    band(ax, grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0), np.nanmax(values, axis=0),
+         f"{label} ({len(runs)} seeds)", color)
+
+
+def plot(record, path):
+    fig, axes = subplots(2, 2, width=11.0, height=7.5)
+    dreamer, reference = record["series"], record.get("reference", {})
+    colors = dict(zip(list(dreamer) + list(reference), PALETTE * 2))
+    for label, s in {**dreamer, **reference}.items():
+        _plot_runs(axes[0, 0], s["runs"], "eval_success", "step", label, colors[label])
+    for label, s in dreamer.items():
+        _plot_runs(axes[0, 1], s["runs"], "eval_success", "updates", label, colors[label])
+        _plot_runs(axes[1, 0], s["runs"], "eval_return", "step", f"{label}, evaluation", colors[label])
+        grid, values = curve([rows_of(r) for r in s["runs"]], "train_return")
+        axes[1, 0].plot(grid, np.nanmean(values, axis=0), color=colors[label], ls="--", lw=1,
+                        label=f"{label}, training (mean of last 10 trials)")
+        _plot_runs(axes[1, 1], s["runs"], "recon_loss", "step", label, colors[label])
+    for ax in (axes[0, 0], axes[0, 1]):
+        ax.set_ylabel("evaluation success rate")
+        ax.set_ylim(-0.03, 1.03)
+        for target in record["config"]["targets"].values():
+            ax.axhline(target, color="0.3", ls=":", lw=1)
+    axes[0, 0].set_xlabel("real environment steps")
+    axes[0, 0].set_title("Against real experience (band: min-max over seeds)", fontsize=9)
+    axes[0, 1].set_xlabel("updates (world model + actor-critic)")
+    axes[0, 1].set_title("Against updates", fontsize=9)
+    axes[1, 0].set_xlabel("real environment steps")
+    axes[1, 0].set_ylabel("return per trial")
+    axes[1, 1].set_xlabel("real environment steps")
+    axes[1, 1].set_ylabel("reconstruction loss")
+    axes[1, 1].set_yscale("log")
+    for ax in axes.flat:
+        ax.legend(fontsize=7)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="dreamer_robot", report_figure="— (Dreamer)", group="robot",
+    title="Dreamer from state and from pixels on the pymunk robot, beside MBPO and SAC",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=90, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))
