@@ -28,7 +28,7 @@ import torch
 from torch import nn
 
 from ..mbpo.ensemble import NonFiniteError
-from .distributions import TwoHot, tanh_normal_sample
+from .distributions import TwoHot, tanh_normal_log_prob, tanh_normal_sample
 from .networks import init_weights, mlp
 
 
@@ -74,6 +74,11 @@ class Actor(nn.Module):
     def sample(self, feature: torch.Tensor, generator):
         mean, std = self.stats(feature)
         return tanh_normal_sample(mean, std, generator)
+
+    def log_prob(self, feature: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """log pi(a | s) of a given (taken) action: REINFORCE's score function."""
+        mean, std = self.stats(feature)
+        return tanh_normal_log_prob(mean, std, action)
 
     def mode(self, feature: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self.stats(feature)[0])

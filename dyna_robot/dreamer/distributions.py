@@ -20,6 +20,8 @@ import math
 import torch
 from torch.nn import functional as F
 
+from ..mbpo.ensemble import NonFiniteError
+
 
 def symlog(x: torch.Tensor) -> torch.Tensor:
     """sign(x) log(1 + |x|)  (DreamerV3 eq. 9)."""
@@ -48,6 +50,8 @@ class TwoHot:
         """(...,) reals -> (..., bins) weights: the two bins around symlog(x) share the
         weight in proportion to closeness, so sum(weights * bins) = symlog(x) exactly
         (inside the range; clipped outside)."""
+        if not torch.isfinite(x).all():  # a NaN would become a wild bin index
+            raise NonFiniteError("a two-hot target (a reward or a return) is not finite")
         y = symlog(x).clamp(self.low, self.high)
         step = (self.high - self.low) / (self.n - 1)
         position = (y - self.low) / step
@@ -93,7 +97,7 @@ def categorical_latent(logits: torch.Tensor, unimix: float, generator: torch.Gen
     else:
         index = flat.argmax(-1)
     one_hot = F.one_hot(index, probs.shape[-1]).to(probs.dtype).reshape(probs.shape)
-    return one_hot + probs - probs.detach()
+    return one_hot + (probs - probs.detach())  # exactly one-hot forward
 
 
 def categorical_kl(p_logits: torch.Tensor, q_logits: torch.Tensor, unimix: float) -> torch.Tensor:

@@ -16,13 +16,18 @@ from torch import nn
 
 
 def init_weights(module: nn.Module, generator: torch.Generator) -> nn.Module:
-    """Xavier-uniform weights and zero biases for every linear and convolution layer, drawn
-    from ``generator`` (torch's default initialisation would use the global generator)."""
+    """Xavier-uniform weights and zero biases for every linear and convolution layer, and
+    torch's own uniform(+-1/sqrt(units)) for GRU cells, all drawn from ``generator``
+    (torch's default initialisation would use the global generator)."""
     for m in module.modules():
         if isinstance(m, (nn.Linear, nn.Conv2d, nn.ConvTranspose2d)):
             nn.init.xavier_uniform_(m.weight, generator=generator)
             if m.bias is not None:
                 nn.init.zeros_(m.bias)
+        elif isinstance(m, nn.GRUCell):
+            bound = 1.0 / math.sqrt(m.hidden_size)
+            for p in m.parameters():
+                nn.init.uniform_(p, -bound, bound, generator=generator)
     return module
 
 

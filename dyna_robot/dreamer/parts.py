@@ -201,12 +201,19 @@ class DreamerLearner:
             return self._real_act(x)
         if x.shape[-2] == 0:
             return torch.zeros(tuple(x.shape[:-1]) + (ACT_DIM,), device=self.device)
+        actor = self.behavior.actor
         if self.config.actor_gradient == "reinforce":
-            x = x.detach()  # the score function needs no path through the dynamics
-        action, log_prob = self.behavior.actor.sample(x, self.generator)
+            # the score function of the action taken: its gradient must not pass through the
+            # reparameterised sample, nor the dynamics
+            x = x.detach()
+            action, _ = actor.sample(x, self.generator)
+            action = action.detach()
+            log_prob = actor.log_prob(x, action)
+        else:  # the returns' gradient flows back through the action into the actor
+            action, log_prob = actor.sample(x, self.generator)
         self._trajectory["features"].append(x)
         self._trajectory["log_probs"].append(log_prob)
-        return action.detach() if self.config.actor_gradient == "reinforce" else action
+        return action
 
     def update(self, lanes, x, a, r, x_next, mask=None, hypothetical: bool = False):
         """Step 5. Real: count the step (the world model stores it). Imagined: gather

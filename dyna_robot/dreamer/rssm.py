@@ -20,12 +20,13 @@ import torch
 from torch import nn
 
 from .distributions import categorical_kl, categorical_latent, gaussian_kl, gaussian_latent
-from .networks import mlp
+from .networks import init_weights, mlp
 
 
 class RSSM(nn.Module):
     def __init__(self, act_dim: int, embed_dim: int, *, deter: int, stoch: int, classes: int,
-                 hidden: int, latent: str = "categorical", unimix: float = 0.01):
+                 hidden: int, latent: str = "categorical", unimix: float = 0.01,
+                 generator: torch.Generator | None = None):
         super().__init__()
         self.deter, self.stoch, self.classes = deter, stoch, classes
         self.latent, self.unimix = latent, unimix
@@ -38,6 +39,8 @@ class RSSM(nn.Module):
         self.gru = nn.GRUCell(hidden, deter)
         self.prior_net = mlp(deter, head, hidden, 1)
         self.post_net = mlp(deter + embed_dim, head, hidden, 1)
+        if generator is not None:  # the world model initialises its RSSM with its own generator
+            init_weights(self, generator)
 
     def initial(self, batch: tuple, device=None) -> torch.Tensor:
         """The state before an episode's first observation: zeros."""

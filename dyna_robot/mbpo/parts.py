@@ -49,14 +49,19 @@ class RobotWorld:
             self.finished.append((self.episode_return, self._reached, self._steps))
         obs, _ = self.env.reset()
         self.episode_return, self._steps, self._reached = 0.0, 0, False
-        return obs[None].astype(np.float64)
+        return self._lane(obs)
 
     def step(self, x, a, rng, lanes=None):
         obs, reward, terminated, _, info = self.env.step(np.asarray(a, dtype=np.float64)[0])
         self.episode_return += reward
         self._steps += 1
         self._reached = bool(terminated)
-        return obs[None].astype(np.float64), np.array([reward]), np.array([terminated])
+        return self._lane(obs), np.array([reward]), np.array([terminated])
+
+    @staticmethod
+    def _lane(obs: np.ndarray) -> np.ndarray:
+        """An observation as the loop's one-lane array: states in float64, images kept uint8."""
+        return obs[None] if obs.dtype == np.uint8 else obs[None].astype(np.float64)
 
     def is_terminal(self, obs) -> np.ndarray:
         """The known termination function: the robot's centre is in G's cell (MBPO
