@@ -36,8 +36,8 @@ TINY_RUN = dict(TINY, total_steps=300, init_steps=50, max_episode_steps=50, eval
 
 
 def make_rssm(latent: str, embed: int = 6, seed: int = 0) -> RSSM:
-    torch.manual_seed(seed)  # the GRU cell draws its initial weights from the global generator
-    return RSSM(ACT_DIM, embed, deter=8, stoch=3, classes=4, hidden=16, latent=latent)
+    return RSSM(ACT_DIM, embed, deter=8, stoch=3, classes=4, hidden=16, latent=latent,
+                generator=torch.Generator().manual_seed(seed))
 
 
 def random_sequence(seed: int, batch: int = 2, length: int = 6, embed: int = 6):
@@ -453,7 +453,6 @@ def test_the_world_model_beats_copying_the_last_frame_and_the_mean_reward():
     config = DreamerConfig(observation="state", deter=64, stoch=8, classes=8, hidden=64, layers=1,
                            batch_size=16, seq_len=16, reward_bins=41, model_lr=1e-3)
     train_data, test_data = _collect(config, 0, 3000), _collect(config, 1, 600)
-    torch.manual_seed(0)  # the GRU's initial weights (see the generator test below)
     model = WorldModel(config, ACT_DIM, torch.Generator().manual_seed(0))
     g, rng = torch.Generator().manual_seed(1), np.random.default_rng(2)
     first = None
@@ -598,7 +597,6 @@ KILLER = textwrap.dedent("""
         if len(calls) == 2:  # killed after the second checkpoint, mid-run, no clean-up
             os.kill(os.getpid(), signal.SIGKILL)
     training.Checkpoint.save = save_then_die
-    torch.manual_seed(0)  # as the uninterrupted run (the GRU's initial weights)
     train(DreamerConfig(**eval(sys.argv[1])), seed=3, out_dir=sys.argv[2], progress=False)
 """)
 
@@ -615,7 +613,7 @@ def _same_rows(a: list, b: list) -> None:
 def test_a_killed_run_resumes_to_the_uninterrupted_run(tmp_path):
     """A run SIGKILLed after its 2nd checkpoint and resumed equals the uninterrupted run (replay, nets, rows)."""
     settings = TINY_RUN
-    torch.manual_seed(0)
+    torch.manual_seed(0)  # the global generator differs from the resumed run's below
     whole = train(DreamerConfig(**settings), seed=3, out_dir=tmp_path / "whole", progress=False)
     killed = subprocess.run([sys.executable, "-c", KILLER, repr(settings), str(tmp_path / "cut")],
                             capture_output=True, text=True, timeout=300)
