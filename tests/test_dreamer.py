@@ -766,3 +766,17 @@ def test_replay_chunks_are_consecutive_and_never_cross_the_write_point():
     for name in a:
         np.testing.assert_array_equal(a[name], b[name])
     assert set(a["obs"][:, 0, 0].tolist()) == set(range(4, 10))
+
+
+def test_a_quick_dreamer_run_learns_the_corridor(tmp_path):
+    """The whole loop from state learns a 4-cell corridor: the untrained policy fails, the learned one gets to G fast."""
+    config = DreamerConfig(deter=32, stoch=4, classes=4, hidden=32, layers=1, batch_size=8,
+                           seq_len=16, horizon=10, imagine_starts=64, reward_bins=41,
+                           total_steps=400, init_steps=100, max_episode_steps=40,
+                           maze_map="S...G\n", eval_every=100, eval_episodes=2, checkpoint_every=0)
+    rows = train(config, seed=0, out_dir=tmp_path, progress=False)["rows"]
+    assert rows[0]["eval_success"] == 0.0 and rows[0]["eval_steps"] == 40
+    assert rows[-1]["eval_success"] == 1.0
+    assert rows[-1]["eval_steps"] <= 12  # about 8 steps: straight to G, not a lucky wander
+    # one update after every real step from the 100th (the random start's last) to the 400th
+    assert rows[-1]["updates"] == 301
