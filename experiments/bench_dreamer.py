@@ -36,7 +36,7 @@ def one_update(model: DreamerModel, learner: DreamerLearner, horizon: int) -> No
         x = x_next
 
 
-def seconds_per_update(config: DreamerConfig, updates: int, warmup: int = 2) -> dict:
+def seconds_per_update(config: DreamerConfig, updates: int, warmup: int = 1) -> dict:
     world = DreamerWorld(config, 0)
     model = DreamerModel(config, 0, world)
     learner = DreamerLearner(config, 0, model)
@@ -60,7 +60,7 @@ def seconds_per_update(config: DreamerConfig, updates: int, warmup: int = 2) -> 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=int, default=20, help="timed updates per CPU configuration")
-    parser.add_argument("--paper-updates", type=int, default=3, help="timed updates of the paper-like one")
+    parser.add_argument("--paper-updates", type=int, default=2, help="timed updates of the paper-like one")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()

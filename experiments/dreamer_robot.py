@@ -38,7 +38,9 @@ KEYS = ("step", "updates", "cpu_s", "wall_s", "eval_success", "eval_return", "tr
 
 
 def add_arguments(parser):
-    parser.add_argument("--seeds", type=int, default=None, help="seeds per observation (default 2; 1 with --quick)")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds from state (default 2; 1 with --quick)")
+    parser.add_argument("--pixel-seeds", type=int, default=1,
+                        help="seeds from pixels (default 1: a pixel run costs about an hour here)")
     parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 6000)")
     parser.add_argument("--observations", default="state,pixels",
                         help="comma-separated: state, pixels (default both)")
@@ -67,9 +69,14 @@ def mbpo_reference() -> dict:
 
 
 def run(args) -> dict:
-    seeds = seeds_of(args, full=2)
+    if args.pixel_seeds < 1:
+        raise ValueError("--pixel-seeds must be >= 1")
     configs = agents(args)
-    rows = run_dreamer_agents("dreamer_robot", configs, seeds, args, args.quick)
+    seeds = {"state": seeds_of(args, full=2), "pixels": [args.seed + i for i in range(args.pixel_seeds)]}
+    rows = {}
+    for label, config in configs.items():  # each observation with its own seeds, one sweep each
+        rows.update(run_dreamer_agents("dreamer_robot", {label: config}, seeds[config.observation],
+                                       args, args.quick))
     claims = []
     for label, config in configs.items():
         kind = config.observation
@@ -91,7 +98,8 @@ def run(args) -> dict:
             f"{', '.join(f'{c / 3600:.2f}' for c in cpu)} for {config.total_steps} real steps and "
             f"{', '.join(str(r[-1]['updates']) for r in rows[label])} updates; rule: reproduced "
             f"if every seed gets there within the budget, partly if some"))
-    series = {label: {"seeds": seeds, "runs": columns(v, KEYS)} for label, v in rows.items()}
+    series = {label: {"seeds": seeds[configs[label].observation], "runs": columns(v, KEYS)}
+              for label, v in rows.items()}
     return {"series": series, "claims": claims, "reference": mbpo_reference(),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
                        "targets": TARGETS, "budget_cpu_hours": BUDGET_CPU_HOURS,
