@@ -107,9 +107,11 @@ class ActorCritic(nn.Module):
         s_0 .. s_H (carrying the dynamics' gradient in "dynamics" mode), the log-densities
         of the chosen actions (H, N), predicted rewards and continuations (H, N)."""
         c = self.config
-        values = self.value(features, slow=True)  # the slow critic's V(s_0) .. V(s_H)
+        # DEVIATION (v2's target network, not V3's regulariser): the slow critic's
+        # V(s_0) .. V(s_H) bootstrap the returns
+        values = self.value(features, slow=True)
         returns = lambda_returns(rewards, continues, values, c.gamma, c.lam)
-        with torch.no_grad():
+        with torch.no_grad():  # DEVIATION: s_0 has weight 1 (V3: the replayed state's continuation)
             alive = torch.cumprod(torch.cat([torch.ones_like(continues[:1]), c.gamma * continues[:-1]]), 0)
         scale = self.scale.update(returns)
         entropy = -actions_log_prob  # a one-sample estimate of the policy's entropy

@@ -189,7 +189,8 @@ class DreamerLearner:
 
     @torch.no_grad()
     def mean_action(self, obs) -> np.ndarray:
-        """Evaluation: the posterior's mode and the actor's mean action (deterministic)."""
+        """Evaluation: the posterior's mode and the actor's mean action (deterministic).
+        DEVIATION (our choice, as SAC's mean action): the papers evaluate sampled actions."""
         feature = self._filter(obs, sample=False)
         self._prev_action = self.behavior.actor.mode(feature)
         return self._prev_action.cpu().numpy().astype(np.float64)

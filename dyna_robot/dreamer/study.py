@@ -56,8 +56,8 @@ def load_parts(run_dir: str | Path, config: DreamerConfig, seed: int):
 
 def random_replay(config: DreamerConfig, steps: int, seed: int, hold: int = 8):
     """A replay of ``steps`` real steps of a random policy, stored as ``parts.DreamerModel``
-    stores them. The policy holds each uniformly random action for ``hold`` steps (our
-    choice: a new random action every step makes the robot tremble in place, and a
+    stores them. The policy holds each uniformly random action for ``hold`` steps
+    (DEVIATION, our choice: a new random action every step makes the robot tremble in place, and a
     copy-the-last-frame predictor would be nearly right; held actions carry it across
     the maze and into walls)."""
     env = config.make_env()
