@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from .dyna import run_dyna
-from .mbpo.ensemble import NonFiniteError
+from .errors import NonFiniteError
 
 EVAL_SEED_OFFSET = 100_000  # evaluation trials use seeds apart from the training world's
 BASE_COLUMNS = ("step", "trials", "updates", "wall_s", "cpu_s", "eval_success", "eval_return",

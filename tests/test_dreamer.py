@@ -2,9 +2,6 @@
 replay, config), the world model and the actor-critic alone on small problems, then
 whole tiny runs: pixels end to end, checkpoint and resume after a kill, the NaN guard."""
 
-import subprocess
-import sys
-import textwrap
 import types
 
 import numpy as np
@@ -24,6 +21,8 @@ from dyna_robot.dreamer.world_model import WorldModel
 from dyna_robot.dyna import run_dyna
 from dyna_robot.mbpo.ensemble import NonFiniteError
 from dyna_robot.training import Checkpoint
+
+from _killing import run_killed  # tests/_killing.py
 
 torch.set_num_threads(1)
 
@@ -584,21 +583,6 @@ def test_the_init_generator_fixes_every_weight():
 
 # -- 8. checkpoint and resume -----------------------------------------------------------------
 
-KILLER = textwrap.dedent("""
-    import os, signal, sys
-    import torch
-    from dyna_robot import training
-    from dyna_robot.dreamer import DreamerConfig, train
-    original = training.Checkpoint.save
-    calls = []
-    def save_then_die(self, state):
-        original(self, state)
-        calls.append(1)
-        if len(calls) == 2:  # killed after the second checkpoint, mid-run, no clean-up
-            os.kill(os.getpid(), signal.SIGKILL)
-    training.Checkpoint.save = save_then_die
-    train(DreamerConfig(**eval(sys.argv[1])), seed=3, out_dir=sys.argv[2], progress=False)
-""")
 
 
 def _same_rows(a: list, b: list) -> None:
@@ -615,8 +599,7 @@ def test_a_killed_run_resumes_to_the_uninterrupted_run(tmp_path):
     settings = TINY_RUN
     torch.manual_seed(0)  # the global generator differs from the resumed run's below
     whole = train(DreamerConfig(**settings), seed=3, out_dir=tmp_path / "whole", progress=False)
-    killed = subprocess.run([sys.executable, "-c", KILLER, repr(settings), str(tmp_path / "cut")],
-                            capture_output=True, text=True, timeout=300)
+    killed = run_killed("dyna_robot.dreamer", "DreamerConfig", settings, tmp_path / "cut", seed=3)
     assert killed.returncode == -9, killed.stderr
     saved = Checkpoint(tmp_path / "cut" / "checkpoint.pt").load()
     assert saved["learner"]["real_steps"] == 200  # died midway, at the second checkpoint

@@ -1,9 +1,6 @@
 """MBPO's parts alone (ensemble, SAC, buffers), then whole runs on small fast settings:
 learning, checkpoint and resume after a kill, and the guard against non-finite numbers."""
 
-import subprocess
-import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -16,6 +13,8 @@ from dyna_robot.mbpo.parts import RobotWorld
 from dyna_robot.mbpo.replay import ReplayBuffer
 from dyna_robot.mbpo.run import Checkpoint
 from dyna_robot.mbpo.sac import SAC
+
+from _killing import run_killed  # tests/_killing.py
 
 torch.set_num_threads(1)
 
@@ -158,27 +157,12 @@ def test_quick_mbpo_run_learns_the_corridor(tmp_path):
     assert len(lines) == 1 + len(rows) and lines[0].startswith("step,")
 
 
-KILLER = textwrap.dedent("""
-    import os, signal, sys
-    from dyna_robot.mbpo import MBPOConfig, train
-    from dyna_robot.mbpo import run
-    original = run.Checkpoint.save
-    calls = []
-    def save_then_die(self, state):
-        original(self, state)
-        calls.append(1)
-        if len(calls) == 2:  # killed after the second checkpoint, mid-run, no clean-up
-            os.kill(os.getpid(), signal.SIGKILL)
-    run.Checkpoint.save = save_then_die
-    train(MBPOConfig(**eval(sys.argv[1])), seed=3, out_dir=sys.argv[2], progress=False)
-""")
 
 
 def test_a_killed_run_resumes_without_losing_a_transition(tmp_path):
     settings = {**TINY, "total_steps": 350}
     whole = train(MBPOConfig(**settings), seed=3, out_dir=tmp_path / "whole", progress=False)
-    killed = subprocess.run([sys.executable, "-c", KILLER, repr(settings), str(tmp_path / "cut")],
-                            capture_output=True, text=True, timeout=300)
+    killed = run_killed("dyna_robot.mbpo", "MBPOConfig", settings, tmp_path / "cut", seed=3)
     assert killed.returncode == -9, killed.stderr
     saved = Checkpoint(tmp_path / "cut" / "checkpoint.pt").load()
     assert 0 < saved["learner"]["real_steps"] < settings["total_steps"]  # it died midway

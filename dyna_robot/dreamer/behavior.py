@@ -27,7 +27,7 @@ import copy
 import torch
 from torch import nn
 
-from ..mbpo.ensemble import NonFiniteError
+from ..errors import NonFiniteError
 from .distributions import TwoHot, tanh_normal_log_prob, tanh_normal_sample
 from .networks import init_weights, mlp
 

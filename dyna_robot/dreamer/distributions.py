@@ -20,7 +20,7 @@ import math
 import torch
 from torch.nn import functional as F
 
-from ..mbpo.ensemble import NonFiniteError
+from ..errors import NonFiniteError
 
 
 def symlog(x: torch.Tensor) -> torch.Tensor:

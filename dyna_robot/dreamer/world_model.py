@@ -16,7 +16,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from ..mbpo.ensemble import NonFiniteError
+from ..errors import NonFiniteError
 from .distributions import TwoHot, kl_balance_loss, symlog
 from .networks import ConvDecoder, ConvEncoder, image_target, init_weights, mlp
 from .rssm import RSSM

@@ -31,11 +31,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from ..errors import NonFiniteError
 from .batched import BatchedMLP
-
-
-class NonFiniteError(RuntimeError):
-    """A loss or a prediction became NaN or infinite."""
 
 
 def gaussian_nll(mean: torch.Tensor, logvar: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
