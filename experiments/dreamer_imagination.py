@@ -12,7 +12,11 @@ Claims tested (the issue's targets):
 1. the open-loop prediction beats the trivial predictor that copies the last context
    frame, at k = 5 and k = 15 (mean squared pixel error on held-out data): otherwise the
    latent dynamics are not learned;
-2. the reward head's prediction on held-out real sequences beats predicting the
+2. (ours) it beats the training data's mean frame too, on the pixels where the robot is
+   (where the real frame differs from the empty maze): a model that draws the empty maze
+   beats copying the last frame -- which shows the robot in the wrong place -- without
+   having learned any dynamics; only this test tells the two apart;
+3. the reward head's prediction on held-out real sequences beats predicting the
    training data's mean reward.
 Also drawn: reconstructions of held-out frames as training goes on (a second figure,
 ``dreamer_imagination_reconstructions.png``).
@@ -111,6 +115,18 @@ def run(args) -> dict:
         last = image_target(held["obs"][:, CONTEXT - 1:CONTEXT])
         model_error = ((predicted - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
         copy_error = ((last - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
+        mean_frame = image_target(torch.as_tensor(train.obs[:len(train)], device=device)).mean(0)
+        mean_error = ((mean_frame - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
+        # the robot's pixels: where the real future frame is not the empty maze
+        empty = image_target(torch.as_tensor(config.make_env().background_image(), device=device))
+        robot = ((future - empty).abs().amax(-1) > 0.04).float()  # (windows, k, H, W)
+
+        def on_robot(prediction):
+            squared = ((prediction - future) ** 2).mean(-1)
+            return ((squared * robot).sum((0, 2, 3)) / robot.sum((0, 2, 3)).clamp(min=1)).cpu().numpy()
+
+        robot_error = {"model": on_robot(predicted), "copy": on_robot(last.expand_as(future)),
+                       "mean frame": on_robot(mean_frame.expand_as(future))}
         features, _, _ = model.observe(held, generator)
         filtered_reward = model.reward(features)[:, 1:]  # index 0 starts the filter: no reward
     true_reward = held["reward"][:, 1:]
@@ -120,6 +136,7 @@ def run(args) -> dict:
     open_reward_mse = float(((predicted_reward - held["reward"][:, CONTEXT:]) ** 2).mean())
 
     beats = {k: bool(model_error[k - 1] < copy_error[k - 1]) for k in CHECK_K}
+    beats_mean = {k: bool(robot_error["model"][k - 1] < robot_error["mean frame"][k - 1]) for k in CHECK_K}
     claims = [
         claim("The world model's open-loop prediction beats copying the last context frame at "
               "k = 5 and k = 15 on held-out data.",
@@ -129,6 +146,16 @@ def run(args) -> dict:
               f"{model_error[14]:.5f}, copy {copy_error[14]:.5f}; {len(held['obs'])} held-out "
               f"windows, {CONTEXT} context frames, {updates} updates; rule: reproduced if the model "
               "is below the copy at both, partly at one"),
+        claim("(ours) On the robot's pixels the open-loop prediction also beats the training "
+              "data's mean frame at k = 5 and k = 15: the latent dynamics move the robot.",
+              REPRODUCED if all(beats_mean.values()) else PARTLY if any(beats_mean.values()) else NOT_REPRODUCED,
+              "mean squared error on the pixels where the robot is (0-1 units), k = 5: model "
+              f"{robot_error['model'][4]:.4f}, mean frame {robot_error['mean frame'][4]:.4f}, copy "
+              f"{robot_error['copy'][4]:.4f}; k = 15: model {robot_error['model'][14]:.4f}, mean frame "
+              f"{robot_error['mean frame'][14]:.4f}, copy {robot_error['copy'][14]:.4f}; over the "
+              f"whole frame the mean frame's error is {mean_error[4]:.5f} (k = 5) and "
+              f"{mean_error[14]:.5f} (k = 15); rule: reproduced if the model is below the mean "
+              "frame at both, partly at one"),
         claim("The reward head predicts held-out rewards better than the training mean reward.",
               REPRODUCED if reward_mse < mean_mse else NOT_REPRODUCED,
               f"reward MSE on filtered held-out states {reward_mse:.4f} against {mean_mse:.4f} for "
@@ -138,6 +165,7 @@ def run(args) -> dict:
     example = 0
     return {
         "series": {"k": list(range(1, FUTURE + 1)), "model_error": model_error, "copy_error": copy_error,
+                   "mean_error": mean_error, "robot_error": robot_error,
                    "losses": np.array(losses), "snapshot_updates": snapshot_at,
                    "real_frames": encode_frames(held["obs"][example].cpu().numpy()),
                    "predicted_frames": encode_frames(to_image(predicted[example])),
@@ -172,14 +200,18 @@ def plot(record, path):
     fig.suptitle(f"Open loop after {context} real frames (one held-out window)", fontsize=9)
     save(fig, path.with_name(path.stem + "_frames.png"))
 
-    fig, axes = subplots(1, 2, width=11.0, height=4.0)
-    ax = axes[0, 0]
-    ax.plot(s["k"], s["model_error"], "o-", color=PALETTE[0], label="world model, open loop")
-    ax.plot(s["k"], s["copy_error"], "s--", color=PALETTE[1], label="copy the last context frame")
-    ax.set_xlabel("steps beyond the context, k")
-    ax.set_ylabel("mean squared pixel error (held out)")
-    ax.legend(fontsize=8)
-    ax = axes[0, 1]
+    fig, axes = subplots(1, 3, width=15.0, height=4.0)
+    for ax, errors, title in ((axes[0, 0], {"model": s["model_error"], "copy": s["copy_error"],
+                                             "mean frame": s["mean_error"]}, "the whole frame"),
+                              (axes[0, 1], s["robot_error"], "the robot's pixels only")):
+        ax.plot(s["k"], errors["model"], "o-", color=PALETTE[0], label="world model, open loop")
+        ax.plot(s["k"], errors["copy"], "s--", color=PALETTE[1], label="copy the last context frame")
+        ax.plot(s["k"], errors["mean frame"], "^:", color=PALETTE[2], label="the training data's mean frame")
+        ax.set_xlabel("steps beyond the context, k")
+        ax.set_ylabel("mean squared pixel error (held out)")
+        ax.set_title(title, fontsize=9)
+        ax.legend(fontsize=8)
+    ax = axes[0, 2]
     losses = np.asarray(s["losses"], dtype=float)
     for i, (name, color) in enumerate(zip(("reconstruction", "reward", "KL"), PALETTE)):
         ax.plot(np.arange(1, len(losses) + 1), losses[:, i], color=color, lw=0.8, label=name)

@@ -142,6 +142,12 @@ class RobotMazeEnv(gym.Env):
         return (self._observation(), float(reward), bool(terminated), False,
                 {"is_success": bool(info["is_success"]), "bumps": self.bumps})
 
+    def background_image(self) -> np.ndarray:
+        """The pixel observation's maze without the robot (uint8; pixel observations only)."""
+        if self._raster is None:
+            raise ValueError("background_image needs observation='pixels'")
+        return np.rint(self._raster.background).astype(np.uint8)
+
     def render(self):
         if self._render_raster is None:
             return None
