@@ -8,7 +8,9 @@ states the actor imagines 15 steps in latent space; actor and critic learn from 
 imagined trajectories only (lambda-returns, the actor by backpropagation through the
 learned dynamics). The world is MBPO's (issue 7): the report's Fig. 2 maze as the
 continuous robot, smooth distance shaping, action noise 0.1; success = reaching G within
-200 steps, 10 evaluation trials with the mean action every 500 real steps.
+200 steps, 10 evaluation trials with the mean action every 500 real steps. From state:
+2 seeds of 6000 real steps (as MBPO's runs); from pixels: 1 seed of 3000 (an update from
+pixels costs twice one from state, and the budget of this 2-core machine is hours).
 
 Targets tested (the issue's):
 1. from state, an evaluation success rate of at least 0.9, within a stated CPU budget
@@ -41,7 +43,10 @@ def add_arguments(parser):
     parser.add_argument("--seeds", type=int, default=None, help="seeds from state (default 2; 1 with --quick)")
     parser.add_argument("--pixel-seeds", type=int, default=1,
                         help="seeds from pixels (default 1: a pixel run costs about an hour here)")
-    parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 6000)")
+    parser.add_argument("--steps", type=int, default=None, help="real steps per run from state (default 6000)")
+    parser.add_argument("--pixel-steps", type=int, default=None,
+                        help="real steps per run from pixels (default 3000: an update from pixels "
+                             "costs twice one from state)")
     parser.add_argument("--observations", default="state,pixels",
                         help="comma-separated: state, pixels (default both)")
     parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
@@ -56,7 +61,10 @@ def agents(args) -> dict[str, DreamerConfig]:
     bad = set(kinds) - set(TARGETS)
     if bad or not kinds:
         raise ValueError(f"--observations takes state and/or pixels, got {args.observations!r}")
-    return {f"Dreamer, {kind}": DreamerConfig(**base, observation=kind) for kind in kinds}
+    steps = {"state": base.get("total_steps", 6000),
+             "pixels": args.pixel_steps if args.pixel_steps is not None else base.get("total_steps", 3000)}
+    return {f"Dreamer, {kind}": DreamerConfig(**{**base, "total_steps": steps[kind]}, observation=kind)
+            for kind in kinds}
 
 
 def mbpo_reference() -> dict:
