@@ -68,7 +68,8 @@ def agents(args) -> dict[str, DreamerConfig]:
 
 
 def mbpo_reference() -> dict:
-    """MBPO and SAC's curves from ``mbpo_robot``'s committed JSON (empty if not run)."""
+    """MBPO and SAC's curves from ``mbpo_robot``'s committed JSON (empty if not run): the
+    same world, evaluation and seeds 0-2 (their runs are not repeated here)."""
     path = FIGURES_DIR / "mbpo_robot.json"
     if not path.exists():
         return {}
@@ -108,7 +109,7 @@ def run(args) -> dict:
             f"if every seed gets there within the budget, partly if some"))
     series = {label: {"seeds": seeds[configs[label].observation], "runs": columns(v, KEYS)}
               for label, v in rows.items()}
-    return {"series": series, "claims": claims, "reference": mbpo_reference(),
+    return {"series": {"dreamer": series, "reference": mbpo_reference()}, "claims": claims,
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
                        "targets": TARGETS, "budget_cpu_hours": BUDGET_CPU_HOURS,
                        "runs_dir": "figures/runs/dreamer_robot"}}
@@ -124,7 +125,7 @@ def _plot_runs(ax, runs, key, x, label, color):
 
 def plot(record, path):
     fig, axes = subplots(2, 2, width=11.0, height=7.5)
-    dreamer, reference = record["series"], record.get("reference", {})
+    dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
     colors = dict(zip(list(dreamer) + list(reference), PALETTE * 2))
     for label, s in {**dreamer, **reference}.items():
         _plot_runs(axes[0, 0], s["runs"], "eval_success", "step", label, colors[label])
@@ -140,6 +141,8 @@ def plot(record, path):
         ax.set_ylim(-0.03, 1.03)
         for target in record["config"]["targets"].values():
             ax.axhline(target, color="0.3", ls=":", lw=1)
+    longest = max(max(r["step"]) for s in dreamer.values() for r in s["runs"])
+    axes[0, 0].set_xlim(0, longest)  # SAC at G = 1 ran longer; the comparison is over Dreamer's steps
     axes[0, 0].set_xlabel("real environment steps")
     axes[0, 0].set_title("Against real experience (band: min-max over seeds)", fontsize=9)
     axes[0, 1].set_xlabel("updates (world model + actor-critic)")
