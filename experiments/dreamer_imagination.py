@@ -12,8 +12,8 @@ Claims tested (the issue's targets):
 1. the open-loop prediction beats the trivial predictor that copies the last context
    frame, at k = 5 and k = 15 (mean squared pixel error on held-out data): otherwise the
    latent dynamics are not learned;
-2. (ours) it beats the training data's mean frame too, on the pixels where the robot is
-   (where the real frame differs from the empty maze): a model that draws the empty maze
+2. (ours) it beats the training data's mean frame too, over the whole frame and on the
+   pixels where the robot is (where the real frame differs from the empty maze): a model that draws the empty maze
    beats copying the last frame -- which shows the robot in the wrong place -- without
    having learned any dynamics; only this test tells the two apart;
 3. the reward head's prediction on held-out real sequences beats predicting the
@@ -136,7 +136,8 @@ def run(args) -> dict:
     open_reward_mse = float(((predicted_reward - held["reward"][:, CONTEXT:]) ** 2).mean())
 
     beats = {k: bool(model_error[k - 1] < copy_error[k - 1]) for k in CHECK_K}
-    beats_mean = {k: bool(robot_error["model"][k - 1] < robot_error["mean frame"][k - 1]) for k in CHECK_K}
+    beats_mean = {k: bool(robot_error["model"][k - 1] < robot_error["mean frame"][k - 1]
+                          and model_error[k - 1] < mean_error[k - 1]) for k in CHECK_K}
     claims = [
         claim("The world model's open-loop prediction beats copying the last context frame at "
               "k = 5 and k = 15 on held-out data.",
@@ -146,16 +147,18 @@ def run(args) -> dict:
               f"{model_error[14]:.5f}, copy {copy_error[14]:.5f}; {len(held['obs'])} held-out "
               f"windows, {CONTEXT} context frames, {updates} updates; rule: reproduced if the model "
               "is below the copy at both, partly at one"),
-        claim("(ours) On the robot's pixels the open-loop prediction also beats the training "
-              "data's mean frame at k = 5 and k = 15: the latent dynamics move the robot.",
+        claim("(ours) The open-loop prediction also beats the training data's mean frame at "
+              "k = 5 and k = 15, over the whole frame and on the robot's pixels: the latent "
+              "dynamics move the robot.",
               REPRODUCED if all(beats_mean.values()) else PARTLY if any(beats_mean.values()) else NOT_REPRODUCED,
               "mean squared error on the pixels where the robot is (0-1 units), k = 5: model "
               f"{robot_error['model'][4]:.4f}, mean frame {robot_error['mean frame'][4]:.4f}, copy "
               f"{robot_error['copy'][4]:.4f}; k = 15: model {robot_error['model'][14]:.4f}, mean frame "
               f"{robot_error['mean frame'][14]:.4f}, copy {robot_error['copy'][14]:.4f}; over the "
               f"whole frame the mean frame's error is {mean_error[4]:.5f} (k = 5) and "
-              f"{mean_error[14]:.5f} (k = 15); rule: reproduced if the model is below the mean "
-              "frame at both, partly at one"),
+              f"{mean_error[14]:.5f} (k = 15), the model's {model_error[4]:.5f} and "
+              f"{model_error[14]:.5f}; rule: reproduced if the model is below the mean frame on "
+              "both measures at both k, partly at one k"),
         claim("The reward head predicts held-out rewards better than the training mean reward.",
               REPRODUCED if reward_mse < mean_mse else NOT_REPRODUCED,
               f"reward MSE on filtered held-out states {reward_mse:.4f} against {mean_mse:.4f} for "
