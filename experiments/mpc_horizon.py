@@ -92,8 +92,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="mpc_horizon", report_figure="— (MPC)", group="robot",
     title="CEM-MPC's planning horizon k, with and without a value bootstrap",
-    run=run, plot=plot, add_arguments=add_arguments, minutes=60, doc=__doc__,
-    full_run_pending=True)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=120, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))
