@@ -160,7 +160,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="dreamer_robot", report_figure="— (Dreamer)", group="robot",
     title="Dreamer from state and from pixels on the pymunk robot, beside MBPO and SAC",
-    run=run, plot=plot, add_arguments=add_arguments, full_run_pending=True, minutes=90, doc=__doc__)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=90, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))
