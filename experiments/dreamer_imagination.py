@@ -246,7 +246,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="dreamer_imagination", report_figure="— (Dreamer)", group="robot",
     title="Dreamer's world model: 15 imagined frames against copying the last one",
-    run=run, plot=plot, add_arguments=add_arguments, full_run_pending=True, minutes=15, doc=__doc__)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=15, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))
