@@ -232,3 +232,18 @@ def test_an_episode_is_written_as_an_animated_gif(tmp_path):
         assert 5 <= gif.n_frames <= 13 and gif.size == (64, 64)
     with pytest.raises(ValueError):
         write_gif([], tmp_path / "empty.gif")
+
+
+def test_a_small_image_draws_the_robot_at_least_min_robot_pixels_wide():
+    """At 32 x 32 the robot's true disc is about 2 px across; min_robot_pixels=3 widens the drawing only."""
+    def robot_pixels(env):
+        frame, _ = env.reset(seed=0)
+        return int((np.abs(frame.astype(int) - env.background_image().astype(int)).max(-1) > 10).sum())
+
+    true_size = RobotMazeEnv(observation="pixels", size=32)
+    widened = RobotMazeEnv(observation="pixels", size=32, min_robot_pixels=3.0)
+    assert robot_pixels(widened) > robot_pixels(true_size) >= 1
+    assert robot_pixels(widened) >= 7  # a 3 px disc covers at least about 7 pixels
+    assert np.array_equal(true_size.world.state(), widened.world.state())  # physics untouched
+    with pytest.raises(ValueError):
+        RobotMazeEnv(observation="state").background_image()
