@@ -133,6 +133,8 @@ def plot(record, path):
         _plot_runs(axes[0, 1], s["runs"], "eval_success", "updates", label, colors[label])
         _plot_runs(axes[1, 0], s["runs"], "eval_return", "step", f"{label}, evaluation", colors[label])
         grid, values = curve([rows_of(r) for r in s["runs"]], "train_return")
+        measured = np.isfinite(values).any(axis=0)  # no finished training trial at step 0
+        grid, values = grid[measured], values[:, measured]
         axes[1, 0].plot(grid, np.nanmean(values, axis=0), color=colors[label], ls="--", lw=1,
                         label=f"{label}, training (mean of last 10 trials)")
         _plot_runs(axes[1, 1], s["runs"], "recon_loss", "step", label, colors[label])
