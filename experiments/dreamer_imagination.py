@@ -31,6 +31,7 @@ import torch
 
 from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.networks import image_target
+from dyna_robot.dreamer.replay import FIELDS, as_tensors
 from dyna_robot.dreamer.study import QUICK, decode_frames, encode_frames, random_replay
 from dyna_robot.dreamer.world_model import WorldModel
 from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
@@ -58,16 +59,13 @@ def held_out_sequences(replay, length: int, limit: int):
         else:
             i += 1
     index = np.array(starts)[:, None] + np.arange(length)[None, :]
-    return {name: getattr(replay, name)[index] for name in ("obs", "action", "reward", "is_first", "is_terminal")}
+    return {name: getattr(replay, name)[index] for name in FIELDS}
 
 
-def as_batch(arrays: dict, device) -> dict:
-    out = {k: torch.as_tensor(v, device=device) for k, v in arrays.items()}
-    out["is_first"] = out["is_first"].float()
-    out["is_terminal"] = out["is_terminal"].float()
-    out["action"] = out["action"].float()
-    out["reward"] = out["reward"].float()
-    out["is_first"][:, 0] = 1.0  # each held-out window starts the filter afresh
+def held_out_batch(arrays: dict, device) -> dict:
+    """Held-out windows as tensors; each starts the filter afresh at its first step."""
+    out = as_tensors(arrays, device)
+    out["is_first"][:, 0] = 1.0
     return out
 
 
@@ -89,7 +87,7 @@ def run(args) -> dict:
     generator = torch.Generator(device=device).manual_seed(args.seed + 4)
     rng = np.random.default_rng(args.seed + 5)
     length = CONTEXT + FUTURE
-    held = as_batch(held_out_sequences(test, length, 64), device)
+    held = held_out_batch(held_out_sequences(test, length, 64), device)
     snapshot_at = sorted({int(u) for u in np.linspace(0, updates, 5)})
     recon_frames, losses, started = [], [], time.process_time()
     progress = Progress("dreamer_imagination: world-model updates")
@@ -101,8 +99,7 @@ def run(args) -> dict:
         if u == updates:
             break
         raw = train.sample(config.batch_size, config.seq_len, rng)
-        batch = as_batch(raw, device)
-        batch["is_first"] = torch.as_tensor(raw["is_first"], device=device).float()
+        batch = as_tensors(raw, device)
         metrics, _ = model.train_step(batch, generator)
         losses.append([metrics["recon_loss"], metrics["reward_loss"], metrics["kl"]])
         progress(u + 1, updates)

@@ -16,6 +16,7 @@ from dyna_robot.dreamer.distributions import (TwoHot, categorical_kl, categorica
 from dyna_robot.dreamer.parts import ACT_DIM, DreamerLearner, DreamerModel, DreamerWorld
 from dyna_robot.dreamer.replay import SequenceReplay
 from dyna_robot.dreamer.rssm import RSSM
+from dyna_robot.dreamer.study import random_replay
 from dyna_robot.dreamer.run import COLUMNS
 from dyna_robot.dreamer.world_model import WorldModel
 from dyna_robot.dyna import run_dyna
@@ -423,24 +424,10 @@ def test_lambda_returns_on_a_hand_computed_three_step_example():
 
 # -- 6. the world model alone -----------------------------------------------------------------
 
-def _collect(config, seed: int, steps: int, episode: int = 100) -> SequenceReplay:
-    """Random-policy steps of the real world, stored as DreamerModel.observe does."""
-    env = config.make_env()
-    rng = np.random.default_rng(seed)
-    replay = SequenceReplay(2 * steps + 2, config.obs_shape, np.float32, ACT_DIM)
-    obs, _ = env.reset(seed=seed)
-    replay.add(obs, np.zeros(ACT_DIM), 0.0, True, False)
-    t = 0
-    for _ in range(steps):
-        action = rng.uniform(-1, 1, ACT_DIM)
-        obs, reward, terminated, _, _ = env.step(action)
-        replay.add(obs, action, reward, False, terminated)
-        t += 1
-        if terminated or t >= episode:
-            obs, _ = env.reset()
-            replay.add(obs, np.zeros(ACT_DIM), 0.0, True, False)
-            t = 0
-    return replay
+def _collect(config, seed: int, steps: int) -> SequenceReplay:
+    """Random-policy steps of the real world (a new action every step), stored as
+    DreamerModel.observe does."""
+    return random_replay(config, steps, seed, hold=1)
 
 
 def _tensors(raw: dict) -> dict:
@@ -449,8 +436,10 @@ def _tensors(raw: dict) -> dict:
 
 def test_the_world_model_beats_copying_the_last_frame_and_the_mean_reward():
     """A briefly trained world model beats copy-last-obs open loop (k = 1..5) and mean-reward baselines."""
-    config = DreamerConfig(observation="state", deter=64, stoch=8, classes=8, hidden=64, layers=1,
-                           batch_size=16, seq_len=16, reward_bins=41, model_lr=1e-3)
+    # trials of 100 steps, so the random walk restarts often
+    config = DreamerConfig(observation="state", max_episode_steps=100, deter=64, stoch=8,
+                           classes=8, hidden=64, layers=1, batch_size=16, seq_len=16,
+                           reward_bins=41, model_lr=1e-3)
     train_data, test_data = _collect(config, 0, 3000), _collect(config, 1, 600)
     model = WorldModel(config, ACT_DIM, torch.Generator().manual_seed(0))
     g, rng = torch.Generator().manual_seed(1), np.random.default_rng(2)

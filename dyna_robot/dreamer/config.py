@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+import numpy as np
+
 from ..worlds.robot_env import RobotMazeEnv
 
 OBSERVATIONS = ("state", "pixels")
@@ -184,6 +186,12 @@ class DreamerConfig:
     @property
     def obs_shape(self) -> tuple:
         return (self.image_size, self.image_size, 3) if self.observation == "pixels" else (4,)
+
+    @property
+    def obs_dtype(self):
+        """How observations are stored: images as uint8 (a quarter of float32's memory),
+        states as float32."""
+        return np.uint8 if self.observation == "pixels" else np.float32
 
     def make_env(self):
         """The robot world of these settings, with this run's observation."""

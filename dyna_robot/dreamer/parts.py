@@ -27,7 +27,7 @@ import torch
 
 from ..mbpo.parts import RobotWorld
 from .behavior import ActorCritic
-from .replay import SequenceReplay
+from .replay import SequenceReplay, as_tensors
 from .world_model import WorldModel
 
 ACT_DIM = 2
@@ -60,8 +60,7 @@ class DreamerModel:
         self.generator = torch.Generator(device=self.device).manual_seed(seed + 4)
         self.rng = np.random.default_rng(seed + 5)  # replay chunks, imagination starts
         capacity = min(config.replay_size, 2 * config.total_steps + 2)
-        dtype = np.uint8 if config.observation == "pixels" else np.float32
-        self.replay = SequenceReplay(capacity, config.obs_shape, dtype, ACT_DIM)
+        self.replay = SequenceReplay(capacity, config.obs_shape, config.obs_dtype, ACT_DIM)
         self.observed = 0
         self._open = False  # the current episode's first observation is stored
         self.last_metrics: dict = {}
@@ -83,16 +82,9 @@ class DreamerModel:
         return (self.observed >= max(c.init_steps, 1) and self.observed % c.train_every == 0
                 and len(self.replay) >= c.seq_len)
 
-    def _tensor(self, v, dtype=torch.float32) -> torch.Tensor:
-        return torch.as_tensor(v, device=self.device).to(dtype)
-
     def batch(self, batch_size: int, length: int) -> dict:
         """A replayed batch as tensors (images stay uint8 until the encoder)."""
-        raw = self.replay.sample(batch_size, length, self.rng)
-        obs_dtype = torch.uint8 if self.config.observation == "pixels" else torch.float32
-        return {"obs": self._tensor(raw["obs"], obs_dtype), "action": self._tensor(raw["action"]),
-                "reward": self._tensor(raw["reward"]), "is_first": self._tensor(raw["is_first"]),
-                "is_terminal": self._tensor(raw["is_terminal"])}
+        return as_tensors(self.replay.sample(batch_size, length, self.rng), self.device)
 
     def sample_starts(self, lanes, n: int, rng):
         """Step 2: train the world model on a replayed batch (when due), and return
@@ -170,8 +162,7 @@ class DreamerLearner:
 
     @torch.no_grad()
     def _filter(self, obs, sample: bool) -> torch.Tensor:
-        dtype = torch.uint8 if self.config.observation == "pixels" else torch.float32
-        obs = torch.as_tensor(np.asarray(obs), device=self.device).to(dtype)
+        obs = torch.as_tensor(np.asarray(obs, dtype=self.config.obs_dtype), device=self.device)
         wm = self.model.world_model
         self._state, _, _ = wm.rssm.obs_step(self._state, self._prev_action, wm.embed(obs),
                                              self.generator, sample)

@@ -12,8 +12,16 @@ state and the posterior of its first observation (as V3's replay does).
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 FIELDS = ("obs", "action", "reward", "is_first", "is_terminal")
+
+
+def as_tensors(chunks: dict, device) -> dict:
+    """Sampled chunks as the world model's tensors: observations keep their stored dtype
+    (images stay uint8 until the encoder), everything else float32."""
+    return {name: torch.as_tensor(value, device=device) if name == "obs"
+            else torch.as_tensor(value, device=device).float() for name, value in chunks.items()}
 
 
 class SequenceReplay:

@@ -5,12 +5,10 @@ with ``config.json``, ``metrics.csv`` and a git-ignored ``checkpoint.pt``."""
 from __future__ import annotations
 
 import base64
-from pathlib import Path
 
 import numpy as np
 
 from ..mbpo.study import run_agents
-from ..training import Checkpoint
 from .config import DreamerConfig
 from .parts import ACT_DIM
 from .replay import SequenceReplay
@@ -39,21 +37,6 @@ def run_dreamer_agents(experiment: str, agents: dict, seeds, args, quick: bool) 
     return run_agents(experiment, agents, seeds, args, quick, fn=ENTRY)
 
 
-def load_parts(run_dir: str | Path, config: DreamerConfig, seed: int):
-    """The world model part and learner of a finished run, from its checkpoint."""
-    from .parts import DreamerLearner, DreamerModel, DreamerWorld
-
-    saved = Checkpoint(Path(run_dir) / "checkpoint.pt").load()
-    if saved is None:
-        raise FileNotFoundError(f"no checkpoint in {run_dir}: run it first")
-    world = DreamerWorld(config, seed)
-    model = DreamerModel(config, seed, world)
-    learner = DreamerLearner(config, seed, model)
-    model.load_state_dict(saved["model"])
-    learner.load_state_dict(saved["learner"])
-    return model, learner
-
-
 def random_replay(config: DreamerConfig, steps: int, seed: int, hold: int = 8):
     """A replay of ``steps`` real steps of a random policy, stored as ``parts.DreamerModel``
     stores them. The policy holds each uniformly random action for ``hold`` steps
@@ -62,8 +45,7 @@ def random_replay(config: DreamerConfig, steps: int, seed: int, hold: int = 8):
     the maze and into walls)."""
     env = config.make_env()
     rng = np.random.default_rng(seed)
-    dtype = np.uint8 if config.observation == "pixels" else np.float32
-    replay = SequenceReplay(2 * steps + 2, config.obs_shape, dtype, ACT_DIM)
+    replay = SequenceReplay(2 * steps + 2, config.obs_shape, config.obs_dtype, ACT_DIM)
     obs, _ = env.reset(seed=seed)
     replay.add(obs, np.zeros(ACT_DIM), 0.0, True, False)
     t, action = 0, np.zeros(ACT_DIM)
