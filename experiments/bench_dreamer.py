@@ -3,9 +3,9 @@ imagined steps from its posterior states, one actor-critic step), for the CPU
 configuration from state and from pixels (32 x 32), and for the paper-like configuration
 (64 x 64, 512 units, 32 x 32 latents, sequences of 64) that is meant for a GPU.
 
-The update is driven as the Dyna loop drives it (``dyna.run_dyna``'s hypothetical
-experience: ``sample_starts``, then H times ``act`` / ``predict`` / ``update``), on a
-replay filled by a random policy. CPU time, one torch thread (``--threads``).
+The updates are made by the Dyna loop itself (``dyna.run_dyna``, one update after each
+real step, the random start skipped), on a replay filled by a random policy first. CPU
+time per update, the real steps included; one torch thread (``--threads``).
 
 Usage: ``python experiments/bench_dreamer.py [--updates 20] [--device cpu] [--threads 1]``;
 writes ``figures/bench_dreamer.json``.
@@ -17,44 +17,44 @@ import argparse
 import json
 import time
 
+import numpy as np
 import torch
 
 from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.parts import DreamerLearner, DreamerModel, DreamerWorld
 from dyna_robot.dreamer.study import random_replay
+from dyna_robot.dyna import run_dyna
 from dyna_robot.experiment import FIGURES_DIR
 
 
-def one_update(model: DreamerModel, learner: DreamerLearner, horizon: int) -> None:
-    """One hypothetical experience of the loop (its steps 2-5, H long)."""
-    x, _ = model.sample_starts([0], 1, None)
-    x = x[0]
-    for _ in range(horizon):
-        a = learner.act([0], x)
-        r, x_next, _ = model.predict([0], x, a, None)
-        learner.update([0], x, a, r, x_next, hypothetical=True)
-        x = x_next
-
-
 def seconds_per_update(config: DreamerConfig, updates: int, warmup: int = 1) -> dict:
+    """CPU seconds per real step of the Dyna loop (``dyna.run_dyna``) past the random start,
+    where every real step is followed by one update; the real step itself (filtering,
+    acting, the simulator) costs milliseconds of the total."""
+    config = DreamerConfig.from_dict({**config.to_dict(), "train_every": 1, "init_steps": 0,
+                                      "max_episode_steps": 10 ** 6})
     world = DreamerWorld(config, 0)
     model = DreamerModel(config, 0, world)
     learner = DreamerLearner(config, 0, model)
     model.replay = random_replay(config, max(4 * config.seq_len, 300), seed=0)
-    # past the random start, at a multiple of train_every: an update is due at every call
-    model.observed = config.train_every * (config.init_steps // config.train_every + 1)
-    for _ in range(warmup):
-        one_update(model, learner, config.horizon)
+    rng = np.random.default_rng(0)
+
+    def real_steps(n: int) -> None:  # n real steps, each followed by one update
+        run_dyna(world, model, learner, n_trials=1, n_hypothetical=1, rng=rng,
+                 max_steps_per_trial=n, skip_idle_planning=False, rollout_length=config.horizon)
+
+    real_steps(warmup)
+    done = learner.updates
     cpu, wall = time.process_time(), time.perf_counter()
-    for _ in range(updates):
-        one_update(model, learner, config.horizon)
+    real_steps(updates)
     if config.device.startswith("cuda"):
         torch.cuda.synchronize()
-    cpu, wall = (time.process_time() - cpu) / updates, (time.perf_counter() - wall) / updates
+    timed = learner.updates - done
+    cpu, wall = (time.process_time() - cpu) / timed, (time.perf_counter() - wall) / timed
     params = sum(p.numel() for p in model.world_model.parameters())
     params += sum(p.numel() for p in learner.behavior.parameters())
     return {"cpu_s_per_update": cpu, "wall_s_per_update": wall, "parameters": params,
-            "updates_timed": updates}
+            "updates_timed": timed}
 
 
 def main() -> int:
