@@ -24,7 +24,7 @@ from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.parts import DreamerLearner, DreamerModel, DreamerWorld
 from dyna_robot.dreamer.study import random_replay
 from dyna_robot.dyna import run_dyna
-from dyna_robot.experiment import FIGURES_DIR
+from dyna_robot.infra.experiment import FIGURES_DIR
 
 
 def seconds_per_update(config: DreamerConfig, updates: int, warmup: int = 1) -> dict:

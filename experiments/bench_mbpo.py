@@ -15,7 +15,7 @@ import json
 import tempfile
 import time
 
-from dyna_robot.experiment import FIGURES_DIR
+from dyna_robot.infra.experiment import FIGURES_DIR
 from dyna_robot.mbpo import MBPOConfig, train
 
 TARGET = 0.15

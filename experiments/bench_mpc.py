@@ -15,7 +15,7 @@ import time
 
 import torch
 
-from dyna_robot.experiment import FIGURES_DIR
+from dyna_robot.infra.experiment import FIGURES_DIR
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.parts import EnsembleModel, RobotWorld
 from dyna_robot.mpc.agent import MPCLearner

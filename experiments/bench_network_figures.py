@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dyna_robot.model_fitting import NetworkSetting, fit_networks
+from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 
 SCRIPTS = ("fig_4_1_representations", "fig_4_2_hidden_units", "fig_4_5_step_size",
            "fig_4_8_momentum", "sec_4_2_hidden_layers", "sec_4_2_sample_size")

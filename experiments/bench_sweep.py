@@ -1,7 +1,7 @@
 """Benchmark: wall time of one CPU-bound sweep with ``--jobs 1`` and ``--jobs 2`` (issue 10
 target on the project's 2-core machine: ``--jobs 2`` at least 1.7x faster).
 
-The sweep is ``--runs`` runs of :func:`dyna_robot.sweep.demo_run` (a fixed amount of
+The sweep is ``--runs`` runs of :func:`dyna_robot.infra.sweep.demo_run` (a fixed amount of
 single-core numpy work, ~3 µs a step), each in its own child process as every sweep runs.
 Prints the seconds of each, the speed-up, the overhead of the runner (wall time of the
 ``--jobs 1`` sweep beyond the sum of its runs' own times: process start, imports, saving),
@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 from dyna_robot import __version__
-from dyna_robot.sweep import Run, run_sweep
+from dyna_robot.infra.sweep import Run, run_sweep
 
 TARGET = 1.7
 OUT = Path(__file__).resolve().parents[1] / "figures" / "bench_sweep.json"
@@ -56,7 +56,7 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=600_000,
                         help="demo_run steps per run (600000: ~2 s on the project machine)")
     args = parser.parse_args()
-    runs = [Run(f"demo-seed{seed}", "dyna_robot.sweep:demo_run", {"n": args.steps}, seed)
+    runs = [Run(f"demo-seed{seed}", "dyna_robot.infra.sweep:demo_run", {"n": args.steps}, seed)
             for seed in range(args.runs)]
 
     one, results_one, run_seconds, cores_one, load_one = timed_sweep(runs, jobs=1)

@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dyna_robot.agents import tabular_dyna_q
+from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.dyna import run_dyna
-from dyna_robot.policies import EpsilonGreedy
-from dyna_robot.tabular import ConstantGain
+from dyna_robot.report.policies import EpsilonGreedy
+from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.worlds import GridWorld
 
 PLANNING_STEPS = (0, 5, 50)

@@ -34,8 +34,8 @@ from dyna_robot.dreamer.networks import image_target
 from dyna_robot.dreamer.replay import FIELDS, as_tensors
 from dyna_robot.dreamer.study import QUICK, decode_frames, encode_frames, random_replay
 from dyna_robot.dreamer.world_model import WorldModel
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.plotting import PALETTE, save, subplots
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.plotting import PALETTE, save, subplots
 
 CONTEXT, FUTURE = 5, 15
 CHECK_K = (5, 15)

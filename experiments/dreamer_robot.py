@@ -27,10 +27,10 @@ import numpy as np
 
 from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.study import QUICK, run_dreamer_agents
-from dyna_robot.experiment import FIGURES_DIR, NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
-from dyna_robot.mbpo.study import columns, curve, rows_of, seeds_of, steps_to
-from dyna_robot.plotting import PALETTE, band, save, subplots
-from dyna_robot.sweep import add_sweep_arguments
+from dyna_robot.infra.experiment import FIGURES_DIR, NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.robot.multi_seed import columns, curve, rows_of, seeds_of, steps_to
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.sweep import add_sweep_arguments
 
 TARGETS = {"state": 0.9, "pixels": 0.8}
 BUDGET_CPU_HOURS = 3.0  # per seed, the aim

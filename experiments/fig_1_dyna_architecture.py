@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import importlib
 
-from dyna_robot.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main
 
 BLOCKS = {
     # name: (x, y, code that implements it)
@@ -56,7 +56,7 @@ def run(args) -> dict:
 
 
 def plot(record: dict, path):
-    from dyna_robot.plotting import save, subplots
+    from dyna_robot.infra.plotting import save, subplots
 
     blocks, arrows = record["series"]["blocks"], record["series"]["arrows"]
     fig, axes = subplots(width=7.0, height=4.6)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main
 from dyna_robot.worlds import dyna_maze, shortest_path
 
 
@@ -38,7 +38,7 @@ def run(args) -> dict:
 def plot(record: dict, path):
     from matplotlib.patches import Rectangle
 
-    from dyna_robot.plotting import save, subplots
+    from dyna_robot.infra.plotting import save, subplots
 
     s = record["series"]
     n_rows, n_cols = s["shape"]

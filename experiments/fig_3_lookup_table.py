@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.agents import tabular_dyna_q
-from dyna_robot.evaluation import greedy_path_lengths, random_walk_lengths
-from dyna_robot.experiment import (NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress,
+from dyna_robot.report.agents import tabular_dyna_q
+from dyna_robot.report.evaluation import greedy_path_lengths, random_walk_lengths
+from dyna_robot.infra.experiment import (NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress,
                                    claim, main)
-from dyna_robot.policies import Boltzmann
-from dyna_robot.tabular import ConstantGain
-from dyna_robot.trials import run_trials as run_dyna_by_trial
+from dyna_robot.report.policies import Boltzmann
+from dyna_robot.report.tabular import ConstantGain
+from dyna_robot.report.run_by_trial import run_trials as run_dyna_by_trial
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 PLANNING_STEPS = (0, 5, 50)
@@ -163,7 +163,7 @@ def run(args) -> dict:
 
 
 def plot(record: dict, path):
-    from dyna_robot.plotting import PALETTE, mean_band, save, subplots
+    from dyna_robot.infra.plotting import PALETTE, mean_band, save, subplots
 
     worlds = record["series"]["worlds"]
     optimum = record["config"]["optimum"]

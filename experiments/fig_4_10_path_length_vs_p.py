@@ -24,10 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.evaluation import spearman
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.neural_dyna import MAX_STEPS, N_PLANNING, REPORT_NETWORK, TRAINED_NETWORK, run_agent
-from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.report.evaluation import spearman
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.report.neural_dyna import MAX_STEPS, N_PLANNING, REPORT_NETWORK, TRAINED_NETWORK, run_agent
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.worlds import GridWorld
 
 P_VALUES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.neural_dyna import POLICY, REPORT_NETWORK, TRAINED_NETWORK, run_agent
-from dyna_robot.plotting import save, subplots
-from dyna_robot.policy_map import best_actions, draw_policy_map, policy_map_text
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.report.neural_dyna import POLICY, REPORT_NETWORK, TRAINED_NETWORK, run_agent
+from dyna_robot.infra.plotting import save, subplots
+from dyna_robot.report.policy_map import best_actions, draw_policy_map, policy_map_text
 from dyna_robot.worlds import GridWorld
 
 AGENTS = (REPORT_NETWORK, TRAINED_NETWORK)

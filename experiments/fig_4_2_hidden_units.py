@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.evaluation import spearman
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
+from dyna_robot.report.evaluation import spearman
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
-from dyna_robot.plotting import error_curve_panels
+from dyna_robot.infra.plotting import error_curve_panels
 
 HIDDEN_UNITS = (3, 5, 10, 30)
 RISE = 0.05  # test error "gets worse": it ends at least 5% above its minimum

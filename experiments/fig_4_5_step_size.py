@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
-from dyna_robot.plotting import error_curve_panels
+from dyna_robot.infra.plotting import error_curve_panels
 
 ETAS = (0.001, 0.01, 0.05, 0.1)
 JUMP = 0.10  # a training error more than 10% above the previous cycle's is a jump

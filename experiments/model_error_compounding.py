@@ -24,12 +24,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from dyna_robot.evaluation import spearman
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.report.evaluation import spearman
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo import train
-from dyna_robot.mbpo.study import QUICK, RUNS_DIR, load_run, wall_distance
-from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.robot.multi_seed import QUICK, RUNS_DIR, load_run, wall_distance
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.worlds.robot import RADIUS
 
 HORIZON = 50

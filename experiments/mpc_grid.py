@@ -20,14 +20,14 @@ import time
 
 import numpy as np
 
-from dyna_robot.agents import tabular_dyna_q
-from dyna_robot.evaluation import spearman
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.report.agents import tabular_dyna_q
+from dyna_robot.report.evaluation import spearman
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mpc.grid import TableMPC
-from dyna_robot.plotting import PALETTE, save, subplots
-from dyna_robot.policies import EpsilonGreedy
-from dyna_robot.tabular import ConstantGain
-from dyna_robot.trials import run_trials
+from dyna_robot.infra.plotting import PALETTE, save, subplots
+from dyna_robot.report.policies import EpsilonGreedy
+from dyna_robot.report.tabular import ConstantGain
+from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 GAMMA, BETA, EPSILON, N_DYNA, GOOD = 0.9, 0.5, 0.1, 50, 17

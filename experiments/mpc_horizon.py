@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.study import QUICK, columns, curve, rows_of, run_agents, seeds_of
-from dyna_robot.plotting import PALETTE, save, subplots
-from dyna_robot.sweep import add_sweep_arguments
+from dyna_robot.robot.multi_seed import QUICK, columns, curve, rows_of, run_agents, seeds_of
+from dyna_robot.infra.plotting import PALETTE, save, subplots
+from dyna_robot.infra.sweep import add_sweep_arguments
 
 HORIZONS = (1, 5, 10, 20, 50)
 MPC = dict(learner="mpc", planner="cem", model_hidden=64, model_layers=3, eval_episodes=5)

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.study import QUICK, RUNS_DIR, columns, plot_success, run_agents, seeds_of, steps_to
-from dyna_robot.plotting import save, subplots
-from dyna_robot.sweep import add_sweep_arguments, load_records
+from dyna_robot.robot.multi_seed import QUICK, RUNS_DIR, columns, plot_success, run_agents, seeds_of, steps_to
+from dyna_robot.infra.plotting import save, subplots
+from dyna_robot.infra.sweep import add_sweep_arguments, load_records
 
 THRESHOLD = 0.9
 # MPC's own settings: its search costs (candidates x horizon x iterations) model passes

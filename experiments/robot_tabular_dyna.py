@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.agents import tabular_dyna_q
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.plotting import PALETTE, band, save, subplots
-from dyna_robot.policies import Boltzmann
-from dyna_robot.tabular import ConstantGain
-from dyna_robot.trials import run_trials
+from dyna_robot.report.agents import tabular_dyna_q
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.report.policies import Boltzmann
+from dyna_robot.report.tabular import ConstantGain
+from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 from dyna_robot.worlds.robot_grid import RobotGridWorld
 

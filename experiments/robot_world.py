@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.animation import write_gif
-from dyna_robot.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main, output_dir
-from dyna_robot.plotting import save, subplots
+from dyna_robot.infra.animation import write_gif
+from dyna_robot.infra.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main, output_dir
+from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.worlds import dyna_maze, shortest_path
 from dyna_robot.worlds.robot_env import OBSTACLE, RobotMazeEnv
 

@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
-from dyna_robot.plotting import error_curve_panels
+from dyna_robot.infra.plotting import error_curve_panels
 
 LAYERS = ((5,), (5, 5))
 

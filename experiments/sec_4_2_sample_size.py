@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.evaluation import spearman
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
+from dyna_robot.report.evaluation import spearman
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
-from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 
 SAMPLE_SIZES = (120, 240, 480, 960, 1920, 3360)
 QUICK_SIZES = (120, 240, 480)

@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.neural_dyna import REPORT_NETWORK, TRAINED_NETWORK, run_agent
-from dyna_robot.plotting import subplots
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.report.neural_dyna import REPORT_NETWORK, TRAINED_NETWORK, run_agent
+from dyna_robot.infra.plotting import subplots
 from dyna_robot.worlds import GridWorld
 from dyna_robot.worlds.maze import cell_distances
 

@@ -29,10 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.neural_dyna import (LOOKUP_TABLE, MAX_STEPS, N_PLANNING, REPORT_NETWORK,
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.report.neural_dyna import (LOOKUP_TABLE, MAX_STEPS, N_PLANNING, REPORT_NETWORK,
                                     TRAINED_NETWORK, run_agent)
-from dyna_robot.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, LOOKUP_TABLE)

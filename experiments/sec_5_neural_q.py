@@ -35,13 +35,13 @@ import time
 
 import numpy as np
 
-from dyna_robot.agents import table_model_neural_q
-from dyna_robot.evaluation import greedy_path_lengths, optimal_q
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.plotting import PALETTE, band, save, subplots
-from dyna_robot.policies import Boltzmann
-from dyna_robot.policy_map import draw_policy_map, policy_map_text
-from dyna_robot.trials import run_trials
+from dyna_robot.report.agents import table_model_neural_q
+from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.report.policies import Boltzmann
+from dyna_robot.report.policy_map import draw_policy_map, policy_map_text
+from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.worlds import DOWN, LEFT, UP, GridWorld
 from dyna_robot.worlds.maze import cell_distances
 

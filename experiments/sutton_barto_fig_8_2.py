@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.agents import tabular_dyna_q
+from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.dyna import run_dyna
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
-from dyna_robot.policies import EpsilonGreedy
-from dyna_robot.tabular import ConstantGain
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.report.policies import EpsilonGreedy
+from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.worlds import GridWorld
 
 PLANNING_STEPS = (0, 5, 50)
@@ -82,7 +82,7 @@ def run(args) -> dict:
 
 
 def plot(record: dict, path):
-    from dyna_robot.plotting import PALETTE, band, save, subplots
+    from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 
     series = record["series"]
     fig, axes = subplots(width=6.0, height=4.0)

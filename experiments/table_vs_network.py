@@ -36,12 +36,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dyna_robot.agents import dyna_agent
-from dyna_robot.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
-from dyna_robot.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, TRAINED_NETWORK
-from dyna_robot.plotting import PALETTE, band, save, subplots
-from dyna_robot.tabular import ConstantGain
-from dyna_robot.trials import run_trials
+from dyna_robot.report.agents import dyna_agent
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.report.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, TRAINED_NETWORK
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.report.tabular import ConstantGain
+from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 OPTIMUM = shortest_path_length(dyna_maze())

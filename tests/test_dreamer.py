@@ -20,8 +20,8 @@ from dyna_robot.dreamer.study import random_replay
 from dyna_robot.dreamer.run import COLUMNS
 from dyna_robot.dreamer.world_model import WorldModel
 from dyna_robot.dyna import run_dyna
-from dyna_robot.mbpo.ensemble import NonFiniteError
-from dyna_robot.training import Checkpoint
+from dyna_robot.robot.ensemble import NonFiniteError
+from dyna_robot.robot.driver import Checkpoint
 
 from _killing import run_killed  # tests/_killing.py
 

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from dyna_robot.agents import tabular_dyna_q
+from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.dyna import run_dyna
-from dyna_robot.evaluation import greedy_path_lengths, random_walk_lengths
-from dyna_robot.policies import EpsilonGreedy
-from dyna_robot.tabular import ConstantGain
+from dyna_robot.report.evaluation import greedy_path_lengths, random_walk_lengths
+from dyna_robot.report.policies import EpsilonGreedy
+from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.worlds import GridWorld
 
 OPTIMUM = 14

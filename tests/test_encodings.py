@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from dyna_robot.encodings import Representation
+from dyna_robot.report.encodings import Representation
 from dyna_robot.worlds import GridWorld
 
 

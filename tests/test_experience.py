@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from dyna_robot.experience import COLUMNS, TransitionLog, load_transitions
+from dyna_robot.report.experience import COLUMNS, TransitionLog, load_transitions
 
 
 def write_two_steps(path):

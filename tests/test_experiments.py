@@ -7,8 +7,8 @@ import sys
 import pytest
 
 from dyna_robot import cli
-from dyna_robot.experiment import VERDICTS, main
-from dyna_robot.registry import EXPERIMENTS_DIR, all_experiments, load_experiment
+from dyna_robot.infra.experiment import VERDICTS, main
+from dyna_robot.infra.registry import EXPERIMENTS_DIR, all_experiments, load_experiment
 
 NAMES = [e.name for e in all_experiments()]
 

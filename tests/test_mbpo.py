@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from dyna_robot.mbpo import MBPOConfig, train
-from dyna_robot.mbpo.batched import BatchedMLP
-from dyna_robot.mbpo.ensemble import NonFiniteError, ProbabilisticEnsemble, gaussian_nll
+from dyna_robot.robot.batched import BatchedMLP
+from dyna_robot.robot.ensemble import NonFiniteError, ProbabilisticEnsemble, gaussian_nll
 from dyna_robot.mbpo.parts import RobotWorld
-from dyna_robot.mbpo.replay import ReplayBuffer
+from dyna_robot.robot.replay import ReplayBuffer
 from dyna_robot.mbpo.run import Checkpoint
 from dyna_robot.mbpo.sac import SAC
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dyna_robot.mlp import BackpropNetwork
+from dyna_robot.report.mlp import BackpropNetwork
 
 
 def error(net, x, t):

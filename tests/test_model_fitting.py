@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from dyna_robot.encodings import Representation
-from dyna_robot.mlp import BackpropNetwork
-from dyna_robot.model_fitting import (NetworkSetting, encoded_pairs, fit_networks,
+from dyna_robot.report.encodings import Representation
+from dyna_robot.report.mlp import BackpropNetwork
+from dyna_robot.report.model_fitting import (NetworkSetting, encoded_pairs, fit_networks,
                                       random_walk_samples, state_action_pairs, summary_cycles)
 from dyna_robot.worlds import GridWorld
 
@@ -94,7 +94,7 @@ def test_bad_protocol_settings_are_errors():
 def test_mixed_settings_in_one_batch_equal_separate_networks(monkeypatch):
     """Representations, depths, ETA, MOM and SAMPLES mixed in one call: every lane must
     score exactly like its own unpadded network trained on its own samples."""
-    import dyna_robot.model_fitting as mf
+    import dyna_robot.report.model_fitting as mf
     built = []
 
     class Spy(BackpropNetwork):

@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from dyna_robot.agents import tabular_dyna_q
+from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.dyna import run_dyna
-from dyna_robot.mlp import BackpropNetwork
-from dyna_robot.neural_dyna import TRAINED_NETWORK, build_agent, run_agent
-from dyna_robot.neural_model import NeuralWorldModel
-from dyna_robot.policies import Boltzmann
-from dyna_robot.policy_map import policy_map_text
-from dyna_robot.tabular import ConstantGain
-from dyna_robot.trials import run_trials
+from dyna_robot.report.mlp import BackpropNetwork
+from dyna_robot.report.neural_dyna import TRAINED_NETWORK, build_agent, run_agent
+from dyna_robot.report.neural_model import NeuralWorldModel
+from dyna_robot.report.policies import Boltzmann
+from dyna_robot.report.policy_map import policy_map_text
+from dyna_robot.report.tabular import ConstantGain
+from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.worlds import GridWorld
 
 WORLD = GridWorld(bump_reward=-1.0)
@@ -153,7 +153,7 @@ def test_training_to_criterion_cycles_over_distinct_transitions_and_stops():
 
 
 def test_bumps_are_counted_per_pair():
-    from dyna_robot.neural_dyna import bumps_of_last_trial
+    from dyna_robot.report.neural_dyna import bumps_of_last_trial
     model = NeuralWorldModel(WORLD, 1, np.random.default_rng(0))
     s = WORLD.start_state  # LEFT from S (column 0) bumps into the wall
     for _ in range(3):
@@ -166,7 +166,7 @@ def test_bumps_are_counted_per_pair():
 
 def test_trials_to_converge_counts_from_one_and_marks_never():
     import importlib.util
-    from dyna_robot.registry import EXPERIMENTS_DIR
+    from dyna_robot.infra.registry import EXPERIMENTS_DIR
     spec = importlib.util.spec_from_file_location("f410", EXPERIMENTS_DIR / "fig_4_10_path_length_vs_p.py")
     f410 = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(f410)

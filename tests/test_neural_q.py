@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from dyna_robot import cli
-from dyna_robot.agents import dyna_agent, table_model_neural_q
-from dyna_robot.mlp import BackpropNetwork
-from dyna_robot.neural_q import NeuralQ
-from dyna_robot.policies import Boltzmann
-from dyna_robot.tabular import ConstantGain, TabularQ
-from dyna_robot.trials import run_trials
+from dyna_robot.report.agents import dyna_agent, table_model_neural_q
+from dyna_robot.report.mlp import BackpropNetwork
+from dyna_robot.report.neural_q import NeuralQ
+from dyna_robot.report.policies import Boltzmann
+from dyna_robot.report.tabular import ConstantGain, TabularQ
+from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.worlds import UP, GridWorld
 
 WORLD = GridWorld()

@@ -188,10 +188,10 @@ def test_bad_environment_arguments_are_errors(kwargs):
 
 
 # -- the discretizing wrapper ---------------------------------------------------------
-from dyna_robot.agents import tabular_dyna_q  # noqa: E402
-from dyna_robot.policies import Boltzmann  # noqa: E402
-from dyna_robot.tabular import ConstantGain  # noqa: E402
-from dyna_robot.trials import run_trials  # noqa: E402
+from dyna_robot.report.agents import tabular_dyna_q  # noqa: E402
+from dyna_robot.report.policies import Boltzmann  # noqa: E402
+from dyna_robot.report.tabular import ConstantGain  # noqa: E402
+from dyna_robot.report.run_by_trial import run_trials  # noqa: E402
 from dyna_robot.worlds import GridWorld  # noqa: E402
 from dyna_robot.worlds.robot_grid import RobotGridWorld  # noqa: E402
 
@@ -223,7 +223,7 @@ def test_lookup_table_dyna_q_learns_the_robot_through_the_wrapper():
 def test_an_episode_is_written_as_an_animated_gif(tmp_path):
     from PIL import Image
 
-    from dyna_robot.animation import record_episode, write_gif
+    from dyna_robot.infra.animation import record_episode, write_gif
     env = RobotMazeEnv(render_mode="rgb_array", render_size=64)
     out = record_episode(env, lambda obs: np.array([0.0, 1.0], dtype=np.float32),
                          tmp_path / "episode.gif", max_steps=12)

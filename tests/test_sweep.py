@@ -16,9 +16,9 @@ from pathlib import Path
 import pytest
 
 from dyna_robot import sweep
-from dyna_robot.sweep import Run, fn_name, load_results, run_sweep
+from dyna_robot.infra.sweep import Run, fn_name, load_results, run_sweep
 
-DEMO = "dyna_robot.sweep:demo_run"
+DEMO = "dyna_robot.infra.sweep:demo_run"
 DASK_REASON = "the optional Dask extra is not installed (pip install 'dyna_robot[sweep]')"
 
 
@@ -124,8 +124,8 @@ def test_failing_workers_are_reported_and_the_others_finish(tmp_path, capsys):
             Run("exits", fn_name(failing_run), {"how": "exit"}, 2),
             Run("killed", fn_name(failing_run), {"how": "kill"}, 3),
             Run("no-module", "no_such_module_xyz:f", {}, 4),
-            Run("no-function", "dyna_robot.sweep:no_such_function", {}, 5),
-            Run("no-colon", "dyna_robot.sweep", {}, 6),
+            Run("no-function", "dyna_robot.infra.sweep:no_such_function", {}, 5),
+            Run("no-colon", "dyna_robot.infra.sweep", {}, 6),
             Run("ok-last", DEMO, {"n": 100}, 1)]
     result = run_sweep(runs, tmp_path, jobs=2)
     assert list(result.results) == ["ok-first", "ok-last"]
@@ -161,7 +161,7 @@ def test_an_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path):
 
     script = textwrap.dedent(f"""
         import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from dyna_robot.sweep import Run, run_sweep
+        from dyna_robot.infra.sweep import Run, run_sweep
         runs = [Run(**r) for r in {[r.__dict__ for r in runs()]!r}]
         run_sweep(runs, {str(out)!r}, jobs=2, progress=False)
     """)
@@ -280,7 +280,7 @@ def test_a_script_sweeps_its_own_function_and_exits_with_the_sweep_status(tmp_pa
     script = tmp_path / "my_script.py"
     script.write_text(textwrap.dedent(f"""
         import argparse, json, sys
-        from dyna_robot.sweep import (Run, add_sweep_arguments, fn_name, run_sweep,
+        from dyna_robot.infra.sweep import (Run, add_sweep_arguments, fn_name, run_sweep,
                                       sweep_options)
 
         def one_run(config, seed):

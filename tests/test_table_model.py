@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from dyna_robot.table_model import HypotheticalStarts, PerfectModel, TableModel
+from dyna_robot.report.table_model import HypotheticalStarts, PerfectModel, TableModel
 from dyna_robot.worlds import UP, GridWorld
 
 L = np.array([0])

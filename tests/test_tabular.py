@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from dyna_robot.policies import Boltzmann, EpsilonGreedy
-from dyna_robot.tabular import ConstantGain, TabularQ, VisitGain
+from dyna_robot.report.policies import Boltzmann, EpsilonGreedy
+from dyna_robot.report.tabular import ConstantGain, TabularQ, VisitGain
 
 
 def make_q(gain=ConstantGain(0.5), gamma=0.9, lanes=2):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..training import Agent, train_agent
+from ..robot.driver import Agent, train_agent
 from .config import DreamerConfig
 from .parts import DreamerLearner, DreamerModel, DreamerWorld
 

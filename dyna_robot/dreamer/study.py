@@ -8,7 +8,7 @@ import base64
 
 import numpy as np
 
-from ..mbpo.study import run_agents
+from ..robot.multi_seed import run_agents
 from .config import DreamerConfig
 from .parts import ACT_DIM
 from .replay import SequenceReplay

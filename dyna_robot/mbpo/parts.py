@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .ensemble import ProbabilisticEnsemble
-from .replay import ReplayBuffer
+from ..robot.ensemble import ProbabilisticEnsemble
+from ..robot.replay import ReplayBuffer
 from .sac import SAC
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..training import BASE_COLUMNS, Agent, Checkpoint, evaluate, summarise, train_agent
+from ..robot.driver import BASE_COLUMNS, Agent, Checkpoint, evaluate, summarise, train_agent
 from .config import MBPOConfig
 from .parts import EnsembleModel, NoModel, RobotWorld, SACLearner, SimulatorModel
 

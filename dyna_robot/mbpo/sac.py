@@ -23,8 +23,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from .batched import BatchedMLP
-from .ensemble import NonFiniteError
+from ..robot.batched import BatchedMLP
+from ..robot.ensemble import NonFiniteError
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 

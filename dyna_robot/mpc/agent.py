@@ -18,9 +18,9 @@ import copy
 import numpy as np
 import torch
 
-from ..mbpo.batched import BatchedMLP
-from ..mbpo.ensemble import NonFiniteError
-from ..mbpo.replay import ReplayBuffer
+from ..robot.batched import BatchedMLP
+from ..robot.ensemble import NonFiniteError
+from ..robot.replay import ReplayBuffer
 from .planners import CEM, RandomShooting
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .worlds.grid import MOVES, N_ACTIONS
+from ..worlds.grid import MOVES, N_ACTIONS
 
 
 def _bits(values, n_bits: int) -> np.ndarray:

@@ -240,7 +240,7 @@ def _worker_main(argv: list[str]) -> None:
 # What a child interpreter runs: the parent's sys.path first, so it finds dyna_robot and the
 # run's module exactly where the parent does (a script's folder, an uninstalled checkout).
 _BOOT = ("import json, sys; sys.path[:0] = json.load(open(sys.argv[1]))['sys_path']; "
-         "from dyna_robot.sweep import _worker_main; _worker_main(sys.argv[1:])")
+         "from dyna_robot.infra.sweep import _worker_main; _worker_main(sys.argv[1:])")
 
 
 # ---------------------------------------------------------------------------------------

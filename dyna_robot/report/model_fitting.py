@@ -33,7 +33,7 @@ import numpy as np
 
 from .encodings import Representation
 from .mlp import BackpropNetwork
-from .worlds.grid import GridWorld
+from ..worlds.grid import GridWorld
 
 SATURATED = 0.95  # a tanh unit with |activation| above this has slope below 0.1
 N_TEST = 500  # report §4.2: "The number of test samples was always 500."

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..experiment import FIGURES_DIR
-from ..sweep import Run, run_sweep
-from .config import MBPOConfig
-from .run import train
+from ..infra.experiment import FIGURES_DIR
+from ..infra.sweep import Run, run_sweep
+from ..mbpo.config import MBPOConfig
+from ..mbpo.run import train
 
 RUNS_DIR = FIGURES_DIR / "runs"
 # the settings of every MBPO script's --quick: tiny networks and a few hundred steps, a
@@ -40,7 +40,7 @@ def sweep_entry(spec: dict, seed: int) -> dict:
 
 
 def run_agents(experiment: str, agents: dict, seeds, args, quick: bool,
-               fn: str = "dyna_robot.mbpo.study:sweep_entry") -> dict:
+               fn: str = "dyna_robot.robot.multi_seed:sweep_entry") -> dict:
     """Every agent x seed through ``sweep.run_sweep``; returns {label: [rows per seed]}.
 
     ``fn`` runs one (configuration, seed): MBPO's ``sweep_entry`` or Dreamer's
@@ -112,8 +112,8 @@ def steps_to(rows_per_seed, threshold: float = 0.9, x: str = "step"):
 
 def load_run(run_dir: str | Path, config: MBPOConfig, seed: int):
     """The learner and world model of a finished run, from its checkpoint."""
-    from .parts import EnsembleModel, RobotWorld, SACLearner
-    from .run import ACT_DIM, OBS_DIM, Checkpoint
+    from ..mbpo.parts import EnsembleModel, RobotWorld, SACLearner
+    from ..mbpo.run import ACT_DIM, OBS_DIM, Checkpoint
 
     saved = Checkpoint(Path(run_dir) / "checkpoint.pt").load()
     if saved is None:
@@ -159,7 +159,7 @@ def rows_of(run_columns: dict) -> list[dict]:
 def plot_success(axes, series: dict, threshold: float, xs=("step", "cpu_s")) -> None:
     """Evaluation success against each of ``xs`` (one axis each), per agent: the mean over
     seeds as a line, min-max as a band."""
-    from ..plotting import PALETTE, band
+    from ..infra.plotting import PALETTE, band
 
     labels = {"step": "real environment steps", "cpu_s": "CPU seconds"}
     for color, (label, s) in zip(PALETTE * 2, series.items()):

@@ -28,7 +28,7 @@ from .agents import neural_model_dyna_q, tabular_dyna_q
 from .evaluation import greedy_path_lengths
 from .policies import Boltzmann
 from .tabular import ConstantGain
-from .trials import run_trials
+from .run_by_trial import run_trials
 
 GAMMA, BETA, TEMPERATURE = 0.9, 0.5, 0.05
 N_PLANNING = 2000

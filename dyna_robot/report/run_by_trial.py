@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from .dyna import run_dyna
+from ..dyna import run_dyna
 
 
 def _save(path: Path, arrays: dict) -> None:

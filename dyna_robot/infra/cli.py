@@ -42,7 +42,7 @@ def _reproduce(args) -> int:
     cluster (--scheduler); --resume skips the experiments already finished."""
     chosen = [e for e in all_experiments() if args.all or e.group == "report"]
     out = str(Path(args.out).resolve()) if args.out else None
-    runs = [Run(name=e.name, fn="dyna_robot.cli:reproduce_one",
+    runs = [Run(name=e.name, fn="dyna_robot.infra.cli:reproduce_one",
                 config={"name": e.name, "quick": bool(args.quick), "out": out}, seed=0)
             for e in chosen]
     folder = Path(out) if out else (QUICK_DIR if args.quick else FIGURES_DIR)

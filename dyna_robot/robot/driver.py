@@ -24,8 +24,8 @@ from typing import Callable
 import numpy as np
 import torch
 
-from .dyna import run_dyna
-from .errors import NonFiniteError
+from ..dyna import run_dyna
+from ..errors import NonFiniteError
 
 EVAL_SEED_OFFSET = 100_000  # evaluation trials use seeds apart from the training world's
 BASE_COLUMNS = ("step", "trials", "updates", "wall_s", "cpu_s", "eval_success", "eval_return",

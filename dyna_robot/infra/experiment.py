@@ -23,9 +23,9 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__
+from .. import __version__
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 FIGURES_DIR = REPO_ROOT / "figures"
 QUICK_DIR = FIGURES_DIR / "quick"
 
