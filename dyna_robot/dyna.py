@@ -7,32 +7,32 @@
     5. Update Q-hat by eq. (1).
     6. Go to step 1.
 
-``run_dyna`` is that loop. What it runs on is plugged in as three parts:
+``run_dyna`` is that loop. What it runs on is plugged in as three parts, whose protocols
+``loop_parts`` declares: the ``World`` (step 4, real), the ``WorldModel`` (step 4,
+hypothetical; it learns from every real experience) and the ``Learner`` (steps 3 and 5).
+Eq. (1) treats real and hypothetical experience alike (the report's learners ignore
+``hypothetical``); MBPO's learner keeps them apart.
 
-* ``world``   -- ``reset(n) -> states``; ``step(states, actions, rng) -> (x', r, terminated)``;
-  a world with state of its own per lane (the robot) sets ``stateful = True`` and is
-  also told which lanes: ``reset(n, lanes=...)``, ``step(..., lanes=...)``
-* ``model``   -- the world model: ``observe(lanes, x, a, r, x')`` learns from a real
-  experience; ``sample_starts(lanes, n, rng) -> (x, a or None)`` gives hypothetical start
-  states (step 2); ``predict(lanes, x, a, rng) -> (r, x', known)`` answers (step 4);
-  ``rewards_all_zero(lanes)`` says whether it has seen any reward yet; optionally
-  ``end_trial(lanes)``, called when those lanes' trials end (the network model of §4
-  learns there from the trial's stored experience).
-* ``learner`` -- the value function and its policy: ``act(lanes, x) -> a`` (step 3),
-  ``update(lanes, x, a, r, x', mask=None, hypothetical=False)`` (step 5),
-  ``is_zero(lanes)``, ``n_lanes``. Eq. (1) treats real and hypothetical experience alike
-  (the report's learners ignore ``hypothetical``); MBPO's learner keeps them apart.
+Where each agent learns, in this function (search for ``LEARNS``):
+
+* the **world model** learns in ``model.observe`` after every real step (table: stores
+  the answer; §4 network: one backprop pass on the new tuple; MBPO and MPC: the ensemble
+  refits when a fit is due; Dreamer: one RSSM step on a replayed batch when due) and in
+  ``model.end_trial`` when a trial ends (§4: the network trains on the trial's tuples);
+* the **behaviour** learns in ``learner.update`` after every real step (eq. (1); MBPO:
+  G SAC updates; MPC: TD(0) on V) and in ``learner.update_rollout`` after every
+  hypothetical rollout (eq. (1) per step; MBPO: stores the branch for SAC's batches;
+  Dreamer: one actor-critic step on the rollout's lambda-returns), or
+  ``learner.update_sequence`` for a table model whose starts fix the action.
+* MPC is decision-time planning: N = 0, and its ``act`` searches the world model.
 
 Hypothetical experience is one step long in the report. MBPO branches k-step rollouts
 from real states (``rollout_length``): each step continues from the state the model
-predicted, while the model trusts its answer (``known``) and the world's known
-termination function, ``world.is_terminal(x)``, says the branch has not reached the goal.
+predicted, while the model trusts its answer (``known``) and its known termination
+function, ``model.is_terminal(x)``, says the branch has not reached the goal.
 The states the parts exchange may carry more axes than the lane axis (MBPO: a batch of
-branches per lane, and a state vector); the loop only indexes the lane axis.
-
-A *lane* is one independent run. Every part holds its state for ``n_lanes`` runs and is
-called on an array of lane indices, so 30 seeds of an experiment cost about what one
-does: numpy does the per-lane work, Python does the loop once.
+branches per lane, and a state vector; Dreamer: latent feature tensors); the loop only
+indexes the lane axis.
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ from typing import Callable
 
 import numpy as np
 
+from .loop_parts import Learner, Rollout, World, WorldModel
 
 PLANNING_SCHEDULES = ("every_step", "after_trial")
 
@@ -56,7 +57,7 @@ class DynaResult:
     hypothetical_updates: int  # eq. (1) updates from hypothetical experience
 
 
-def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,
+def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,
              max_steps_per_trial: int | None = None,
              progress: Callable[[int, int], None] | None = None,
              skip_idle_planning: bool = True, planning: str = "every_step",
@@ -84,8 +85,8 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
         trained on the stored tuples, "then the planning routine is executed"). Lanes
         that finish a trial wait for the others, so the phase runs for all in one batch.
     rollout_length:
-        Steps of each hypothetical experience (1 in the report; k in MBPO). Rollouts
-        longer than 1 need ``world.is_terminal`` and a model that samples only states.
+        Steps of each hypothetical experience (1 in the report; k in MBPO; H in Dreamer).
+        Rollouts longer than 1 need a model that samples only states.
     """
     if planning not in PLANNING_SCHEDULES:
         raise ValueError(f"planning must be one of {PLANNING_SCHEDULES}, got {planning!r}")
@@ -105,8 +106,7 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
     # hypothetical step k are always a prefix of the lane array (a cheap slice).
     order = np.argsort(-n_hyp, kind="stable")
     all_lanes = np.arange(n_lanes)
-    stateful = getattr(world, "stateful", False)
-    state = world.reset(n_lanes, lanes=all_lanes) if stateful else world.reset(n_lanes)
+    state = world.reset(all_lanes)
     trial = np.zeros(n_lanes, dtype=np.intp)
     steps = np.zeros(n_lanes, dtype=np.intp)
     steps_per_trial = np.zeros((n_lanes, n_trials), dtype=np.intp)
@@ -115,7 +115,6 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
     idle = (learner.is_zero(all_lanes) & model.rewards_all_zero(all_lanes)
             if skip_idle_planning else np.zeros(n_lanes, dtype=bool))
     counts = {"real": 0, "hypothetical": 0}
-    end_trial = getattr(model, "end_trial", lambda lanes: None)
     between_trials = np.zeros(n_lanes, dtype=bool)  # "after_trial": a trial's aftermath is due
 
     def hypothetical_experiences(lanes):
@@ -129,18 +128,19 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
         x, a = model.sample_starts(lanes, n, rng)  # step 2: random states
         if a is None:
             for k, m in enumerate(n_planning):
-                sub, x_k, going = lanes[:m], x[k, :m], None
+                sub, x_k, going, rollout = lanes[:m], x[k, :m], None, Rollout()
                 for depth in range(rollout_length):  # 1 step in the report, k in MBPO
-                    a_k = learner.act(sub, x_k)  # step 3: Boltzmann (or other) choice
+                    a_k = learner.act(sub, x_k, hypothetical=True)  # step 3: Boltzmann (or other)
                     r_k, x_next_k, known_k = model.predict(sub, x_k, a_k, rng)  # step 4
                     valid = known_k if going is None else known_k & going
-                    learner.update(sub, x_k, a_k, r_k, x_next_k,  # step 5, eq. (1)
-                                   mask=None if valid.all() else valid, hypothetical=True)
+                    rollout.add(x_k, a_k, r_k, x_next_k, None if valid.all() else valid)
                     if depth + 1 < rollout_length:  # the branch goes on from x'
-                        going = valid & ~world.is_terminal(x_next_k)
+                        going = valid & ~model.is_terminal(x_next_k)
                         if not going.any():
                             break
                         x_k = x_next_k
+                # step 5, eq. (1), for each step of the rollout: the behaviour LEARNS
+                learner.update_rollout(sub, rollout)
         else:
             if rollout_length > 1:
                 raise ValueError("a model whose starts fix the action gives one-step experiences")
@@ -148,7 +148,7 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
             # so all N answers can be asked for at once (step 4); the updates (step 5) still
             # happen one after another, each seeing the Q-hat the previous one left.
             r, x_next, known = model.predict(lanes, x, a, rng)
-            learner.update_sequence(lanes, x, a, r, x_next, n_planning, known)
+            learner.update_sequence(lanes, x, a, r, x_next, n_planning, known)  # LEARNS
         counts["hypothetical"] += int(n_planning.sum())
 
     def real_experience(lanes):
@@ -156,10 +156,9 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
         x = state[lanes]  # step 2: the current state
         a = learner.act(lanes, x)  # step 3
         # step 4: the world answers
-        x_next, r, terminated = (world.step(x, a, rng, lanes=lanes) if stateful
-                                 else world.step(x, a, rng))
-        learner.update(lanes, x, a, r, x_next)  # step 5, eq. (1)
-        model.observe(lanes, x, a, r, x_next)  # the world model learns by trial and error
+        x_next, r, terminated = world.step(lanes, x, a, rng)
+        learner.update(lanes, x, a, r, x_next)  # step 5, eq. (1): the behaviour LEARNS
+        model.observe(lanes, x, a, r, x_next, terminated)  # the world model LEARNS
         counts["real"] += len(lanes)
         steps[lanes] += 1
         ended = terminated | (steps[lanes] >= max_steps)
@@ -170,12 +169,11 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
             trial[done] += 1
             steps[done] = 0
             x_next = x_next.copy()
-            x_next[ended] = (world.reset(int(ended.sum()), lanes=done) if stateful
-                             else world.reset(int(ended.sum())))
+            x_next[ended] = world.reset(done)
             if planning == "after_trial":
                 between_trials[done] = True  # learning and planning once all have arrived
             else:
-                end_trial(done)
+                model.end_trial(done)  # the world model LEARNS from the trial (§4)
             if progress is not None:
                 progress(int(trial.sum()), n_lanes * n_trials)
         state[lanes] = x_next
@@ -190,7 +188,7 @@ def run_dyna(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.ra
             # "after_trial": lanes that finished a trial wait until every lane has, then
             # all learn from their trial and plan together, one batch (lanes are
             # independent, so only speed changes): the report's §4 phase between trials
-            end_trial(due)
+            model.end_trial(due)  # the world model LEARNS from the trial (§4)
             hypothetical_experiences(due)
             between_trials[due] = False
             continue

@@ -2,8 +2,8 @@
 15 future frames against copying the last frame (issue 9).
 
 Data: 32 x 32 pixel observations of the robot maze under a random policy that holds each
-random action for 8 steps (training: 6000 steps, world seed 0; held out: 1500 steps, world
-seed 1). The world model of ``dreamer_robot`` (CPU configuration) is trained alone on the
+random action for 8 steps (training: 6000 steps; held out: 1500 steps; each replay from a
+stream of its own of the run's seed). The world model of ``dreamer_robot`` (CPU configuration) is trained alone on the
 training replay, 16 sequences of 32 steps per update. Then, on held-out sequences that
 stay inside one episode: the model filters 5 real context frames, and imagines the next
 15 from their actions alone, never seeing those frames.
@@ -31,11 +31,13 @@ import torch
 
 from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.networks import image_target
-from dyna_robot.dreamer.replay import FIELDS, as_tensors
-from dyna_robot.dreamer.study import QUICK, decode_frames, encode_frames, random_replay
+from dyna_robot.dreamer.frames import decode_frames, encode_frames
+from dyna_robot.dreamer.replay import FIELDS, as_tensors, random_replay
+from dyna_robot.dreamer.run import QUICK
 from dyna_robot.dreamer.world_model import WorldModel
 from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
 from dyna_robot.infra.plotting import PALETTE, save, subplots
+from dyna_robot.seeding import numpy_generator, spawn_streams, torch_generator
 
 CONTEXT, FUTURE = 5, 15
 CHECK_K = (5, 15)
@@ -80,12 +82,14 @@ def run(args) -> dict:
     train_steps, test_steps = (400, 200) if args.quick else (6000, 1500)
     updates = args.updates if args.updates is not None else (20 if args.quick else 3000)
     torch.set_num_threads(1)
-    train = random_replay(config, train_steps, seed=args.seed)
-    test = random_replay(config, test_steps, seed=args.seed + 1)
+    streams = spawn_streams(args.seed, ("train_replay", "test_replay", "model_init", "model_sample",
+                                        "batches"))
+    train = random_replay(config, train_steps, streams["train_replay"])
+    test = random_replay(config, test_steps, streams["test_replay"])
     device = torch.device(config.device)
-    model = WorldModel(config, 2, torch.Generator().manual_seed(args.seed + 3)).to(device)
-    generator = torch.Generator(device=device).manual_seed(args.seed + 4)
-    rng = np.random.default_rng(args.seed + 5)
+    model = WorldModel(config, 2, torch_generator(streams["model_init"])).to(device)
+    generator = torch_generator(streams["model_sample"], device)
+    rng = numpy_generator(streams["batches"])
     length = CONTEXT + FUTURE
     held = held_out_batch(held_out_sequences(test, length, 64), device)
     snapshot_at = sorted({int(u) for u in np.linspace(0, updates, 5)})

@@ -26,9 +26,9 @@ import json
 import numpy as np
 
 from dyna_robot.dreamer import DreamerConfig
-from dyna_robot.dreamer.study import QUICK, run_dreamer_agents
+from dyna_robot.dreamer.run import QUICK
 from dyna_robot.infra.experiment import FIGURES_DIR, NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
-from dyna_robot.robot.multi_seed import columns, curve, rows_of, seeds_of, steps_to
+from dyna_robot.robot.multi_seed import columns, curve, run_agents, rows_of, seeds_of, steps_to
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
@@ -84,7 +84,7 @@ def run(args) -> dict:
     seeds = {"state": seeds_of(args, full=2), "pixels": [args.seed + i for i in range(args.pixel_seeds)]}
     rows = {}
     for label, config in configs.items():  # each observation with its own seeds, one sweep each
-        rows.update(run_dreamer_agents("dreamer_robot", {label: config}, seeds[config.observation],
+        rows.update(run_agents("dreamer_robot", {label: config}, seeds[config.observation],
                                        args, args.quick))
     claims = []
     for label, config in configs.items():

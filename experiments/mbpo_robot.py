@@ -25,7 +25,8 @@ import numpy as np
 
 from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.robot.multi_seed import QUICK, columns, plot_success, run_agents, seeds_of, steps_to
+from dyna_robot.mbpo.run import QUICK
+from dyna_robot.robot.multi_seed import columns, plot_success, run_agents, seeds_of, steps_to
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 

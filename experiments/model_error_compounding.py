@@ -26,9 +26,10 @@ import torch
 
 from dyna_robot.report.evaluation import spearman
 from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
-from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo import train
-from dyna_robot.robot.multi_seed import QUICK, RUNS_DIR, load_run, wall_distance
+from dyna_robot.mbpo import MBPOConfig, train
+from dyna_robot.mbpo.run import QUICK, load_run
+from dyna_robot.robot.multi_seed import RUNS_DIR, wall_distance
+from dyna_robot.seeding import integer_seeds, numpy_generator, spawn_streams
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.worlds.robot import RADIUS
 
@@ -44,13 +45,14 @@ def add_arguments(parser):
 
 
 def record_trajectories(config, n: int, length: int, seed: int):
-    """Real (obs, action) sequences with uniformly random actions; seeds apart from
-    training and evaluation."""
+    """Real (obs, action) sequences with uniformly random actions, from streams of their
+    own (independent of the training run's and of every other seed's)."""
     env = config.make_env()
-    rng = np.random.default_rng(seed + 500_000)
+    streams = spawn_streams(seed, ("actions", "worlds"))
+    rng = numpy_generator(streams["actions"])
     obs_all, act_all = [], []
-    for i in range(n):
-        obs, _ = env.reset(seed=seed + 500_000 + i)
+    for episode_seed in integer_seeds(streams["worlds"], n):
+        obs, _ = env.reset(seed=episode_seed)
         observations, actions = [obs], []
         for _ in range(length):
             a = rng.uniform(-1.0, 1.0, 2)

@@ -14,13 +14,14 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
-from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.robot.multi_seed import QUICK, columns, curve, rows_of, run_agents, seeds_of
+from dyna_robot.mpc import MPCConfig
+from dyna_robot.mpc.run import QUICK
+from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
 HORIZONS = (1, 5, 10, 20, 50)
-MPC = dict(learner="mpc", planner="cem", model_hidden=64, model_layers=3, eval_episodes=5)
+MPC = dict(planner="cem", model_hidden=64, model_layers=3, eval_episodes=5)
 
 
 def add_arguments(parser):
@@ -32,12 +33,10 @@ def add_arguments(parser):
 
 def run(args) -> dict:
     seeds = seeds_of(args)
-    base = {**(dict(QUICK) if args.quick else {}), **MPC, "device": args.device}
+    base = {**MPC, **(dict(QUICK, total_steps=150) if args.quick else {}), "device": args.device}
     horizons = (1, 5) if args.quick else HORIZONS
-    if args.quick:
-        base.update(candidates=50, cem_iterations=2, eval_episodes=2, total_steps=150)
     base["total_steps"] = args.steps if args.steps is not None else (base.get("total_steps") or 2000)
-    configs = {f"k = {k}{', V' if v else ''}": MBPOConfig(**base, horizon=k, value_bootstrap=v)
+    configs = {f"k = {k}{', V' if v else ''}": MPCConfig(**{**base, "horizon": k, "value_bootstrap": v})
                for k in horizons for v in (False, True)}
     rows = run_agents("mpc_horizon", configs, seeds, args, args.quick)
     mean_success = {label: np.array([np.mean([r["eval_success"] for r in run_rows]) for run_rows in v])

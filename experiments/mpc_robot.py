@@ -15,15 +15,16 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
-from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.robot.multi_seed import QUICK, RUNS_DIR, columns, plot_success, run_agents, seeds_of, steps_to
+from dyna_robot.mpc import MPCConfig
+from dyna_robot.mpc.run import QUICK
+from dyna_robot.robot.multi_seed import RUNS_DIR, columns, plot_success, run_agents, seeds_of, steps_to
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments, load_records
 
 THRESHOLD = 0.9
 # MPC's own settings: its search costs (candidates x horizon x iterations) model passes
 # per step, so its world model is smaller than MBPO's (DEVIATION: 3 x 64, CPU budget)
-MPC = dict(learner="mpc", model_hidden=64, model_layers=3, eval_episodes=5)
+MPC = dict(model_hidden=64, model_layers=3, eval_episodes=5)
 
 
 def add_arguments(parser):
@@ -46,13 +47,11 @@ def mbpo_and_sac(seeds, quick: bool) -> dict:
 
 def run(args) -> dict:
     seeds = seeds_of(args)
-    base = {**(dict(QUICK) if args.quick else {}), **MPC, "device": args.device}
-    if args.quick:
-        base.update(candidates=50, horizon=5, cem_iterations=2, eval_episodes=2, total_steps=200)
+    base = {**MPC, **(dict(QUICK, total_steps=200) if args.quick else {}), "device": args.device}
     steps = args.steps if args.steps is not None else (base.get("total_steps") or 3000)
     base["total_steps"] = steps
-    configs = {"CEM-MPC": MBPOConfig(**base, planner="cem"),
-               "random-shooting MPC": MBPOConfig(**base, planner="random")}
+    configs = {"CEM-MPC": MPCConfig(**base, planner="cem"),
+               "random-shooting MPC": MPCConfig(**base, planner="random")}
     rows = run_agents("mpc_robot", configs, seeds, args, args.quick)
     rows.update(mbpo_and_sac(seeds, args.quick))
     reach = {k: steps_to(v, THRESHOLD) for k, v in rows.items()}

@@ -45,7 +45,7 @@ def run(args) -> dict:
     env = RobotMazeEnv(observation="pixels", render_mode="rgb_array", render_size=180)
     observations, renders, reached = scripted_route(env)
     # the rendered world at every cell centre: obstacle colour exactly where the map has one
-    raster = env._render_raster
+    raster = env.render_raster
     n_rows, n_cols = maze.shape
     image = raster.background
     centres = [(row, col) for row in range(n_rows) for col in range(n_cols)]

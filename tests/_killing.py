@@ -7,16 +7,16 @@ import textwrap
 
 KILLER = textwrap.dedent("""
     import os, signal, sys
-    from dyna_robot import training
+    from dyna_robot.infra.checkpoint import Checkpoint
     from {package} import {config}, train
-    original = training.Checkpoint.save
+    original = Checkpoint.save
     calls = []
     def save_then_die(self, state):
         original(self, state)
         calls.append(1)
         if len(calls) == 2:  # killed after the second checkpoint, mid-run, no clean-up
             os.kill(os.getpid(), signal.SIGKILL)
-    training.Checkpoint.save = save_then_die
+    Checkpoint.save = save_then_die
     train({config}(**eval(sys.argv[1])), seed=int(sys.argv[3]), out_dir=sys.argv[2], progress=False)
 """)
 

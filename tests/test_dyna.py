@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from dyna_robot.report.agents import tabular_dyna_q
+from dyna_robot.loop_parts import Learner, World, WorldModel
 from dyna_robot.dyna import run_dyna
 from dyna_robot.report.evaluation import greedy_path_lengths, random_walk_lengths
 from dyna_robot.report.policies import EpsilonGreedy
@@ -98,32 +99,26 @@ def test_bad_loop_arguments_are_errors():
         run_dyna(world, model, learner, n_trials=1, n_hypothetical=-1, rng=rng)
 
 
-class _LineWorld:
+class _LineWorld(World):
     """States 0..5 on a line (as 1-vectors), the goal at 5; for the k-step rollouts."""
 
-    def reset(self, n):
-        return np.zeros((n, 1))
+    def reset(self, lanes):
+        return np.zeros((len(lanes), 1))
 
-    def step(self, x, a, rng):
+    def step(self, lanes, x, a, rng):
         x_next = np.minimum(x + 1, 5)
         return x_next, (x_next[:, 0] == 5).astype(float), x_next[:, 0] == 5
 
-    def is_terminal(self, x):
-        return x[..., 0] >= 5
 
-
-class _CountingModel:
+class _CountingModel(WorldModel):
     """Starts every branch at 2 (and, for half the branches, answers 'unknown' at x = 3):
-    x' = x + 1 (the true dynamics)."""
+    x' = x + 1 (the true dynamics); the goal 5 ends a branch."""
 
     def __init__(self):
         self.seen = []
 
     def observe(self, *args):
         pass
-
-    def rewards_all_zero(self, lanes):
-        return np.zeros(len(lanes), bool)
 
     def sample_starts(self, lanes, n, rng):
         return np.full((n, len(lanes), 4, 1), 2.0), None
@@ -134,22 +129,22 @@ class _CountingModel:
         known[:, 2:] = x[:, 2:, 0] != 3
         return np.zeros(x.shape[:-1]), x + 1, known
 
+    def is_terminal(self, x):
+        return x[..., 0] >= 5
 
-class _RecordingLearner:
+
+class _RecordingLearner(Learner):
     n_lanes = 1
 
     def __init__(self):
         self.hypothetical = []
 
-    def act(self, lanes, x):
+    def act(self, lanes, x, hypothetical=False):
         return np.zeros(np.shape(x)[:-1], dtype=int)
 
     def update(self, lanes, x, a, r, x_next, mask=None, hypothetical=False):
         if hypothetical:
             self.hypothetical.append((x[..., 0].copy(), None if mask is None else mask.copy()))
-
-    def is_zero(self, lanes):
-        return np.zeros(len(lanes), bool)
 
 
 def test_k_step_rollouts_continue_from_the_prediction_and_stop_at_unknown_or_terminal():

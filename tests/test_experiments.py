@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from dyna_robot import cli
+from dyna_robot.infra import cli
 from dyna_robot.infra.experiment import VERDICTS, main
 from dyna_robot.infra.registry import EXPERIMENTS_DIR, all_experiments, load_experiment
 

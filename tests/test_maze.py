@@ -43,7 +43,7 @@ def test_moves_at_edges_and_obstacles_stay_in_place():
     rng = np.random.default_rng(0)
 
     def move(cell, action):
-        s2, r, term = world.step(np.array([m.state(*cell)]), np.array([action]), rng)
+        s2, r, term = world.step(np.arange(1), np.array([m.state(*cell)]), np.array([action]), rng)
         return m.cell(s2[0])
 
     assert move((2, 0), LEFT) == (2, 0)  # west edge
@@ -58,11 +58,11 @@ def test_goal_reward_and_termination_and_optional_bump_penalty():
     rng = np.random.default_rng(0)
     world = GridWorld(bump_reward=-1.0)
     below_goal = world.maze.state(1, 8)
-    s2, r, term = world.step(np.array([below_goal, below_goal]), np.array([UP, RIGHT]), rng)
+    s2, r, term = world.step(np.arange(2), np.array([below_goal, below_goal]), np.array([UP, RIGHT]), rng)
     assert s2[0] == world.goal_state and r[0] == 1.0 and term[0]
     assert s2[1] == below_goal and r[1] == -1.0 and not term[1]
     plain = GridWorld()
-    assert plain.step(np.array([below_goal]), np.array([RIGHT]), rng)[1][0] == 0.0
+    assert plain.step(np.arange(1), np.array([below_goal]), np.array([RIGHT]), rng)[1][0] == 0.0
 
 
 @pytest.mark.parametrize("p", [1.0, 0.8, 0.5, 0.0])

@@ -9,9 +9,12 @@ import torch
 from dyna_robot.mbpo import MBPOConfig, train
 from dyna_robot.robot.batched import BatchedMLP
 from dyna_robot.robot.ensemble import NonFiniteError, ProbabilisticEnsemble, gaussian_nll
-from dyna_robot.mbpo.parts import RobotWorld
+from dyna_robot.robot.world import RobotWorld
+from dyna_robot.robot.world_models import SimulatorModel
+from dyna_robot.seeding import spawn_streams
+from dyna_robot.robot.driver import STREAMS
 from dyna_robot.robot.replay import ReplayBuffer
-from dyna_robot.mbpo.run import Checkpoint
+from dyna_robot.infra.checkpoint import Checkpoint
 from dyna_robot.mbpo.sac import SAC
 
 from _killing import run_killed  # tests/_killing.py
@@ -117,17 +120,17 @@ def test_sac_learns_a_one_step_task():
 
 def test_termination_function_agrees_with_the_world():
     config = MBPOConfig(**TINY, maze_map=CORRIDOR)
-    world = RobotWorld(config, seed=0)
-    rng = np.random.default_rng(0)
-    x = world.reset(1)
+    world = RobotWorld(config, np.random.SeedSequence(0))
+    rng, lane = np.random.default_rng(0), np.arange(1)
+    x = world.reset(lane)
     assert not world.is_terminal(x)[0]
     hits = 0
     for _ in range(2000):
-        x, _, terminated = world.step(x, rng.uniform(-1, 1, (1, 2)) + [0.3, 0.0], rng)
+        x, _, terminated = world.step(lane, x, rng.uniform(-1, 1, (1, 2)) + [0.3, 0.0], rng)
         assert world.is_terminal(x)[0] == terminated[0]
         if terminated[0]:
             hits += 1
-            x = world.reset(1)
+            x = world.reset(lane)
     assert hits > 0
 
 
@@ -189,8 +192,8 @@ def test_a_checkpoint_of_another_run_is_refused(tmp_path):
 def test_a_non_finite_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch):
     original = RobotWorld.step
 
-    def corrupted(self, x, a, rng, lanes=None):
-        x_next, r, terminated = original(self, x, a, rng, lanes)
+    def corrupted(self, lanes, x, a, rng):
+        x_next, r, terminated = original(self, lanes, x, a, rng)
         if self._total_steps_for_test() >= 150:
             r = np.array([np.nan])
         return x_next, r, terminated
@@ -212,11 +215,11 @@ def test_a_non_finite_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_
 
 
 def test_the_simulator_model_answers_as_the_world_does():
-    from dyna_robot.mbpo.parts import SimulatorModel
     config = MBPOConfig(action_noise=0.0)
     env = config.make_env()
     obs, _ = env.reset(seed=0)
-    model = SimulatorModel(config, ReplayBuffer(10, 4, 2), seed=0)
+    model = SimulatorModel(config, spawn_streams(0, STREAMS), ReplayBuffer(10, 4, 2), None,
+                           rollout_batch=4)
     rng = np.random.default_rng(0)
     for _ in range(60):
         a = rng.uniform(-1, 1, 2)

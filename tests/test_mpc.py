@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 import torch
 
-from dyna_robot.mbpo import MBPOConfig, train
-from dyna_robot.mbpo.parts import EnsembleModel, RobotWorld
-from dyna_robot.mpc.agent import MPCLearner
+from dyna_robot.mpc import MPCConfig, train
+from dyna_robot.mpc.run import build
+from dyna_robot.robot.driver import STREAMS
+from dyna_robot.seeding import spawn_streams
 from dyna_robot.mpc.planners import CEM, RandomShooting
 
 torch.set_num_threads(1)
@@ -48,11 +49,9 @@ def test_random_shooting_gets_close_with_many_candidates_and_cem_beats_it():
 
 
 def test_batched_scoring_equals_a_loop_over_candidates():
-    config = MBPOConfig(learner="mpc", model_hidden=16, model_layers=2, ensemble_size=3,
-                        n_elites=2, horizon=4, candidates=10, value_bootstrap=True)
-    world = RobotWorld(config, 0)
-    learner = MPCLearner(config, 4, 2, 0, world.is_terminal)
-    learner.model = EnsembleModel(config, 4, 2, 0, learner.real)
+    config = MPCConfig(model_hidden=16, model_layers=2, ensemble_size=3, n_elites=2, horizon=4,
+                       candidates=10, value_bootstrap=True)
+    learner = build(config, spawn_streams(0, STREAMS)).learner
     ens = learner.model.ensemble
     obs = np.array([0.1, 0.4, 0.0, 0.0])
     actions = torch.rand(7, 4, 2, generator=torch.Generator().manual_seed(1)) * 2 - 1
@@ -71,12 +70,12 @@ def test_batched_scoring_equals_a_loop_over_candidates():
 
 
 def test_quick_mpc_run_beats_a_random_policy_on_the_corridor(tmp_path):
-    settings = dict(maze_map="S...G\n", total_steps=300, init_steps=100, epoch_length=100,
+    settings = dict(maze_map="S...G\n", total_steps=300, init_steps=100,
                     max_episode_steps=40, ensemble_size=3, n_elites=2, model_hidden=32,
                     model_layers=2, model_train_freq=50, model_max_epochs=10, eval_every=100,
                     eval_episodes=2, checkpoint_every=0, horizon=8, candidates=100,
                     cem_iterations=3)
-    result = train(MBPOConfig(learner="mpc", **settings), seed=0, out_dir=tmp_path, progress=False)
+    result = train(MPCConfig(**settings), seed=0, out_dir=tmp_path, progress=False)
     rows = result["rows"]
     assert rows[0]["eval_success"] == 0.0  # before the model: random actions do not get there
     assert rows[-1]["eval_success"] == 1.0 and rows[-1]["eval_steps"] < 20

@@ -41,7 +41,7 @@ def test_after_a_trial_each_transition_is_shown_once_in_order():
     state = np.array([WORLD.start_state, WORLD.start_state])
     for _ in range(25):
         a = rng.integers(0, 4, 2)
-        s2, r, _ = WORLD.step(state, a, rng)
+        s2, r, _ = WORLD.step(np.arange(len(state)), state, a, rng)
         model.observe(np.arange(2), state, a, r, s2)
         rows.append((state.copy(), a, r, s2))
         state = s2
@@ -142,7 +142,7 @@ def test_training_to_criterion_cycles_over_distinct_transitions_and_stops():
     state = np.full(2, WORLD.start_state)
     for _ in range(30):
         a = rng.integers(0, 4, 2)
-        s2, r, _ = WORLD.step(state, a, rng)
+        s2, r, _ = WORLD.step(np.arange(len(state)), state, a, rng)
         model.observe(np.arange(2), state, a, r, s2)
         state = np.where(s2 == WORLD.goal_state, WORLD.start_state, s2)
     model.end_trial(np.arange(2))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dyna_robot import cli
+from dyna_robot.infra import cli
 from dyna_robot.report.agents import dyna_agent, table_model_neural_q
 from dyna_robot.report.mlp import BackpropNetwork
 from dyna_robot.report.neural_q import NeuralQ

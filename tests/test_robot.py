@@ -199,15 +199,15 @@ from dyna_robot.worlds.robot_grid import RobotGridWorld  # noqa: E402
 def test_the_wrapper_moves_like_the_grid_world():
     robot, grid = RobotGridWorld(2, seed=1, bump_reward=-1.0), GridWorld(bump_reward=-1.0)
     rng = np.random.default_rng(3)
-    states = robot.reset(2, lanes=np.arange(2))
+    states = robot.reset(np.arange(2))
     for _ in range(300):
         actions = rng.integers(0, 4, 2)
-        nxt, r, done = robot.step(states, actions, lanes=np.arange(2))
+        nxt, r, done = robot.step(np.arange(2), states, actions)
         np.testing.assert_array_equal(nxt, grid.next_state[states, actions])
         np.testing.assert_array_equal(r, grid.reward[states, actions])
         states = nxt.copy()
         if done.any():  # a lane that reached G starts again at S
-            states[done] = robot.reset(int(done.sum()), lanes=np.flatnonzero(done))
+            states[done] = robot.reset(np.flatnonzero(done))
 
 
 def test_lookup_table_dyna_q_learns_the_robot_through_the_wrapper():

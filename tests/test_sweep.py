@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from dyna_robot import sweep
+from dyna_robot.infra import sweep
 from dyna_robot.infra.sweep import Run, fn_name, load_results, run_sweep
 
 DEMO = "dyna_robot.infra.sweep:demo_run"

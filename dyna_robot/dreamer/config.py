@@ -10,11 +10,12 @@ configuration meant for ``--device cuda``.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from ..worlds.robot_env import RobotMazeEnv
+from ..robot.config import RobotRunConfig
 
 OBSERVATIONS = ("state", "pixels")
 LATENTS = ("categorical", "gaussian")
@@ -22,36 +23,28 @@ ACTOR_GRADIENTS = ("dynamics", "reinforce")
 
 
 @dataclass
-class DreamerConfig:
+class DreamerConfig(RobotRunConfig):
+    """Dreamer's settings, on top of the shared run, world and evaluation settings of
+    ``robot.config.RobotRunConfig``, which it reads as MBPO does so that the agents can be
+    compared step for step. Their paper values for Dreamer: ``total_steps`` V3 1e5-1e6
+    (DMC), DEVIATION 6000 as MBPO here; ``init_steps`` (the replay's prefill) V3 1e4 DMC
+    steps (v1: 5 episodes), DEVIATION 500 as MBPO here; ``gamma`` V3 0.997 (horizon 333),
+    DEVIATION 0.99 as SAC and MBPO here, so the agents value the same trade-off between
+    time and reward."""
+
+    RUN_MODULE: ClassVar[str] = "dyna_robot.dreamer.run"
+
     # -- the run ------------------------------------------------------------------------
     observation: str = "state"
     """"pixels": the robot's top-down image (CNN encoder and decoder). "state": position
     and velocity (MLP encoder and decoder), far cheaper, and it tells "is the latent model
     right" apart from "is the image pipeline right" (issue 9)."""
-    total_steps: int = 6000
-    """Real environment steps. V3: 1e5-1e6 (DMC). DEVIATION: 6000, as MBPO here (the same
-    world and budget), so the agents can be compared step for step."""
-    init_steps: int = 500
-    """Real steps with uniformly random actions before learning starts (the replay's
-    prefill). V3 prefills 1e4 DMC steps (v1: 5 episodes). DEVIATION: 500, as MBPO here."""
-    max_episode_steps: int = 200
-    """A trial is cut (truncated, not terminal) after this many steps."""
     train_every: int = 1
     """Real steps per training update (world model, then behaviour). V3's replay ratio 512
     replayed steps per env step = one update of 16 x 64 per 2 env steps. DEVIATION: one
     update of 16 x 32 per real step (ratio 512), the issue's "about one update per env step"."""
 
-    # -- the world (as MBPO's) -------------------------------------------------------------
-    maze_map: str | None = None
-    """A text map of the maze; None: the report's Fig. 2 maze."""
-    shaping: bool | str = "smooth"
-    """Shaping as in MBPO (``mbpo.config``): minus the maze distance from the exact position."""
-    shaping_gamma: float = 1.0
-    """The discount inside the shaping term, as in MBPO (undiscounted; see ``mbpo.config``)."""
-    action_noise: float = 0.1
-    """Gaussian noise on the command, as in MBPO (so a success *rate* exists)."""
-    p: float = 1.0
-    """Probability that the command is applied as given (the report's P)."""
+    # -- the pixel observation -------------------------------------------------------------
     image_size: int = 32
     """Side of the pixel observation. V3: 64. DEVIATION: 32 on the CPU (an update costs
     about a quarter); ``paper_like`` uses 64."""
@@ -104,9 +97,6 @@ class DreamerConfig:
     # -- behaviour (actor and critic in imagination) ----------------------------------------
     horizon: int = 15
     """Imagination horizon H. V3 and v1: 15."""
-    gamma: float = 0.99
-    """Discount. V3: 0.997 (horizon 333). DEVIATION: 0.99, as SAC and MBPO here, so the
-    agents value the same trade-off between time and reward."""
     lam: float = 0.95
     """lambda of the lambda-returns. V3 and v1: 0.95."""
     imagine_starts: int = 256
@@ -136,38 +126,23 @@ class DreamerConfig:
     max_std: float = 1.0
     """Largest standard deviation of the actor's Gaussian. V3: 1."""
 
-    # -- evaluation and bookkeeping ---------------------------------------------------------
-    eval_every: int = 500
-    """Real steps between evaluations (mean action, ``eval_episodes`` fixed-seed trials)."""
-    eval_episodes: int = 10
-    """Trials per evaluation."""
-    checkpoint_every: int = 1000
-    """Real steps between checkpoints (taken at the next trial boundary)."""
-    device: str = "cpu"
-    """torch device: "cpu" or "cuda"."""
-    threads: int | None = 1
-    """torch threads (None: torch's default). One per run: two runs share the 2 cores."""
+    POSITIVE: ClassVar[tuple] = RobotRunConfig.POSITIVE + (
+        "train_every", "deter", "stoch", "classes", "hidden", "layers", "cnn_depth",
+        "batch_size", "seq_len", "horizon", "imagine_starts", "reward_bins")
 
     def __post_init__(self):
+        super().__post_init__()
         checks = {"observation": (self.observation, OBSERVATIONS), "latent": (self.latent, LATENTS),
                   "actor_gradient": (self.actor_gradient, ACTOR_GRADIENTS)}
         for name, (value, allowed) in checks.items():
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
-        positive = ("total_steps", "max_episode_steps", "train_every", "deter", "stoch", "classes",
-                    "hidden", "layers", "cnn_depth", "batch_size", "seq_len", "horizon",
-                    "imagine_starts", "eval_every", "eval_episodes", "reward_bins")
-        for name in positive:
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.seq_len < 2:
             raise ValueError(f"seq_len must be at least 2, got {self.seq_len}")
-        if self.init_steps < 0:
-            raise ValueError(f"init_steps must be >= 0, got {self.init_steps}")
         size = self.image_size
         if self.observation == "pixels" and (size < 16 or size & (size - 1)):
             raise ValueError(f"image_size must be a power of 2, at least 16, got {size}")
-        for name in ("gamma", "lam", "unimix", "slow_critic_mix", "return_decay"):
+        for name in ("lam", "unimix", "slow_critic_mix", "return_decay"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if not 0 < self.min_std <= self.max_std:
@@ -193,20 +168,7 @@ class DreamerConfig:
         states as float32."""
         return np.uint8 if self.observation == "pixels" else np.float32
 
-    def make_env(self):
+    def env_settings(self) -> dict:
         """The robot world of these settings, with this run's observation."""
-        return RobotMazeEnv(observation=self.observation, size=self.image_size,
-                            min_robot_pixels=self.robot_min_pixels, maze_map=self.maze_map,
-                            shaping=self.shaping, gamma=self.shaping_gamma,
-                            action_noise=self.action_noise, p=self.p)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, values: dict) -> "DreamerConfig":
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"unknown Dreamer settings: {sorted(unknown)}")
-        return cls(**values)
+        return {**super().env_settings(), "observation": self.observation,
+                "size": self.image_size, "min_robot_pixels": self.robot_min_pixels}

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from ..seeding import integer_seeds
+
 FIELDS = ("obs", "action", "reward", "is_first", "is_terminal")
 
 
@@ -63,3 +65,31 @@ class SequenceReplay:
         self.size, self.next = int(state["size"]), int(state["next"])
         for name in FIELDS:
             getattr(self, name)[:self.size] = state[name]
+
+
+def random_replay(config, steps: int, stream: np.random.SeedSequence, hold: int = 8,
+                  act_dim: int = 2) -> SequenceReplay:
+    """A replay of ``steps`` real steps of a random policy, stored as
+    ``dyna_parts.DreamerModel`` stores them; the policy's draws and the world's noise come
+    from two children of ``stream``. The policy holds each uniformly random action for
+    ``hold`` steps (DEVIATION, our choice: a new random action every step makes the robot
+    tremble in place, and a copy-the-last-frame predictor would be nearly right; held
+    actions carry it across the maze and into walls)."""
+    policy_stream, world_stream = stream.spawn(2)
+    env = config.make_env()
+    rng = np.random.default_rng(policy_stream)
+    replay = SequenceReplay(2 * steps + 2, config.obs_shape, config.obs_dtype, act_dim)
+    obs, _ = env.reset(seed=integer_seeds(world_stream, 1)[0])
+    replay.add(obs, np.zeros(act_dim), 0.0, True, False)
+    t, action = 0, np.zeros(act_dim)
+    for i in range(steps):
+        if i % hold == 0:
+            action = rng.uniform(-1.0, 1.0, act_dim)
+        obs, reward, terminated, _, _ = env.step(action)
+        replay.add(obs, action, reward, False, terminated)
+        t += 1
+        if terminated or t >= config.max_episode_steps:
+            obs, _ = env.reset()
+            replay.add(obs, np.zeros(act_dim), 0.0, True, False)
+            t = 0
+    return replay

@@ -619,7 +619,7 @@ def sweep_options(args: argparse.Namespace) -> dict:
 
 
 # ---------------------------------------------------------------------------------------
-# A small CPU-bound run, for the tests and experiments/bench_sweep.py.
+# A small CPU-bound run, for the tests and experiments/bench/bench_sweep.py.
 
 
 def demo_run(config: dict, seed: int) -> dict:

@@ -1,8 +1,9 @@
 """MBPO (Janner et al. 2019) on the robot maze, through the report's Dyna loop.
 
-``config`` (every setting), ``batched`` (many small networks as one), ``ensemble`` (the
-probabilistic world model), ``sac`` (the learner), ``replay`` (buffers), ``parts`` (the
-loop's world, model and learner), ``run`` (a whole run: evaluation, metrics, checkpoints).
+``config`` (every setting), ``sac`` (soft actor-critic), ``sac_learner`` (SAC as the
+loop's learner), ``run`` (a whole run: the parts wired together in the shared robot
+driver). The world, the ensemble world model and the buffers are the shared robot layer's
+(``dyna_robot.robot``), which MPC and Dreamer build on too.
 """
 
 from .config import MBPOConfig

@@ -1,4 +1,5 @@
-"""Every setting of an MBPO (or model-free SAC) run, in one place.
+"""Every setting of an MBPO (or model-free SAC) run: the shared ones of the robot run and
+the ensemble (``robot.config``), and MBPO's own below.
 
 Each field names the MBPO paper's value (Janner et al. 2019, appendix C, and the reference
 code's defaults) and ours where they differ. Differences are forced by the CPU budget of
@@ -9,80 +10,25 @@ real step) or by the task (a small 2-D maze, not a MuJoCo body); each is marked
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
-from ..worlds.robot_env import RobotMazeEnv
+from ..robot.config import EnsembleConfig
 
 
 @dataclass
-class MBPOConfig:
+class MBPOConfig(EnsembleConfig):
+    RUN_MODULE: ClassVar[str] = "dyna_robot.mbpo.run"
+
     # -- the run ------------------------------------------------------------------------
-    total_steps: int = 6000
-    """Real environment steps. Paper: 100k-300k (MuJoCo). DEVIATION: 6000, the robot maze
-    is solved in thousands of steps, and a run must fit the CPU budget."""
     use_model: bool = True
     """False: the world model is switched off, leaving model-free SAC (the baseline)."""
     world_model: str = "ensemble"
     """"ensemble": MBPO's learned model. "simulator": the pymunk simulator itself answers
     the hypothetical steps -- a perfect model (the report's comparisons with a perfect
     model, §3), to tell "is the loop right" apart from "is the learned model right"."""
-    init_steps: int = 500
-    """Real steps with uniformly random actions before learning starts. Paper: 5000.
-    DEVIATION: 500, a tenth, in proportion to the shorter run."""
     epoch_length: int = 1000
     """Real steps per epoch (the unit of the rollout-length schedule). Paper: 1000."""
-    max_episode_steps: int = 200
-    """A trial is cut (truncated, not terminal) after this many steps: the robot's
-    Gymnasium ``TimeLimit``."""
-
-    # -- the world ------------------------------------------------------------------------
-    maze_map: str | None = None
-    """A text map of the maze (``worlds.maze``); None: the report's Fig. 2 maze."""
-    shaping: bool | str = "smooth"
-    """Potential-based shaping with the maze distance to G (issue 7: "on the robot with
-    shaping"). DEVIATION (our choice): "smooth", the distance from the exact position,
-    not the robot's cell: with the cell's distance the shaped reward is a step function
-    that the ensemble's smooth networks predict no better than its mean (measured: 10 %
-    of its variance explained on random-action data, against 50 % for "smooth")."""
-    shaping_gamma: float = 1.0
-    """The discount inside the shaping term, ``shaping_gamma * phi(s') - phi(s)``.
-    DEVIATION (our choice): 1.0, not SAC's 0.99. With 0.99 every step pays
-    (1 - gamma) x distance for standing still and the optimal Q differs between moving and
-    standing by about (1 - gamma) gamma^T: well under a percent of the goal reward, under
-    the critic's noise; SAC learned the maze by 1700 steps and then lost it. Undiscounted,
-    moving one cell closer pays +1 and standing 0; the undiscounted return of every
-    trajectory changes only by phi(end) - phi(start), so the ranking of trials is kept."""
-    action_noise: float = 0.1
-    """Gaussian noise on the command. DEVIATION (our choice): with none, the world and the
-    evaluation policy are deterministic and every evaluation trial is the same trial, so a
-    "success rate" could only be 0 or 1."""
-    p: float = 1.0
-    """Probability that the command is applied as given (the report's P)."""
-    gamma: float = 0.99
-    """Discount of SAC. Paper: 0.99."""
-
-    # -- the world model --------------------------------------------------------------------
-    ensemble_size: int = 7
-    """Members of the ensemble. Paper: 7."""
-    n_elites: int = 5
-    """Members answering predictions, best on held-out data. Paper: 5."""
-    model_hidden: int = 200
-    """Units per hidden layer. Paper: 200."""
-    model_layers: int = 4
-    """Hidden layers. Paper: 4."""
-    model_lr: float = 1e-3
-    """Adam step size of the model. Paper: 1e-3."""
-    model_batch_size: int = 256
-    """Model training batch. Paper: 256."""
-    model_train_freq: int = 250
-    """Real steps between model fits. Paper: 250."""
-    holdout_ratio: float = 0.2
-    """Share of the data held out for early stopping and elites (at most 5000). Paper: 0.2."""
-    model_patience: int = 5
-    """Epochs without a 1 % improvement before a fit stops. Paper: 5."""
-    model_max_epochs: int | None = 40
-    """Cap on epochs per fit. Paper: none (train to convergence). DEVIATION: 40, the first
-    fits on few data would otherwise run long for little gain."""
 
     # -- hypothetical experience -------------------------------------------------------------
     rollout_batch: int = 400
@@ -127,76 +73,21 @@ class MBPOConfig:
     1-10 of MuJoCo; at 1.0 the entropy bonus outweighs them for thousands of updates."""
     target_entropy: float | None = None
     """Entropy target of the temperature; None: -action_dim (paper)."""
-    replay_size: int = 1_000_000
-    """Capacity of the real buffer (never full here). Paper: 1e6."""
 
-    # -- planning at every step instead (MPC, issue 8; ``learner="mpc"``) --------------------------
-    learner: str = "sac"
-    """"sac": MBPO's learner (Dyna: plan by replaying hypothetical experience). "mpc": plan
-    at every step with the model (``mpc.agent.MPCLearner``); no hypothetical experience."""
-    planner: str = "cem"
-    """MPC's optimiser: "cem" (cross-entropy method) or "random" (random shooting)."""
-    horizon: int = 10
-    """MPC: steps of each candidate action sequence (PETS: 15-30)."""
-    candidates: int = 500
-    """MPC: candidate sequences per optimiser iteration (PETS: 400-500)."""
-    cem_iterations: int = 5
-    """CEM iterations per real step (PETS: 5)."""
-    cem_elite_fraction: float = 0.1
-    """Share of candidates CEM refits to (PETS: 40 of 400)."""
-    value_bootstrap: bool = False
-    """MPC: add gamma^k V(s_k), a value function learned by TD(0) from real transitions."""
-    value_updates_per_step: int = 5
-    """MPC: TD(0) updates of V per real step (batch ``sac_batch_size``)."""
-
-    # -- measuring and saving ------------------------------------------------------------------
-    eval_every: int = 500
-    """Real steps between evaluations (at the next trial boundary)."""
-    eval_episodes: int = 10
-    """Evaluation trials, with the policy's mean action, in a separate seeded copy of the
-    world."""
-    checkpoint_every: int = 1000
-    """Real steps between checkpoints (at the next trial boundary); 0: none."""
-    device: str = "cpu"
-    """Torch device ("cpu" or "cuda")."""
-    threads: int | None = 1
-    """Torch threads (None: torch's default). One per run, so runs in parallel do not
-    oversubscribe the cores."""
-
-    extra: dict = field(default_factory=dict)
-    """Free-form notes saved with the configuration (for example the experiment's name)."""
+    POSITIVE: ClassVar[tuple] = EnsembleConfig.POSITIVE + (
+        "epoch_length", "rollout_batch", "rollout_min_length", "rollout_max_length",
+        "sac_batch_size", "sac_hidden", "sac_layers", "model_retain_epochs")
 
     def __post_init__(self):
-        positive = ("total_steps", "epoch_length", "max_episode_steps", "ensemble_size", "n_elites",
-                    "model_hidden", "model_layers", "model_batch_size", "model_train_freq",
-                    "rollout_batch", "rollout_min_length", "rollout_max_length",
-                    "sac_batch_size", "sac_hidden", "sac_layers", "eval_every", "eval_episodes",
-                    "model_retain_epochs", "replay_size")
-        for name in positive:
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.learner not in ("sac", "mpc") or self.planner not in ("cem", "random"):
-            raise ValueError(f"learner must be 'sac' or 'mpc' and planner 'cem' or 'random', "
-                             f"got {self.learner!r}, {self.planner!r}")
-        if self.learner == "mpc" and (not self.use_model or self.world_model != "ensemble"):
-            raise ValueError("MPC plans with the learned ensemble: use_model=True, world_model='ensemble'")
-        if self.horizon < 1 or self.candidates < 2 or self.cem_iterations < 1:
-            raise ValueError("horizon, candidates and cem_iterations must be >= 1 (candidates >= 2)")
+        super().__post_init__()
         if self.world_model not in ("ensemble", "simulator"):
             raise ValueError(f"world_model must be 'ensemble' or 'simulator', got {self.world_model!r}")
-        if self.n_elites > self.ensemble_size:
-            raise ValueError(f"n_elites ({self.n_elites}) cannot exceed ensemble_size ({self.ensemble_size})")
         if not 0.0 <= self.real_ratio <= 1.0:
             raise ValueError(f"real_ratio must lie in [0, 1], got {self.real_ratio}")
         if self.rollout_min_length > self.rollout_max_length:
             raise ValueError("rollout_min_length cannot exceed rollout_max_length")
-        if self.updates_per_step < 0 or self.init_steps < 0 or self.checkpoint_every < 0:
-            raise ValueError("updates_per_step, init_steps and checkpoint_every must be >= 0")
-
-    def make_env(self):
-        """The robot world of these settings (state observations), as a Gymnasium env."""
-        return RobotMazeEnv(observation="state", maze_map=self.maze_map, shaping=self.shaping,
-                            gamma=self.shaping_gamma, action_noise=self.action_noise, p=self.p)
+        if self.updates_per_step < 0:
+            raise ValueError("updates_per_step must be >= 0")
 
     def rollout_length(self, step: int) -> int:
         """k at a real step: linear in the epoch from min to max length (MBPO's schedule)."""
@@ -205,14 +96,3 @@ class MBPOConfig:
         share = min(max((epoch - self.rollout_min_epoch) / span, 0.0), 1.0)
         return int(round(self.rollout_min_length
                          + share * (self.rollout_max_length - self.rollout_min_length)))
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, values: dict) -> "MBPOConfig":
-        known = {f.name for f in fields(cls)}
-        unknown = set(values) - known
-        if unknown:
-            raise ValueError(f"unknown MBPO settings: {sorted(unknown)}")
-        return cls(**values)

@@ -1,10 +1,9 @@
-"""One MBPO (or model-free SAC, or MPC) run: MBPO's parts (``parts``) in the shared robot
-driver (``training.train_agent``: the Dyna loop trial by trial, evaluation, metrics.csv,
+"""One MBPO (or model-free SAC) run: MBPO's parts in the shared robot driver
+(``robot.driver.train_agent``: the Dyna loop trial by trial, evaluation, metrics.csv,
 checkpoints, resume, the NaN guard).
 
 Every real step is followed by one hypothetical experience -- a batch of k-step branches
-through the ensemble -- for MBPO; by none for model-free SAC and for MPC (which plans
-inside ``act`` instead).
+through the ensemble -- for MBPO; by none for model-free SAC.
 """
 
 from __future__ import annotations
@@ -13,45 +12,53 @@ from pathlib import Path
 
 import numpy as np
 
-from ..robot.driver import BASE_COLUMNS, Agent, Checkpoint, evaluate, summarise, train_agent
+from ..robot.driver import BASE_COLUMNS, Agent, load_parts, train_agent
+from ..robot.replay import ReplayBuffer
+from ..robot.world import RobotWorld
+from ..robot.world_models import EnsembleModel, NoModel, SimulatorModel
 from .config import MBPOConfig
-from .parts import EnsembleModel, NoModel, RobotWorld, SACLearner, SimulatorModel
+from .sac_learner import SACLearner
 
 OBS_DIM, ACT_DIM = 4, 2
 MBPO_COLUMNS = ("rollout_length", "model_fits", "model_holdout_mse", "model_epochs",
                 "disagreement_first", "disagreement_last", "model_buffer", "critic_loss", "alpha",
                 "entropy")
 COLUMNS = BASE_COLUMNS + MBPO_COLUMNS
+CONFIG = MBPOConfig
+# the settings of every MBPO script's --quick: tiny networks and a few hundred steps, a
+# check that everything runs (in CI), not a result
+QUICK = dict(total_steps=300, init_steps=100, updates_per_step=2, epoch_length=100,
+             ensemble_size=3, n_elites=2, model_hidden=32, model_layers=2, model_train_freq=100,
+             model_max_epochs=5, rollout_batch=32, rollout_max_length=3, rollout_max_epoch=3,
+             sac_hidden=32, sac_batch_size=64, eval_every=100, eval_episodes=2,
+             checkpoint_every=100)
 
-__all__ = ["train", "build", "evaluate", "summarise", "Checkpoint", "COLUMNS", "OBS_DIM", "ACT_DIM"]
+__all__ = ["train", "build", "load_run", "COLUMNS", "OBS_DIM", "ACT_DIM", "QUICK"]
 
 
-def build(config: MBPOConfig, seed: int) -> Agent:
-    world = RobotWorld(config, seed)
-    if config.learner == "mpc":
-        from ..mpc.agent import MPCLearner  # issue 8: plan at every step instead of replaying
-        learner = MPCLearner(config, OBS_DIM, ACT_DIM, seed, world.is_terminal)
-    else:
-        learner = SACLearner(config, OBS_DIM, ACT_DIM, seed, world.is_terminal)
+def build(config: MBPOConfig, streams: dict) -> Agent:
+    """MBPO's three parts, wired at construction: the real buffer that the learner fills
+    is the one the world model fits and starts its branches from."""
+    world = RobotWorld(config, streams["world"])
+    real = ReplayBuffer(config.replay_size, OBS_DIM, ACT_DIM)
     if not config.use_model:
         model = NoModel()
     elif config.world_model == "simulator":
-        model = SimulatorModel(config, learner.real, seed)
+        model = SimulatorModel(config, streams, real, world.is_terminal,
+                               rollout_batch=config.rollout_batch)
     else:
-        model = EnsembleModel(config, OBS_DIM, ACT_DIM, seed, learner.real)
-    if config.learner == "mpc":
-        learner.model = model  # the planner searches with the world model part
-    n_hypothetical = 1 if config.use_model and config.learner == "sac" else 0
-
-    def rollout_length(step: int) -> int:
-        return config.rollout_length(step)
+        model = EnsembleModel(config, OBS_DIM, ACT_DIM, streams, real, world.is_terminal,
+                              rollout_batch=config.rollout_batch,
+                              max_disagreement=config.max_disagreement)
+    learner = SACLearner(config, OBS_DIM, ACT_DIM, streams, real, world.is_terminal)
+    n_hypothetical = 1 if config.use_model else 0
 
     def metrics() -> dict:
-        fit = getattr(model, "last_fit", None)
-        depth = np.array(model.take_disagreement() if n_hypothetical else [np.nan])
+        fit = model.last_fit
+        depth = np.array(model.take_disagreement())
         seen = depth[np.isfinite(depth)]
         row = {"rollout_length": config.rollout_length(learner.real_steps) if n_hypothetical else 0,
-               "model_fits": getattr(model, "fits", 0),
+               "model_fits": model.fits,
                "model_holdout_mse": fit.holdout_mse if fit else float("nan"),
                "model_epochs": fit.epochs if fit else 0,
                "disagreement_first": float(seen[0]) if len(seen) else float("nan"),
@@ -61,11 +68,17 @@ def build(config: MBPOConfig, seed: int) -> Agent:
             row[name] = learner.last_losses.get(name, float("nan"))
         return row
 
-    return Agent(world, model, learner, n_hypothetical, rollout_length, metrics, MBPO_COLUMNS)
+    return Agent(world, model, learner, n_hypothetical, config.rollout_length, metrics, MBPO_COLUMNS)
 
 
 def train(config: MBPOConfig, seed: int, out_dir: str | Path, *, resume: bool = False,
           progress: bool = True, label: str = "mbpo") -> dict:
     """Run to ``config.total_steps`` real steps; return the metrics rows and a summary
-    (see ``training.train_agent``)."""
+    (see ``robot.driver.train_agent``)."""
     return train_agent(config, seed, out_dir, build, resume=resume, progress=progress, label=label)
+
+
+def load_run(run_dir: str | Path, config: MBPOConfig, seed: int):
+    """The learner and world model of a finished run, from its checkpoint."""
+    agent = load_parts(run_dir, config, seed, build)
+    return agent.learner, agent.model

@@ -1,2 +1,9 @@
-"""Model-predictive control with the learned world model (issue 8): ``planners`` (random
-shooting, CEM) and ``agent`` (the planner as the Dyna loop's learner)."""
+"""Model-predictive control with the learned world model (issue 8): decision-time
+planning, the Dyna loop with N = 0. ``config`` (every setting), ``planners`` (random
+shooting, CEM), ``agent`` (the planner as the loop's learner), ``run`` (a whole run),
+``grid`` (exhaustive search with the lookup-table model on the report's grid)."""
+
+from .config import MPCConfig
+from .run import train
+
+__all__ = ["MPCConfig", "train"]

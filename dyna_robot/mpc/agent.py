@@ -1,14 +1,14 @@
 """Model-predictive control as the learner of the report's Dyna loop (issue 8).
 
 Dyna plans by replaying hypothetical experience into a value function; MPC plans at the
-moment of acting instead. In ``dyna.run_dyna`` this is the same loop with N = 0
-hypothetical experiences and a learner whose ``act`` is a search: from the current state,
+moment of acting instead: decision-time planning. In ``dyna.run_dyna`` this is the same
+loop with N = 0 hypothetical experiences and a learner whose ``act`` is a search: from the current state,
 candidate action sequences are rolled through the learned ensemble (each candidate
 through one randomly chosen elite, its mean prediction -- trajectory sampling), their
 predicted rewards summed (and, optionally, ``gamma^k V(s_k)`` added from a learned value
 function), the best first action executed, and the search repeated at the next step.
-The world model is the MBPO ensemble, learned from real steps exactly as in MBPO
-(``mbpo.parts.EnsembleModel``).
+The world model is the ensemble MBPO uses too, learned from real steps as in MBPO
+(``robot.world_models.EnsembleModel``).
 """
 
 from __future__ import annotations
@@ -18,9 +18,12 @@ import copy
 import numpy as np
 import torch
 
+from ..errors import NonFiniteError
+from ..loop_parts import Learner
 from ..robot.batched import BatchedMLP
-from ..robot.ensemble import NonFiniteError
 from ..robot.replay import ReplayBuffer
+from ..robot.world_models import EnsembleModel
+from ..seeding import numpy_generator, torch_generator
 from .planners import CEM, RandomShooting
 
 
@@ -55,33 +58,34 @@ class ValueFunction(torch.nn.Module):
         return value
 
 
-class MPCLearner:
+class MPCLearner(Learner):
     """The loop's learner for MPC: ``act`` plans with the world model; ``update`` stores
     the real transition (the model part refits on it) and trains the value function."""
 
     n_lanes = 1
 
-    def __init__(self, config, obs_dim: int, act_dim: int, seed: int, is_terminal, model=None):
+    def __init__(self, config, obs_dim: int, act_dim: int, streams: dict, real: ReplayBuffer,
+                 model: EnsembleModel, is_terminal):
         self.config, self.is_terminal, self.act_dim = config, is_terminal, act_dim
         self.device = torch.device(config.device)
-        self.generator = torch.Generator(device=self.device).manual_seed(seed)
-        self.rng = np.random.default_rng(seed + 2)
-        self.real = ReplayBuffer(config.replay_size, obs_dim, act_dim)
-        self.model_buffer = ReplayBuffer(1, obs_dim, act_dim)  # MPC imagines nothing to keep
-        self.model = model  # the EnsembleModel part, set by the driver once built
+        self.generator = torch_generator(streams["learner_act"], self.device)
+        self.rng = numpy_generator(streams["learner_batches"])
+        self.real = real  # the real buffer, which the world model fits
+        self.model = model  # the world model the planner searches
         kind = {"cem": CEM, "random": RandomShooting}[config.planner]
         extra = ({"iterations": config.cem_iterations, "elite_fraction": config.cem_elite_fraction}
                  if config.planner == "cem" else {})
         self.planner = kind(config.horizon, act_dim, candidates=config.candidates,
                             generator=self.generator, device=self.device, **extra)
-        self.value = (ValueFunction(obs_dim, config.sac_hidden, config.sac_layers, config.sac_lr,
-                                    config.gamma, config.tau,
-                                    generator=torch.Generator().manual_seed(seed + 1)).to(self.device)
+        self.value = (ValueFunction(obs_dim, config.value_hidden, config.value_layers, config.value_lr,
+                                    config.gamma, config.value_tau,
+                                    generator=torch_generator(streams["learner_init"])).to(self.device)
                       if config.value_bootstrap else None)
         self.real_steps, self.updates, self.plans = 0, 0, 0
         self.last_losses: dict = {}
 
     def new_trial(self) -> None:
+        """A new trial: the warm-started plan of the last one is dropped."""
         self.planner.reset()
 
     # -- planning --------------------------------------------------------------------------
@@ -122,9 +126,13 @@ class MPCLearner:
         return total[members, slot]
 
     @torch.no_grad()
-    def act(self, lanes, x) -> np.ndarray:
+    def act(self, lanes, x, hypothetical: bool = False) -> np.ndarray:
+        """Step 3 as a search: plan from ``x`` with the world model, do the first action
+        (uniformly random before ``init_steps`` and before the first fit)."""
+        if hypothetical:
+            raise RuntimeError("MPC makes no hypothetical experience: run it with N = 0")
         x = np.asarray(x)
-        if self.real_steps < self.config.init_steps or self.model is None or not self.model.ensemble.trained:
+        if self.real_steps < self.config.init_steps or not self.model.ensemble.trained:
             a = torch.rand((len(x), self.act_dim), generator=self.generator, device=self.device) * 2 - 1
             return a.cpu().numpy().astype(np.float64)
         plan = self.planner.plan(lambda actions: self.predicted_returns(x[0], actions))
@@ -133,10 +141,12 @@ class MPCLearner:
 
     def mean_action(self, obs) -> np.ndarray:
         """Evaluation acts as training does: by planning (MPC has no separate policy)."""
-        return self.act(None, obs)
+        return self.act(np.arange(1), obs)
 
     # -- learning --------------------------------------------------------------------------
     def update(self, lanes, x, a, r, x_next, mask=None, hypothetical: bool = False):
+        """Step 5: store the real transition (the world model refits on the buffer) and,
+        with a value bootstrap, V LEARNS by TD(0)."""
         if hypothetical:
             raise RuntimeError("MPC makes no hypothetical experience to learn from: run it with N = 0")
         x, a = np.asarray(x).reshape(-1, x.shape[-1]), np.asarray(a).reshape(-1, self.act_dim)
@@ -146,13 +156,10 @@ class MPCLearner:
         if self.value is None or self.real_steps < self.config.init_steps:
             return
         for _ in range(self.config.value_updates_per_step):
-            batch = self.real.sample(self.config.sac_batch_size, self.rng)
+            batch = self.real.sample(self.config.value_batch_size, self.rng)
             batch = {k: torch.as_tensor(v.astype(np.float32), device=self.device) for k, v in batch.items()}
             self.last_losses = {"critic_loss": self.value.update(batch)}
             self.updates += 1
-
-    def is_zero(self, lanes) -> np.ndarray:
-        return np.zeros(len(lanes), dtype=bool)
 
     def state_dict(self) -> dict:
         state = {"generator": self.generator.get_state(), "rng": self.rng.bit_generator.state,

@@ -18,8 +18,10 @@ import itertools
 
 import numpy as np
 
+from ..loop_parts import Learner
 
-class TableMPC:
+
+class TableMPC(Learner):
     """The loop's learner: exhaustive k-step search with the table model, then eq. (1)."""
 
     def __init__(self, q, model, world, horizon: int):
@@ -53,15 +55,12 @@ class TableMPC:
         self.searched += total.size
         return total.reshape(len(lanes), q.n_actions, -1).max(axis=-1)
 
-    def act(self, lanes, states):
+    def act(self, lanes, states, hypothetical: bool = False):
         return self.q.policy.choose(self.first_action_scores(lanes, states), self.q.rng)
 
     def update(self, lanes, states, actions, rewards, next_states, mask=None, hypothetical=False):
         """Report eq. (1) on the real experience (the value the search bootstraps from)."""
         self.q.update(lanes, states, actions, rewards, next_states, mask=mask)
-
-    def is_zero(self, lanes):
-        return np.zeros(len(lanes), dtype=bool)  # the search acts on the model, not only Q-hat
 
     def state_dict(self):
         return self.q.state_dict()

@@ -35,12 +35,12 @@ def random_walk_lengths(world, n_walks: int, rng: np.random.Generator,
     The baseline for "the first trial is a random walk": with Q-hat all zero the
     Boltzmann choice is uniform, so trial 1 should take this long on average.
     """
-    state = world.reset(n_walks)
+    state = world.reset(np.arange(n_walks))
     length = np.zeros(n_walks, dtype=np.intp)
     walking = np.arange(n_walks)
     for _ in range(max_len):
         actions = rng.integers(0, world.n_actions, size=len(walking))
-        state[walking], _, arrived = world.step(state[walking], actions, rng)
+        state[walking], _, arrived = world.step(walking, state[walking], actions, rng)
         length[walking] += 1
         walking = walking[~arrived]
         if len(walking) == 0:

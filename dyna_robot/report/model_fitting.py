@@ -142,7 +142,7 @@ def random_walk_samples(world: GridWorld, n_samples: int, n_walks: int,
     actions = rng.integers(0, world.n_actions, size=(n_walks, n_samples))
     for i in range(n_samples):
         states[:, i] = state
-        state, _, arrived = world.step(state, actions[:, i], rng)
+        state, _, arrived = world.step(np.arange(n_walks), state, actions[:, i], rng)
         state = np.where(arrived, rng.choice(starts, size=n_walks), state)
     return states, actions
 

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..loop_parts import WorldModel
 from .encodings import Representation
 from .experience import TransitionLog, truncate_transitions
 from .mlp import BackpropNetwork
@@ -37,7 +38,7 @@ from .table_model import HypotheticalStarts
 TRAINING_RULES = ("once", "until")
 
 
-class NeuralWorldModel:
+class NeuralWorldModel(WorldModel):
     """A backprop network as the world model, one per lane (report §4.1-4.2).
 
     Parameters
@@ -95,7 +96,7 @@ class NeuralWorldModel:
         self._refresh(np.arange(n_lanes), self.net)
 
     # -- the Dyna loop's model protocol ----------------------------------------------
-    def observe(self, lanes, states, actions, rewards, next_states):
+    def observe(self, lanes, states, actions, rewards, next_states, terminated=None):
         """Store one real transition per lane, and write it to the experience file."""
         for lane, s, a, r, s2 in zip(lanes, states, actions, rewards, next_states):
             self._trial_rows[lane].append((s, a, r, s2))

@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..loop_parts import Learner
 from .encodings import Representation
 from .mlp import BackpropNetwork
 
 INPUT_CODES = ("binary", "integer")
 
 
-class NeuralQ:
+class NeuralQ(Learner):
     """Q-hat(x, a) as a one-hidden-layer network per lane, with an action-choosing policy.
 
     Parameters
@@ -98,12 +99,8 @@ class NeuralQ:
     def greedy_actions(self) -> np.ndarray:
         return self.q.argmax(axis=2)
 
-    def is_zero(self, lanes) -> np.ndarray:
-        """A network's Q-hat is never exactly 0, so planning is never skipped."""
-        return np.zeros(len(lanes), dtype=bool)
-
     # -- the learner protocol ---------------------------------------------------------
-    def act(self, lanes, states):
+    def act(self, lanes, states, hypothetical: bool = False):
         """report §1 step 3: an action from the Boltzmann distribution over Q-hat(x, .)."""
         return self.policy.choose(self.values(lanes, states), self.rng)
 
@@ -125,12 +122,6 @@ class NeuralQ:
         if not everyone:
             self.net.assign(lanes, net)
         np.add.at(self.updates_per_action, (lanes, actions), 1)
-
-    def update_sequence(self, lanes, states, actions, rewards, next_states, n_active, known=None):
-        """K experiences per lane, in order (see ``TabularQ.update_sequence``)."""
-        for k, m in enumerate(n_active):
-            self.update(lanes[:m], states[k, :m], actions[k, :m], rewards[k, :m], next_states[k, :m],
-                        mask=None if known is None else known[k, :m])
 
     def copy_of_lanes(self, lanes, net=None) -> "NeuralQ":
         """An independent NeuralQ holding only ``lanes`` (or the given network), for

@@ -11,21 +11,13 @@ one call for all trials; with "every_step" the lanes' real steps interleave diff
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from ..dyna import run_dyna
-
-
-def _save(path: Path, arrays: dict) -> None:
-    """Write the checkpoint atomically: an interruption leaves the old one or the new one."""
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(tmp, **arrays)
-    os.replace(tmp, path)
+from ..infra.checkpoint import Checkpoint
 
 
 def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,
@@ -37,42 +29,35 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
 
     ``measure(trial)`` is called after each trial (0-based) and returns a dict of arrays;
     each entry comes back stacked over trials, shape (n_trials, ...). ``checkpoint``: a
-    ``.npz`` path; after every trial the whole state (Q-hat, model, generator, results so
-    far) is saved there, and a run that finds one resumes after its last trial. Every part
-    must then offer ``state_dict`` / ``load_state_dict``, and every random draw must come
-    from ``rng``. ``fingerprint`` (a JSON-able dict: seed, settings) is saved with the
-    state; a checkpoint with another fingerprint is refused rather than resumed.
+    file path; after every trial the whole state (Q-hat, model, generator, results so
+    far) is saved there (``infra.checkpoint``), and a run that finds one resumes after its
+    last trial. Every part must then offer ``state_dict`` / ``load_state_dict``, and every
+    random draw must come from ``rng``. ``fingerprint`` (a JSON-able dict: seed,
+    settings) is saved with the state; a checkpoint with another fingerprint is refused
+    rather than resumed.
     """
-    stamp = json.dumps({"fingerprint": fingerprint, "n_hypothetical": np.asarray(n_hypothetical).tolist(),
-                        "planning": planning, "max_steps_per_trial": max_steps_per_trial},
-                       sort_keys=True, default=str)
     if n_trials < 1:
         raise ValueError(f"n_trials must be >= 1, got {n_trials}")
+    identity = {"fingerprint": fingerprint, "n_hypothetical": np.asarray(n_hypothetical).tolist(),
+                "planning": planning, "max_steps_per_trial": max_steps_per_trial}
     n_lanes = learner.n_lanes
     steps = np.zeros((n_lanes, n_trials), dtype=np.intp)
     truncated = np.zeros((n_lanes, n_trials), dtype=bool)
     measures: dict[str, list] = {}
     first = 0
-    path = None if checkpoint is None else Path(checkpoint)
-    if path is not None and path.exists():
-        with np.load(path, allow_pickle=False) as saved:
-            saved = dict(saved)
-        if str(saved.get("fingerprint", "")) != stamp:
-            raise ValueError(f"{path} was saved by a run with other settings or another seed "
-                             f"({saved.get('fingerprint', 'none')}); this run is {stamp}. Remove "
-                             "it, or point to another folder, to start afresh")
-        first = int(saved["trials_done"])
+    saved_to = None if checkpoint is None else Checkpoint(checkpoint, identity)
+    saved = None if saved_to is None else saved_to.load()
+    if saved is not None:
+        first = saved["trials_done"]
         if first > n_trials or saved["steps"].shape[0] != n_lanes:
-            raise ValueError(f"{path} holds {first} trials of {saved['steps'].shape[0]} lanes; "
-                             f"this run asks for {n_trials} trials of {n_lanes} lanes")
+            raise ValueError(f"{saved_to.path} holds {first} trials of {saved['steps'].shape[0]} "
+                             f"lanes; this run asks for {n_trials} trials of {n_lanes} lanes")
         steps[:, :first] = saved["steps"][:, :first]
         truncated[:, :first] = saved["truncated"][:, :first]
-        rng.bit_generator.state = json.loads(str(saved["rng"]))
-        learner.load_state_dict({k[8:]: v for k, v in saved.items() if k.startswith("learner_")})
-        model.load_state_dict({k[6:]: v for k, v in saved.items() if k.startswith("model_")})
-        for k, v in saved.items():
-            if k.startswith("measure_"):
-                measures[k[8:]] = list(v[:first])
+        rng.bit_generator.state = saved["rng"]
+        learner.load_state_dict(saved["learner"])
+        model.load_state_dict(saved["model"])
+        measures = {k: list(v[:first]) for k, v in saved["measures"].items()}
     for t in range(first, n_trials):
         result = run_dyna(world, model, learner, n_trials=1, n_hypothetical=n_hypothetical,
                           rng=rng, planning=planning, max_steps_per_trial=max_steps_per_trial)
@@ -81,14 +66,11 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
         if measure is not None:
             for k, v in measure(t).items():
                 measures.setdefault(k, []).append(np.asarray(v))
-        if path is not None:
-            arrays = {"trials_done": np.array(t + 1), "steps": steps, "truncated": truncated,
-                      "fingerprint": np.array(stamp),
-                      "rng": np.array(json.dumps(rng.bit_generator.state))}
-            arrays.update({f"learner_{k}": v for k, v in learner.state_dict().items()})
-            arrays.update({f"model_{k}": v for k, v in model.state_dict().items()})
-            arrays.update({f"measure_{k}": np.stack(v) for k, v in measures.items()})
-            _save(path, arrays)
+        if saved_to is not None:
+            saved_to.save({"trials_done": t + 1, "steps": steps, "truncated": truncated,
+                           "rng": rng.bit_generator.state, "learner": learner.state_dict(),
+                           "model": model.state_dict(),
+                           "measures": {k: np.stack(v) for k, v in measures.items()}})
         if progress is not None:
             progress(t + 1, n_trials)
     return {"steps": steps, "truncated": truncated,

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..loop_parts import WorldModel
+
 START_RULES = ("visited_pair", "visited_state", "any_state")
 
 
@@ -74,7 +76,7 @@ class HypotheticalStarts:
         return item, None
 
 
-class TableModel:
+class TableModel(WorldModel):
     """The lookup-table world model: (lane, x, a) -> (r, x').
 
     Parameters
@@ -106,8 +108,8 @@ class TableModel:
     def _key(self, lanes, states, actions):
         return (lanes * self.n_states + states) * self.n_actions + actions
 
-    def observe(self, lanes, states, actions, rewards, next_states):
-        """Learn from one real experience per lane."""
+    def observe(self, lanes, states, actions, rewards, next_states, terminated=None):
+        """Learn from one real experience per lane: store its answer (report §3)."""
         key = self._key(lanes, states, actions)
         self.known[key] = True
         if self.stochastic:
@@ -156,7 +158,7 @@ class TableModel:
             getattr(owner, name)[...] = v
 
 
-class PerfectModel:
+class PerfectModel(WorldModel):
     """A world model that is the world itself (report §4: "a perfect world model").
 
     Every answer is right, including for (x, a) never tried, so hypothetical experiences
@@ -169,14 +171,15 @@ class PerfectModel:
                                          world.nonterminal_states)
         self._all_zero = not np.any(world.reward)
 
-    def observe(self, lanes, states, actions, rewards, next_states):
+    def observe(self, lanes, states, actions, rewards, next_states, terminated=None):
+        """Nothing to learn (it is the world); only the visited states are noted."""
         self.starts.observe(lanes, states, actions)
 
     def sample_starts(self, lanes, n: int, rng: np.random.Generator):
         return self.starts.sample(lanes, n, rng)
 
     def predict(self, lanes, states, actions, rng: np.random.Generator):
-        next_states, rewards, _ = self.world.step(states, actions, rng)
+        next_states, rewards, _ = self.world.step(lanes, states, actions, rng)
         return rewards, next_states, np.ones(np.shape(states), dtype=bool)
 
     def rewards_all_zero(self, lanes) -> np.ndarray:

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..loop_parts import Learner
+
 
 @dataclass(frozen=True)
 class ConstantGain:
@@ -58,7 +60,7 @@ def _row_max(rows):
     return np.maximum.reduce(rows, axis=-1)
 
 
-class TabularQ:
+class TabularQ(Learner):
     """Q-hat(x, a) as a lookup table, one per lane, with an action-choosing policy.
 
     Parameters
@@ -93,8 +95,9 @@ class TabularQ:
     def _row(self, lanes, states):
         return lanes * self.n_states + states
 
-    def act(self, lanes, states):
-        """Choose an action for each (lane, state) from its row of Q-hat (report §1 step 3)."""
+    def act(self, lanes, states, hypothetical: bool = False):
+        """Choose an action for each (lane, state) from its row of Q-hat (report §1 step 3),
+        for real and hypothetical experience alike."""
         return self.policy.choose(self._rows[self._row(lanes, states)], self.rng)
 
     def update(self, lanes, states, actions, rewards, next_states, mask=None,

@@ -4,10 +4,14 @@ evaluation, metrics, checkpoints and a guard against non-finite numbers.
 ``train_agent`` calls ``dyna.run_dyna`` -- the very loop the lookup-table agent of report
 §3 runs -- once per trial, with the agent's three parts (``Agent``). Between trials, where
 nothing is in flight, it evaluates the policy, streams a row of metrics to
-``metrics.csv``, and saves a checkpoint (networks, optimisers, buffers, generator states,
-counters; written to a temporary file, then renamed). ``resume=True`` continues from the
-checkpoint: the interrupted trial is run again from its start, so no real transition is
-lost or doubled and the run ends at the same step count.
+``metrics.csv``, and saves a checkpoint (``infra.checkpoint``: networks, optimisers,
+buffers, generator states, counters). ``resume=True`` continues from the checkpoint: the
+interrupted trial is run again from its start, so no real transition is lost or doubled
+and the run ends at the same step count.
+
+Every random draw of a run comes from one of the independent streams of its seed
+(``seeding.spawn_streams(seed, STREAMS)``): the loop's own generator, the world's noise,
+the evaluation episodes' seeds, and each part's weights, sampling and minibatches.
 """
 
 from __future__ import annotations
@@ -19,17 +23,53 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Protocol
 
 import numpy as np
 import torch
 
 from ..dyna import run_dyna
 from ..errors import NonFiniteError
+from ..infra.checkpoint import Checkpoint
+from ..loop_parts import Learner, WorldModel
+from ..seeding import integer_seeds, numpy_generator, spawn_streams
+from .world import RobotWorld
 
-EVAL_SEED_OFFSET = 100_000  # evaluation trials use seeds apart from the training world's
+# The named random streams of one robot run, spawned in this order from its seed (a new
+# stream goes at the end, so the others keep their numbers).
+STREAMS = ("loop", "world", "evaluation", "learner_init", "learner_act", "learner_batches",
+           "model_init", "model_sample", "model_data", "simulator")
 BASE_COLUMNS = ("step", "trials", "updates", "wall_s", "cpu_s", "eval_success", "eval_return",
                 "eval_steps", "train_success", "train_return")
+
+
+class RobotLearner(Learner, Protocol):
+    """What the driver needs of a robot agent's learner, beyond the loop's ``Learner``."""
+
+    real_steps: int  # real steps learned from so far
+    updates: int  # gradient updates of its behaviour so far
+    last_losses: dict  # the latest update's losses, for the metrics
+
+    def mean_action(self, obs: np.ndarray) -> np.ndarray:
+        """The evaluation policy's action for a batch of observations."""
+        ...
+
+    def new_trial(self) -> None:
+        """A trial starts: forget what was carried within the last one (a latent state, a
+        warm-started plan)."""
+        ...
+
+    def state_dict(self) -> dict: ...
+
+    def load_state_dict(self, state: dict) -> None: ...
+
+
+class RobotModel(WorldModel, Protocol):
+    """The world model, with what a checkpoint needs."""
+
+    def state_dict(self) -> dict: ...
+
+    def load_state_dict(self, state: dict) -> None: ...
 
 
 @dataclass
@@ -37,23 +77,23 @@ class Agent:
     """An agent as the loop sees it: its world, world model and learner, how many
     hypothetical experiences follow each real step, and how long they are."""
 
-    world: object
-    model: object
-    learner: object
+    world: RobotWorld
+    model: RobotModel
+    learner: RobotLearner
     n_hypothetical: int
     rollout_length: Callable[[int], int]  # real steps so far -> k
     metrics: Callable[[], dict]  # the agent's own columns of a metrics row
     columns: tuple  # their names
 
 
-def evaluate(learner, config, seed: int) -> dict:
-    """``eval_episodes`` trials with the policy's mean action; each trial has its own fixed
-    seed, so every evaluation of a run (and every run of a seed) meets the same noise."""
+def evaluate(learner: RobotLearner, config, episode_seeds: list[int]) -> dict:
+    """One trial per seed with the policy's mean action; the seeds are the run's own,
+    the same at every evaluation, so every evaluation of a run meets the same noise."""
     env = config.make_env()
     returns, successes, steps = [], [], []
-    for i in range(config.eval_episodes):
-        obs, _ = env.reset(seed=seed + EVAL_SEED_OFFSET + i)
-        getattr(learner, "new_trial", lambda: None)()  # no state carried from another trial
+    for episode_seed in episode_seeds:
+        obs, _ = env.reset(seed=episode_seed)
+        learner.new_trial()  # no state carried from another trial
         total, done, t = 0.0, False, 0
         while not done and t < config.max_episode_steps:
             obs, reward, done, _, _ = env.step(learner.mean_action(obs[None])[0])
@@ -64,24 +104,6 @@ def evaluate(learner, config, seed: int) -> dict:
         steps.append(t)
     return {"eval_success": float(np.mean(successes)), "eval_return": float(np.mean(returns)),
             "eval_steps": float(np.mean(steps))}
-
-
-class Checkpoint:
-    """Atomic save and load of a run's whole state."""
-
-    def __init__(self, path: Path):
-        self.path = path
-
-    def save(self, state: dict) -> None:
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        torch.save(state, tmp)
-        os.replace(tmp, self.path)
-
-    def load(self) -> dict | None:
-        if not self.path.exists():
-            return None
-        # our own file, holding numpy arrays and generator states besides tensors
-        return torch.load(self.path, map_location="cpu", weights_only=False)
 
 
 def keep_rows(path: Path, n_rows: int) -> None:
@@ -97,16 +119,29 @@ def keep_rows(path: Path, n_rows: int) -> None:
     os.replace(tmp, path)
 
 
-def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object, int], Agent], *,
+def _same_run(config_type):
+    """Checkpoint identities match when they name the same seed and settings; a setting
+    added to the config after the checkpoint was written takes its default first, which
+    is the behaviour the run had (new settings default to the old behaviour)."""
+    def same(saved: dict | None, mine: dict) -> bool:
+        if saved is None:
+            return False
+        try:
+            then = config_type.from_dict(saved["config"]).to_dict()
+        except (TypeError, ValueError):
+            return False
+        return {"config": then, "seed": saved["seed"]} == mine
+    return same
+
+
+def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object, dict], Agent], *,
                 resume: bool = False, progress: bool = True, label: str = "agent") -> dict:
-    """Run ``build(config, seed)``'s agent to ``config.total_steps`` real steps; return the
-    metrics rows and a summary.
+    """Run ``build(config, streams)``'s agent to ``config.total_steps`` real steps; return
+    the metrics rows and a summary.
 
     Writes ``config.json``, ``metrics.csv`` and ``checkpoint.pt`` into ``out_dir``. A
     non-finite loss or prediction stops the run with ``NonFiniteError``; the last good
-    checkpoint is left as it was. ``config`` is a dataclass with ``to_dict``/``from_dict``
-    and the fields ``total_steps``, ``max_episode_steps``, ``eval_every``,
-    ``eval_episodes``, ``checkpoint_every``, ``device``, ``threads``, ``make_env()``.
+    checkpoint is left as it was. ``config`` is a ``robot.config.RobotRunConfig``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -114,26 +149,20 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
         torch.set_num_threads(config.threads)
     if config.device.startswith("cuda") and not torch.cuda.is_available():
         raise RuntimeError("--device cuda was asked for, but torch sees no GPU here")
-    agent = build(config, seed)
+    streams = spawn_streams(seed, STREAMS)
+    agent = build(config, streams)
     world, model, learner = agent.world, agent.model, agent.learner
     columns = BASE_COLUMNS + tuple(agent.columns)
-    rng = np.random.default_rng(seed)  # the loop's own generator (the parts draw from theirs)
-    checkpoint = Checkpoint(out / "checkpoint.pt")
-    metrics_path = out / "metrics.csv"
+    rng = numpy_generator(streams["loop"])  # the loop's own generator (the parts have theirs)
+    episode_seeds = integer_seeds(streams["evaluation"], config.eval_episodes)
     identity = {"config": config.to_dict(), "seed": seed}
+    checkpoint = Checkpoint(out / "checkpoint.pt", identity, same=_same_run(type(config)))
+    metrics_path = out / "metrics.csv"
     rows: list[dict] = []
     loop = {"next_eval": 0, "next_checkpoint": config.checkpoint_every, "elapsed_wall": 0.0,
             "elapsed_cpu": 0.0, "trials": 0}
     saved = checkpoint.load() if resume else None
     if saved is not None:
-        # a setting added to the config after the checkpoint was written takes its default,
-        # which is the behaviour the run had (new settings default to the old behaviour)
-        then = {"config": type(config).from_dict(saved["identity"]["config"]).to_dict(),
-                "seed": saved["identity"]["seed"]}
-        if then != identity:
-            raise ValueError(f"{checkpoint.path} belongs to another run (seed "
-                             f"{saved['identity']['seed']}, other settings); remove it or choose "
-                             "another folder")
         learner.load_state_dict(saved["learner"])
         model.load_state_dict(saved["model"])
         world.load_state_dict(saved["world"])
@@ -148,14 +177,14 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
     started_cpu = time.process_time() - loop["elapsed_cpu"]
 
     def state() -> dict:
-        return {"identity": identity, "learner": learner.state_dict(), "model": model.state_dict(),
+        return {"learner": learner.state_dict(), "model": model.state_dict(),
                 "world": world.state_dict(), "rng": rng.bit_generator.state, "loop": dict(loop),
                 "rows": list(rows)}
 
     def record() -> None:
         row = {"step": learner.real_steps, "trials": loop["trials"], "updates": learner.updates,
                "wall_s": time.perf_counter() - started_wall, "cpu_s": time.process_time() - started_cpu,
-               **evaluate(learner, config, seed)}
+               **evaluate(learner, config, episode_seeds)}
         recent = world.finished[-10:]
         row["train_success"] = float(np.mean([f[1] for f in recent])) if recent else float("nan")
         row["train_return"] = float(np.mean([f[0] for f in recent])) if recent else float("nan")
@@ -168,21 +197,24 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
                   f"{row['eval_success']:.1f}  return {row['eval_return']:.2f}  "
                   f"updates {row['updates']}  {row['wall_s']:.0f} s", file=sys.stderr, flush=True)
 
+    def save() -> None:
+        loop["elapsed_wall"] = time.perf_counter() - started_wall
+        loop["elapsed_cpu"] = time.process_time() - started_cpu
+        checkpoint.save(state())
+
     try:
         while True:
             if learner.real_steps >= loop["next_eval"]:
                 record()
                 loop["next_eval"] = learner.real_steps + config.eval_every
             if config.checkpoint_every and learner.real_steps >= loop["next_checkpoint"]:
-                loop["elapsed_wall"] = time.perf_counter() - started_wall
-                loop["elapsed_cpu"] = time.process_time() - started_cpu
-                checkpoint.save(state())
+                save()
                 loop["next_checkpoint"] = learner.real_steps + config.checkpoint_every
             if learner.real_steps >= config.total_steps:
                 break
             # one trial of the report's loop (§1) with the agent's parts
             limit = min(config.max_episode_steps, config.total_steps - learner.real_steps)
-            getattr(learner, "new_trial", lambda: None)()
+            learner.new_trial()
             run_dyna(world, model, learner, n_trials=1, rng=rng, n_hypothetical=agent.n_hypothetical,
                      max_steps_per_trial=limit, skip_idle_planning=False,
                      rollout_length=agent.rollout_length(learner.real_steps))
@@ -194,10 +226,20 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
                 else "no checkpoint had been written yet")
         raise NonFiniteError(f"{error} at real step {learner.real_steps} (seed {seed}); {kept}") from error
     if config.checkpoint_every:
-        loop["elapsed_wall"] = time.perf_counter() - started_wall
-        loop["elapsed_cpu"] = time.process_time() - started_cpu
-        checkpoint.save(state())
+        save()
     return {"rows": rows, "summary": summarise(rows), "label": label, "seed": seed}
+
+
+def load_parts(run_dir: str | Path, config, seed: int, build: Callable[[object, dict], Agent]) -> Agent:
+    """The agent of a finished run, its learner and world model restored from the run's
+    checkpoint (for experiments that study a trained model)."""
+    saved = Checkpoint(Path(run_dir) / "checkpoint.pt").load()
+    if saved is None:
+        raise FileNotFoundError(f"no checkpoint in {run_dir}: run it first")
+    agent = build(config, spawn_streams(seed, STREAMS))
+    agent.learner.load_state_dict(saved["learner"])
+    agent.model.load_state_dict(saved["model"])
+    return agent
 
 
 def summarise(rows: list[dict], threshold: float = 0.9) -> dict:

@@ -1,5 +1,5 @@
-"""What the MBPO experiment scripts share: runs as (configuration, seed) through the sweep
-runner, and their learning curves summarised over seeds.
+"""What the robot experiment scripts share (MBPO, MPC, Dreamer): runs as (configuration,
+seed) through the sweep runner, and their learning curves summarised over seeds.
 
 Each run keeps its own folder, ``figures/runs/<experiment>/<run>/``, with ``config.json``
 and ``metrics.csv`` (committed, so figures can be redrawn from them) and
@@ -10,6 +10,7 @@ and ``metrics.csv`` (committed, so figures can be redrawn from them) and
 from __future__ import annotations
 
 import concurrent.futures as cf
+import importlib
 import shutil
 from pathlib import Path
 
@@ -17,35 +18,27 @@ import numpy as np
 
 from ..infra.experiment import FIGURES_DIR
 from ..infra.sweep import Run, run_sweep
-from ..mbpo.config import MBPOConfig
-from ..mbpo.run import train
 
 RUNS_DIR = FIGURES_DIR / "runs"
-# the settings of every MBPO script's --quick: tiny networks and a few hundred steps, a
-# check that everything runs (in CI), not a result
-QUICK = dict(total_steps=300, init_steps=100, updates_per_step=2, epoch_length=100,
-             ensemble_size=3, n_elites=2, model_hidden=32, model_layers=2, model_train_freq=100,
-             model_max_epochs=5, rollout_batch=32, rollout_max_length=3, rollout_max_epoch=3,
-             sac_hidden=32, sac_batch_size=64, eval_every=100, eval_episodes=2,
-             checkpoint_every=100)
+ENTRY = "dyna_robot.robot.multi_seed:sweep_entry"
 
 
 def sweep_entry(spec: dict, seed: int) -> dict:
-    """One run for the sweep runner: ``spec`` = {"config": MBPOConfig fields, "run_dir",
-    "label"}; resumes from the run's checkpoint where there is one of the same run."""
-    config = MBPOConfig.from_dict(spec["config"])
-    result = train(config, seed, spec["run_dir"], resume=True, progress=spec.get("progress", True),
-                   label=spec["label"])
+    """One run for the sweep runner: ``spec`` = {"run_module" (the agent's ``run`` module,
+    with ``CONFIG`` and ``train``), "config" (its fields), "run_dir", "label"}; resumes
+    from the run's checkpoint where there is one of the same run."""
+    run = importlib.import_module(spec["run_module"])
+    config = run.CONFIG.from_dict(spec["config"])
+    result = run.train(config, seed, spec["run_dir"], resume=True,
+                       progress=spec.get("progress", True), label=spec["label"])
     return {"rows": result["rows"], "summary": result["summary"]}
 
 
-def run_agents(experiment: str, agents: dict, seeds, args, quick: bool,
-               fn: str = "dyna_robot.robot.multi_seed:sweep_entry") -> dict:
+def run_agents(experiment: str, agents: dict, seeds, args, quick: bool) -> dict:
     """Every agent x seed through ``sweep.run_sweep``; returns {label: [rows per seed]}.
 
-    ``fn`` runs one (configuration, seed): MBPO's ``sweep_entry`` or Dreamer's
-    (``dreamer.study.sweep_entry``); ``agents`` holds the configurations it takes.
-
+    ``agents`` maps a label to a configuration of any robot agent (``MBPOConfig``,
+    ``MPCConfig``, ``DreamerConfig``); its ``RUN_MODULE`` names the agent that runs it.
     ``args`` carries the sweep options (--jobs, --scheduler, --resume). Without --resume a
     run's old folder is removed first, so the numbers are always this code's.
     """
@@ -57,9 +50,9 @@ def run_agents(experiment: str, agents: dict, seeds, args, quick: bool,
             run_dir = root / name
             if not args.resume and run_dir.exists():
                 shutil.rmtree(run_dir)
-            spec = {"config": config.to_dict(), "run_dir": str(run_dir), "label": label,
-                    "progress": not quick}
-            runs.append(Run(name=name, fn=fn, config=spec, seed=seed))
+            spec = {"run_module": config.RUN_MODULE, "config": config.to_dict(),
+                    "run_dir": str(run_dir), "label": label, "progress": not quick}
+            runs.append(Run(name=name, fn=ENTRY, config=spec, seed=seed))
             names[name] = label
     options = {"jobs": args.jobs, "scheduler": args.scheduler, "resume": args.resume}
     if args.jobs == 1 and args.scheduler is None:  # one at a time: in this process, no start-up
@@ -108,22 +101,6 @@ def steps_to(rows_per_seed, threshold: float = 0.9, x: str = "step"):
         values.append(float(hit[x]) if hit else float(rows[-1][x]))
         reached.append(hit is not None)
     return np.array(values), np.array(reached)
-
-
-def load_run(run_dir: str | Path, config: MBPOConfig, seed: int):
-    """The learner and world model of a finished run, from its checkpoint."""
-    from ..mbpo.parts import EnsembleModel, RobotWorld, SACLearner
-    from ..mbpo.run import ACT_DIM, OBS_DIM, Checkpoint
-
-    saved = Checkpoint(Path(run_dir) / "checkpoint.pt").load()
-    if saved is None:
-        raise FileNotFoundError(f"no checkpoint in {run_dir}: run it first")
-    world = RobotWorld(config, seed)
-    learner = SACLearner(config, OBS_DIM, ACT_DIM, seed, world.is_terminal)
-    model = EnsembleModel(config, OBS_DIM, ACT_DIM, seed, learner.real)
-    learner.load_state_dict(saved["learner"])
-    model.load_state_dict(saved["model"])
-    return learner, model
 
 
 def wall_distance(maze, x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -94,12 +94,13 @@ class GridWorld:
         other = (actions + rng.integers(1, N_ACTIONS, size=actions.shape)) % N_ACTIONS
         return np.where(slip, other, actions)
 
-    def step(self, states, actions, rng: np.random.Generator):
-        """One move for each lane: returns ``(next_states, rewards, terminated)``."""
+    def step(self, lanes, states, actions, rng: np.random.Generator):
+        """One move for each lane: returns ``(next_states, rewards, terminated)``. The grid
+        has no state of its own: the move depends on ``states`` only, not on ``lanes``."""
         applied = self.applied_actions(actions, rng)
         next_states = self.next_state[states, applied]
         return next_states, self.reward[states, applied], next_states == self.goal_state
 
-    def reset(self, n: int) -> np.ndarray:
-        """Start states for ``n`` lanes (every trial starts at S)."""
-        return np.full(n, self.start_state, dtype=np.intp)
+    def reset(self, lanes) -> np.ndarray:
+        """The start state of each lane (every trial starts at S)."""
+        return np.full(len(lanes), self.start_state, dtype=np.intp)

@@ -49,7 +49,7 @@ class GridMazeEnv(gym.Env):
         if not self.action_space.contains(action):
             raise ValueError(f"action must be one of 0-3 ({', '.join(ACTION_NAMES)}), got {action!r}")
         next_state, reward, terminated = self.world.step(
-            np.array([self._state]), np.array([int(action)]), self.np_random)
+            np.arange(1), np.array([self._state]), np.array([int(action)]), self.np_random)
         self._state = int(next_state[0])
         return self._state, float(reward[0]), bool(terminated[0]), False, {}
 

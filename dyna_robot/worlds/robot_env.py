@@ -119,7 +119,7 @@ class RobotMazeEnv(gym.Env):
         self._render_raster = Rasterizer(maze, render_size) if render_mode else None
         self.bumps = 0
 
-    def _observation(self):
+    def observation(self):
         x, y, vx, vy = self.world.state()
         if self._raster is not None:
             return self._raster.draw(x, y)
@@ -134,12 +134,12 @@ class RobotMazeEnv(gym.Env):
         self.world.rng = self.np_random
         self.world.reset()
         self.bumps = 0
-        return self._observation(), {"is_success": False, "bumps": 0}
+        return self.observation(), {"is_success": False, "bumps": 0}
 
     def step(self, action):
         _, reward, terminated, info = self.world.step(action)
         self.bumps += int(info["bumped"])
-        return (self._observation(), float(reward), bool(terminated), False,
+        return (self.observation(), float(reward), bool(terminated), False,
                 {"is_success": bool(info["is_success"]), "bumps": self.bumps})
 
     def background_image(self) -> np.ndarray:
@@ -147,6 +147,12 @@ class RobotMazeEnv(gym.Env):
         if self._raster is None:
             raise ValueError("background_image needs observation='pixels'")
         return np.rint(self._raster.background).astype(np.uint8)
+
+    @property
+    def render_raster(self) -> Rasterizer | None:
+        """The rasterizer of ``render()`` (None without a render mode): its background,
+        scale and offset map maze cells to rendered pixels."""
+        return self._render_raster
 
     def render(self):
         if self._render_raster is None:

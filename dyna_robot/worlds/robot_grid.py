@@ -9,8 +9,8 @@ choice): the held command steers for the next centre in proportion to the distan
 the robot arrives slowly, keeps to the line of centres and does not overshoot.
 
 ``RobotGridWorld`` follows the grid world's interface (``reset``, ``step``, ``n_states``,
-``start_state``, ...), with one robot per lane: it is a *stateful* world, so the Dyna
-loop tells it which lanes it is stepping.
+``start_state``, ...), with one robot per lane: the Dyna loop tells it which lanes it is
+stepping, as it tells every world.
 """
 
 from __future__ import annotations
@@ -29,7 +29,6 @@ GAIN = 2.0  # command per cell of distance to the next centre
 class RobotGridWorld:
     """``n_lanes`` robots, each driven cell by cell; rewards as in the grid world."""
 
-    stateful = True
     n_actions = N_ACTIONS
 
     def __init__(self, n_lanes: int, maze: Maze | None = None, *, seed: int = 0,
@@ -60,8 +59,8 @@ class RobotGridWorld:
         row, col = robot.cell()
         return row * self.maze.shape[1] + col
 
-    def reset(self, n: int, lanes=None) -> np.ndarray:
-        lanes = np.arange(n) if lanes is None else np.asarray(lanes)
+    def reset(self, lanes) -> np.ndarray:
+        lanes = np.asarray(lanes)
         for lane in lanes:
             self.robots[lane].reset()
         return np.full(len(lanes), self.start_state, dtype=np.intp)
@@ -86,9 +85,9 @@ class RobotGridWorld:
                 return True, False
         return False, False
 
-    def step(self, states, actions, rng=None, lanes=None):
+    def step(self, lanes, states, actions, rng=None):
         """One grid move per lane: ``(next_states, rewards, terminated)``."""
-        lanes = np.arange(len(states)) if lanes is None else np.asarray(lanes)
+        lanes = np.asarray(lanes)
         next_states = np.empty(len(lanes), dtype=np.intp)
         rewards = np.zeros(len(lanes))
         terminated = np.zeros(len(lanes), dtype=bool)

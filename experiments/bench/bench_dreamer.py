@@ -7,7 +7,7 @@ The updates are made by the Dyna loop itself (``dyna.run_dyna``, one update afte
 real step, the random start skipped), on a replay filled by a random policy first. CPU
 time per update, the real steps included; one torch thread (``--threads``).
 
-Usage: ``python experiments/bench_dreamer.py [--updates 20] [--device cpu] [--threads 1]``;
+Usage: ``python experiments/bench/bench_dreamer.py [--updates 20] [--device cpu] [--threads 1]``;
 writes ``figures/bench_dreamer.json``.
 """
 
@@ -21,10 +21,12 @@ import numpy as np
 import torch
 
 from dyna_robot.dreamer import DreamerConfig
-from dyna_robot.dreamer.parts import DreamerLearner, DreamerModel, DreamerWorld
-from dyna_robot.dreamer.study import random_replay
+from dyna_robot.dreamer.replay import random_replay
+from dyna_robot.dreamer.run import build
 from dyna_robot.dyna import run_dyna
 from dyna_robot.infra.experiment import FIGURES_DIR
+from dyna_robot.robot.driver import STREAMS
+from dyna_robot.seeding import numpy_generator, spawn_streams
 
 
 def seconds_per_update(config: DreamerConfig, updates: int, warmup: int = 1) -> dict:
@@ -33,11 +35,11 @@ def seconds_per_update(config: DreamerConfig, updates: int, warmup: int = 1) -> 
     acting, the simulator) costs milliseconds of the total."""
     config = DreamerConfig.from_dict({**config.to_dict(), "train_every": 1, "init_steps": 0,
                                       "max_episode_steps": 10 ** 6})
-    world = DreamerWorld(config, 0)
-    model = DreamerModel(config, 0, world)
-    learner = DreamerLearner(config, 0, model)
-    model.replay = random_replay(config, max(4 * config.seq_len, 300), seed=0)
-    rng = np.random.default_rng(0)
+    streams = spawn_streams(0, STREAMS + ("prefill",))
+    agent = build(config, streams)
+    world, model, learner = agent.world, agent.model, agent.learner
+    model.replay = random_replay(config, max(4 * config.seq_len, 300), streams["prefill"])
+    rng = numpy_generator(streams["loop"])
 
     def real_steps(n: int) -> None:  # n real steps, each followed by one update
         run_dyna(world, model, learner, n_trials=1, n_hypothetical=1, rng=rng,

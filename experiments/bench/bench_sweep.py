@@ -10,7 +10,7 @@ recorded too, and the cores each sweep actually got (its runs' CPU-seconds over 
 time): other work on the machine lowers the speed-up. Writes
 ``figures/bench_sweep.json``.
 
-Usage: ``python experiments/bench_sweep.py [--runs 8] [--steps 600000]``
+Usage: ``python experiments/bench/bench_sweep.py [--runs 8] [--steps 600000]``
 """
 
 from __future__ import annotations
@@ -25,10 +25,11 @@ import time
 from pathlib import Path
 
 from dyna_robot import __version__
+from dyna_robot.infra.experiment import FIGURES_DIR
 from dyna_robot.infra.sweep import Run, run_sweep
 
 TARGET = 1.7
-OUT = Path(__file__).resolve().parents[1] / "figures" / "bench_sweep.json"
+OUT = FIGURES_DIR / "bench_sweep.json"
 
 
 def children_cpu_seconds() -> float:

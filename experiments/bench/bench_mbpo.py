@@ -4,7 +4,7 @@ costs about 0.5 s), beside model-free SAC at the same G and at G = 1, measured i
 same run. Steady state: after the random-action start, with the rollout length already
 at its maximum k (the dearest part of the schedule).
 
-Usage: ``python experiments/bench_mbpo.py [--steps 1500] [--device cpu]``; writes
+Usage: ``python experiments/bench/bench_mbpo.py [--steps 1500] [--device cpu]``; writes
 ``figures/bench_mbpo.json``.
 """
 

@@ -3,7 +3,7 @@ number of candidates and the horizon, on one core (issue 8 target: 500 candidate
 horizon 10, 5 CEM iterations in <= 30 ms), for the world model of the MPC settings.
 
 The ensemble is untrained (its cost does not depend on its weights). Usage:
-``python experiments/bench_mpc.py [--repeats 20] [--model-hidden 64] [--model-layers 3]``; writes
+``python experiments/bench/bench_mpc.py [--repeats 20] [--model-hidden 64] [--model-layers 3]``; writes
 ``figures/bench_mpc.json``.
 """
 
@@ -13,27 +13,28 @@ import argparse
 import json
 import time
 
+import numpy as np
 import torch
 
 from dyna_robot.infra.experiment import FIGURES_DIR
-from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.parts import EnsembleModel, RobotWorld
-from dyna_robot.mpc.agent import MPCLearner
+from dyna_robot.mpc import MPCConfig
+from dyna_robot.mpc.run import build
+from dyna_robot.robot.driver import STREAMS
+from dyna_robot.seeding import spawn_streams
 
 TARGET_MS = 30.0
 
 
-def planning_ms(config: MBPOConfig, repeats: int) -> float:
-    world = RobotWorld(config, 0)
-    learner = MPCLearner(config, 4, 2, 0, world.is_terminal)
-    learner.model = EnsembleModel(config, 4, 2, 0, learner.real)
-    learner.model.ensemble.trained = True
+def planning_ms(config: MPCConfig, repeats: int) -> float:
+    agent = build(config, spawn_streams(0, STREAMS))
+    learner, lanes = agent.learner, np.arange(1)
+    agent.model.ensemble.trained = True
     learner.real_steps = config.init_steps  # past the random start: plan
-    obs = world.reset(1)
-    learner.act(None, obs)  # warm-up
+    obs = agent.world.reset(lanes)
+    learner.act(lanes, obs)  # warm-up
     t0 = time.process_time()
     for _ in range(repeats):
-        learner.act(None, obs)
+        learner.act(lanes, obs)
     return 1000 * (time.process_time() - t0) / repeats
 
 
@@ -51,7 +52,7 @@ def main() -> int:
     for planner in ("cem", "random"):
         for candidates in (100, 500, 1000):
             for horizon in (5, 10, 20):
-                config = MBPOConfig(learner="mpc", planner=planner, candidates=candidates,
+                config = MPCConfig(planner=planner, candidates=candidates,
                                     horizon=horizon, **base)
                 ms = planning_ms(config, args.repeats)
                 rows.append({"planner": planner, "candidates": candidates, "horizon": horizon,
@@ -59,7 +60,7 @@ def main() -> int:
                 print(f"{planner:6s} candidates {candidates:5d} horizon {horizon:3d}: {ms:7.1f} ms per step")
     target = next(r for r in rows if r["planner"] == "cem" and r["candidates"] == 500 and r["horizon"] == 10)
     verdict = "met" if target["ms"] <= TARGET_MS else "MISSED"
-    config = MBPOConfig(learner="mpc", **base)
+    config = MPCConfig(**base)
     print(f"CEM, 500 candidates, horizon 10, 5 iterations: {target['ms']:.1f} ms (target <= {TARGET_MS}: "
           f"{verdict}); world model {config.model_layers} x {config.model_hidden}, {config.n_elites} elites")
     (FIGURES_DIR / "bench_mpc.json").write_text(json.dumps(

@@ -2,7 +2,7 @@
 (with its wrappers), random actions, resets included (issue 6 targets: >= 5000 steps/s
 with state observations, >= 3000 with 64 x 64 pixels, on one core).
 
-Usage: ``python experiments/bench_robot_env.py [--steps 20000]``
+Usage: ``python experiments/bench/bench_robot_env.py [--steps 20000]``
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ Prints, measured in this run:
 * the whole script as a user runs it (interpreter start, imports, plotting, JSON),
   in CPU-seconds of the child process.
 
-Usage: ``python experiments/bench_tabular_dyna.py [--runs 30] [--repeat 3]``
+Usage: ``python experiments/bench/bench_tabular_dyna.py [--runs 30] [--repeat 3]``
 """
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ def plain_python(runs: int, seed: int) -> tuple[float, int]:
 
 
 def whole_script_cpu_s() -> float:
-    script = Path(__file__).resolve().parent / "sutton_barto_fig_8_2.py"
+    script = Path(__file__).resolve().parents[1] / "sutton_barto_fig_8_2.py"
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     with tempfile.TemporaryDirectory() as out:
         subprocess.run([sys.executable, str(script), "--out", out], check=True,

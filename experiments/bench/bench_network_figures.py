@@ -8,7 +8,7 @@ Prints, measured in this run:
   10 seeds) for a few cycles as one batched network, against one network per (setting,
   seed) trained one after the other, and the ratio.
 
-Usage: ``python experiments/bench_network_figures.py [--cycles-compare 20]``
+Usage: ``python experiments/bench/bench_network_figures.py [--cycles-compare 20]``
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 SCRIPTS = ("fig_4_1_representations", "fig_4_2_hidden_units", "fig_4_5_step_size",
            "fig_4_8_momentum", "sec_4_2_hidden_layers", "sec_4_2_sample_size")
 TARGET_CPU_S = 120.0
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]  # experiments/
 
 
 def child_cpu_seconds(cmd: list[str]) -> float:

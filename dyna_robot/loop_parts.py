@@ -1,0 +1,138 @@
+"""The three parts the Dyna loop (``dyna.run_dyna``) is made of, as declared protocols.
+
+Report §1 names them: the *world* the robot acts in, the *world model* it learns by trial
+and error, and the *evaluation function* Q-hat with the policy that reads it (here: the
+*learner*). Every agent of the package -- the lookup table of §3, the network model of §4,
+the network Q of §5, MBPO, MPC and Dreamer -- is the loop with its own three parts.
+
+A *lane* is one independent run. Every part holds its state for ``n_lanes`` runs and is
+called on an array of lane indices, so 30 seeds of an experiment cost about what one does.
+The robot agents (MBPO, MPC, Dreamer) run one lane per process.
+
+Each protocol lists what every part must do, then its optional capabilities with their
+default behaviour. A part that has a capability subclasses the protocol and overrides the
+method; the loop calls every method unconditionally, so nothing is discovered by
+``getattr`` and a reader sees each capability here, with what it means when absent:
+
+========================  =====================================================  =========================
+capability                meaning                                                default
+========================  =====================================================  =========================
+``WorldModel.end_trial``  the model learns when a trial ends (report §4)          learns nothing
+``WorldModel.is_terminal``  a predicted state ends its branch (k-step rollouts)   every branch may go on
+``WorldModel.rewards_all_zero``  it has seen no reward yet (skip-idle planning)   "cannot tell": False
+``Learner.update_rollout``  learn from a whole hypothetical rollout at once       eq. (1) per step, in order
+``Learner.update_sequence``  apply N one-step updates whose answers came at once  ``update`` N times
+``Learner.is_zero``       Q-hat is still all 0 (skip-idle planning)               "cannot tell": False
+========================  =====================================================  =========================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+
+class World(Protocol):
+    """The real world (report §1, step 4, real experience)."""
+
+    def reset(self, lanes: np.ndarray) -> np.ndarray:
+        """The start state S of each of these lanes (a new trial)."""
+        ...
+
+    def step(self, lanes: np.ndarray, states, actions, rng: np.random.Generator):
+        """Do the actions: ``(x', r, terminated)``, one entry per lane. A stateless world
+        (the grid) computes from ``states``; a world with state of its own per lane (the
+        robot) moves the bodies of ``lanes``."""
+        ...
+
+
+class WorldModel(Protocol):
+    """The world model: learns from real experience, answers hypothetical questions."""
+
+    def observe(self, lanes: np.ndarray, states, actions, rewards, next_states,
+                terminated: np.ndarray) -> None:
+        """The world model learns from one real experience of each lane ("by trial and
+        error"): a table stores it, the §4 network trains on it, MBPO's ensemble refits when
+        a fit is due, Dreamer's RSSM takes a gradient step on a replayed batch when due."""
+        ...
+
+    def sample_starts(self, lanes: np.ndarray, n: int, rng: np.random.Generator):
+        """Step 2 of N hypothetical experiences: start states ``x`` (n, lanes, ...) and,
+        for a model whose starts fix the action too (the report's tables), the actions;
+        else None and the learner chooses."""
+        ...
+
+    def predict(self, lanes: np.ndarray, states, actions, rng: np.random.Generator):
+        """Step 4, hypothetical: ``(r, x', known)``; ``known`` is False where the model has
+        no answer (an unvisited table entry), and that experience teaches nothing."""
+        ...
+
+    # -- optional capabilities ----------------------------------------------------------
+    def end_trial(self, lanes: np.ndarray) -> None:
+        """A trial of these lanes ended: learning that is due then (the §4 network trains
+        on the trial's stored tuples). Default: nothing."""
+
+    def is_terminal(self, states) -> np.ndarray:
+        """Whether predicted states end their branch of a k-step rollout (MBPO: the known
+        termination function, the goal cell). Default: never."""
+        return np.zeros(np.shape(states)[:-1], dtype=bool)
+
+    def rewards_all_zero(self, lanes: np.ndarray) -> np.ndarray:
+        """Per lane: True when the model provably predicts reward 0 everywhere (skip-idle
+        planning). Default: False, "cannot tell"."""
+        return np.zeros(len(lanes), dtype=bool)
+
+
+@dataclass
+class Rollout:
+    """One hypothetical experience, ``rollout_length`` steps long (1 in the report, k in
+    MBPO, H in Dreamer): per step the states, actions, rewards, next states and
+    ``valid``, the branches still going that the model could answer (None: all)."""
+
+    steps: list = field(default_factory=list)
+
+    def add(self, x, a, r, x_next, valid) -> None:
+        self.steps.append((x, a, r, x_next, valid))
+
+
+class Learner(Protocol):
+    """The evaluation function and its policy (report: Q-hat and the Boltzmann choice)."""
+
+    n_lanes: int
+
+    def act(self, lanes: np.ndarray, states, hypothetical: bool = False):
+        """Step 3: an action for each state (real, or inside a hypothetical rollout)."""
+        ...
+
+    def update(self, lanes: np.ndarray, states, actions, rewards, next_states, mask=None,
+               hypothetical: bool = False) -> None:
+        """Step 5, eq. (1) in the report: learn from one experience per lane; ``mask``
+        leaves out the entries that are False."""
+        ...
+
+    # -- optional capabilities ----------------------------------------------------------
+    def update_rollout(self, lanes: np.ndarray, rollout: Rollout) -> None:
+        """Step 5 for a whole hypothetical rollout, once it has ended. Default: ``update``
+        on each step in order, which is the report's per-experience eq. (1) (a rollout's
+        actions never depend on its own updates: the model answers, the learner learns).
+        Dreamer overrides it: one actor-critic step on the lambda-returns of the rollout."""
+        for x, a, r, x_next, valid in rollout.steps:
+            self.update(lanes, x, a, r, x_next, mask=valid, hypothetical=True)
+
+    def update_sequence(self, lanes: np.ndarray, states, actions, rewards, next_states,
+                        n_active: np.ndarray, known=None) -> None:
+        """N one-step hypothetical updates whose answers came all at once (a model whose
+        starts fix the action): update k uses the prefix ``lanes[:n_active[k]]``, and each
+        sees the Q-hat the previous one left. Default: ``update`` N times."""
+        for k, m in enumerate(n_active):
+            valid = None if known is None else known[k, :m]
+            if valid is not None and valid.all():
+                valid = None
+            self.update(lanes[:m], states[k, :m], actions[k, :m], rewards[k, :m],
+                        next_states[k, :m], mask=valid, hypothetical=True)
+
+    def is_zero(self, lanes: np.ndarray) -> np.ndarray:
+        """Per lane: True while Q-hat is all 0 (skip-idle planning). Default: False."""
+        return np.zeros(len(lanes), dtype=bool)

@@ -1,0 +1,148 @@
+"""The settings every robot agent shares: the run, the world, evaluation and saving
+(``RobotRunConfig``), and the learned ensemble world model that MBPO and MPC share
+(``EnsembleConfig``). ``mbpo.config``, ``mpc.config`` and ``dreamer.config`` add each
+agent's own settings on top, so a setting of the world is written, checked and
+documented once.
+
+Each field names the paper's value and ours where they differ; a difference carries
+``DEVIATION:`` and a line in the README's deviations table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+from typing import ClassVar
+
+from ..worlds.robot_env import RobotMazeEnv
+
+
+@dataclass
+class RobotRunConfig:
+    # the run module (``train``, ``build``) of the agent these settings are for; the
+    # multi-seed runner finds the agent from it
+    RUN_MODULE: ClassVar[str] = ""
+
+    # -- the run ------------------------------------------------------------------------
+    total_steps: int = 6000
+    """Real environment steps. Paper: 100k-300k (MuJoCo). DEVIATION: 6000, the robot maze
+    is solved in thousands of steps, and a run must fit the CPU budget."""
+    init_steps: int = 500
+    """Real steps with uniformly random actions before learning starts. Paper: 5000.
+    DEVIATION: 500, a tenth, in proportion to the shorter run."""
+    max_episode_steps: int = 200
+    """A trial is cut (truncated, not terminal) after this many steps: the robot's
+    Gymnasium ``TimeLimit``."""
+
+    # -- the world ------------------------------------------------------------------------
+    maze_map: str | None = None
+    """A text map of the maze (``worlds.maze``); None: the report's Fig. 2 maze."""
+    shaping: bool | str = "smooth"
+    """Potential-based shaping with the maze distance to G (issue 7: "on the robot with
+    shaping"). DEVIATION (our choice): "smooth", the distance from the exact position,
+    not the robot's cell: with the cell's distance the shaped reward is a step function
+    that the ensemble's smooth networks predict no better than its mean (measured: 10 %
+    of its variance explained on random-action data, against 50 % for "smooth")."""
+    shaping_gamma: float = 1.0
+    """The discount inside the shaping term, ``shaping_gamma * phi(s') - phi(s)``.
+    DEVIATION (our choice): 1.0, not SAC's 0.99. With 0.99 every step pays
+    (1 - gamma) x distance for standing still and the optimal Q differs between moving and
+    standing by about (1 - gamma) gamma^T: well under a percent of the goal reward, under
+    the critic's noise; SAC learned the maze by 1700 steps and then lost it. Undiscounted,
+    moving one cell closer pays +1 and standing 0; the undiscounted return of every
+    trajectory changes only by phi(end) - phi(start), so the ranking of trials is kept."""
+    action_noise: float = 0.1
+    """Gaussian noise on the command. DEVIATION (our choice): with none, the world and the
+    evaluation policy are deterministic and every evaluation trial is the same trial, so a
+    "success rate" could only be 0 or 1."""
+    p: float = 1.0
+    """Probability that the command is applied as given (the report's P)."""
+    gamma: float = 0.99
+    """Discount of the learner's returns. Paper: 0.99."""
+
+    # -- measuring and saving ------------------------------------------------------------------
+    eval_every: int = 500
+    """Real steps between evaluations (at the next trial boundary)."""
+    eval_episodes: int = 10
+    """Evaluation trials, with the policy's mean action, in a separate seeded copy of the
+    world; their seeds come from the run's "evaluation" stream, the same at every
+    evaluation of the run."""
+    checkpoint_every: int = 1000
+    """Real steps between checkpoints (at the next trial boundary); 0: none."""
+    device: str = "cpu"
+    """Torch device ("cpu" or "cuda")."""
+    threads: int | None = 1
+    """Torch threads (None: torch's default). One per run, so runs in parallel do not
+    oversubscribe the cores."""
+    extra: dict = field(default_factory=dict)
+    """Free-form notes saved with the configuration (for example the experiment's name)."""
+
+    # the fields that must be >= 1; an agent's config adds its own
+    POSITIVE: ClassVar[tuple] = ("total_steps", "max_episode_steps", "eval_every", "eval_episodes")
+
+    def __post_init__(self):
+        for name in self.POSITIVE:
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.init_steps < 0 or self.checkpoint_every < 0:
+            raise ValueError("init_steps and checkpoint_every must be >= 0")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise ValueError(f"gamma must lie in [0, 1], got {self.gamma}")
+
+    def env_settings(self) -> dict:
+        """The world's keyword arguments for ``RobotMazeEnv`` (state observations)."""
+        return dict(observation="state", maze_map=self.maze_map, shaping=self.shaping,
+                    gamma=self.shaping_gamma, action_noise=self.action_noise, p=self.p)
+
+    def make_env(self) -> RobotMazeEnv:
+        """The robot world of these settings, as a Gymnasium env."""
+        return RobotMazeEnv(**self.env_settings())
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict):
+        known = {f.name for f in fields(cls)}
+        unknown = set(values) - known
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} settings: {sorted(unknown)}")
+        return cls(**values)
+
+
+@dataclass
+class EnsembleConfig(RobotRunConfig):
+    """The run's settings and those of the learned world model of MBPO and MPC: a
+    probabilistic ensemble refitted to the real buffer (``robot.world_models``)."""
+
+    ensemble_size: int = 7
+    """Members of the ensemble. Paper: 7."""
+    n_elites: int = 5
+    """Members answering predictions, best on held-out data. Paper: 5."""
+    model_hidden: int = 200
+    """Units per hidden layer. Paper: 200."""
+    model_layers: int = 4
+    """Hidden layers. Paper: 4."""
+    model_lr: float = 1e-3
+    """Adam step size of the model. Paper: 1e-3."""
+    model_batch_size: int = 256
+    """Model training batch. Paper: 256."""
+    model_train_freq: int = 250
+    """Real steps between model fits. Paper: 250."""
+    holdout_ratio: float = 0.2
+    """Share of the data held out for early stopping and elites (at most 5000). Paper: 0.2."""
+    model_patience: int = 5
+    """Epochs without a 1 % improvement before a fit stops. Paper: 5."""
+    model_max_epochs: int | None = 40
+    """Cap on epochs per fit. Paper: none (train to convergence). DEVIATION: 40, the first
+    fits on few data would otherwise run long for little gain."""
+    replay_size: int = 1_000_000
+    """Capacity of the real buffer (never full here). Paper: 1e6."""
+
+    POSITIVE: ClassVar[tuple] = RobotRunConfig.POSITIVE + (
+        "ensemble_size", "n_elites", "model_hidden", "model_layers", "model_batch_size",
+        "model_train_freq", "replay_size")
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.n_elites > self.ensemble_size:
+            raise ValueError(f"n_elites ({self.n_elites}) cannot exceed ensemble_size ({self.ensemble_size})")
