@@ -173,7 +173,9 @@ def run(args) -> dict:
     #    reward, 500 reward-0 updates far from G against 500 anywhere (a control)
     dist = cell_distances(world.maze, world.maze.goal).ravel()
     far = free[dist[free] >= 8]
-    probe_rng = np.random.default_rng(args.seed + 1)
+    # the probes' own stream: a child of the run's seed, independent of the run's draws
+    # and of every other seed's (not seed + 1, which is the next seed's run)
+    probe_rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(1)[0])
     drops = [unlearn_probe(learner, early["net"].select([k]), far, probe_rng) for k in range(runs)]
     control = [unlearn_probe(learner, early["net"].select([k]), free, probe_rng) for k in range(runs)]
     drop, ctrl = float(np.median(drops)), float(np.median(control))

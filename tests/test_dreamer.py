@@ -437,6 +437,7 @@ def _tensors(raw: dict) -> dict:
     return {k: torch.as_tensor(v).float() for k, v in raw.items()}
 
 
+@pytest.mark.slow
 def test_the_world_model_beats_copying_the_last_frame_and_the_mean_reward():
     """A briefly trained world model beats copy-last-obs open loop (k = 1..5) and mean-reward baselines."""
     # trials of 100 steps, so the random walk restarts often
@@ -587,6 +588,7 @@ def _same_rows(a: list, b: list) -> None:
                 np.testing.assert_equal(x[key], y[key], err_msg=key)
 
 
+@pytest.mark.slow
 def test_a_killed_run_resumes_to_the_uninterrupted_run(tmp_path):
     """A run SIGKILLed after its 2nd checkpoint and resumed equals the uninterrupted run (replay, nets, rows)."""
     settings = TINY_RUN
@@ -744,6 +746,7 @@ def test_replay_chunks_are_consecutive_and_never_cross_the_write_point():
     assert set(a["obs"][:, 0, 0].tolist()) == set(range(4, 10))
 
 
+@pytest.mark.slow
 def test_a_quick_dreamer_run_learns_the_corridor(tmp_path):
     """The whole loop from state learns a 4-cell corridor: the untrained policy fails, the learned one gets to G fast."""
     config = DreamerConfig(deter=32, stoch=4, classes=4, hidden=32, layers=1, batch_size=8,

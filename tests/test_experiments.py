@@ -24,6 +24,7 @@ def test_the_report_figures_are_registered():
             "sutton_barto_fig_8_2"} <= set(NAMES)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
     main(load_experiment(name), ["--quick", "--out", str(tmp_path)])
@@ -36,6 +37,7 @@ def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
         assert c["verdict"] in VERDICTS
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["sutton_barto_fig_8_2", "fig_3_lookup_table", "fig_4_8_momentum"])
 def test_same_seed_gives_the_same_json(name, tmp_path):
     experiment = load_experiment(name)
@@ -73,6 +75,7 @@ def test_script_runs_alone_from_any_working_directory(tmp_path):
     assert (tmp_path / "o" / "fig_2_world.json").exists()
 
 
+@pytest.mark.slow
 def test_cli_list_figure_and_reproduce(tmp_path, capsys):
     assert cli.main(["list"]) == 0
     assert "fig_3_lookup_table" in capsys.readouterr().out

@@ -2,7 +2,7 @@ import gymnasium as gym
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import dyna_robot.worlds.gym_env  # noqa: F401  (registers the id)
+import dyna_robot  # noqa: F401  (registers the ids)
 from dyna_robot.worlds import RIGHT, UP
 
 

@@ -146,6 +146,7 @@ def test_config_checks_and_rollout_schedule():
         MBPOConfig.from_dict({"no_such_setting": 1})
 
 
+@pytest.mark.slow
 def test_quick_mbpo_run_learns_the_corridor(tmp_path):
     config = MBPOConfig(**{**TINY, "total_steps": 600, "updates_per_step": 2, "maze_map": CORRIDOR,
                            "max_episode_steps": 40, "eval_every": 150})
@@ -162,6 +163,7 @@ def test_quick_mbpo_run_learns_the_corridor(tmp_path):
 
 
 
+@pytest.mark.slow
 def test_a_killed_run_resumes_without_losing_a_transition(tmp_path):
     settings = {**TINY, "total_steps": 350}
     whole = train(MBPOConfig(**settings), seed=3, out_dir=tmp_path / "whole", progress=False)

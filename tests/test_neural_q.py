@@ -54,6 +54,7 @@ def test_subsets_of_lanes_update_only_themselves():
     assert q.q.shape == (3, WORLD.n_states, 4) and q.act(np.arange(3), np.array([0, 1, 2])).shape == (3,)
 
 
+@pytest.mark.slow
 def test_the_neural_q_agent_learns_the_maze():
     rng = np.random.default_rng(4)
     model, learner = table_model_neural_q(WORLD, 3, policy=POLICY, gamma=0.9, rng=rng)
@@ -86,6 +87,7 @@ def test_bad_compositions_are_errors():
         NeuralQ(WORLD, 1, np.random.default_rng(0), policy=POLICY, inputs="gray")
 
 
+@pytest.mark.slow
 def test_cli_compare_prints_the_table(tmp_path, capsys):
     assert cli.main(["compare", "--quick", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..loop_parts import World
 from .maze import Maze, dyna_maze
 
 # report §3: "The robot can move UP, DOWN, RIGHT, or LEFT" -- in that order.
@@ -19,7 +20,7 @@ N_ACTIONS = 4
 MOVES = np.array([(-1, 0), (1, 0), (0, 1), (0, -1)])  # (d_row, d_col) of each action
 
 
-class GridWorld:
+class GridWorld(World):
     """The maze as a world: ``step(states, actions)`` gives next states and rewards.
 
     Parameters

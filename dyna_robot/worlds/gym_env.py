@@ -1,12 +1,10 @@
 """The grid world of report Fig. 2 as a Gymnasium environment.
 
-Importing this module registers ``DynaRobot/GridMaze-v0``::
+``import dyna_robot`` registers it as ``DynaRobot/GridMaze-v0`` (``worlds.registration``)::
 
-    import gymnasium as gym
-    import dyna_robot.worlds.gym_env  # noqa: F401  (registers the id)
+    import dyna_robot, gymnasium as gym
     env = gym.make("DynaRobot/GridMaze-v0", p=0.8)
 
-or, without the import, ``gym.make("dyna_robot.worlds.gym_env:DynaRobot/GridMaze-v0")``.
 Observations are state indices (``row * n_cols + col``), actions 0-3 = UP, DOWN, RIGHT,
 LEFT. The experiments use ``GridWorld`` directly, batched over many runs; this wrapper is
 for the rest of the ecosystem and runs one robot.
@@ -21,7 +19,7 @@ from gymnasium import spaces
 from .grid import ACTION_NAMES, GridWorld
 from .maze import parse_maze
 
-ENV_ID = "DynaRobot/GridMaze-v0"
+from .registration import GRID_ID as ENV_ID  # noqa: E402
 
 
 class GridMazeEnv(gym.Env):
@@ -61,6 +59,3 @@ class GridMazeEnv(gym.Env):
         rows[r][c] = "R"
         return "\n".join("".join(row) for row in rows) + "\n"
 
-
-if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point=GridMazeEnv, max_episode_steps=10_000)

@@ -20,10 +20,10 @@ import numpy as np
 from gymnasium import spaces
 
 from .maze import Maze, dyna_maze, parse_maze
+from .registration import MAX_EPISODE_STEPS  # noqa: F401  (the ids' trial length)
 from .robot import RADIUS, RobotMaze
 
 OBSERVATIONS = ("state", "pixels")
-MAX_EPISODE_STEPS = 200
 FREE, OBSTACLE, GOAL, ROBOT = (235, 235, 235), (60, 60, 60), (120, 200, 120), (30, 90, 200)
 
 
@@ -159,19 +159,3 @@ class RobotMazeEnv(gym.Env):
             return None
         x, y, _, _ = self.world.state()
         return self._render_raster.draw(x, y)
-
-
-def register() -> None:
-    """Register the four environment ids (idempotent)."""
-    variants = {"Robot-v0": dict(observation="state"),
-                "RobotPixels-v0": dict(observation="pixels"),
-                "RobotRandom-v0": dict(observation="state", p=0.8, action_noise=0.1),
-                "RobotPixelsRandom-v0": dict(observation="pixels", p=0.8, action_noise=0.1)}
-    for name, kwargs in variants.items():
-        env_id = f"DynaRobot/{name}"
-        if env_id not in gym.registry:
-            gym.register(env_id, entry_point="dyna_robot.worlds.robot_env:RobotMazeEnv",
-                         max_episode_steps=MAX_EPISODE_STEPS, kwargs=kwargs)
-
-
-register()

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..loop_parts import World
 from .grid import MOVES, N_ACTIONS, GridWorld
 from .maze import Maze, dyna_maze
 from .robot import RobotMaze
@@ -26,7 +27,7 @@ ARRIVED = 0.1  # cells from the next centre that count as arrived
 GAIN = 2.0  # command per cell of distance to the next centre
 
 
-class RobotGridWorld:
+class RobotGridWorld(World):
     """``n_lanes`` robots, each driven cell by cell; rewards as in the grid world."""
 
     n_actions = N_ACTIONS

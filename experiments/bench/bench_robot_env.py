@@ -13,7 +13,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import dyna_robot.worlds.robot_env  # noqa: F401  (registers the ids)
+import dyna_robot  # noqa: F401  (registers the ids)
 
 TARGETS = {"DynaRobot/Robot-v0": 5000, "DynaRobot/RobotPixels-v0": 3000}
 
