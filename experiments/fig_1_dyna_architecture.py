@@ -15,10 +15,12 @@ from dyna_robot.infra.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, 
 
 BLOCKS = {
     # name: (x, y, code that implements it)
-    "World": (0.5, 0.85, "worlds.grid.GridWorld"),
-    "World model": (0.15, 0.45, "table_model.TableModel / table_model.PerfectModel"),
-    "Policy": (0.85, 0.45, "policies.Boltzmann (report §1 step 3)"),
-    "Evaluation function\n(Q-hat, eq. (1))": (0.5, 0.12, "tabular.TabularQ"),
+    # (each block names the protocol of the loop's part first, then the report's class)
+    "World": (0.5, 0.85, "loop_parts.World / worlds.grid.GridWorld"),
+    "World model": (0.17, 0.45, "loop_parts.WorldModel / report.table_model.TableModel / "
+                                "report.table_model.PerfectModel"),
+    "Policy": (0.85, 0.45, "report.policies.Boltzmann (report §1 step 3)"),
+    "Evaluation function\n(Q-hat, eq. (1))": (0.5, 0.1, "loop_parts.Learner / report.tabular.TabularQ"),
 }
 ARROWS = [
     ("Policy", "World", "action a (real)"),
@@ -63,7 +65,8 @@ def plot(record: dict, path):
     ax = axes[0, 0]
     ax.set_axis_off()
     for name, b in blocks.items():
-        ax.text(b["x"], b["y"], f"{name}\n[{b['code']}]", ha="center", va="center", fontsize=8.5,
+        code = b["code"].replace(" / ", "\n")
+        ax.text(b["x"], b["y"], f"{name}\n[{code}]", ha="center", va="center", fontsize=8.5,
                 bbox=dict(boxstyle="round,pad=0.6", facecolor="#eef3fb", edgecolor="#1f77b4"))
     for src, dst, label in arrows:
         a, b = blocks[src], blocks[dst]

@@ -26,8 +26,8 @@ import numpy as np
 
 from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.report.evaluation import greedy_path_lengths, random_walk_lengths
-from dyna_robot.infra.experiment import (NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress,
-                                   claim, main)
+from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials as run_dyna_by_trial
@@ -64,9 +64,106 @@ def run_trials(world, n_hypothetical, n_trials, rng, *, model="table", temperatu
     return result["steps"], result["measures"]["greedy"].T
 
 
+# -- the claims, each with its rule ---------------------------------------------------------
+
+RANDOM_WALK = Rule(Test("every ratio is within 1 +- {tol}",
+                        lambda m, tol: all(abs(r - 1) <= tol for r in m["ratios"].values()), tol=0.25))
+
+
+def first_trial_is_a_random_walk(series, walks) -> dict:
+    """1. The first trial is a random walk (the perfect model plans before it finds G)."""
+    first_trial = {w: np.mean([series[w][f"N={n}"]["steps"][:, 0] for n in PLANNING_STEPS])
+                   for w in series}
+    ratios = {w: first_trial[w] / walks[w].mean() for w in series}
+    return claim_by_rule(
+        "The first trial is an initial random walk, until the reward r = 1 is received.",
+        RANDOM_WALK, {"ratios": ratios},
+        ", ".join(f"{w} world: mean first trial {first_trial[w]:.0f} steps vs "
+                  f"{walks[w].mean():.0f} for a uniform random walk (ratio {ratios[w]:.2f})"
+                  for w in series))
+
+
+QUICKLY = Rule(
+    reproduced=Test("trial 3 <= {fast}x shortest for N=50 and <= {slow}x for N=5",
+                    lambda m, fast, slow: m["N=50"] <= fast * m["optimum"]
+                    and m["N=5"] <= slow * m["optimum"], fast=2, slow=10),
+    partly=Test("only N=50 is within {fast}x", lambda m, fast: m["N=50"] <= fast * m["optimum"],
+                fast=2))
+
+
+def short_paths_are_learned_quickly(det, optimum, literal_trials, literal_steps) -> dict:
+    """2. Short paths are learned very quickly."""
+    third = {n: det[f"N={n}"]["steps"][:, 2].mean() for n in PLANNING_STEPS}
+    return claim_by_rule(
+        "After the first trial the algorithm learns short paths to the goal very quickly.",
+        QUICKLY, {"N=50": third[50], "N=5": third[5], "optimum": optimum},
+        "deterministic world, mean steps in trial 3: "
+        + ", ".join(f"N={n}: {third[n]:.0f}" for n in PLANNING_STEPS)
+        + f" (shortest {optimum}); with planning only. With the printed temperature 1 the "
+        f"policy stays near uniform: N=50 trial {literal_trials} mean "
+        f"{literal_steps[:, -1].mean():.0f} steps")
+
+
+LOCAL_MINIMA = Rule(Test(
+    ">= {share:.0%} of runs end non-optimal while the last 5 trials average <= {factor}x shortest",
+    lambda m, share, factor: m["not_optimal"] >= share and m["last_5"] <= factor * m["optimum"],
+    share=0.05, factor=2))
+
+
+def the_shortest_path_is_not_always_found(det, optimum, n_trials) -> dict:
+    """3. The shortest path is not always obtained."""
+    final = det["N=50"]["greedy_path"][:, -1]
+    not_opt = float(np.mean(final > optimum))
+    last_5 = float(np.mean(det["N=50"]["steps"][:, -5:]))
+    return claim_by_rule(
+        "The shortest path is not always obtained (the system gets stuck in local minima).",
+        LOCAL_MINIMA, {"not_optimal": not_opt, "last_5": last_5, "optimum": optimum},
+        f"after {n_trials} trials with N=50, {100 * not_opt:.0f}% of runs have a greedy path "
+        f"longer than {optimum} (median {np.median(final):.0f}), while the mean of the last "
+        f"5 trials is {last_5:.1f} steps")
+
+
+RANDOM_WORLD = Rule(
+    reproduced=Test("the last 5 average <= {share:.0%} of trial 1",
+                    lambda m, share: m["last"] <= share * m["first"], share=0.25),
+    partly=Test("below it", lambda m: m["last"] < m["first"]))
+
+
+def the_random_world_is_learned_too(series) -> dict:
+    """4. The random world is learned too."""
+    det, rnd = series["deterministic"], series["random"]
+    first, last = rnd["N=50"]["steps"][:, 0].mean(), rnd["N=50"]["steps"][:, -5:].mean()
+    return claim_by_rule(
+        "Both the random and the deterministic worlds are learned successfully.",
+        RANDOM_WORLD, {"first": first, "last": last},
+        f"random world (P = {P_RANDOM}), N=50: {first:.0f} steps in trial 1, {last:.1f} on "
+        f"average over the last 5 (deterministic: {det['N=50']['steps'][:, -5:].mean():.1f})")
+
+
+PERFECT = Rule(
+    reproduced=Test(">= {share:.0%} optimal greedy paths",
+                    lambda m, share: m["optimal_share"] >= share, share=0.9),
+    partly=Test("trial 2 <= {factor}x shortest",
+                lambda m, factor: m["second"] <= factor * m["optimum"], factor=1.5))
+
+
+def a_perfect_model_is_optimal_on_trial_2(det, optimum) -> dict:
+    """5. A perfect model gives the optimal path on the second trial."""
+    perfect = det["perfect model, N=50"]
+    opt_share = float(np.mean(perfect["greedy_path"][:, 0] == optimum))
+    second = perfect["steps"][:, 1]
+    return claim_by_rule(
+        "With a perfect world model an optimal path is learned on the second trial.",
+        PERFECT, {"optimal_share": opt_share, "second": second.mean(), "optimum": optimum},
+        f"perfect model (hypothetical starts anywhere), N=50: the greedy path after trial 1 "
+        f"is the {optimum}-step optimum in {100 * opt_share:.0f}% of runs (median "
+        f"{np.median(perfect['greedy_path'][:, 0]):.0f}); trial 2 took {second.mean():.1f} "
+        f"steps on average, exactly {optimum} in {100 * np.mean(second == optimum):.0f}% of runs")
+
+
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (6 if args.quick else 30)
-    n_trials = args.trials if args.trials is not None else (8 if args.quick else 30)
+    runs = args.runs if args.runs is not None else sized(args, quick=6, full=30)
+    n_trials = args.trials if args.trials is not None else sized(args, quick=8, full=30)
     if runs < 1 or n_trials < 3:
         raise ValueError("--runs must be >= 1 and --trials >= 3")
     rng = np.random.default_rng(args.seed)
@@ -95,61 +192,11 @@ def run(args) -> dict:
     series["deterministic"]["N=50, temperature 1 (formula as printed)"] = {
         "steps": literal_steps, "greedy_path": literal_greedy}
 
-    det, rnd = series["deterministic"], series["random"]
-    claims = []
-    # 1. the first trial is a random walk (the perfect model plans before it finds G)
-    first_trial = {w: np.mean([series[w][f"N={n}"]["steps"][:, 0] for n in PLANNING_STEPS])
-                   for w in series}
-    ratios = {w: first_trial[w] / walks[w].mean() for w in series}
-    claims.append(claim(
-        "The first trial is an initial random walk, until the reward r = 1 is received.",
-        REPRODUCED if all(abs(r - 1) <= 0.25 for r in ratios.values()) else NOT_REPRODUCED,
-        ", ".join(f"{w} world: mean first trial {first_trial[w]:.0f} steps vs "
-                  f"{walks[w].mean():.0f} for a uniform random walk (ratio {ratios[w]:.2f})"
-                  for w in series) + "; rule: reproduced if every ratio is within 1 +- 0.25"))
-    # 2. short paths are learned very quickly
-    third = {n: det[f"N={n}"]["steps"][:, 2].mean() for n in PLANNING_STEPS}
-    quick_ok = third[50] <= 2 * optimum
-    claims.append(claim(
-        "After the first trial the algorithm learns short paths to the goal very quickly.",
-        REPRODUCED if quick_ok and third[5] <= 10 * optimum else PARTLY if quick_ok else NOT_REPRODUCED,
-        "deterministic world, mean steps in trial 3: "
-        + ", ".join(f"N={n}: {third[n]:.0f}" for n in PLANNING_STEPS)
-        + f" (shortest {optimum}); with planning only. With the printed temperature 1 the "
-        f"policy stays near uniform: N=50 trial {literal_trials} mean "
-        f"{literal_steps[:, -1].mean():.0f} steps; rule: reproduced if trial 3 <= 2x shortest "
-        f"for N=50 and <= 10x for N=5, partly if only N=50"))
-    # 3. the shortest path is not always obtained
-    final = det["N=50"]["greedy_path"][:, -1]
-    not_opt = float(np.mean(final > optimum))
-    claims.append(claim(
-        "The shortest path is not always obtained (the system gets stuck in local minima).",
-        REPRODUCED if 0.05 <= not_opt and np.mean(det["N=50"]["steps"][:, -5:]) <= 2 * optimum
-        else NOT_REPRODUCED,
-        f"after {n_trials} trials with N=50, {100 * not_opt:.0f}% of runs have a greedy path "
-        f"longer than {optimum} (median {np.median(final):.0f}), while the mean of the last "
-        f"5 trials is {np.mean(det['N=50']['steps'][:, -5:]):.1f} steps; rule: reproduced if "
-        f">= 5% of runs end non-optimal while the last 5 trials average <= 2x shortest"))
-    # 4. the random world is learned too
-    first, last = rnd["N=50"]["steps"][:, 0].mean(), rnd["N=50"]["steps"][:, -5:].mean()
-    claims.append(claim(
-        "Both the random and the deterministic worlds are learned successfully.",
-        REPRODUCED if last <= 0.25 * first else PARTLY if last < first else NOT_REPRODUCED,
-        f"random world (P = {P_RANDOM}), N=50: {first:.0f} steps in trial 1, {last:.1f} on "
-        f"average over the last 5 (deterministic: {det['N=50']['steps'][:, -5:].mean():.1f}); "
-        f"rule: reproduced if the last 5 average <= 25% of trial 1, partly if below it"))
-    # 5. a perfect model gives the optimal path on the second trial
-    perfect = det["perfect model, N=50"]
-    opt_share = float(np.mean(perfect["greedy_path"][:, 0] == optimum))
-    second = perfect["steps"][:, 1]
-    claims.append(claim(
-        "With a perfect world model an optimal path is learned on the second trial.",
-        REPRODUCED if opt_share >= 0.9 else PARTLY if second.mean() <= 1.5 * optimum else NOT_REPRODUCED,
-        f"perfect model (hypothetical starts anywhere), N=50: the greedy path after trial 1 "
-        f"is the {optimum}-step optimum in {100 * opt_share:.0f}% of runs (median "
-        f"{np.median(perfect['greedy_path'][:, 0]):.0f}); trial 2 took {second.mean():.1f} "
-        f"steps on average, exactly {optimum} in {100 * np.mean(second == optimum):.0f}% of runs; "
-        f"rule: reproduced if >= 90% optimal greedy paths, partly if trial 2 <= 1.5x shortest"))
+    claims = [first_trial_is_a_random_walk(series, walks),
+              short_paths_are_learned_quickly(series["deterministic"], optimum, literal_trials, literal_steps),
+              the_shortest_path_is_not_always_found(series["deterministic"], optimum, n_trials),
+              the_random_world_is_learned_too(series),
+              a_perfect_model_is_optimal_on_trial_2(series["deterministic"], optimum)]
     return {
         "config": {"runs": runs, "trials": n_trials, "planning_steps": list(PLANNING_STEPS),
                    "gamma": GAMMA, "beta": BETA, "temperature": TEMPERATURE,

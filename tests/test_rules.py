@@ -1,0 +1,41 @@
+"""The verdict rule of a claim: one definition gives the verdict and the rule's sentence."""
+
+import pytest
+
+from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+
+RULE = Rule(
+    reproduced=Test("the drop is >= {big:.0%} and above the control's",
+                    lambda m, big: m["drop"] >= big and m["drop"] > m["control"], big=0.2),
+    partly=Test("it is above {floor}", lambda m, floor: m["drop"] > floor, floor=0.05),
+    unless=Test("no run converged", lambda m: m["converged"] == 0))
+
+
+@pytest.mark.parametrize("drop, control, converged, verdict", [
+    (0.3, 0.1, 5, REPRODUCED), (0.3, 0.4, 5, PARTLY), (0.1, 0.0, 5, PARTLY),
+    (0.01, 0.0, 5, NOT_REPRODUCED), (0.3, 0.1, 0, NOT_REPRODUCED)])
+def test_a_rule_orders_unless_reproduced_partly(drop, control, converged, verdict):
+    assert RULE.judge({"drop": drop, "control": control, "converged": converged}) == verdict
+
+
+def test_the_rule_states_itself_with_its_own_thresholds():
+    assert RULE.text == ("rule: reproduced if the drop is >= 20% and above the control's, "
+                         "partly if it is above 0.05, not reproduced if no run converged")
+    record = claim_by_rule("the net unlearns", RULE, {"drop": 0.3, "control": 0.1, "converged": 3},
+                           "median drop 30%")
+    assert record == {"claim": "the net unlearns", "verdict": REPRODUCED,
+                      "evidence": "median drop 30%; " + RULE.text}
+
+
+def test_a_sentence_naming_a_threshold_it_lacks_fails_when_defined():
+    with pytest.raises(KeyError):
+        Test("at least {share}", lambda m, share: True)
+
+
+def test_sized_picks_the_quick_or_the_full_size():
+    class Args:
+        quick = True
+    assert sized(Args, quick=3, full=30) == 3
+    Args.quick = False
+    assert sized(Args, quick=3, full=30) == 30
