@@ -118,6 +118,9 @@ class Learner(Protocol):
         on each step in order, which is the report's per-experience eq. (1) (a rollout's
         actions never depend on its own updates: the model answers, the learner learns).
         Dreamer overrides it: one actor-critic step on the lambda-returns of the rollout."""
+        # DEVIATION (exact here): the report updates after each hypothetical experience; a
+        # rollout's steps are learned from once it has ended, which is the same for every
+        # learner of the package (a one-step rollout is the report's case)
         for x, a, r, x_next, valid in rollout.steps:
             self.update(lanes, x, a, r, x_next, mask=valid, hypothetical=True)
 

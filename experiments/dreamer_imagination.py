@@ -35,7 +35,8 @@ from dyna_robot.dreamer.frames import decode_frames, encode_frames
 from dyna_robot.dreamer.replay import FIELDS, as_tensors, random_replay
 from dyna_robot.dreamer.run import QUICK
 from dyna_robot.dreamer.world_model import WorldModel
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.seeding import numpy_generator, spawn_streams, torch_generator
 
@@ -76,22 +77,12 @@ def to_image(prediction: torch.Tensor) -> np.ndarray:
     return np.clip(np.rint((prediction.cpu().numpy() + 0.5) * 255), 0, 255).astype(np.uint8)
 
 
-def run(args) -> dict:
-    base = {**(dict(QUICK) if args.quick else {}), "device": args.device}
-    config = DreamerConfig(**{**base, "observation": "pixels"})
-    train_steps, test_steps = (400, 200) if args.quick else (6000, 1500)
-    updates = args.updates if args.updates is not None else (20 if args.quick else 3000)
-    torch.set_num_threads(1)
-    streams = spawn_streams(args.seed, ("train_replay", "test_replay", "model_init", "model_sample",
-                                        "batches"))
-    train = random_replay(config, train_steps, streams["train_replay"])
-    test = random_replay(config, test_steps, streams["test_replay"])
-    device = torch.device(config.device)
+def train_world_model(config, train, held, updates: int, streams, device):
+    """The world model trained alone on the training replay; reconstructions of one held-out
+    window at 5 points of training, the losses per update and the CPU seconds per update."""
     model = WorldModel(config, 2, torch_generator(streams["model_init"])).to(device)
     generator = torch_generator(streams["model_sample"], device)
     rng = numpy_generator(streams["batches"])
-    length = CONTEXT + FUTURE
-    held = held_out_batch(held_out_sequences(test, length, 64), device)
     snapshot_at = sorted({int(u) for u in np.linspace(0, updates, 5)})
     recon_frames, losses, started = [], [], time.process_time()
     progress = Progress("dreamer_imagination: world-model updates")
@@ -108,7 +99,14 @@ def run(args) -> dict:
         losses.append([metrics["recon_loss"], metrics["reward_loss"], metrics["kl"]])
         progress(u + 1, updates)
     seconds_per_update = (time.process_time() - started) / max(updates, 1)
+    return model, generator, {"recon_frames": recon_frames, "losses": losses,
+                              "snapshot_at": snapshot_at, "seconds_per_update": seconds_per_update}
 
+
+def imagination_errors(model, generator, config, train, held, device) -> dict:
+    """On the held-out windows: the open-loop prediction's squared pixel error per k, the
+    copy-last-frame and mean-frame predictors', the same on the robot's pixels only, and the
+    reward head's errors."""
     model.eval()
     with torch.no_grad():
         predicted, predicted_reward = model.open_loop(held, CONTEXT, generator)
@@ -131,55 +129,113 @@ def run(args) -> dict:
         features, _, _ = model.observe(held, generator)
         filtered_reward = model.reward(features)[:, 1:]  # index 0 starts the filter: no reward
     true_reward = held["reward"][:, 1:]
-    reward_mse = float(((filtered_reward - true_reward) ** 2).mean())
     mean_reward = float(train.reward[:len(train)][~train.is_first[:len(train)]].mean())
-    mean_mse = float(((true_reward - mean_reward) ** 2).mean())
-    open_reward_mse = float(((predicted_reward - held["reward"][:, CONTEXT:]) ** 2).mean())
+    return {"predicted": predicted, "model_error": model_error, "copy_error": copy_error,
+            "mean_error": mean_error, "robot_error": robot_error,
+            "reward_mse": float(((filtered_reward - true_reward) ** 2).mean()),
+            "mean_reward": mean_reward,
+            "mean_reward_mse": float(((true_reward - mean_reward) ** 2).mean()),
+            "open_loop_reward_mse": float(((predicted_reward - held["reward"][:, CONTEXT:]) ** 2).mean())}
 
-    beats = {k: bool(model_error[k - 1] < copy_error[k - 1]) for k in CHECK_K}
-    beats_mean = {k: bool(robot_error["model"][k - 1] < robot_error["mean frame"][k - 1]
-                          and model_error[k - 1] < mean_error[k - 1]) for k in CHECK_K}
-    claims = [
-        claim("The world model's open-loop prediction beats copying the last context frame at "
-              "k = 5 and k = 15 on held-out data.",
-              REPRODUCED if all(beats.values()) else PARTLY if any(beats.values()) else NOT_REPRODUCED,
-              "mean squared pixel error (0-1 units) at k = 5: model "
-              f"{model_error[4]:.5f}, copy {copy_error[4]:.5f}; at k = 15: model "
-              f"{model_error[14]:.5f}, copy {copy_error[14]:.5f}; {len(held['obs'])} held-out "
-              f"windows, {CONTEXT} context frames, {updates} updates; rule: reproduced if the model "
-              "is below the copy at both, partly at one"),
-        claim("(ours) The open-loop prediction also beats the training data's mean frame at "
-              "k = 5 and k = 15, over the whole frame and on the robot's pixels: the latent "
-              "dynamics move the robot.",
-              REPRODUCED if all(beats_mean.values()) else PARTLY if any(beats_mean.values()) else NOT_REPRODUCED,
-              "mean squared error on the pixels where the robot is (0-1 units), k = 5: model "
-              f"{robot_error['model'][4]:.4f}, mean frame {robot_error['mean frame'][4]:.4f}, copy "
-              f"{robot_error['copy'][4]:.4f}; k = 15: model {robot_error['model'][14]:.4f}, mean frame "
-              f"{robot_error['mean frame'][14]:.4f}, copy {robot_error['copy'][14]:.4f}; over the "
-              f"whole frame the mean frame's error is {mean_error[4]:.5f} (k = 5) and "
-              f"{mean_error[14]:.5f} (k = 15), the model's {model_error[4]:.5f} and "
-              f"{model_error[14]:.5f}; rule: reproduced if the model is below the mean frame on "
-              "both measures at both k, partly at one k"),
-        claim("The reward head predicts held-out rewards better than the training mean reward.",
-              REPRODUCED if reward_mse < mean_mse else NOT_REPRODUCED,
-              f"reward MSE on filtered held-out states {reward_mse:.4f} against {mean_mse:.4f} for "
-              f"the mean ({mean_reward:.3f}); open loop (imagined from the context) "
-              f"{open_reward_mse:.4f}; rule: reproduced if below the mean's"),
-    ]
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
+BEATS_COPY = Rule(
+    reproduced=Test("the model is below the copy at both",
+                    lambda m: all(m["model"][k] < m["copy"][k] for k in m["model"])),
+    partly=Test("at one", lambda m: any(m["model"][k] < m["copy"][k] for k in m["model"])))
+
+
+def imagination_beats_copying(e, n_windows, updates) -> dict:
+    """1. The open-loop prediction beats copying the last frame."""
+    model_error, copy_error = e["model_error"], e["copy_error"]
+    return claim_by_rule(
+        "The world model's open-loop prediction beats copying the last context frame at "
+        "k = 5 and k = 15 on held-out data.", BEATS_COPY,
+        {"model": {k: model_error[k - 1] for k in CHECK_K}, "copy": {k: copy_error[k - 1] for k in CHECK_K}},
+        "mean squared pixel error (0-1 units) at k = 5: model "
+        f"{model_error[4]:.5f}, copy {copy_error[4]:.5f}; at k = 15: model "
+        f"{model_error[14]:.5f}, copy {copy_error[14]:.5f}; {n_windows} held-out "
+        f"windows, {CONTEXT} context frames, {updates} updates")
+
+
+def _below_the_mean_frame(m, k) -> bool:
+    """At k, the model is below the mean frame on the robot's pixels and over the whole frame."""
+    return bool(m["model, robot"][k] < m["mean frame, robot"][k]
+                and m["model"][k] < m["mean frame"][k])
+
+
+BEATS_MEAN_FRAME = Rule(
+    reproduced=Test("the model is below the mean frame on both measures at both k",
+                    lambda m: all(_below_the_mean_frame(m, k) for k in m["model"])),
+    partly=Test("at one k", lambda m: any(_below_the_mean_frame(m, k) for k in m["model"])))
+
+
+def imagination_beats_the_mean_frame(e) -> dict:
+    """2. (ours) The open-loop prediction beats the mean frame, on the robot's pixels too."""
+    model_error, mean_error, robot_error = e["model_error"], e["mean_error"], e["robot_error"]
+    return claim_by_rule(
+        "(ours) The open-loop prediction also beats the training data's mean frame at "
+        "k = 5 and k = 15, over the whole frame and on the robot's pixels: the latent "
+        "dynamics move the robot.", BEATS_MEAN_FRAME,
+        {name: {k: values[k - 1] for k in CHECK_K}
+         for name, values in (("model, robot", robot_error["model"]),
+                              ("mean frame, robot", robot_error["mean frame"]),
+                              ("model", model_error), ("mean frame", mean_error))},
+        "mean squared error on the pixels where the robot is (0-1 units), k = 5: model "
+        f"{robot_error['model'][4]:.4f}, mean frame {robot_error['mean frame'][4]:.4f}, copy "
+        f"{robot_error['copy'][4]:.4f}; k = 15: model {robot_error['model'][14]:.4f}, mean frame "
+        f"{robot_error['mean frame'][14]:.4f}, copy {robot_error['copy'][14]:.4f}; over the "
+        f"whole frame the mean frame's error is {mean_error[4]:.5f} (k = 5) and "
+        f"{mean_error[14]:.5f} (k = 15), the model's {model_error[4]:.5f} and "
+        f"{model_error[14]:.5f}")
+
+
+REWARD_HEAD = Rule(Test("below the mean's", lambda m: m["model"] < m["mean"]))
+
+
+def the_reward_head_beats_the_mean(e) -> dict:
+    """3. The reward head beats the training mean reward."""
+    return claim_by_rule(
+        "The reward head predicts held-out rewards better than the training mean reward.",
+        REWARD_HEAD, {"model": e["reward_mse"], "mean": e["mean_reward_mse"]},
+        f"reward MSE on filtered held-out states {e['reward_mse']:.4f} against "
+        f"{e['mean_reward_mse']:.4f} for the mean ({e['mean_reward']:.3f}); open loop (imagined "
+        f"from the context) {e['open_loop_reward_mse']:.4f}")
+
+
+def run(args) -> dict:
+    base = {**sized(args, quick=dict(QUICK), full={}), "device": args.device}
+    config = DreamerConfig(**{**base, "observation": "pixels"})
+    train_steps, test_steps = sized(args, quick=(400, 200), full=(6000, 1500))
+    updates = args.updates if args.updates is not None else sized(args, quick=20, full=3000)
+    torch.set_num_threads(1)
+    streams = spawn_streams(args.seed, ("train_replay", "test_replay", "model_init", "model_sample",
+                                        "batches"))
+    train = random_replay(config, train_steps, streams["train_replay"])
+    test = random_replay(config, test_steps, streams["test_replay"])
+    device = torch.device(config.device)
+    held = held_out_batch(held_out_sequences(test, CONTEXT + FUTURE, 64), device)
+    model, generator, training = train_world_model(config, train, held, updates, streams, device)
+    e = imagination_errors(model, generator, config, train, held, device)
+    claims = [imagination_beats_copying(e, len(held["obs"]), updates),
+              imagination_beats_the_mean_frame(e),
+              the_reward_head_beats_the_mean(e)]
     example = 0
     return {
-        "series": {"k": list(range(1, FUTURE + 1)), "model_error": model_error, "copy_error": copy_error,
-                   "mean_error": mean_error, "robot_error": robot_error,
-                   "losses": np.array(losses), "snapshot_updates": snapshot_at,
+        "series": {"k": list(range(1, FUTURE + 1)), "model_error": e["model_error"],
+                   "copy_error": e["copy_error"], "mean_error": e["mean_error"],
+                   "robot_error": e["robot_error"],
+                   "losses": np.array(training["losses"]), "snapshot_updates": training["snapshot_at"],
                    "real_frames": encode_frames(held["obs"][example].cpu().numpy()),
-                   "predicted_frames": encode_frames(to_image(predicted[example])),
-                   "reconstructions": encode_frames(np.stack(recon_frames)),
-                   "reward_mse": reward_mse, "mean_reward_mse": mean_mse,
-                   "open_loop_reward_mse": open_reward_mse},
+                   "predicted_frames": encode_frames(to_image(e["predicted"][example])),
+                   "reconstructions": encode_frames(np.stack(training["recon_frames"])),
+                   "reward_mse": e["reward_mse"], "mean_reward_mse": e["mean_reward_mse"],
+                   "open_loop_reward_mse": e["open_loop_reward_mse"]},
         "claims": claims,
         "config": {"world_model": config.to_dict(), "updates": updates, "train_steps": train_steps,
                    "test_steps": test_steps, "context": CONTEXT, "future": FUTURE,
-                   "cpu_s_per_update": seconds_per_update, "hold": 8},
+                   "cpu_s_per_update": training["seconds_per_update"], "hold": 8},
     }
 
 

@@ -27,7 +27,8 @@ import numpy as np
 
 from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.run import QUICK
-from dyna_robot.infra.experiment import FIGURES_DIR, NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import FIGURES_DIR, Experiment, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.robot.multi_seed import columns, curve, run_agents, rows_of, seeds_of, steps_to
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
@@ -54,7 +55,7 @@ def add_arguments(parser):
 
 
 def agents(args) -> dict[str, DreamerConfig]:
-    base = {**(dict(QUICK) if args.quick else {}), "device": args.device}
+    base = {**sized(args, quick=dict(QUICK), full={}), "device": args.device}
     if args.steps is not None:
         base["total_steps"] = args.steps
     kinds = [k.strip() for k in args.observations.split(",") if k.strip()]
@@ -77,6 +78,41 @@ def mbpo_reference() -> dict:
     return {label: s for label, s in series.items() if label in ("MBPO", "SAC, G = 10", "SAC, G = 1")}
 
 
+# -- the claims (one per observation), with their rule -------------------------------------
+
+def _within_budget(m, budget_cpu_hours):
+    """Per seed: it got to the target and its whole run took at most the budget."""
+    return np.asarray(m["hit"]) & np.array([c <= budget_cpu_hours * 3600 for c in m["cpu_s"]])
+
+
+WITHIN_BUDGET = Rule(
+    reproduced=Test("every seed gets there within the budget ({budget_cpu_hours:g} CPU-hours)",
+                    lambda m, budget_cpu_hours: _within_budget(m, budget_cpu_hours).all(),
+                    budget_cpu_hours=BUDGET_CPU_HOURS),
+    partly=Test("some", lambda m, budget_cpu_hours: _within_budget(m, budget_cpu_hours).any(),
+                budget_cpu_hours=BUDGET_CPU_HOURS))
+
+
+def dreamer_reaches_the_target(label, config, rows) -> dict:
+    """1, 2. Dreamer reaches the target success rate within the CPU budget."""
+    kind = config.observation
+    target = TARGETS[kind]
+    reach, hit = steps_to(rows, target)
+    cpu = [r[-1]["cpu_s"] for r in rows]
+    best = [max(r["eval_success"] for r in run_rows) for run_rows in rows]
+    final = [run_rows[-1]["eval_success"] for run_rows in rows]
+    return claim_by_rule(
+        f"From {kind}, Dreamer reaches an evaluation success rate of at least {target} on "
+        f"the shaped robot maze within {BUDGET_CPU_HOURS:.0f} CPU-hours per seed.",
+        WITHIN_BUDGET, {"hit": hit, "cpu_s": cpu},
+        f"real steps to {target} per seed: "
+        + ", ".join(f"{s:.0f}" + ("" if h else "+ (never)") for s, h in zip(reach, hit))
+        + f"; best evaluation {', '.join(f'{b:.1f}' for b in best)}; final "
+        f"{', '.join(f'{f:.1f}' for f in final)}; CPU-hours per run "
+        f"{', '.join(f'{c / 3600:.2f}' for c in cpu)} for {config.total_steps} real steps and "
+        f"{', '.join(str(r[-1]['updates']) for r in rows)} updates")
+
+
 def run(args) -> dict:
     if args.pixel_seeds < 1:
         raise ValueError("--pixel-seeds must be >= 1")
@@ -86,27 +122,7 @@ def run(args) -> dict:
     for label, config in configs.items():  # each observation with its own seeds, one sweep each
         rows.update(run_agents("dreamer_robot", {label: config}, seeds[config.observation],
                                        args, args.quick))
-    claims = []
-    for label, config in configs.items():
-        kind = config.observation
-        target = TARGETS[kind]
-        reach, hit = steps_to(rows[label], target)
-        cpu = [r[-1]["cpu_s"] for r in rows[label]]
-        within = [c <= BUDGET_CPU_HOURS * 3600 for c in cpu]
-        best = [max(r["eval_success"] for r in run_rows) for run_rows in rows[label]]
-        final = [run_rows[-1]["eval_success"] for run_rows in rows[label]]
-        ok = hit & np.array(within)
-        verdict = REPRODUCED if ok.all() else PARTLY if ok.any() else NOT_REPRODUCED
-        claims.append(claim(
-            f"From {kind}, Dreamer reaches an evaluation success rate of at least {target} on "
-            f"the shaped robot maze within {BUDGET_CPU_HOURS:.0f} CPU-hours per seed.", verdict,
-            f"real steps to {target} per seed: "
-            + ", ".join(f"{s:.0f}" + ("" if h else "+ (never)") for s, h in zip(reach, hit))
-            + f"; best evaluation {', '.join(f'{b:.1f}' for b in best)}; final "
-            f"{', '.join(f'{f:.1f}' for f in final)}; CPU-hours per run "
-            f"{', '.join(f'{c / 3600:.2f}' for c in cpu)} for {config.total_steps} real steps and "
-            f"{', '.join(str(r[-1]['updates']) for r in rows[label])} updates; rule: reproduced "
-            f"if every seed gets there within the budget, partly if some"))
+    claims = [dreamer_reaches_the_target(label, config, rows[label]) for label, config in configs.items()]
     series = {label: {"seeds": seeds[configs[label].observation], "runs": columns(v, KEYS)}
               for label, v in rows.items()}
     return {"series": {"dreamer": series, "reference": mbpo_reference()}, "claims": claims,

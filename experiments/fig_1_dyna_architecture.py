@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import importlib
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 
 BLOCKS = {
     # name: (x, y, code that implements it)
@@ -40,6 +41,22 @@ def resolves(dotted: str) -> bool:
         return False
 
 
+# -- the claim and its rule -----------------------------------------------------------------
+
+NAMED = Rule(Test("every name exists in the package", lambda m: not m["missing"]))
+
+
+def three_components_around_the_world(names, missing) -> dict:
+    """Dyna's three components around the world (report §1)."""
+    return claim_by_rule(
+        "Dyna has three main components -- world model, policy and evaluation function -- "
+        "around the world (report §1); Q-learning stands in for policy plus evaluation.",
+        NAMED, {"missing": missing},
+        f"a diagram: each block is named by the class implementing it; of "
+        f"{len(names) + 1} names ({', '.join(names)}, dyna.run_dyna), "
+        + (f"missing: {', '.join(missing)}" if missing else "all exist in the package"))
+
+
 def run(args) -> dict:
     names = [n.split(" (")[0] for _, _, code in BLOCKS.values() for n in code.split(" / ")]
     missing = [n for n in names + ["dyna.run_dyna"] if not resolves(n)]
@@ -47,13 +64,7 @@ def run(args) -> dict:
         "config": {},
         "series": {"blocks": {k: {"x": x, "y": y, "code": code} for k, (x, y, code) in BLOCKS.items()},
                    "arrows": [list(a) for a in ARROWS]},
-        "claims": [claim(
-            "Dyna has three main components -- world model, policy and evaluation function -- "
-            "around the world (report §1); Q-learning stands in for policy plus evaluation.",
-            NOT_REPRODUCED if missing else REPRODUCED,
-            f"a diagram: each block is named by the class implementing it; of "
-            f"{len(names) + 1} names ({', '.join(names)}, dyna.run_dyna), "
-            + (f"missing: {', '.join(missing)}" if missing else "all exist in the package"))],
+        "claims": [three_components_around_the_world(names, missing)],
     }
 
 

@@ -12,26 +12,41 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.worlds import dyna_maze, shortest_path
+
+
+# -- the claim, with its rule ---------------------------------------------------------------
+
+SUTTON_MAZE = Rule(Test(
+    "the shortest path is {steps} steps, the grid {shape[0]} x {shape[1]}, S at {start}, G at "
+    "{goal} and the obstacles are {obstacles}",
+    lambda m, steps, shape, start, goal, obstacles: m["steps"] == steps and m["shape"] == shape
+    and m["start"] == start and m["goal"] == goal and sorted(m["obstacles"]) == sorted(obstacles),
+    steps=14, shape=(6, 9), start=(2, 0), goal=(0, 8),
+    obstacles=[[1, 2], [2, 2], [3, 2], [0, 7], [1, 7], [2, 7], [4, 5]]))
+
+
+def the_world_is_suttons_maze(maze, path, obstacles) -> dict:
+    """The world is Sutton's 6 x 9 Dyna maze."""
+    return claim_by_rule(
+        "The world of Fig. 2 is Sutton's 6 x 9 Dyna maze, 14 steps from S to G.",
+        SUTTON_MAZE, {"steps": len(path) - 1, "shape": maze.shape, "start": maze.start,
+                      "goal": maze.goal, "obstacles": obstacles},
+        f"{maze.shape[0]} x {maze.shape[1]} grid, S at {maze.start}, G at {maze.goal}, "
+        f"{len(obstacles)} obstacles, breadth-first shortest path {len(path) - 1} steps")
 
 
 def run(args) -> dict:
     maze = dyna_maze()
     path = shortest_path(maze)
     obstacles = [list(map(int, rc)) for rc in np.argwhere(maze.obstacles)]
-    expected = [[1, 2], [2, 2], [3, 2], [0, 7], [1, 7], [2, 7], [4, 5]]
-    ok = (len(path) - 1 == 14 and maze.shape == (6, 9) and maze.start == (2, 0)
-          and maze.goal == (0, 8) and sorted(obstacles) == sorted(expected))
     return {
         "config": {"map": maze.to_text()},
         "series": {"shape": list(maze.shape), "start": list(maze.start), "goal": list(maze.goal),
                    "obstacles": obstacles, "shortest_path": [list(c) for c in path]},
-        "claims": [claim(
-            "The world of Fig. 2 is Sutton's 6 x 9 Dyna maze, 14 steps from S to G.",
-            REPRODUCED if ok else NOT_REPRODUCED,
-            f"{maze.shape[0]} x {maze.shape[1]} grid, S at {maze.start}, G at {maze.goal}, "
-            f"{len(obstacles)} obstacles, breadth-first shortest path {len(path) - 1} steps")],
+        "claims": [the_world_is_suttons_maze(maze, path, obstacles)],
     }
 
 

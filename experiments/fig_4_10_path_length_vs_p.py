@@ -25,9 +25,10 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.report.evaluation import spearman
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import MAX_STEPS, N_PLANNING, REPORT_NETWORK, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld
 
 P_VALUES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)
@@ -47,58 +48,99 @@ def trials_to_converge(greedy: np.ndarray) -> np.ndarray:
     return np.where(ok.any(axis=0), ok.argmax(axis=0) + 1, greedy.shape[0] + 1)
 
 
-def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps,
-                 n_trials: int) -> list[dict]:
-    med_conv = np.array([np.median(c) for c in conv])
-    med_walk = np.array([np.median(w) for w in first_walk])
-    med_err = np.array([np.median(e) for e in model_error])
+# -- the claims, each with its rule ---------------------------------------------------------
+
+NONE_CONVERGED = Test("no run converges", lambda m: m["converged"] == 0)
+
+
+def _p1_needs_the_most(med_conv) -> bool:
+    """P = 1 needs the most trials, tied or not, and some P fewer."""
+    return med_conv[0] == med_conv.max() and not (med_conv == med_conv[0]).all()
+
+
+WORST = Rule(
+    reproduced=Test("P = 1 needs strictly the most",
+                    lambda m: _p1_needs_the_most(m["median_trials"])
+                    and (m["median_trials"][1:] < m["median_trials"][0]).all()),
+    partly=Test("tied for the most with another P needing fewer",
+                lambda m: _p1_needs_the_most(m["median_trials"])),
+    unless=NONE_CONVERGED)
+
+
+def the_deterministic_world_is_the_worst(name, ps, med_conv, last_steps, n_trials, converged,
+                                         none) -> dict:
+    """1. The deterministic world (P = 1) is the worst."""
     table = ", ".join(f"P {p:g}: {c:.1f}" for p, c in zip(ps, med_conv))
-    claims = []
-    converged = float(np.mean(np.concatenate(conv) <= n_trials))
-    none = f"; no run converged at any P in {n_trials} trials" if converged == 0 else ""
-    worst = med_conv[0] == med_conv.max() and not (med_conv == med_conv[0]).all()
-    strictly = worst and (med_conv[1:] < med_conv[0]).all()
-    claims.append(claim(
+    return claim_by_rule(
         f"{name}: the deterministic world (P = 1) is the worst.",
-        NOT_REPRODUCED if converged == 0 else REPRODUCED if strictly else PARTLY if worst
-        else NOT_REPRODUCED,
+        WORST, {"median_trials": med_conv, "converged": converged},
         f"median trials until the greedy path takes <= {CLOSE} steps ({n_trials + 1}: never): "
         f"{table}{none}; median steps in the last trial " + ", ".join(
-            f"P {p:g}: {np.median(w):.0f}" for p, w in zip(ps, last_steps))
-        + "; rule: reproduced if P = 1 needs strictly the most, partly if tied for the most "
-          "with another P needing fewer, not reproduced otherwise or if no run converges"))
+            f"P {p:g}: {np.median(w):.0f}" for p, w in zip(ps, last_steps)))
+
+
+NOISE_HELPS = Rule(
+    reproduced=Test("the rank correlation is >= {strong}", lambda m, strong: m["rho"] >= strong,
+                    strong=0.5),
+    partly=Test("> {floor}", lambda m, floor: m["rho"] > floor, floor=0),
+    unless=NONE_CONVERGED)
+
+
+def noise_helps_to_converge(name, ps, med_conv, converged, none) -> dict:
+    """2. Noise helps the system converge."""
     rho = spearman(ps, med_conv)
-    claims.append(claim(
+    return claim_by_rule(
         f"{name}: noise helps the system converge.",
-        NOT_REPRODUCED if converged == 0 else REPRODUCED if rho >= 0.5 else
-        PARTLY if rho > 0 else NOT_REPRODUCED,
+        NOISE_HELPS, {"rho": rho, "converged": converged},
         f"rank correlation of P with the median trials to converge {rho:+.2f} (positive: less "
-        f"P, fewer trials){none}; rule: reproduced if >= 0.5, partly if > 0, not reproduced if "
-        "no run converges"))
+        f"P, fewer trials){none}")
+
+
+EXPLANATION = Rule(
+    reproduced=Test("the first walk lengthens (correlation <= {walk}) and the model improves "
+                    "(>= +{model}) as P falls",
+                    lambda m, walk, model: m["rho_walk"] <= walk and m["rho_err"] >= model,
+                    walk=-0.5, model=0.5),
+    partly=Test("one", lambda m, walk, model: m["rho_walk"] <= walk or m["rho_err"] >= model,
+                walk=-0.5, model=0.5))
+
+
+def noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, med_err) -> dict:
+    """3. The explanation: a longer first walk, a better world model."""
+    med_walk = np.array([np.median(w) for w in first_walk])
     # the first walk never uses the model, so it is compared over every run, not medians
     rho_walk = spearman(np.repeat(ps, [len(w) for w in first_walk]), np.concatenate(first_walk))
     rho_err = spearman(ps, med_err)
-    longer, better = rho_walk <= -0.5, rho_err >= 0.5
-    claims.append(claim(
+    return claim_by_rule(
         f"{name}: explanation -- noise lengthens the first walk, and the longer walk gives a "
         "better world model.",
-        REPRODUCED if longer and better else PARTLY if longer or better else NOT_REPRODUCED,
+        EXPLANATION, {"rho_walk": rho_walk, "rho_err": rho_err},
         "median first walk " + ", ".join(f"P {p:g}: {w:.0f}" for p, w in zip(ps, med_walk))
         + f" steps (rank correlation with P over all runs {rho_walk:+.2f}); median share of pairs the model "
           "answers wrongly after trial 1 " + ", ".join(
               f"P {p:g}: {100 * e:.0f}%" for p, e in zip(ps, med_err))
-        + f" (rank correlation with P {rho_err:+.2f}); rule: reproduced if the first walk "
-          "lengthens (correlation <= -0.5) and the model improves (>= +0.5) as P falls, "
-          "partly if one"))
-    return claims
+        + f" (rank correlation with P {rho_err:+.2f})")
+
+
+def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps,
+                 n_trials: int) -> list[dict]:
+    """The three claims for one network agent."""
+    med_conv = np.array([np.median(c) for c in conv])
+    med_err = np.array([np.median(e) for e in model_error])
+    converged = float(np.mean(np.concatenate(conv) <= n_trials))
+    none = f"; no run converged at any P in {n_trials} trials" if converged == 0 else ""
+    return [the_deterministic_world_is_the_worst(name, ps, med_conv, last_steps, n_trials,
+                                                 converged, none),
+            noise_helps_to_converge(name, ps, med_conv, converged, none),
+            noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, med_err)]
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (2 if args.quick else 30)
-    n_trials = args.trials if args.trials is not None else (3 if args.quick else 8)
+    runs = args.runs if args.runs is not None else sized(args, quick=2, full=30)
+    n_trials = args.trials if args.trials is not None else sized(args, quick=3, full=8)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")
-    ps = QUICK_P if args.quick else P_VALUES
+    ps = sized(args, quick=QUICK_P, full=P_VALUES)
     rng = np.random.default_rng(args.seed)
     series, claims = {}, []
     for agent in AGENTS:

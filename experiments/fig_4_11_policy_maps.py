@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import POLICY, REPORT_NETWORK, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.policy_map import best_actions, draw_policy_map, policy_map_text
 from dyna_robot.worlds import GridWorld
 
@@ -32,8 +33,39 @@ def add_arguments(parser):
     parser.add_argument("--runs", type=int, default=None, help="runs per agent (default 30; 3 with --quick)")
 
 
+# -- the claims, each with its rule ---------------------------------------------------------
+
+UNDECIDED = Rule(
+    reproduced=Test("the median is <= {share:.0%}", lambda m, share: m["median"] <= share, share=0.1),
+    partly=Test("some run is", lambda m, share: m["lowest"] <= share, share=0.1))
+
+
+def no_preferred_action_after_trial_1(label, decided) -> dict:
+    """1. After 1 trial no cell has a preferred action."""
+    return claim_by_rule(
+        f"{label}: after 1 trial no cell has a preferred action.",
+        UNDECIDED, {"median": np.median(decided), "lowest": decided.min()},
+        f"after trial 1 a median {100 * np.median(decided):.0f}% of the free cells have a best "
+        f"action (lowest run {100 * decided.min():.0f}%)")
+
+
+LEADS_TO_G = Rule(
+    reproduced=Test("in more than {share:.0%}", lambda m, share: m["good_share"] > share, share=0.5),
+    partly=Test("in any", lambda m: m["good_share"] > 0))
+
+
+def the_policy_leads_to_g_after_5_trials(label, greedy5) -> dict:
+    """2. After 5 trials the policy leads from S to G."""
+    good = greedy5 <= CLOSE
+    return claim_by_rule(
+        f"{label}: after 5 trials the policy leads from S to G.",
+        LEADS_TO_G, {"good_share": good.mean()},
+        f"greedy path after 5 trials <= {CLOSE} steps in {100 * good.mean():.0f}% of {len(greedy5)} "
+        f"runs (reaches G at all in {100 * np.isfinite(greedy5).mean():.0f}%)")
+
+
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (3 if args.quick else 30)
+    runs = args.runs if args.runs is not None else sized(args, quick=3, full=30)
     if runs < 1:
         raise ValueError("--runs must be >= 1")
     world = GridWorld(p=1.0, bump_reward=-1.0)
@@ -50,20 +82,8 @@ def run(args) -> dict:
             print(f"\n{agent.label}, run 1, {title}:\n{text}")
         decided = np.array([best_actions(q[0, lane], POLICY)[2][free].mean() for lane in range(runs)])
         greedy5 = result["measures"]["greedy_path"][max(SHOWN) - 1]
-        claims.append(claim(
-            f"{agent.label}: after 1 trial no cell has a preferred action.",
-            REPRODUCED if np.median(decided) <= 0.1 else PARTLY if decided.min() <= 0.1
-            else NOT_REPRODUCED,
-            f"after trial 1 a median {100 * np.median(decided):.0f}% of the free cells have a best "
-            f"action (lowest run {100 * decided.min():.0f}%); rule: reproduced if the median is "
-            f"<= 10%, partly if some run is"))
-        good = greedy5 <= CLOSE
-        claims.append(claim(
-            f"{agent.label}: after 5 trials the policy leads from S to G.",
-            REPRODUCED if good.mean() > 0.5 else PARTLY if good.any() else NOT_REPRODUCED,
-            f"greedy path after 5 trials <= {CLOSE} steps in {100 * good.mean():.0f}% of {runs} runs "
-            f"(reaches G at all in {100 * np.isfinite(greedy5).mean():.0f}%); rule: reproduced if in "
-            "more than half, partly if in any"))
+        claims += [no_preferred_action_after_trial_1(agent.label, decided),
+                   the_policy_leads_to_g_after_5_trials(agent.label, greedy5)]
         series[agent.label] = {"short": agent.short, "maps_run_1": maps, "q_run_1": q[[t - 1 for t in SHOWN], 0],
                                "decided_after_trial_1": decided, "greedy_path_after_5": greedy5}
     return {"series": series, "claims": claims,

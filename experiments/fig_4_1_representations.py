@@ -29,7 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
 from dyna_robot.infra.plotting import error_curve_panels
@@ -38,7 +39,101 @@ LABELS = {1: "rep. 1: 3 analog in, 3 analog out",
           2: "rep. 2: 9 binary in, 9 binary out",
           3: "rep. 3 ('Network 1'): 9 binary in, 2 out",
           4: "rep. 4 ('Network 2'): 3 analog in, 2 out"}
-SIMILAR = 0.05  # two test-miss rates within 5 points are "similar"
+R1, R2, R3, R4 = range(4)  # rows of the curves: representations 1 to 4
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
+BINARY_TRAINS_BETTER = Rule(
+    reproduced=Test("the median is lower and rep. 3 is lower on >= {share:.0%} of the sets",
+                    lambda m, share: m["median_3"] < m["median_4"] and m["lower"] >= share,
+                    share=0.7),
+    partly=Test("only the median is", lambda m: m["median_3"] < m["median_4"]))
+
+
+def binary_inputs_train_better(curves) -> dict:
+    """1. Binary inputs fit the training set better."""
+    # same two outputs, so errors compare; the seeds share their training walks, so rep. 3
+    # and 4 are compared seed by seed
+    train = curves.train_err[:, :, -1]  # (rep, seed)
+    lower = float(np.mean(train[R3] < train[R4]))
+    med3, med4 = np.median(train[R3]), np.median(train[R4])
+    return claim_by_rule(
+        "Training error is smaller for binary inputs (representation 3) than for analog "
+        "inputs (representation 4).",
+        BINARY_TRAINS_BETTER, {"median_3": med3, "median_4": med4, "lower": lower},
+        f"final training error (median over seeds) rep. 3 {med3:.3f}, rep. 4 {med4:.3f}; rep. 3 "
+        f"lower on {100 * lower:.0f}% of the training sets")
+
+
+SIMILAR_THEN_WORSE = Rule(
+    reproduced=Test("the test misses are within {similar:.0%} of the test samples early on and "
+                    "the error gap is positive at the end and larger than early on",
+                    lambda m, similar: abs(m["miss_gap_early"]) <= similar
+                    and (m["gap_end"] > 0 and m["gap_end"] > m["gap_early"]), similar=0.05),
+    partly=Test("the misses are within {similar:.0%} of the test samples early on or the gap is "
+                "positive at the end",
+                lambda m, similar: abs(m["miss_gap_early"]) <= similar or m["gap_end"] > 0,
+                similar=0.05))
+
+
+def the_test_error_is_similar_then_worse_for_binary(curves, cycles) -> dict:
+    """2. The test error is similar, and grows worse for binary inputs with repetition."""
+    # the seed-by-seed gap rep. 3 - rep. 4 early (cycle 10) and at the end
+    early = min(10, cycles)
+    gap = curves.test_err[R3] - curves.test_err[R4]  # (seed, cycle)
+    gap_early, gap_end = float(np.median(gap[:, early])), float(np.median(gap[:, -1]))
+    miss_gap_early = float(np.median(curves.test_miss[R3, :, early] - curves.test_miss[R4, :, early]))
+    return claim_by_rule(
+        "Test error is similar for both, and worse for binary inputs as the training set is "
+        "shown repeatedly.",
+        SIMILAR_THEN_WORSE,
+        {"gap_early": gap_early, "gap_end": gap_end, "miss_gap_early": miss_gap_early},
+        f"median seed-by-seed test-error gap rep. 3 - rep. 4: {gap_early:+.3f} after {early} "
+        f"cycles, {gap_end:+.3f} after {cycles} (rep. 3 worse at the end on "
+        f"{100 * np.mean(gap[:, -1] > 0):.0f}% of the sets); test-miss gap after {early} cycles "
+        f"{100 * miss_gap_early:+.1f} points")
+
+
+TWO_OUTPUTS_BETTER = Rule(
+    reproduced=Test("both 3 and 4 miss less than both 1 and 2",
+                    lambda m: max(m[R3], m[R4]) < min(m[R1], m[R2])),
+    partly=Test("one does", lambda m: min(m[R3], m[R4]) < min(m[R1], m[R2])))
+
+
+def two_outputs_are_better(curves, miss) -> dict:
+    """3. The two-output representations beat the wide-output ones."""
+    return claim_by_rule(
+        "Representations 3 and 4 (two output units) are clearly better than 1 and 2 "
+        "(argued, not measured, in the report).",
+        TWO_OUTPUTS_BETTER, miss,
+        "final test miss (median) " + ", ".join(
+            f"rep. {r}: {100 * m:.1f}%" for r, m in zip((1, 2, 3, 4), miss))
+        + f" (for reference, 'the robot always moves' misses {100 * curves.always_moves_miss.mean():.1f}%, "
+          f"a lookup table of the training samples {100 * curves.lookup_table_miss.mean():.1f}%)")
+
+
+SAME_WAY = Rule(
+    reproduced=Test("the two differences have the same sign and are each at least {gap:.0%} of "
+                    "the test samples",
+                    lambda m, gap: np.sign(m["wide"]) == np.sign(m["narrow"])
+                    and min(abs(m["wide"]), abs(m["narrow"])) >= gap, gap=0.01),
+    partly=Test("the same sign", lambda m: np.sign(m["wide"]) == np.sign(m["narrow"])))
+
+
+def wide_outputs_compare_the_same_way(miss) -> dict:
+    """4. Representations 1 and 2 perform like 4 and 3 (read as a relative statement)."""
+    # analog against binary inputs compares the same way with wide outputs (rep. 1 against
+    # 2) as with two outputs (rep. 4 against 3)
+    wide, narrow = miss[R1] - miss[R2], miss[R4] - miss[R3]
+    return claim_by_rule(
+        "Representations 1 and 2 would perform like 4 and 3 respectively (expected, not "
+        "measured, in the report): analog against binary inputs compares the same way.",
+        SAME_WAY, {"wide": wide, "narrow": narrow},
+        f"test miss rep. 1 - rep. 2: {100 * wide:+.1f} points; rep. 4 - rep. 3: "
+        f"{100 * narrow:+.1f} points (negative: the analog inputs miss less); the "
+        f"absolute levels differ: {100 * miss[R1]:.0f}% and {100 * miss[R2]:.0f}% against "
+        f"{100 * miss[R4]:.0f}% and {100 * miss[R3]:.0f}%")
 
 
 def run(args) -> dict:
@@ -46,66 +141,11 @@ def run(args) -> dict:
     settings = [NetworkSetting(representation=r, label=LABELS[r]) for r in (1, 2, 3, 4)]
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("fig_4_1 representations"))
-    train, test = curves.train_err[:, :, -1], curves.test_err[:, :, -1]  # (rep, seed)
     miss = curves.median("test_miss")[:, -1]
-    r1, r2, r3, r4 = range(4)
-    claims = []
-    # 1. binary inputs fit the training set better (same two outputs, so errors compare);
-    #    the seeds share their training walks, so rep. 3 and 4 are compared seed by seed
-    lower = float(np.mean(train[r3] < train[r4]))
-    med3, med4 = np.median(train[r3]), np.median(train[r4])
-    claims.append(claim(
-        "Training error is smaller for binary inputs (representation 3) than for analog "
-        "inputs (representation 4).",
-        REPRODUCED if med3 < med4 and lower >= 0.7 else PARTLY if med3 < med4 else NOT_REPRODUCED,
-        f"final training error (median over seeds) rep. 3 {med3:.3f}, rep. 4 {med4:.3f}; rep. 3 "
-        f"lower on {100 * lower:.0f}% of the training sets; rule: reproduced if the median is "
-        "lower and rep. 3 is lower on >= 70% of the sets, partly if only the median is"))
-    # 2. the test error is similar, and grows worse for binary inputs with repetition:
-    #    the seed-by-seed gap rep. 3 - rep. 4 early (cycle 10) and at the end
-    early = min(10, cycles)
-    gap = curves.test_err[r3] - curves.test_err[r4]  # (seed, cycle)
-    gap_early, gap_end = float(np.median(gap[:, early])), float(np.median(gap[:, -1]))
-    miss_gap_early = float(np.median(curves.test_miss[r3, :, early] - curves.test_miss[r4, :, early]))
-    similar = abs(miss_gap_early) <= SIMILAR
-    worse_late = gap_end > 0 and gap_end > gap_early
-    claims.append(claim(
-        "Test error is similar for both, and worse for binary inputs as the training set is "
-        "shown repeatedly.",
-        REPRODUCED if similar and worse_late else PARTLY if similar or gap_end > 0
-        else NOT_REPRODUCED,
-        f"median seed-by-seed test-error gap rep. 3 - rep. 4: {gap_early:+.3f} after {early} "
-        f"cycles, {gap_end:+.3f} after {cycles} (rep. 3 worse at the end on "
-        f"{100 * np.mean(gap[:, -1] > 0):.0f}% of the sets); test-miss gap after {early} cycles "
-        f"{100 * miss_gap_early:+.1f} points; rule: reproduced if the test misses are within "
-        f"{100 * SIMILAR:.0f} points after {early} cycles and the error gap is positive at the end "
-        "and larger than early on, partly if only one of the two"))
-    # 3. the two-output representations beat the wide-output ones
-    better = max(miss[r3], miss[r4]) < min(miss[r1], miss[r2])
-    claims.append(claim(
-        "Representations 3 and 4 (two output units) are clearly better than 1 and 2 "
-        "(argued, not measured, in the report).",
-        REPRODUCED if better else PARTLY if min(miss[r3], miss[r4]) < min(miss[r1], miss[r2])
-        else NOT_REPRODUCED,
-        "final test miss (median) " + ", ".join(
-            f"rep. {r}: {100 * m:.1f}%" for r, m in zip((1, 2, 3, 4), miss))
-        + f" (for reference, 'the robot always moves' misses {100 * curves.always_moves_miss.mean():.1f}%, "
-          f"a lookup table of the training samples {100 * curves.lookup_table_miss.mean():.1f}%)"
-          "; rule: reproduced if both 3 and 4 miss less than both 1 and 2, partly if one does"))
-    # 4. the report's expectation, read as: analog against binary inputs compares the same
-    #    way with wide outputs (rep. 1 against 2) as with two outputs (rep. 4 against 3)
-    wide, narrow = miss[r1] - miss[r2], miss[r4] - miss[r3]
-    same_sign = np.sign(wide) == np.sign(narrow)
-    claims.append(claim(
-        "Representations 1 and 2 would perform like 4 and 3 respectively (expected, not "
-        "measured, in the report): analog against binary inputs compares the same way.",
-        REPRODUCED if same_sign and min(abs(wide), abs(narrow)) >= 0.01 else
-        PARTLY if same_sign else NOT_REPRODUCED,
-        f"test miss rep. 1 - rep. 2: {100 * wide:+.1f} points; rep. 4 - rep. 3: "
-        f"{100 * narrow:+.1f} points (negative: the analog inputs miss less); the "
-        f"absolute levels differ: {100 * miss[r1]:.0f}% and {100 * miss[r2]:.0f}% against "
-        f"{100 * miss[r4]:.0f}% and {100 * miss[r3]:.0f}%; rule: reproduced if the two "
-        "differences have the same sign and are each at least 1 point, partly if the same sign"))
+    claims = [binary_inputs_train_better(curves),
+              the_test_error_is_similar_then_worse_for_binary(curves, cycles),
+              two_outputs_are_better(curves, miss),
+              wide_outputs_compare_the_same_way(miss)]
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

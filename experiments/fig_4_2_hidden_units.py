@@ -20,65 +20,102 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.report.evaluation import spearman
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
 from dyna_robot.infra.plotting import error_curve_panels
 
 HIDDEN_UNITS = (3, 5, 10, 30)
-RISE = 0.05  # test error "gets worse": it ends at least 5% above its minimum
+# a network's training error is monotone if it never rises more than 2% above its running
+# minimum (the evidence counts monotone networks with it, the rule states it)
+MONOTONE_RISE = 0.02
 
 
-def run(args) -> dict:
-    seeds, cycles = network_scale(args)
-    settings = [NetworkSetting(hidden=(h,), label=f"HIDDEN = {h}") for h in HIDDEN_UNITS]
-    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
-                          progress=Progress("fig_4_2 hidden units"))
-    claims = []
-    # Verdicts use the median over seeds: one diverging network must not decide a claim.
-    # 1. the training error falls monotonically, network by network (a rise of more than
-    #    2% above the network's running minimum counts as not monotone)
+# -- the claims, each with its rule ---------------------------------------------------------
+# Verdicts use the median over seeds: one diverging network must not decide a claim.
+
+def _monotone(rises, rise):
+    """Share of the networks of each size whose largest rise is at most ``rise``."""
+    return (rises <= rise).mean(axis=1)
+
+
+MONOTONE = Rule(
+    reproduced=Test(">= {share:.0%} of the networks of every size are monotone (their training "
+                    "error never rises more than {rise:.0%} above its running minimum)",
+                    lambda m, rise, share: _monotone(m["rises"], rise).min() >= share,
+                    rise=MONOTONE_RISE, share=0.8),
+    partly=Test("so for some size", lambda m, rise, share: _monotone(m["rises"], rise).max() >= share,
+                rise=MONOTONE_RISE, share=0.8))
+
+
+def the_training_error_falls_monotonically(curves) -> dict:
+    """1. The training error falls monotonically, network by network."""
     per_net = curves.train_err  # (setting, seed, cycle)
     rises = np.max(per_net / np.minimum.accumulate(per_net, axis=2), axis=2) - 1
-    monotone = (rises <= 0.02).mean(axis=1)
-    claims.append(claim(
+    monotone = _monotone(rises, MONOTONE_RISE)
+    return claim_by_rule(
         "In all cases the training error is monotonically decreasing.",
-        REPRODUCED if monotone.min() >= 0.8 else PARTLY if monotone.max() >= 0.8 else NOT_REPRODUCED,
+        MONOTONE, {"rises": rises},
         ", ".join(f"{h} hidden: {100 * m:.0f}% of networks monotone (median largest rise "
-                  f"{100 * np.median(r):.1f}%)" for h, m, r in zip(HIDDEN_UNITS, monotone, rises))
-        + "; rule: a network is monotone if its training error never rises more than 2% above "
-          "its running minimum; reproduced if >= 80% are for every size, partly for some"))
-    # 2. test error rises late for 3 and 30 hidden units, keeps falling for 5 and 10
-    test = curves.median("test_err")
+                  f"{100 * np.median(r):.1f}%)" for h, m, r in zip(HIDDEN_UNITS, monotone, rises)))
+
+
+def _rising(rise, threshold):
+    """The sizes whose test error ends more than ``threshold`` above its minimum."""
+    return {h for h in HIDDEN_UNITS if rise[h] > threshold}
+
+
+LATE_RISE = Rule(
+    reproduced=Test("exactly 3 and 30 end > {rise:.0%} above their minimum",
+                    lambda m, rise: _rising(m, rise) == {3, 30}, rise=0.05),
+    partly=Test("3 and 30 rise more than 5 and 10 or one of them rises",
+                lambda m, rise: min(m[3], m[30]) > max(m[5], m[10]) or bool(_rising(m, rise) & {3, 30}),
+                rise=0.05))
+
+
+def the_test_error_rises_late_for_3_and_30(test) -> dict:
+    """2. Test error rises late for 3 and 30 hidden units, keeps falling for 5 and 10."""
     rise = {h: float(t[-1] / t.min() - 1) for h, t in zip(HIDDEN_UNITS, test)}
-    low = [h for h in HIDDEN_UNITS if rise[h] > RISE]
-    expected = {3, 30}
-    verdict = (REPRODUCED if set(low) == expected else
-               PARTLY if min(rise[3], rise[30]) > max(rise[5], rise[10]) or set(low) & expected
-               else NOT_REPRODUCED)
-    claims.append(claim(
+    return claim_by_rule(
         "Test error keeps falling for 5 and 10 hidden units but gets worse after many "
-        "cycles for 3 and 30.", verdict,
+        "cycles for 3 and 30.", LATE_RISE, rise,
         ", ".join(f"{h} hidden: final test error {100 * rise[h]:+.1f}% from its minimum "
                   f"(min at cycle {int(np.argmin(t))})" for h, t in zip(HIDDEN_UNITS, test))
-        + f" (median curves); rule: reproduced if exactly 3 and 30 end > {100 * RISE:.0f}% above "
-          "their minimum, partly if 3 and 30 rise more than 5 and 10 or one of them rises"))
-    # 3. 3 units are not enough; 5 -> 10 adds little (final test error and miss)
+        + " (median curves)")
+
+
+FIVE_SUFFICE = Rule(
+    reproduced=Test("3->5 improves and by more than {factor}x the 5->10 change",
+                    lambda m, factor: m["3->5"] > 0 and m["3->5"] > factor * abs(m["5->10"]),
+                    factor=2),
+    partly=Test("3->5 improves", lambda m: m["3->5"] > 0))
+
+
+def three_units_are_not_enough(curves, test) -> dict:
+    """3. 3 units are not enough; 5 -> 10 adds little (final test error and miss)."""
     miss = curves.median("test_miss")[:, -1]
     err = test[:, -1]
     gain_3_5, gain_5_10 = err[0] - err[1], err[1] - err[2]
-    claims.append(claim(
+    return claim_by_rule(
         "3 hidden units are not sufficient; going from 5 to 10 hidden units improves little.",
-        REPRODUCED if gain_3_5 > 0 and gain_3_5 > 2 * abs(gain_5_10) else
-        PARTLY if gain_3_5 > 0 else NOT_REPRODUCED,
+        FIVE_SUFFICE, {"3->5": gain_3_5, "5->10": gain_5_10},
         "final test error (median) " + ", ".join(f"{h}: {e:.3f}" for h, e in zip(HIDDEN_UNITS, err))
         + "; final test miss " + ", ".join(f"{h}: {100 * m:.1f}%" for h, m in zip(HIDDEN_UNITS, miss))
         + f"; 3->5 gains {gain_3_5:+.3f}, 5->10 {gain_5_10:+.3f}; for reference, 'the robot "
           f"always moves' misses {100 * curves.always_moves_miss.mean():.1f}% and a lookup table "
-          f"of the training samples {100 * curves.lookup_table_miss.mean():.1f}%; rule: reproduced "
-          "if 3->5 improves and by more than twice the 5->10 change, partly if 3->5 improves"))
-    # 4. the explanation: does the test error rise where the weights grow and saturate?
-    #    per network: growth after its own test-error minimum (ties in the ranks averaged)
+          f"of the training samples {100 * curves.lookup_table_miss.mean():.1f}%")
+
+
+SATURATION = Rule(
+    reproduced=Test("both correlations are >= {both}", lambda m, both: min(m.values()) >= both,
+                    both=0.5),
+    partly=Test("one is >= {one}", lambda m, one: max(m.values()) >= one, one=0.2))
+
+
+def saturation_explains_the_rise(curves, seeds, cycles) -> dict:
+    """4. The explanation: the test error rises where the weights grow and saturate."""
+    # per network: growth after its own test-error minimum (ties in the ranks averaged)
     lanes = np.arange(len(HIDDEN_UNITS) * seeds)
     test_all = curves.test_err.reshape(-1, cycles + 1)
     best = np.argmin(test_all, axis=1)
@@ -89,18 +126,28 @@ def run(args) -> dict:
     rho = {m: spearman(g, lane_rise) for m, g in growth.items()}
     rms = curves.median("weight_rms")
     sat = curves.median("saturation")
-    claims.append(claim(
+    return claim_by_rule(
         "Explanation: the weights grow so large that saturation hinders generalization.",
-        REPRODUCED if min(rho.values()) >= 0.5 else PARTLY if max(rho.values()) >= 0.2
-        else NOT_REPRODUCED,
+        SATURATION, rho,
         f"over all {len(lanes)} networks, Spearman correlation between the rise of test error "
         f"after its minimum and, over the same cycles, the growth of saturated hidden units "
         f"{rho['saturation']:+.2f} and of the RMS weight {rho['weight_rms']:+.2f} "
         f"({int(np.sum(best == cycles))} networks have their minimum at the last cycle); at the "
         "end (medians), " + ", ".join(
             f"{h} hidden: RMS weight {rms[i, 0]:.2f} -> {rms[i, -1]:.2f}, saturated "
-            f"{100 * sat[i, -1]:.0f}%" for i, h in enumerate(HIDDEN_UNITS))
-        + "; rule: reproduced if both correlations are >= 0.5, partly if one is >= 0.2"))
+            f"{100 * sat[i, -1]:.0f}%" for i, h in enumerate(HIDDEN_UNITS)))
+
+
+def run(args) -> dict:
+    seeds, cycles = network_scale(args)
+    settings = [NetworkSetting(hidden=(h,), label=f"HIDDEN = {h}") for h in HIDDEN_UNITS]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("fig_4_2 hidden units"))
+    test = curves.median("test_err")
+    claims = [the_training_error_falls_monotonically(curves),
+              the_test_error_rises_late_for_3_and_30(test),
+              three_units_are_not_enough(curves, test),
+              saturation_explains_the_rise(curves, seeds, cycles)]
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

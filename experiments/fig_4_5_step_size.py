@@ -18,13 +18,75 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
 from dyna_robot.infra.plotting import error_curve_panels
 
 ETAS = (0.001, 0.01, 0.05, 0.1)
 JUMP = 0.10  # a training error more than 10% above the previous cycle's is a jump
+I01, I005 = ETAS.index(0.1), ETAS.index(0.05)
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
+FASTER = Rule(
+    reproduced=Test("they fall strictly with ETA", lambda m: bool(np.all(np.diff(m["reach"]) < 0))),
+    partly=Test("ETA 0.001 is the slowest and slower than 0.1",
+                lambda m: m["reach"][0] == m["reach"].max() and m["reach"][0] > m["reach"][-1]))
+
+
+def larger_steps_learn_faster(train) -> dict:
+    """1. Larger ETA, faster fall of the training error."""
+    # "more quickly": cycles until the median training error first reaches a level every
+    # setting reaches (the highest final median)
+    level = float(train[:, -1].max())
+    reach = np.array([int(np.argmax(t <= level)) for t in train])
+    return claim_by_rule(
+        "The training error decreases more quickly for a larger step size.",
+        FASTER, {"reach": reach},
+        f"cycles until the median training error reaches {level:.3f} (the level all reach): "
+        + ", ".join(f"ETA {e:g}: {r}" for e, r in zip(ETAS, reach)))
+
+
+STRANGE = Rule(
+    reproduced=Test("ETA 0.1 jumps on > {share:.0%} of cycles and at least {factor}x as often as "
+                    "ETA 0.05",
+                    lambda m, share, factor: m["ETA 0.1"] > share
+                    and m["ETA 0.1"] >= factor * m["ETA 0.05"], share=0.01, factor=2),
+    partly=Test("more often than 0.05", lambda m: m["ETA 0.1"] > m["ETA 0.05"]))
+
+
+def eta_0_1_behaves_strangely(curves, seeds) -> dict:
+    """2. Strange behaviour at ETA = 0.1: jumps in the training error."""
+    per_seed = curves.train_err[:, :, 1:]
+    jumped = per_seed[:, :, 1:] > (1 + JUMP) * per_seed[:, :, :-1]  # (setting, seed, cycle)
+    jumps = jumped.mean(axis=(1, 2))
+    jumping_nets = jumped.any(axis=2).sum(axis=1)
+    return claim_by_rule(
+        "Strange behaviour is observed for ETA = 0.1.",
+        STRANGE, {"ETA 0.1": jumps[I01], "ETA 0.05": jumps[I005]},
+        f"share of cycles where a network's training error jumps up by > {JUMP:.0%}: " + ", ".join(
+            f"ETA {e:g}: {100 * j:.2f}% ({n} of {seeds} networks ever jump)"
+            for e, j, n in zip(ETAS, jumps, jumping_nets)))
+
+
+ADEQUATE = Rule(
+    reproduced=Test("ETA 0.05 ends within {within:.0%} of the best final training error",
+                    lambda m, within: m["ETA 0.05"] <= (1 + within) * m["best"], within=0.1),
+    partly=Test("within {within:.0%}", lambda m, within: m["ETA 0.05"] <= (1 + within) * m["best"],
+                within=0.5))
+
+
+def eta_0_05_converges_adequately(curves, train) -> dict:
+    """3. ETA = 0.05 converges adequately: final training error close to the best."""
+    final = train[:, -1]
+    return claim_by_rule(
+        "ETA = 0.05 gives adequate convergence.",
+        ADEQUATE, {"ETA 0.05": final[I005], "best": final.min()},
+        "final training error (median) " + ", ".join(f"ETA {e:g}: {f:.3f}" for e, f in zip(ETAS, final))
+        + f"; final test miss ETA 0.05: {100 * curves.median('test_miss')[I005, -1]:.1f}%")
 
 
 def run(args) -> dict:
@@ -33,46 +95,9 @@ def run(args) -> dict:
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("fig_4_5 step size"))
     train = curves.median("train_err")  # verdicts use medians over seeds
-    # "more quickly": cycles until the median training error first reaches a level every
-    # setting reaches (the highest final median)
-    level = float(train[:, -1].max())
-    reach = np.array([int(np.argmax(t <= level)) for t in train])
-    claims = []
-    # 1. larger ETA, faster fall of the training error
-    ordered = bool(np.all(np.diff(reach) < 0))
-    claims.append(claim(
-        "The training error decreases more quickly for a larger step size.",
-        REPRODUCED if ordered else PARTLY if reach[0] == reach.max() and reach[0] > reach[-1]
-        else NOT_REPRODUCED,
-        f"cycles until the median training error reaches {level:.3f} (the level all reach): "
-        + ", ".join(f"ETA {e:g}: {r}" for e, r in zip(ETAS, reach))
-        + "; rule: reproduced if they fall strictly with ETA, partly if ETA 0.001 is the "
-          "slowest and slower than 0.1"))
-    # 2. strange behaviour at ETA = 0.1: jumps in the training error
-    per_seed = curves.train_err[:, :, 1:]
-    jumped = per_seed[:, :, 1:] > (1 + JUMP) * per_seed[:, :, :-1]  # (setting, seed, cycle)
-    jumps = jumped.mean(axis=(1, 2))
-    jumping_nets = jumped.any(axis=2).sum(axis=1)
-    i01, i005 = ETAS.index(0.1), ETAS.index(0.05)
-    strange = jumps[i01] > 0.01 and jumps[i01] >= 2 * jumps[i005]
-    claims.append(claim(
-        "Strange behaviour is observed for ETA = 0.1.",
-        REPRODUCED if strange else PARTLY if jumps[i01] > jumps[i005] else NOT_REPRODUCED,
-        "share of cycles where a network's training error jumps up by > 10%: " + ", ".join(
-            f"ETA {e:g}: {100 * j:.2f}% ({n} of {seeds} networks ever jump)"
-            for e, j, n in zip(ETAS, jumps, jumping_nets))
-        + "; rule: reproduced if ETA 0.1 jumps on > 1% of cycles and at least twice as often "
-          "as ETA 0.05, partly if more often than 0.05"))
-    # 3. ETA = 0.05 converges adequately: final training error close to the best
-    final = train[:, -1]
-    claims.append(claim(
-        "ETA = 0.05 gives adequate convergence.",
-        REPRODUCED if final[i005] <= 1.1 * final.min() else
-        PARTLY if final[i005] <= 1.5 * final.min() else NOT_REPRODUCED,
-        "final training error (median) " + ", ".join(f"ETA {e:g}: {f:.3f}" for e, f in zip(ETAS, final))
-        + f"; final test miss ETA 0.05: {100 * curves.median('test_miss')[i005, -1]:.1f}%; rule: "
-          "reproduced if ETA 0.05 ends within 10% of the best final training error, partly "
-          "within 50%"))
+    claims = [larger_steps_learn_faster(train),
+              eta_0_1_behaves_strangely(curves, seeds),
+              eta_0_05_converges_adequately(curves, train)]
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

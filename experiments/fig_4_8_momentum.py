@@ -18,12 +18,55 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
 from dyna_robot.infra.plotting import error_curve_panels
 
 MOMENTA = (0.0, 0.1, 0.5, 0.9)
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
+FASTER = Rule(
+    reproduced=Test("they fall strictly over MOM 0, 0.1, 0.5",
+                    lambda m: bool(m["reach"][0] > m["reach"][1] > m["reach"][2])),
+    partly=Test("MOM 0.5 is faster than MOM 0", lambda m: m["reach"][0] > m["reach"][2]))
+
+
+def momentum_speeds_up_convergence(train) -> dict:
+    """1. Convergence speeds up with momentum over 0, 0.1, 0.5."""
+    converging = train[:3]  # MOM 0, 0.1, 0.5
+    level = float(converging[:, -1].max())
+    reach = np.array([int(np.argmax(t <= level)) for t in converging])
+    return claim_by_rule(
+        "Without momentum the network converges very slowly; convergence speeds up as the "
+        "momentum grows.",
+        FASTER, {"reach": reach},
+        f"cycles until the median training error reaches {level:.3f} (the level MOM 0, 0.1 "
+        "and 0.5 all reach): " + ", ".join(f"MOM {m:g}: {r}" for m, r in zip(MOMENTA, reach)))
+
+
+NO_CONVERGENCE = Rule(
+    reproduced=Test("MOM 0.9 ends no better than the best constant output",
+                    lambda m: m["MOM 0.9"] >= m["constant"]),
+    partly=Test("it ends >= {factor}x MOM 0.5's error (converges to a much worse fit)",
+                lambda m, factor: m["MOM 0.9"] >= factor * m["MOM 0.5"], factor=1.5))
+
+
+def large_momentum_does_not_converge(curves, train, seeds) -> dict:
+    """2. MOM = 0.9 does not converge: no better than the best constant output."""
+    final = train[:, -1]
+    constant = float(np.median(curves.constant_train_err[3]))
+    above = int(np.sum(curves.train_err[3, :, -1] >= curves.constant_train_err[3]))
+    return claim_by_rule(
+        "For large momentum (MOM = 0.9) the network does not converge at all.",
+        NO_CONVERGENCE, {"MOM 0.9": final[3], "MOM 0.5": final[2], "constant": constant},
+        f"MOM 0.9: final training error {final[3]:.3f} (median), against {constant:.3f} for "
+        f"the best constant output, which {above} of {seeds} MOM 0.9 networks do not beat; MOM "
+        f"0.5 ends at {final[2]:.3f}; final test miss " + ", ".join(
+            f"MOM {m:g}: {100 * t:.1f}%" for m, t in zip(MOMENTA, curves.median("test_miss")[:, -1])))
 
 
 def run(args) -> dict:
@@ -32,34 +75,8 @@ def run(args) -> dict:
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("fig_4_8 momentum"))
     train = curves.median("train_err")  # verdicts use medians over seeds
-    converging = train[:3]  # MOM 0, 0.1, 0.5
-    level = float(converging[:, -1].max())
-    reach = np.array([int(np.argmax(t <= level)) for t in converging])
-    claims = []
-    # 1. convergence speeds up with momentum over 0, 0.1, 0.5
-    ordered = bool(reach[0] > reach[1] > reach[2])
-    claims.append(claim(
-        "Without momentum the network converges very slowly; convergence speeds up as the "
-        "momentum grows.",
-        REPRODUCED if ordered else PARTLY if reach[0] > reach[2] else NOT_REPRODUCED,
-        f"cycles until the median training error reaches {level:.3f} (the level MOM 0, 0.1 "
-        "and 0.5 all reach): " + ", ".join(f"MOM {m:g}: {r}" for m, r in zip(MOMENTA, reach))
-        + "; rule: reproduced if they fall strictly over MOM 0, 0.1, 0.5, partly if MOM 0.5 "
-          "is faster than MOM 0"))
-    # 2. MOM = 0.9 does not converge: no better than the best constant output
-    final = train[:, -1]
-    constant = float(np.median(curves.constant_train_err[3]))
-    above = int(np.sum(curves.train_err[3, :, -1] >= curves.constant_train_err[3]))
-    claims.append(claim(
-        "For large momentum (MOM = 0.9) the network does not converge at all.",
-        REPRODUCED if final[3] >= constant else PARTLY if final[3] >= 1.5 * final[2]
-        else NOT_REPRODUCED,
-        f"MOM 0.9: final training error {final[3]:.3f} (median), against {constant:.3f} for "
-        f"the best constant output, which {above} of {seeds} MOM 0.9 networks do not beat; MOM "
-        f"0.5 ends at {final[2]:.3f}; final test miss " + ", ".join(
-            f"MOM {m:g}: {100 * t:.1f}%" for m, t in zip(MOMENTA, curves.median("test_miss")[:, -1]))
-        + "; rule: reproduced if MOM 0.9 ends no better than the best constant output, partly "
-          "if it ends >= 1.5x MOM 0.5's error (converges to a much worse fit)"))
+    claims = [momentum_speeds_up_convergence(train),
+              large_momentum_does_not_converge(curves, train, seeds)]
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK
 from dyna_robot.robot.multi_seed import columns, plot_success, run_agents, seeds_of, steps_to
@@ -43,7 +44,7 @@ def add_arguments(parser):
 
 
 def agents(args) -> dict[str, MBPOConfig]:
-    base = dict(QUICK) if args.quick else {}
+    base = sized(args, quick=dict(QUICK), full={})
     steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
     common = {**base, "device": args.device}
     g = MBPOConfig(**common).updates_per_step
@@ -51,67 +52,109 @@ def agents(args) -> dict[str, MBPOConfig]:
         "MBPO": MBPOConfig(**{**common, "total_steps": steps}),
         "MBPO, simulator as model": MBPOConfig(**{**common, "world_model": "simulator",
                                                   "total_steps": max(steps // 2, 1),
-                                                  "rollout_batch": 100 if not args.quick else 16}),
+                                                  "rollout_batch": sized(args, quick=16, full=100)}),
         f"SAC, G = {g}": MBPOConfig(**{**common, "total_steps": steps, "use_model": False}),
         "SAC, G = 1": MBPOConfig(**{**common, "use_model": False, "updates_per_step": 1,
-                                    "total_steps": steps + (100 if args.quick else 10_000)}),
+                                    "total_steps": steps + sized(args, quick=100, full=10_000)}),
     }
+
+
+def median_steps(reach, k) -> float:
+    return float(np.median(reach[k][0]))
+
+
+def describe(reach, k) -> str:
+    steps, hit = reach[k]
+    return (f"{k}: " + ", ".join(f"{s:.0f}" + ("" if h else "+") for s, h in zip(steps, hit))
+            + f" (median {median_steps(reach, k):.0f})")
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
+SAVES_EXPERIENCE = Rule(
+    reproduced=Test("every MBPO seed gets there and the ratio is <= 1/{fraction}",
+                    lambda m, fraction: m["mbpo_hit"] and m["ratio"] <= 1 / fraction, fraction=3),
+    partly=Test("every MBPO seed gets there and the ratio is below {bound}",
+                lambda m, bound: m["mbpo_hit"] and m["ratio"] < bound, bound=1))
+
+
+def the_model_saves_real_experience(reach, mbpo, sac_1) -> dict:
+    """1. The model saves real experience."""
+    mbpo_hit = reach[mbpo][1].all()
+    ratio = median_steps(reach, mbpo) / median_steps(reach, sac_1)
+    return claim_by_rule(
+        "The model saves real experience: MBPO reaches a success rate of 0.9 with at "
+        "most a third of the real steps that SAC at one update per step needs.",
+        SAVES_EXPERIENCE, {"mbpo_hit": mbpo_hit, "ratio": ratio},
+        f"real steps to a success rate of {THRESHOLD} per seed: {describe(reach, mbpo)}; "
+        f"{describe(reach, sac_1)}; ratio of medians {ratio:.2f}; '+' marks a run that never "
+        f"got there (its last step, a lower bound)")
+
+
+NOT_THE_UPDATE_RATIO = Rule(Test(
+    "every MBPO seed gets there and the ratio is below {bound}",
+    lambda m, bound: m["mbpo_hit"] and m["ratio"] < bound, bound=1))
+
+
+def the_gain_is_not_the_update_ratio(reach, mbpo, sac_g) -> dict:
+    """2. Not by the update ratio alone."""
+    ratio_g = median_steps(reach, mbpo) / median_steps(reach, sac_g)
+    return claim_by_rule(
+        "The gain is not the update ratio alone: MBPO needs fewer real steps than SAC "
+        "with as many updates per real step.",
+        NOT_THE_UPDATE_RATIO, {"mbpo_hit": reach[mbpo][1].all(), "ratio": ratio_g},
+        f"{describe(reach, sac_g)}; ratio of medians MBPO / SAC at G {ratio_g:.2f}")
+
+
+MORE_COMPUTE = Rule(
+    reproduced=Test("every MBPO seed gets there and MBPO's CPU time is larger",
+                    lambda m: m["mbpo_hit"] and m["mbpo_cpu"] > m["sac_cpu"]),
+    partly=Test("MBPO or SAC did not get there in every run",
+                lambda m: not (m["mbpo_hit"] and m["sac_hit"])))
+
+
+def samples_not_compute(rows, reach, cpu, mbpo, sac_1) -> dict:
+    """3. It saves samples, not compute."""
+    mbpo_cpu, sac_cpu = float(np.median(cpu[mbpo][0])), float(np.median(cpu[sac_1][0]))
+    sac_hit = reach[sac_1][1].all()
+    return claim_by_rule(
+        "The model saves samples, not compute: MBPO spends more CPU time than SAC (one update "
+        "per step) to reach a success rate of 0.9.",
+        MORE_COMPUTE, {"mbpo_hit": reach[mbpo][1].all(), "sac_hit": sac_hit,
+                       "mbpo_cpu": mbpo_cpu, "sac_cpu": sac_cpu},
+        f"median CPU seconds to the threshold: MBPO {mbpo_cpu:.0f}, SAC (G = 1) {sac_cpu:.0f}"
+        f"{'' if sac_hit else ' (SAC did not get there in every run: a lower bound)'}; MBPO's "
+        f"CPU seconds per real step {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[mbpo]]):.3f}, "
+        f"SAC (G = 1) {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[sac_1]]):.3f}")
+
+
+SIMULATOR_IS_BETTER = Rule(Test(
+    "every simulator run gets there in fewer median steps",
+    lambda m: m["oracle_hit"] and m["oracle"] < m["mbpo"]))
+
+
+def the_learned_model_limits_mbpo(reach, mbpo, oracle) -> dict:
+    """4. (ours) The learned model is what limits MBPO."""
+    return claim_by_rule(
+        "(ours) The learned model is what limits MBPO here: with the simulator itself as its "
+        "world model the same loop needs fewer real steps than with the ensemble.",
+        SIMULATOR_IS_BETTER, {"oracle_hit": reach[oracle][1].all(),
+                              "oracle": median_steps(reach, oracle), "mbpo": median_steps(reach, mbpo)},
+        f"{describe(reach, oracle)} (its runs are half as long; 100 branches per step, the "
+        f"simulator is slow); {describe(reach, mbpo)}")
 
 
 def run(args) -> dict:
     seeds = seeds_of(args)
     configs = agents(args)
     rows = run_agents("mbpo_robot", configs, seeds, args, args.quick)
-    labels = list(configs)
-    mbpo, oracle, sac_g, sac_1 = labels
+    mbpo, oracle, sac_g, sac_1 = list(configs)
     reach = {k: steps_to(v, THRESHOLD) for k, v in rows.items()}
     cpu = {k: steps_to(v, THRESHOLD, x="cpu_s") for k, v in rows.items()}
-
-    def med(k):
-        return float(np.median(reach[k][0]))
-
-    def describe(k):
-        steps, hit = reach[k]
-        return (f"{k}: " + ", ".join(f"{s:.0f}" + ("" if h else "+") for s, h in zip(steps, hit))
-                + f" (median {med(k):.0f})")
-
-    mbpo_hit = reach[mbpo][1].all()
-    ratio = med(mbpo) / med(sac_1)
-    ratio_g = med(mbpo) / med(sac_g)
-    note = "; '+' marks a run that never got there (its last step, a lower bound)"
-    claims = [
-        claim("The model saves real experience: MBPO reaches a success rate of 0.9 with at "
-              "most a third of the real steps that SAC at one update per step needs.",
-              REPRODUCED if mbpo_hit and ratio <= 1 / 3 else PARTLY if mbpo_hit and ratio < 1 else NOT_REPRODUCED,
-              f"real steps to a success rate of {THRESHOLD} per seed: {describe(mbpo)}; {describe(sac_1)}; "
-              f"ratio of medians {ratio:.2f}{note}; rule: reproduced if every MBPO seed gets there "
-              f"and the ratio is <= 1/3, partly if below 1"),
-        claim("The gain is not the update ratio alone: MBPO needs fewer real steps than SAC "
-              "with as many updates per real step.",
-              REPRODUCED if mbpo_hit and ratio_g < 1 else NOT_REPRODUCED,
-              f"{describe(sac_g)}; ratio of medians MBPO / SAC at G {ratio_g:.2f}; rule: "
-              f"reproduced if every MBPO seed gets there and the ratio is below 1"),
-    ]
-    mbpo_cpu, sac_cpu = float(np.median(cpu[mbpo][0])), float(np.median(cpu[sac_1][0]))
-    sac_hit = reach[sac_1][1].all()
-    claims.append(claim(
-        "The model saves samples, not compute: MBPO spends more CPU time than SAC (one update "
-        "per step) to reach a success rate of 0.9.",
-        (REPRODUCED if mbpo_cpu > sac_cpu else NOT_REPRODUCED) if mbpo_hit and sac_hit else
-        (REPRODUCED if mbpo_hit and mbpo_cpu > sac_cpu else PARTLY),
-        f"median CPU seconds to the threshold: MBPO {mbpo_cpu:.0f}, SAC (G = 1) {sac_cpu:.0f}"
-        f"{'' if sac_hit else ' (SAC did not get there in every run: a lower bound)'}; MBPO's "
-        f"CPU seconds per real step {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[mbpo]]):.3f}, "
-        f"SAC (G = 1) {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[sac_1]]):.3f}; rule: "
-        f"reproduced if MBPO's CPU time is larger, partly if SAC never got there"))
-    oracle_hit = reach[oracle][1].all()
-    claims.append(claim(
-        "(ours) The learned model is what limits MBPO here: with the simulator itself as its "
-        "world model the same loop needs fewer real steps than with the ensemble.",
-        REPRODUCED if oracle_hit and med(oracle) < med(mbpo) else NOT_REPRODUCED,
-        f"{describe(oracle)} (its runs are half as long; 100 branches per step, the simulator "
-        f"is slow); {describe(mbpo)}; rule: reproduced if every simulator run gets there in "
-        f"fewer median steps"))
+    claims = [the_model_saves_real_experience(reach, mbpo, sac_1),
+              the_gain_is_not_the_update_ratio(reach, mbpo, sac_g),
+              samples_not_compute(rows, reach, cpu, mbpo, sac_1),
+              the_learned_model_limits_mbpo(reach, mbpo, oracle)]
     keys = ("step", "cpu_s", "wall_s", "eval_success", "eval_return", "train_success", "updates")
     series = {label: {"seeds": seeds, "runs": columns(v, keys)} for label, v in rows.items()}
     return {"series": series, "claims": claims,

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK
 from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of, steps_to
@@ -33,12 +34,38 @@ def add_arguments(parser):
     add_sweep_arguments(parser)
 
 
+# -- the claim, with its rule ---------------------------------------------------------------
+
+SHORT_BEATS_LONG = Rule(
+    reproduced=Test("k = 5 beats the longest k and a short k (k in {short}) is best",
+                    lambda m, short: m["k = 5"] > m["longest"] and m["best_k"] in short, short=(1, 5)),
+    partly=Test("k = 5 beats the longest k only", lambda m: m["k = 5"] > m["longest"]))
+
+
+def short_rollouts_beat_long_ones(rows, mean_auc, final, lengths) -> dict:
+    """Short rollouts beat long ones."""
+    reach = {label: steps_to(v, THRESHOLD) for label, v in rows.items()}
+    best = max(mean_auc, key=mean_auc.get)
+    longest = f"k = {lengths[-1]}"
+    evidence = "; ".join(
+        f"{label}: mean success over the run {mean_auc[label]:.2f}, final "
+        f"{', '.join(f'{x:.1f}' for x in final[label])}, steps to {THRESHOLD}: "
+        + ", ".join(f"{s:.0f}" + ("" if h else "+") for s, h in zip(*reach[label]))
+        for label in rows)
+    return claim_by_rule(
+        "Short model rollouts (k about 5) beat long ones, because model errors compound.",
+        SHORT_BEATS_LONG, {"k = 5": mean_auc["k = 5"], "longest": mean_auc[longest],
+                           "best_k": int(best.removeprefix("k = "))},
+        f"{evidence} ('+': never got there); best k by mean success: {best}; the longest k: "
+        f"{longest}")
+
+
 def run(args) -> dict:
     seeds = seeds_of(args)
-    base = dict(QUICK) if args.quick else {}
-    steps = args.steps if args.steps is not None else (200 if args.quick else 3000)
-    lengths = (1, 5, 20) if args.quick else LENGTHS
-    per_step = 40 if args.quick else TRANSITIONS_PER_STEP
+    base = sized(args, quick=dict(QUICK), full={})
+    steps = args.steps if args.steps is not None else sized(args, quick=200, full=3000)
+    lengths = sized(args, quick=(1, 5, 20), full=LENGTHS)
+    per_step = sized(args, quick=40, full=TRANSITIONS_PER_STEP)
     configs = {f"k = {k}": MBPOConfig(**{**base, "total_steps": steps, "device": args.device,
                                          "rollout_min_length": k, "rollout_max_length": k,
                                          "rollout_batch": max(per_step // k, 1)})
@@ -48,22 +75,8 @@ def run(args) -> dict:
     auc = {label: np.array([np.mean([r["eval_success"] for r in run_rows]) for run_rows in v])
            for label, v in rows.items()}
     final = {label: np.array([run_rows[-1]["eval_success"] for run_rows in v]) for label, v in rows.items()}
-    reach = {label: steps_to(v, THRESHOLD) for label, v in rows.items()}
     mean_auc = {label: float(a.mean()) for label, a in auc.items()}
-    best = max(mean_auc, key=mean_auc.get)
-    short, longest = "k = 5", f"k = {lengths[-1]}"
-    ok = mean_auc[short] > mean_auc[longest]
-    evidence = "; ".join(
-        f"{label}: mean success over the run {mean_auc[label]:.2f}, final "
-        f"{', '.join(f'{x:.1f}' for x in final[label])}, steps to {THRESHOLD}: "
-        + ", ".join(f"{s:.0f}" + ("" if h else "+") for s, h in zip(*reach[label]))
-        for label in configs)
-    claims = [claim(
-        "Short model rollouts (k about 5) beat long ones, because model errors compound.",
-        (REPRODUCED if best in ("k = 1", short) else PARTLY) if ok else NOT_REPRODUCED,
-        f"{evidence} ('+': never got there); best k by mean success: {best}; rule: reproduced "
-        f"if k = 5 beats k = {lengths[-1]} and a short k (1 or 5) is best, partly if k = 5 "
-        f"beats k = {lengths[-1]} only")]
+    claims = [short_rollouts_beat_long_ones(rows, mean_auc, final, lengths)]
     series = {label: {"runs": columns(v, ("step", "eval_success", "cpu_s")),
                       "mean_success": auc[label], "final": final[label]}
               for label, v in rows.items()}

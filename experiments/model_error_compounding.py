@@ -25,7 +25,8 @@ import numpy as np
 import torch
 
 from dyna_robot.report.evaluation import spearman
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig, train
 from dyna_robot.mbpo.run import QUICK, load_run
 from dyna_robot.robot.multi_seed import RUNS_DIR, wall_distance
@@ -81,21 +82,12 @@ def open_loop(model, obs: np.ndarray, actions: np.ndarray, starts, horizon: int)
     return out
 
 
-def run(args) -> dict:
-    base = dict(QUICK) if args.quick else {}
-    steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
-    n_traj = args.trajectories if args.trajectories is not None else (4 if args.quick else 40)
-    config = MBPOConfig(**{**base, "total_steps": steps})
-    root = RUNS_DIR if not args.quick else RUNS_DIR.parent / "quick" / "runs"
-    run_dir = root / "mbpo_robot" / f"mbpo-seed{args.seed}"
-    # mbpo_robot's run: resumed (or returned at once, when finished) from its checkpoint
-    train(config, args.seed, run_dir, resume=True, progress=not args.quick, label="MBPO")
-    _, model = load_run(run_dir, config, args.seed)
-    horizon = 10 if args.quick else HORIZON
-    trajectories = record_trajectories(config, n_traj, 2 * horizon, args.seed)
-    maze = config.make_env().world.maze
+def open_loop_errors(model, trajectories, maze, horizon: int):
+    """From every 5th step of each held-out trajectory: the open-loop position error (cells),
+    the elites' disagreement (cells) and whether a wall was touched so far, each
+    (segments, horizon), NaN (False) past the trajectory's end."""
     scale = np.array([maze.shape[1], maze.shape[0]])  # observation position -> cells
-    errors, spreads, near, reached = [], [], [], []
+    errors, spreads, near = [], [], []
     for obs, actions in zip(*trajectories):
         starts = list(range(0, max(len(actions) - 1, 1), 5))
         pred = open_loop(model, obs, actions, starts, horizon)
@@ -110,41 +102,91 @@ def run(args) -> dict:
             dist = wall_distance(maze, real[:, 0], real[:, 1]) - RADIUS
             close = np.zeros(horizon, dtype=bool)
             close[:k] = np.maximum.accumulate(dist < NEAR)  # touched a wall on the way so far
-            errors.append(err), spreads.append(spread), near.append(close), reached.append(k)
-    errors, spreads, near = np.array(errors), np.array(spreads), np.array(near)
-    ks = np.arange(1, horizon + 1)
-    mean_err = np.nanmean(errors, axis=0)
-    mean_spread = np.nanmean(spreads, axis=0)
-    err_near = np.array([np.nanmean(np.where(near[:, j], errors[:, j], np.nan)) for j in range(horizon)])
-    err_away = np.array([np.nanmean(np.where(~near[:, j], errors[:, j], np.nan)) for j in range(horizon)])
+            errors.append(err), spreads.append(spread), near.append(close)
+    return np.array(errors), np.array(spreads), np.array(near)
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
+ERRORS_COMPOUND = Rule(
+    reproduced=Test("the rank trend is > {trend} and the last k's error is > {growth}x k = 1's",
+                    lambda m, trend, growth: m["trend"] > trend and m["growth"] > growth,
+                    trend=0.9, growth=5),
+    partly=Test("the last k's error is > {growth}x k = 1's", lambda m, growth: m["growth"] > growth, growth=1))
+
+
+def model_errors_compound(mean_err, horizon) -> dict:
+    """1. Model errors compound."""
+    growth = mean_err[-1] / mean_err[0]
+    trend = spearman(np.arange(1, horizon + 1), mean_err)
+    return claim_by_rule(
+        "Model errors compound: the open-loop prediction error grows with the horizon k, "
+        "far beyond the one-step error.",
+        ERRORS_COMPOUND, {"trend": trend, "growth": growth},
+        f"mean position error {mean_err[0]:.3f} cells at k = 1, {mean_err[min(4, horizon - 1)]:.3f} at "
+        f"k = 5, {mean_err[-1]:.3f} at k = {horizon} ({growth:.0f}x); Spearman of error against k "
+        f"{trend:+.2f}")
+
+
+WORSE_NEAR_WALLS = Rule(
+    reproduced=Test("the ratio near / away is > {ratio}", lambda m, ratio: m["ratio"] > ratio, ratio=1.5),
+    partly=Test("> {ratio}", lambda m, ratio: m["ratio"] > ratio, ratio=1))
+
+
+def contacts_are_where_the_model_is_wrong(err_near, err_away, near, first) -> dict:
+    """2. Contacts are where a smooth model is wrong."""
+    one_near, one_away = float(err_near[0]), float(err_away[0])
+    contact_ratio = one_near / one_away if one_away > 0 else np.inf
+    return claim_by_rule(
+        "Contacts are where a smooth model is wrong: the one-step error is larger near "
+        "walls than away from them.",
+        WORSE_NEAR_WALLS, {"ratio": contact_ratio},
+        f"one-step error near walls {one_near:.4f} cells ({int(near[:, 0].sum())} cases), away "
+        f"{one_away:.4f} ({int((~near[:, 0] & first).sum())}): ratio {contact_ratio:.1f}")
+
+
+DISAGREEMENT_PREDICTS_ERROR = Rule(
+    reproduced=Test("Spearman > {overall} overall and > {one_step} at k = 1",
+                    lambda m, overall, one_step: m["overall"] > overall and m["one_step"] > one_step,
+                    overall=0.5, one_step=0.3),
+    partly=Test("> {overall} overall", lambda m, overall: m["overall"] > overall, overall=0.2))
+
+
+def disagreement_predicts_error(errors, spreads) -> dict:
+    """3. Disagreement predicts error."""
     ok = np.isfinite(errors) & np.isfinite(spreads)
     rho_all = spearman(spreads[ok], errors[ok])
     first = ok[:, 0]
     rho_1 = spearman(spreads[first, 0], errors[first, 0])
-    growth = mean_err[-1] / mean_err[0]
-    trend = spearman(ks, mean_err)
-    one_near, one_away = float(err_near[0]), float(err_away[0])
-    contact_ratio = one_near / one_away if one_away > 0 else np.inf
-    claims = [
-        claim("Model errors compound: the open-loop prediction error grows with the horizon k, "
-              "far beyond the one-step error.",
-              REPRODUCED if trend > 0.9 and growth > 5 else PARTLY if growth > 1 else NOT_REPRODUCED,
-              f"mean position error {mean_err[0]:.3f} cells at k = 1, {mean_err[min(4, horizon - 1)]:.3f} at "
-              f"k = 5, {mean_err[-1]:.3f} at k = {horizon} ({growth:.0f}x); Spearman of error against k "
-              f"{trend:+.2f}; rule: reproduced if the rank trend is > 0.9 and k = {horizon} is > 5x k = 1"),
-        claim("Contacts are where a smooth model is wrong: the one-step error is larger near "
-              "walls than away from them.",
-              REPRODUCED if contact_ratio > 1.5 else PARTLY if contact_ratio > 1 else NOT_REPRODUCED,
-              f"one-step error near walls {one_near:.4f} cells ({int(near[:, 0].sum())} cases), away "
-              f"{one_away:.4f} ({int((~near[:, 0] & first).sum())}): ratio {contact_ratio:.1f}; rule: "
-              f"reproduced if > 1.5, partly if > 1"),
-        claim("The ensemble's disagreement predicts its error.",
-              REPRODUCED if rho_all > 0.5 and rho_1 > 0.3 else PARTLY if rho_all > 0.2 else NOT_REPRODUCED,
-              f"Spearman of disagreement against error over all (start, k): {rho_all:+.2f}; at k = 1 "
-              f"alone: {rho_1:+.2f}; rule: reproduced if > 0.5 overall and > 0.3 at k = 1, partly "
-              f"if > 0.2 overall"),
-    ]
-    series = {"k": ks, "error": mean_err, "disagreement": mean_spread, "error_near": err_near,
+    return claim_by_rule(
+        "The ensemble's disagreement predicts its error.",
+        DISAGREEMENT_PREDICTS_ERROR, {"overall": rho_all, "one_step": rho_1},
+        f"Spearman of disagreement against error over all (start, k): {rho_all:+.2f}; at k = 1 "
+        f"alone: {rho_1:+.2f}")
+
+
+def run(args) -> dict:
+    base = sized(args, quick=dict(QUICK), full={})
+    steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
+    n_traj = args.trajectories if args.trajectories is not None else sized(args, quick=4, full=40)
+    config = MBPOConfig(**{**base, "total_steps": steps})
+    root = sized(args, quick=RUNS_DIR.parent / "quick" / "runs", full=RUNS_DIR)
+    run_dir = root / "mbpo_robot" / f"mbpo-seed{args.seed}"
+    # mbpo_robot's run: resumed (or returned at once, when finished) from its checkpoint
+    train(config, args.seed, run_dir, resume=True, progress=not args.quick, label="MBPO")
+    _, model = load_run(run_dir, config, args.seed)
+    horizon = sized(args, quick=10, full=HORIZON)
+    trajectories = record_trajectories(config, n_traj, 2 * horizon, args.seed)
+    errors, spreads, near = open_loop_errors(model, trajectories, config.make_env().world.maze, horizon)
+    mean_err = np.nanmean(errors, axis=0)
+    err_near = np.array([np.nanmean(np.where(near[:, j], errors[:, j], np.nan)) for j in range(horizon)])
+    err_away = np.array([np.nanmean(np.where(~near[:, j], errors[:, j], np.nan)) for j in range(horizon)])
+    first = np.isfinite(errors[:, 0]) & np.isfinite(spreads[:, 0])
+    claims = [model_errors_compound(mean_err, horizon),
+              contacts_are_where_the_model_is_wrong(err_near, err_away, near, first),
+              disagreement_predicts_error(errors, spreads)]
+    series = {"k": np.arange(1, horizon + 1), "error": mean_err,
+              "disagreement": np.nanmean(spreads, axis=0), "error_near": err_near,
               "error_away": err_away,
               "error_quartiles": np.nanpercentile(errors, [25, 75], axis=0),
               "one_step": {"error": errors[first, 0], "disagreement": spreads[first, 0],

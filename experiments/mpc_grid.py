@@ -22,9 +22,10 @@ import numpy as np
 
 from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.report.evaluation import spearman
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.mpc.grid import TableMPC
 from dyna_robot.infra.plotting import PALETTE, save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.policies import EpsilonGreedy
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials
@@ -38,12 +39,38 @@ def add_arguments(parser):
     parser.add_argument("--trials", type=int, default=None, help="trials per run (default 20; 4 with --quick)")
 
 
+# -- the claim and its rule -----------------------------------------------------------------
+
+LOOKING_FURTHER = Rule(
+    reproduced=Test("the trend is <= {trend} and the longest horizon beats Q-learning",
+                    lambda m, trend: m["trend"] <= trend and m["longest"] < m["q_only"], trend=-0.9),
+    partly=Test("it beats Q-learning only", lambda m: m["longest"] < m["q_only"]))
+
+
+def planning_further_ahead_speeds_learning(series, horizons, n_trials) -> dict:
+    """(ours) Planning at decision time speeds learning more the further it looks."""
+    to_good = [series[f"MPC, k = {k}"]["trials_to_good"] or n_trials + 1 for k in horizons]
+    trend = spearman(np.array(horizons, dtype=float), np.array(to_good, dtype=float))
+    dyna = series[f"Dyna-Q (N = {N_DYNA})"]["trials_to_good"] or n_trials + 1
+    q_only = series["Q-learning (N = 0)"]["trials_to_good"] or n_trials + 1
+    evidence = "; ".join(
+        f"{label}: median steps {', '.join(f'{m:.0f}' for m in s['median'][:5])}, ...; first trial with "
+        f"median <= {GOOD}: {s['trials_to_good'] or 'never'}; {s['cpu_ms_per_step']:.2f} CPU-ms per real step"
+        for label, s in series.items())
+    return claim_by_rule(
+        "(ours) Planning at decision time with the learned lookup-table model speeds learning "
+        "more the further it looks (it scores 4^k sequences per real step).",
+        LOOKING_FURTHER, {"trend": trend, "longest": to_good[-1], "q_only": q_only},
+        f"{evidence}; Spearman of trials-to-good against k {trend:+.2f}; Dyna-Q (N = {N_DYNA}) "
+        f"{dyna} trials")
+
+
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (4 if args.quick else 30)
-    n_trials = args.trials if args.trials is not None else (4 if args.quick else 20)
+    runs = args.runs if args.runs is not None else sized(args, quick=4, full=30)
+    n_trials = args.trials if args.trials is not None else sized(args, quick=4, full=20)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")
-    horizons = (1, 2, 3) if args.quick else (1, 2, 3, 4, 5)
+    horizons = sized(args, quick=(1, 2, 3), full=(1, 2, 3, 4, 5))
     world = GridWorld()
     rng = np.random.default_rng(args.seed)
     agents = {"Q-learning (N = 0)": (None, 0)}
@@ -66,22 +93,7 @@ def run(args) -> dict:
                          "trials_to_good": int(good[0]) + 1 if len(good) else None,
                          "sequences_per_step": 4 ** k if k else 0,
                          "hypothetical_per_step": n}
-    to_good = [series[f"MPC, k = {k}"]["trials_to_good"] or n_trials + 1 for k in horizons]
-    trend = spearman(np.array(horizons, dtype=float), np.array(to_good, dtype=float))
-    dyna = series[f"Dyna-Q (N = {N_DYNA})"]["trials_to_good"] or n_trials + 1
-    q_only = series["Q-learning (N = 0)"]["trials_to_good"] or n_trials + 1
-    evidence = "; ".join(
-        f"{label}: median steps {', '.join(f'{m:.0f}' for m in s['median'][:5])}, ...; first trial with "
-        f"median <= {GOOD}: {s['trials_to_good'] or 'never'}; {s['cpu_ms_per_step']:.2f} CPU-ms per real step"
-        for label, s in series.items())
-    ok = trend <= -0.9 and to_good[-1] < q_only
-    claims = [claim(
-        "(ours) Planning at decision time with the learned lookup-table model speeds learning "
-        "more the further it looks (it scores 4^k sequences per real step).",
-        REPRODUCED if ok else PARTLY if to_good[-1] < q_only else NOT_REPRODUCED,
-        f"{evidence}; Spearman of trials-to-good against k {trend:+.2f}; Dyna-Q (N = {N_DYNA}) "
-        f"{dyna} trials; rule: reproduced if the trend is <= -0.9 and the longest horizon beats "
-        f"Q-learning, partly if it beats Q-learning only")]
+    claims = [planning_further_ahead_speeds_learning(series, horizons, n_trials)]
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "beta": BETA,
                        "epsilon": EPSILON, "horizons": list(horizons), "n_dyna": N_DYNA,

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc import MPCConfig
 from dyna_robot.mpc.run import QUICK
 from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of
@@ -31,10 +32,34 @@ def add_arguments(parser):
     add_sweep_arguments(parser)
 
 
+# -- the claim, with its rule ---------------------------------------------------------------
+
+LONG_WORSE_SHORT_BOOTSTRAP_BETTER = Rule(
+    reproduced=Test("the longest horizon is worse than the best plain one and the shortest horizon "
+                    "above 1 with V is at least as good as every plain horizon",
+                    lambda m: m["longest"] < m["best_plain"] and m["short_with_v"] >= m["best_plain"]),
+    partly=Test("one of the two",
+                lambda m: m["longest"] < m["best_plain"] or m["short_with_v"] >= m["best_plain"]))
+
+
+def a_short_bootstrapped_horizon_does_better(score, horizons) -> dict:
+    """Long horizons plan on compounding error; a short one with a bootstrap does better."""
+    plain = {k: score[f"k = {k}"] for k in horizons}
+    boot = {k: score[f"k = {k}, V"] for k in horizons}
+    best_plain = max(plain, key=plain.get)
+    short = min(horizons[1:], key=lambda k: k)  # the shortest non-trivial horizon
+    evidence = "; ".join(f"{label}: mean success over the run {value:.2f}" for label, value in score.items())
+    return claim_by_rule(
+        "Long horizons plan on compounding model error; a short horizon with a value "
+        "bootstrap does better.", LONG_WORSE_SHORT_BOOTSTRAP_BETTER,
+        {"longest": plain[horizons[-1]], "best_plain": plain[best_plain], "short_with_v": boot[short]},
+        f"{evidence}; best plain horizon k = {best_plain}; the shortest horizon above 1: k = {short}")
+
+
 def run(args) -> dict:
     seeds = seeds_of(args)
-    base = {**MPC, **(dict(QUICK, total_steps=150) if args.quick else {}), "device": args.device}
-    horizons = (1, 5) if args.quick else HORIZONS
+    base = {**MPC, **sized(args, quick=dict(QUICK, total_steps=150), full={}), "device": args.device}
+    horizons = sized(args, quick=(1, 5), full=HORIZONS)
     base["total_steps"] = args.steps if args.steps is not None else (base.get("total_steps") or 2000)
     configs = {f"k = {k}{', V' if v else ''}": MPCConfig(**{**base, "horizon": k, "value_bootstrap": v})
                for k in horizons for v in (False, True)}
@@ -42,21 +67,7 @@ def run(args) -> dict:
     mean_success = {label: np.array([np.mean([r["eval_success"] for r in run_rows]) for run_rows in v])
                     for label, v in rows.items()}
     score = {label: float(v.mean()) for label, v in mean_success.items()}
-    plain = {k: score[f"k = {k}"] for k in horizons}
-    boot = {k: score[f"k = {k}, V"] for k in horizons}
-    best_plain = max(plain, key=plain.get)
-    short = min(horizons[1:], key=lambda k: k)  # the shortest non-trivial horizon
-    long_worse = plain[horizons[-1]] < plain[best_plain]
-    short_boot_best = boot[short] >= max(plain.values())
-    verdict = (REPRODUCED if long_worse and short_boot_best
-               else PARTLY if long_worse or short_boot_best else NOT_REPRODUCED)
-    evidence = "; ".join(f"{label}: mean success over the run {score[label]:.2f}" for label in configs)
-    claims = [claim(
-        "Long horizons plan on compounding model error; a short horizon with a value "
-        "bootstrap does better.", verdict,
-        f"{evidence}; best plain horizon k = {best_plain}; rule: reproduced if the longest "
-        f"horizon is worse than the best plain one and k = {short} with V is at least as good "
-        f"as every plain horizon, partly if one of the two")]
+    claims = [a_short_bootstrapped_horizon_does_better(score, horizons)]
     series = {label: {"runs": columns(v, ("step", "eval_success")), "mean_success": mean_success[label]}
               for label, v in rows.items()}
     return {"series": series, "claims": claims,

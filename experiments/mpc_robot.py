@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc import MPCConfig
 from dyna_robot.mpc.run import QUICK
 from dyna_robot.robot.multi_seed import RUNS_DIR, columns, plot_success, run_agents, seeds_of, steps_to
@@ -34,9 +35,9 @@ def add_arguments(parser):
     add_sweep_arguments(parser)
 
 
-def mbpo_and_sac(seeds, quick: bool) -> dict:
+def mbpo_and_sac(seeds, args) -> dict:
     """The finished runs of mbpo_robot for these seeds, by agent (empty where missing)."""
-    folder = (RUNS_DIR.parent / "quick" / "runs" if quick else RUNS_DIR) / "mbpo_robot" / "sweep"
+    folder = sized(args, quick=RUNS_DIR.parent / "quick" / "runs", full=RUNS_DIR) / "mbpo_robot" / "sweep"
     out: dict[str, list] = {}
     for record in load_records(folder).values():
         spec = record["config"]
@@ -45,15 +46,17 @@ def mbpo_and_sac(seeds, quick: bool) -> dict:
     return out
 
 
-def run(args) -> dict:
-    seeds = seeds_of(args)
-    base = {**MPC, **(dict(QUICK, total_steps=200) if args.quick else {}), "device": args.device}
-    steps = args.steps if args.steps is not None else (base.get("total_steps") or 3000)
-    base["total_steps"] = steps
-    configs = {"CEM-MPC": MPCConfig(**base, planner="cem"),
-               "random-shooting MPC": MPCConfig(**base, planner="random")}
-    rows = run_agents("mpc_robot", configs, seeds, args, args.quick)
-    rows.update(mbpo_and_sac(seeds, args.quick))
+# -- the claim, with its rule ---------------------------------------------------------------
+
+FEWER_STEPS_THAN_SAC = Rule(
+    reproduced=Test("SAC's runs are here and every CEM run gets there in fewer median steps than SAC",
+                    lambda m: m["sac"] is not None and m["cem_all"] and m["cem"] < m["sac"]),
+    partly=Test("some CEM run gets there (every CEM run, where SAC's runs are not here)",
+                lambda m: m["cem_any"] if m["sac"] is not None else m["cem_all"]))
+
+
+def planning_beats_sac(rows) -> dict:
+    """CEM-MPC reaches 0.9 in fewer real steps than SAC."""
     reach = {k: steps_to(v, THRESHOLD) for k, v in rows.items()}
 
     def med(k):
@@ -63,19 +66,31 @@ def run(args) -> dict:
         s, hit = reach[k]
         return f"{k}: " + ", ".join(f"{x:.0f}" + ("" if h else "+") for x, h in zip(s, hit)) + f" (median {med(k):.0f})"
 
-    cem_hit = reach["CEM-MPC"][1].all()
-    if "SAC, G = 1" in rows:
-        verdict = (REPRODUCED if cem_hit and med("CEM-MPC") < med("SAC, G = 1")
-                   else PARTLY if reach["CEM-MPC"][1].any() else NOT_REPRODUCED)
+    has_sac = "SAC, G = 1" in rows
+    if has_sac:
         evidence = (f"real steps to a success rate of {THRESHOLD}: " + "; ".join(describe(k) for k in rows)
-                    + "; '+': never got there (its last step); rule: reproduced if every CEM run gets "
-                    "there in fewer median steps than SAC, partly if some CEM run gets there")
+                    + "; '+': never got there (its last step)")
     else:
-        verdict = PARTLY if cem_hit else NOT_REPRODUCED
         evidence = (f"{describe('CEM-MPC')}; {describe('random-shooting MPC')}; SAC's runs of "
                     f"mbpo_robot are not here (run it first) -- partly at best")
-    claims = [claim("With a learned model, planning at every step (CEM-MPC) reaches a success "
-                    "rate of 0.9 in fewer real steps than model-free SAC.", verdict, evidence)]
+    return claim_by_rule(
+        "With a learned model, planning at every step (CEM-MPC) reaches a success rate of 0.9 in "
+        "fewer real steps than model-free SAC.", FEWER_STEPS_THAN_SAC,
+        {"cem_all": reach["CEM-MPC"][1].all(), "cem_any": reach["CEM-MPC"][1].any(),
+         "cem": med("CEM-MPC"), "sac": med("SAC, G = 1") if has_sac else None},
+        evidence)
+
+
+def run(args) -> dict:
+    seeds = seeds_of(args)
+    base = {**MPC, **sized(args, quick=dict(QUICK, total_steps=200), full={}), "device": args.device}
+    steps = args.steps if args.steps is not None else (base.get("total_steps") or 3000)
+    base["total_steps"] = steps
+    configs = {"CEM-MPC": MPCConfig(**base, planner="cem"),
+               "random-shooting MPC": MPCConfig(**base, planner="random")}
+    rows = run_agents("mpc_robot", configs, seeds, args, args.quick)
+    rows.update(mbpo_and_sac(seeds, args))
+    claims = [planning_beats_sac(rows)]
     series = {label: {"runs": columns(v, ("step", "eval_success", "cpu_s"))} for label, v in rows.items()}
     return {"series": series, "claims": claims,
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,

@@ -17,8 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.report.agents import tabular_dyna_q
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials
@@ -33,9 +34,34 @@ def add_arguments(parser):
     parser.add_argument("--trials", type=int, default=None, help="trials per run (default 20; 3 with --quick)")
 
 
+# -- the claim and its rule -----------------------------------------------------------------
+
+LEARNS_THE_ROBOT = Rule(
+    reproduced=Test("the robot's last trials are within {grid}x the grid's and {factor}x the optimum",
+                    lambda m, grid, factor: m["last_robot"] <= grid * m["last_grid"]
+                    and m["last_robot"] <= factor * m["optimum"], grid=1.25, factor=2),
+    partly=Test("it improved on trial 1", lambda m: m["last_robot"] < m["first_robot"]))
+
+
+def the_robot_is_learned_as_the_grid(series, robot, n_trials, optimum) -> dict:
+    """(ours) The lookup-table agent learns the robot as it learns the grid world."""
+    moves = series["pymunk robot"]["steps"].sum()
+    last = {k: float(np.median(v["steps"][:, -min(5, n_trials):])) for k, v in series.items()}
+    first = {k: float(np.median(v["steps"][:, 0])) for k, v in series.items()}
+    return claim_by_rule(
+        "The lookup-table Dyna-Q agent learns the continuous robot, through the discretizing "
+        "wrapper, as it learns the grid world.",
+        LEARNS_THE_ROBOT, {"last_robot": last["pymunk robot"], "last_grid": last["grid world"],
+                           "first_robot": first["pymunk robot"], "optimum": optimum},
+        f"median steps (grid moves) in trial 1 / the last 5 trials: robot {first['pymunk robot']:.0f} / "
+        f"{last['pymunk robot']:.1f}, grid world {first['grid world']:.0f} / {last['grid world']:.1f} "
+        f"(optimum {optimum}); the robot took {robot.control_steps.sum() / moves:.2f} control steps "
+        f"per grid move")
+
+
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (2 if args.quick else 10)
-    n_trials = args.trials if args.trials is not None else (3 if args.quick else 20)
+    runs = args.runs if args.runs is not None else sized(args, quick=2, full=10)
+    n_trials = args.trials if args.trials is not None else sized(args, quick=3, full=20)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")
     rng = np.random.default_rng(args.seed)
@@ -50,19 +76,7 @@ def run(args) -> dict:
                             progress=Progress(f"robot_tabular_dyna {name}"))
         series[name] = {"steps": result["steps"]}
     robot = worlds["pymunk robot"]
-    moves = series["pymunk robot"]["steps"].sum()
-    last = {k: float(np.median(v["steps"][:, -min(5, n_trials):])) for k, v in series.items()}
-    first = {k: float(np.median(v["steps"][:, 0])) for k, v in series.items()}
-    ok = last["pymunk robot"] <= 1.25 * last["grid world"] and last["pymunk robot"] <= 2 * optimum
-    claims = [claim(
-        "The lookup-table Dyna-Q agent learns the continuous robot, through the discretizing "
-        "wrapper, as it learns the grid world.",
-        REPRODUCED if ok else PARTLY if last["pymunk robot"] < first["pymunk robot"] else NOT_REPRODUCED,
-        f"median steps (grid moves) in trial 1 / the last 5 trials: robot {first['pymunk robot']:.0f} / "
-        f"{last['pymunk robot']:.1f}, grid world {first['grid world']:.0f} / {last['grid world']:.1f} "
-        f"(optimum {optimum}); the robot took {robot.control_steps.sum() / moves:.2f} control steps "
-        f"per grid move; rule: reproduced if the robot's last trials are within 1.25x the grid's "
-        f"and 2x the optimum, partly if it improved on trial 1")]
+    claims = [the_robot_is_learned_as_the_grid(series, robot, n_trials, optimum)]
     series["pymunk robot"]["control_steps_per_run"] = robot.control_steps
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "beta": BETA,

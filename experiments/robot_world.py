@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.animation import write_gif
-from dyna_robot.infra.experiment import NOT_REPRODUCED, REPRODUCED, Experiment, claim, main, output_dir
+from dyna_robot.infra.experiment import Experiment, main, output_dir
 from dyna_robot.infra.plotting import save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.worlds import dyna_maze, shortest_path
 from dyna_robot.worlds.robot_env import OBSTACLE, RobotMazeEnv
 
@@ -40,6 +41,21 @@ def scripted_route(env, max_steps=200):
     return observations, renders, reached
 
 
+# -- the claim and its rule -----------------------------------------------------------------
+
+ONE_MAP = Rule(Test("both", lambda m: m["same"] and m["reached"]))
+
+
+def one_map_two_worlds(same, reached, control_steps) -> dict:
+    """(ours) One map, two worlds."""
+    return claim_by_rule(
+        "One map, two worlds: the robot world has the grid world's walls and obstacles, and "
+        "the grid's shortest route takes the robot to G.",
+        ONE_MAP, {"same": same, "reached": reached},
+        f"obstacle cells drawn where the map has them: {same}; the scripted shortest route "
+        f"reaches G: {reached}, in {control_steps} control steps (14 grid moves)")
+
+
 def run(args) -> dict:
     maze = dyna_maze()
     env = RobotMazeEnv(observation="pixels", render_mode="rgb_array", render_size=180)
@@ -55,13 +71,7 @@ def run(args) -> dict:
     same = bool(np.array_equal(drawn, maze.obstacles))
     write_gif(renders, output_dir(args) / "robot_world.gif", fps=8)
     picks = np.linspace(0, len(observations) - 1, SHOWN_FRAMES).astype(int)
-    claims = [claim(
-        "One map, two worlds: the robot world has the grid world's walls and obstacles, and "
-        "the grid's shortest route takes the robot to G.",
-        REPRODUCED if same and reached else NOT_REPRODUCED,
-        f"obstacle cells drawn where the map has them: {same}; the scripted shortest route "
-        f"reaches G: {reached}, in {len(observations) - 1} control steps (14 grid moves); rule: "
-        "reproduced if both")]
+    claims = [one_map_two_worlds(same, reached, len(observations) - 1)]
     # the frames themselves are redrawn by ``plot`` (the route is deterministic), so the
     # JSON stays small
     return {"series": {"frame_steps": picks, "control_steps": len(observations) - 1},

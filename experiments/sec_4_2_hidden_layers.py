@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
 from dyna_robot.infra.plotting import error_curve_panels
@@ -32,48 +33,75 @@ def n_weights(hidden, n_in=3, n_out=2) -> int:
     return sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:]))  # weights and biases
 
 
+# -- the claims, each with its rule ---------------------------------------------------------
+# verdicts use medians over seeds; both networks see the same walks, seed by seed
+
+SLIGHTLY_LOWER = Rule(
+    reproduced=Test("two layers are lower by at most {most:.0%}",
+                    lambda m, most: -most <= m["change"] < 0, most=0.5),
+    partly=Test("lower by more", lambda m: m["change"] < 0))
+
+
+def two_layers_train_slightly_better(curves) -> dict:
+    """1. Slightly lower training error with two layers."""
+    train = curves.train_err[:, :, -1]  # (setting, seed)
+    med = np.median(train, axis=1)
+    change = med[1] / med[0] - 1
+    share = float(np.mean(train[1] < train[0]))
+    return claim_by_rule(
+        "Two hidden layers lower the training error slightly.",
+        SLIGHTLY_LOWER, {"change": change},
+        f"final training error (median) one layer {med[0]:.3f}, two layers {med[1]:.3f} "
+        f"({100 * change:+.0f}%; lower on {100 * share:.0f}% of the training sets)")
+
+
+HIGHER_TEST = Rule(Test("two layers end higher", lambda m: m["two layers"] > m["one layer"]))
+
+
+def two_layers_test_worse(curves) -> dict:
+    """2. But two layers raise the test error."""
+    test = curves.test_err[:, :, -1]  # (setting, seed)
+    med_test = np.median(test, axis=1)
+    return claim_by_rule(
+        "Two hidden layers raise the test error.",
+        HIGHER_TEST, {"one layer": med_test[0], "two layers": med_test[1]},
+        f"final test error (median) one layer {med_test[0]:.3f}, two layers {med_test[1]:.3f} "
+        f"(higher on {100 * np.mean(test[1] > test[0]):.0f}% of the sets); final test miss "
+        f"{100 * curves.median('test_miss')[0, -1]:.1f}% vs "
+        f"{100 * curves.median('test_miss')[1, -1]:.1f}%")
+
+
+LONGER = Rule(
+    reproduced=Test("two layers need >= {factor}x the work", lambda m, factor: m["ratio"] >= factor,
+                    factor=1.5),
+    partly=Test("more than {factor}x", lambda m, factor: m["ratio"] > factor, factor=1))
+
+
+def two_layers_train_longer(curves) -> dict:
+    """3. And two layers train much longer."""
+    # the work (cycles x weights) to reach a training error that both networks reach
+    median_train = curves.median("train_err")
+    level = float(median_train[:, -1].max())
+    reach = [int(np.argmax(t <= level)) for t in median_train]
+    work = [r * n_weights(h) for r, h in zip(reach, LAYERS)]
+    ratio = work[1] / max(work[0], 1)
+    return claim_by_rule(
+        "Two hidden layers take significantly longer to train.",
+        LONGER, {"ratio": ratio},
+        f"the median training error first reaches {level:.3f} (the level both reach) after "
+        f"{reach[0]} cycles with one layer and {reach[1]} with two; with {n_weights(LAYERS[0])} "
+        f"and {n_weights(LAYERS[1])} weights and biases that is {ratio:.2f}x the work")
+
+
 def run(args) -> dict:
     seeds, cycles = network_scale(args)
     settings = [NetworkSetting(hidden=h, label=f"{len(h)} hidden layer{'s' * (len(h) > 1)} "
                                f"({' + '.join(map(str, h))} units)") for h in LAYERS]
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("sec_4_2 hidden layers"))
-    train, test = curves.train_err[:, :, -1], curves.test_err[:, :, -1]  # (setting, seed)
-    claims = []
-    # verdicts use medians over seeds; both networks see the same walks, seed by seed
-    # 1. slightly lower training error with two layers
-    med = np.median(train, axis=1)
-    change = med[1] / med[0] - 1
-    share = float(np.mean(train[1] < train[0]))
-    claims.append(claim(
-        "Two hidden layers lower the training error slightly.",
-        REPRODUCED if -0.5 <= change < 0 else PARTLY if change < 0 else NOT_REPRODUCED,
-        f"final training error (median) one layer {med[0]:.3f}, two layers {med[1]:.3f} "
-        f"({100 * change:+.0f}%; lower on {100 * share:.0f}% of the training sets); rule: "
-        "reproduced if two layers are lower by less than half, partly if lower by more"))
-    # 2. but raise the test error
-    med_test = np.median(test, axis=1)
-    claims.append(claim(
-        "Two hidden layers raise the test error.",
-        REPRODUCED if med_test[1] > med_test[0] else NOT_REPRODUCED,
-        f"final test error (median) one layer {med_test[0]:.3f}, two layers {med_test[1]:.3f} "
-        f"(higher on {100 * np.mean(test[1] > test[0]):.0f}% of the sets); final test miss "
-        f"{100 * curves.median('test_miss')[0, -1]:.1f}% vs "
-        f"{100 * curves.median('test_miss')[1, -1]:.1f}%; rule: reproduced if two layers end higher"))
-    # 3. and train much longer: the work (cycles x weights) to reach a training error that
-    #    both networks reach
-    median_train = curves.median("train_err")
-    level = float(median_train[:, -1].max())
-    reach = [int(np.argmax(t <= level)) for t in median_train]
-    work = [r * n_weights(h) for r, h in zip(reach, LAYERS)]
-    ratio = work[1] / max(work[0], 1)
-    claims.append(claim(
-        "Two hidden layers take significantly longer to train.",
-        REPRODUCED if ratio >= 1.5 else PARTLY if ratio > 1 else NOT_REPRODUCED,
-        f"the median training error first reaches {level:.3f} (the level both reach) after "
-        f"{reach[0]} cycles with one layer and {reach[1]} with two; with {n_weights(LAYERS[0])} "
-        f"and {n_weights(LAYERS[1])} weights and biases that is {ratio:.2f}x the work; rule: "
-        "reproduced if two layers need >= 1.5x the work, partly if more than 1x"))
+    claims = [two_layers_train_slightly_better(curves),
+              two_layers_test_worse(curves),
+              two_layers_train_longer(curves)]
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

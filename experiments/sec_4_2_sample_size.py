@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.report.evaluation import spearman
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
@@ -29,45 +30,68 @@ from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 SAMPLE_SIZES = (120, 240, 480, 960, 1920, 3360)
 QUICK_SIZES = (120, 240, 480)
 MANY_CYCLES = 40
-CLOSE = 0.05  # one pass "suffices" if its test miss is within 5 points of many cycles
-LEARNED = 0.02  # ... and at least 2 points below the trivial "the robot always moves"
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+# verdicts use medians over seeds
+
+MORE_IS_BETTER = Rule(
+    reproduced=Test("it falls at every step", lambda m: bool(np.all(np.diff(m["errors"]) < 0))),
+    partly=Test("the rank correlation is negative", lambda m: m["rho"] < 0))
+
+
+def the_error_falls_with_the_sample_size(sizes, cycles, many_err, many_miss) -> dict:
+    """1. The error falls as the sample size grows."""
+    rho = spearman(sizes, many_err)
+    return claim_by_rule(
+        "The error decreases as the sample size increases.",
+        MORE_IS_BETTER, {"errors": many_err, "rho": rho},
+        f"test error after {cycles} cycles (median) " + ", ".join(
+            f"{n}: {e:.3f}" for n, e in zip(sizes, many_err))
+        + f" (rank correlation with the size {rho:+.2f}); test miss " + ", ".join(
+            f"{n}: {100 * m:.1f}%" for n, m in zip(sizes, many_miss)))
+
+
+def _one_pass_suffices(m, close, learned):
+    """Per size: one cycle's test miss is within ``close`` of many cycles' and at least
+    ``learned`` below the trivial 'the robot always moves' (else both may just have
+    learned nothing)."""
+    return (m["once"] - m["many"] <= close) & (m["once"] <= m["trivial"] - learned)
+
+
+ONE_PASS = Rule(
+    reproduced=Test("at every size one cycle's test miss is at most {close:.0%} of the test "
+                    "samples above many cycles' and at least {learned:.0%} of them below "
+                    "'always moves'",
+                    lambda m, close, learned: _one_pass_suffices(m, close, learned).all(),
+                    close=0.05, learned=0.02),
+    partly=Test("so at every size >= {large} (long walks)",
+                lambda m, large, close, learned: (np.asarray(m["sizes"]) >= large).any()
+                and _one_pass_suffices(m, close, learned)[np.asarray(m["sizes"]) >= large].all(),
+                large=960, close=0.05, learned=0.02))
+
+
+def one_pass_is_enough(sizes, cycles, once_miss, many_miss, trivial) -> dict:
+    """2. One pass over the samples is enough."""
+    return claim_by_rule(
+        "Showing each training sample to the network once is sufficient.",
+        ONE_PASS, {"sizes": sizes, "once": once_miss, "many": many_miss, "trivial": trivial},
+        f"test miss after one cycle / after {cycles} / of 'the robot always moves': " + ", ".join(
+            f"{n}: {100 * o:.1f}% / {100 * m:.1f}% / {100 * t:.1f}%"
+            for n, o, m, t in zip(sizes, once_miss, many_miss, trivial)))
 
 
 def run(args) -> dict:
     seeds, cycles = network_scale(args, full_cycles=MANY_CYCLES)
-    sizes = QUICK_SIZES if args.quick else SAMPLE_SIZES
+    sizes = sized(args, quick=QUICK_SIZES, full=SAMPLE_SIZES)
     settings = [NetworkSetting(samples=n, label=f"SAMPLES = {n}") for n in sizes]
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("sec_4_2 sample size"))
     many_err = curves.median("test_err")[:, -1]  # verdicts use medians over seeds
     once_miss, many_miss = curves.median("test_miss")[:, 1], curves.median("test_miss")[:, -1]
     trivial = np.median(curves.always_moves_miss, axis=1)
-    claims = []
-    # 1. the error falls as the sample size grows
-    rho = spearman(sizes, many_err)
-    claims.append(claim(
-        "The error decreases as the sample size increases.",
-        REPRODUCED if np.all(np.diff(many_err) < 0) else PARTLY if rho < 0 else NOT_REPRODUCED,
-        f"test error after {cycles} cycles (median) " + ", ".join(
-            f"{n}: {e:.3f}" for n, e in zip(sizes, many_err))
-        + f" (rank correlation with the size {rho:+.2f}); test miss " + ", ".join(
-            f"{n}: {100 * m:.1f}%" for n, m in zip(sizes, many_miss))
-        + "; rule: reproduced if it falls at every step, partly if the rank correlation is negative"))
-    # 2. one pass over the samples is enough: as good as many cycles, and better than the
-    #    trivial "the robot always moves" (else both may just have learned nothing)
-    close = once_miss - many_miss <= CLOSE
-    learned = once_miss <= trivial - LEARNED
-    good = close & learned
-    large = np.asarray(sizes) >= 960
-    claims.append(claim(
-        "Showing each training sample to the network once is sufficient.",
-        REPRODUCED if good.all() else PARTLY if large.any() and good[large].all() else NOT_REPRODUCED,
-        f"test miss after one cycle / after {cycles} / of 'the robot always moves': " + ", ".join(
-            f"{n}: {100 * o:.1f}% / {100 * m:.1f}% / {100 * t:.1f}%"
-            for n, o, m, t in zip(sizes, once_miss, many_miss, trivial))
-        + f"; rule: reproduced if at every size one cycle is within {100 * CLOSE:.0f} points of "
-          f"{cycles} cycles and at least {100 * LEARNED:.0f} points better than 'always moves', "
-          "partly if so at every size >= 960 (long walks)"))
+    claims = [the_error_falls_with_the_sample_size(sizes, cycles, many_err, many_miss),
+              one_pass_is_enough(sizes, cycles, once_miss, many_miss, trivial)]
     return {"series": {"sizes": list(sizes), "curves": curves.series()},
             "config": setting_config(settings, seeds, cycles), "claims": claims}
 

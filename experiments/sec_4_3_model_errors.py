@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import REPORT_NETWORK, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld
 from dyna_robot.worlds.maze import cell_distances
 
@@ -39,8 +40,30 @@ def critical_states(world) -> np.ndarray:
     return (total == total[maze.goal]).ravel()
 
 
+# -- the claim and its rule -----------------------------------------------------------------
+
+CORRECTED = Rule(
+    reproduced=Test("on the shortest paths it falls to <= {half:.0%} of its (non-zero) trial-1 "
+                    "share by trial 5 and falls more than elsewhere",
+                    lambda m, half: m["on"][0] > 0 and m["on"][-1] <= half * m["on"][0]
+                    and m["fall_on"] > m["fall_off"], half=0.5),
+    partly=Test("it falls, and by more than elsewhere",
+                lambda m: m["fall_on"] > max(m["fall_off"], 0)))
+
+
+def the_model_is_corrected_where_it_matters(label, on_path, off_path) -> dict:
+    """The model is corrected where it matters for the optimal path."""
+    med_on, med_off = np.median(on_path, axis=1), np.median(off_path, axis=1)
+    fall_on, fall_off = med_on[0] - med_on[-1], med_off[0] - med_off[-1]
+    return claim_by_rule(
+        f"{label}: the model is corrected where it matters for the optimal path.",
+        CORRECTED, {"on": med_on, "fall_on": fall_on, "fall_off": fall_off},
+        "median share of wrong answers on shortest-path states / elsewhere after trials 1-5: "
+        + ", ".join(f"{100 * a:.0f}% / {100 * b:.0f}%" for a, b in zip(med_on, med_off)))
+
+
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (3 if args.quick else 30)
+    runs = args.runs if args.runs is not None else sized(args, quick=3, full=30)
     if runs < 1:
         raise ValueError("--runs must be >= 1")
     world = GridWorld(p=1.0, bump_reward=-1.0)
@@ -55,16 +78,7 @@ def run(args) -> dict:
         share = wrong.mean(axis=1)  # over runs: (trial, state, action)
         on_path = wrong[:, :, critical].mean(axis=(2, 3))  # (trial, lane)
         off_path = wrong[:, :, ~critical].mean(axis=(2, 3))
-        med_on, med_off = np.median(on_path, axis=1), np.median(off_path, axis=1)
-        fall_on, fall_off = med_on[0] - med_on[-1], med_off[0] - med_off[-1]
-        claims.append(claim(
-            f"{agent.label}: the model is corrected where it matters for the optimal path.",
-            REPRODUCED if med_on[0] > 0 and med_on[-1] <= 0.5 * med_on[0] and fall_on > fall_off else
-            PARTLY if fall_on > max(fall_off, 0) else NOT_REPRODUCED,
-            "median share of wrong answers on shortest-path states / elsewhere after trials 1-5: "
-            + ", ".join(f"{100 * a:.0f}% / {100 * b:.0f}%" for a, b in zip(med_on, med_off))
-            + "; rule: reproduced if on the shortest paths it halves from trial 1 to 5 and falls "
-              "more than elsewhere, partly if it falls more than elsewhere"))
+        claims.append(the_model_is_corrected_where_it_matters(agent.label, on_path, off_path))
         series[agent.label] = {"short": agent.short, "wrong_share": share,
                                "wrong_on_path": on_path.T, "wrong_off_path": off_path.T}
     return {"series": series, "claims": claims,

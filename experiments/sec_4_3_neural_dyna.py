@@ -29,10 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import (LOOKUP_TABLE, MAX_STEPS, N_PLANNING, REPORT_NETWORK,
                                     TRAINED_NETWORK, run_agent)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, LOOKUP_TABLE)
@@ -47,71 +48,108 @@ def add_arguments(parser):
                              "running the same command again resumes an interrupted run")
 
 
-def story_claims(name: str, steps: np.ndarray, m: dict, always_moves_share: float) -> list[dict]:
-    """The four §4.3 claims for one network agent."""
-    runs = steps.shape[0]
-    claims = []
-    # 1. in trial 2 the robot runs, repeatedly, into obstacles the model (after trial 1)
-    #    did not know: bumps at pairs the model answered "moves". A model that ignores
-    #    every obstacle ("always moves") is not the report's "oblivious to some".
-    wrong1, wrong2, bumps2 = m["wrong"][0], m["wrong"][1], m["bumps"][1]
+# -- the claims, each with its rule ---------------------------------------------------------
+
+OBLIVIOUS = Rule(
+    reproduced=Test("in more than {share:.0%} of the runs and a median >= {times} times",
+                    lambda m, share, times: m["hit_share"] > share and m["median_ignored"] >= times,
+                    share=0.5, times=2),
+    partly=Test("in any run", lambda m: m["hit_share"] > 0),
+    unless=Test("the model knows no obstacle better than 'always moves'",
+                lambda m: not m["wrong_median"] < m["always_moves"]))
+
+
+def the_model_ignores_some_obstacles(name, m, always_moves_share) -> dict:
+    """1. The model ignores some obstacles, and the robot runs into them."""
+    # in trial 2 the robot runs, repeatedly, into obstacles the model (after trial 1) did
+    # not know: bumps at pairs the model answered "moves". A model that ignores every
+    # obstacle ("always moves") is not the report's "oblivious to some".
     ignored = m["ignored_bumps"][1]  # bumps in trial 2 at pairs the model got wrong
     hit = ignored > 0
-    learned_some = float(np.median(m["wrong_share"][0])) < always_moves_share
-    claims.append(claim(
+    median_ignored = np.median(ignored[hit]) if hit.any() else 0
+    wrong_median = float(np.median(m["wrong_share"][0]))
+    return claim_by_rule(
         f"{name}: the model ignores some obstacles, so in the next trial the robot runs into "
         "them repeatedly.",
-        NOT_REPRODUCED if not learned_some else
-        REPRODUCED if hit.mean() > 0.5 and np.median(ignored[hit]) >= 2 else
-        PARTLY if hit.any() else NOT_REPRODUCED,
+        OBLIVIOUS, {"hit_share": hit.mean(), "median_ignored": median_ignored,
+                    "wrong_median": wrong_median, "always_moves": always_moves_share},
         f"in trial 2 the robot bumps where the model of trial 1 said it would move in "
-        f"{100 * hit.mean():.0f}% of runs, a median {np.median(ignored[hit]) if hit.any() else 0:.0f} "
+        f"{100 * hit.mean():.0f}% of runs, a median {median_ignored:.0f} "
         f"times in those runs; after trial 1 the model answers a median "
         f"{100 * np.median(m['wrong_share'][0]):.0f}% of the pairs wrongly, 'the robot always "
-        f"moves' {100 * always_moves_share:.0f}%; rule: not reproduced if the model knows no "
-        "obstacle better than 'always moves', else reproduced if in more than half of the runs "
-        "and a median >= 2 times, partly if in any run"))
-    # 2. self-correcting: trial 2 corrects the model where the robot bumped
+        f"moves' {100 * always_moves_share:.0f}%")
+
+
+SELF_CORRECTING = Rule(
+    reproduced=Test(">= {share:.0%} are corrected where it bumped and more than {factor}x the "
+                    "rate elsewhere",
+                    lambda m, share, factor: m["there"] >= share
+                    and m["there"] > factor * m["elsewhere"],
+                    share=0.5, factor=2),
+    partly=Test("more than elsewhere", lambda m: m["there"] > m["elsewhere"]))
+
+
+def the_second_trial_corrects_the_model(name, m) -> dict:
+    """2. The second trial corrects the model where the robot bumped (self-correcting)."""
+    wrong1, wrong2, bumps2 = m["wrong"][0], m["wrong"][1], m["bumps"][1]
     at_bumps = wrong1 & (bumps2 > 0)
     fixed_there = (at_bumps & ~wrong2).sum() / max(at_bumps.sum(), 1)
     elsewhere = wrong1 & ~(bumps2 > 0)
     fixed_else = (elsewhere & ~wrong2).sum() / max(elsewhere.sum(), 1)
     share = m["wrong_share"]
-    claims.append(claim(
+    return claim_by_rule(
         f"{name}: the second trial corrects the model where the robot bumped (self-correcting).",
-        REPRODUCED if fixed_there >= 0.5 and fixed_there > 2 * fixed_else else
-        PARTLY if fixed_there > fixed_else else NOT_REPRODUCED,
+        SELF_CORRECTING, {"there": fixed_there, "elsewhere": fixed_else},
         f"of the model's wrong answers at pairs the robot bumped into in trial 2, "
         f"{100 * fixed_there:.0f}% are right after trial 2, against {100 * fixed_else:.0f}% of "
         f"its other wrong answers ({int(at_bumps.sum())} and {int(elsewhere.sum())} over all "
         f"runs; the others include pairs not tried at all, so any model that fits its "
         f"training data does better where it bumped); share of the maze's pairs the model "
         f"gets wrong, median after trials 1-5: "
-        + ", ".join(f"{100 * np.median(w):.0f}%" for w in share[:5])
-        + "; rule: reproduced if >= 50% are corrected where it bumped and more than twice the "
-          "rate elsewhere, partly if more than elsewhere"))
-    # 3. the second trial is usually longer than the first
+        + ", ".join(f"{100 * np.median(w):.0f}%" for w in share[:5]))
+
+
+LONGER = Rule(Test("in more than {share:.0%} of the runs",
+                   lambda m, share: m["longer_share"] > share, share=0.5))
+
+
+def the_second_trial_is_longer(name, steps) -> dict:
+    """3. The second trial is usually longer than the first."""
     longer = steps[:, 1] > steps[:, 0]
-    claims.append(claim(
+    return claim_by_rule(
         f"{name}: the second trial is usually longer than the first.",
-        REPRODUCED if longer.mean() > 0.5 else NOT_REPRODUCED,
-        f"trial 2 longer than trial 1 in {100 * longer.mean():.0f}% of {runs} runs (median "
-        f"steps {np.median(steps[:, 0]):.0f} then {np.median(steps[:, 1]):.0f}); rule: "
-        "reproduced if in more than half of the runs"))
-    # 4. the third trial is usually optimal or close
+        LONGER, {"longer_share": longer.mean()},
+        f"trial 2 longer than trial 1 in {100 * longer.mean():.0f}% of {steps.shape[0]} runs "
+        f"(median steps {np.median(steps[:, 0]):.0f} then {np.median(steps[:, 1]):.0f})")
+
+
+THIRD_CLOSE = Rule(
+    reproduced=Test("in more than {share:.0%} of the runs",
+                    lambda m, share: m["close_share"] > share, share=0.5),
+    partly=Test("in any", lambda m: m["close_share"] > 0))
+
+
+def the_third_trial_is_close_to_optimal(name, steps) -> dict:
+    """4. The third trial is usually optimal or close to it."""
     close = steps[:, 2] <= CLOSE
-    claims.append(claim(
+    return claim_by_rule(
         f"{name}: the third trial is usually optimal or close to it.",
-        REPRODUCED if close.mean() > 0.5 else PARTLY if close.any() else NOT_REPRODUCED,
+        THIRD_CLOSE, {"close_share": close.mean()},
         f"trial 3 takes <= {CLOSE} steps (optimum 14) in {100 * close.mean():.0f}% of runs "
-        f"(exactly 14 in {100 * np.mean(steps[:, 2] == 14):.0f}%; median {np.median(steps[:, 2]):.0f}); "
-        f"rule: reproduced if in more than half of the runs, partly if in any"))
-    return claims
+        f"(exactly 14 in {100 * np.mean(steps[:, 2] == 14):.0f}%; median {np.median(steps[:, 2]):.0f})")
+
+
+def story_claims(name: str, steps: np.ndarray, m: dict, always_moves_share: float) -> list[dict]:
+    """The four §4.3 claims for one network agent."""
+    return [the_model_ignores_some_obstacles(name, m, always_moves_share),
+            the_second_trial_corrects_the_model(name, m),
+            the_second_trial_is_longer(name, steps),
+            the_third_trial_is_close_to_optimal(name, steps)]
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (4 if args.quick else 30)
-    n_trials = args.trials if args.trials is not None else (4 if args.quick else 10)
+    runs = args.runs if args.runs is not None else sized(args, quick=4, full=30)
+    n_trials = args.trials if args.trials is not None else sized(args, quick=4, full=10)
     if runs < 1 or n_trials < 3:
         raise ValueError("--runs must be >= 1 and --trials >= 3")
     world = GridWorld(p=1.0, bump_reward=-1.0)  # §4.1: walls and obstacles give -1

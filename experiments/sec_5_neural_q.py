@@ -37,8 +37,9 @@ import numpy as np
 
 from dyna_robot.report.agents import table_model_neural_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.policy_map import draw_policy_map, policy_map_text
 from dyna_robot.report.run_by_trial import run_trials
@@ -99,9 +100,119 @@ def unlearn_probe(learner, net, states, rng, n=500) -> float:
     return float((start - end) / abs(start)) if start != 0 else 0.0
 
 
+# -- the claims, each with its rule ---------------------------------------------------------
+
+NEAR_OPTIMAL = Rule(
+    reproduced=Test("the median shortest path is <= {path} and the greedy policy reaches G in "
+                    "more than {share:.0%} of the runs",
+                    lambda m, path, share: m["median_shortest"] <= path and m["greedy_share"] > share,
+                    path=REPORT_PATH, share=0.5),
+    partly=Test("only the first", lambda m, path: m["median_shortest"] <= path, path=REPORT_PATH))
+
+
+def the_outcome_is_a_near_optimal_path(world, shortest, greedy, wall, q, q_star) -> dict:
+    """1. The outcome after the report's 161 trials: a near-optimal path, not an optimal one."""
+    runs, n_trials = shortest.shape
+    reached = shortest <= REPORT_PATH
+    first = np.where(reached.any(axis=1), reached.argmax(axis=1) + 1, n_trials + 1)
+    median_first = float(np.median(first))
+    when = (f"reached after {float(wall[int(np.ceil(median_first)) - 1]):.0f} s wall-clock "
+            f"for all {runs} runs together" if median_first <= n_trials else "never reached")
+    best_at_start = np.flatnonzero(q_star[world.start_state] >= q_star[world.start_state].max() - 1e-12)
+    greedy_start = q[:, world.start_state].argmax(axis=1)
+    greedy_ok = np.isfinite(greedy[-1])
+    return claim_by_rule(
+        f"Within {REPORT_TRIALS} trials the robot finds a path of about {REPORT_PATH} steps (optimum "
+        "14) and its policy leads there, but it has not learned the best first move from S.",
+        NEAR_OPTIMAL, {"median_shortest": np.median(shortest[:, -1]), "greedy_share": greedy_ok.mean()},
+        f"shortest trial so far after {n_trials} trials: median {np.median(shortest[:, -1]):.0f} "
+        f"steps ({100 * reached[:, -1].mean():.0f}% of runs <= {REPORT_PATH}); first trial with a "
+        f"path <= {REPORT_PATH}: median {median_first:.0f}, {when} (the report: {REPORT_TRIALS} "
+        f"trials, about 4 hours); but the greedy policy after the last trial reaches G in only "
+        f"{int(greedy_ok.sum())} of {runs} runs (median path {np.median(greedy[-1]):.0f}): the "
+        f"Boltzmann choice escapes loops that the greedy one does not. Greedy action at S: "
+        + ", ".join(f"{ACTIONS[a]} {100 * np.mean(greedy_start == a):.0f}%" for a in range(4))
+        + "; in this maze the optimal first moves are "
+        + " and ".join(ACTIONS[a] for a in best_at_start)
+        + " (they tie), so 'DOWN not learned' is no failure here")
+
+
+REWARD_SPREADS = Rule(
+    reproduced=Test(">= {share:.0%} for the untrained network",
+                    lambda m, share: m["untrained"] >= share, share=0.5),
+    partly=Test(">= {share:.0%}", lambda m, share: m["untrained"] >= share, share=0.25))
+
+
+def a_reward_raises_the_action_everywhere(spread_initial, spread_final) -> dict:
+    """2. A reward raises the rewarded action's value in every state (and more than the
+    other actions' values)."""
+    runs = len(spread_final)
+    spread_final_ok = [v for v in spread_final if v is not None]
+    med_initial = float(np.median([v for v in spread_initial if v is not None]))
+    return claim_by_rule(
+        "A reward raises the value of the rewarded action whatever the state is.",
+        REWARD_SPREADS, {"untrained": med_initial},
+        f"one update of Q(below G, UP) towards 1 (no momentum) raises Q(x, UP) more than the "
+        f"mean of the other actions at x in a median {100 * med_initial:.0f}% of the other states "
+        f"for the untrained network; for the trained networks the update hardly moves "
+        f"Q(below G, UP) in {runs - len(spread_final_ok)} of {runs} runs"
+        + (f" and the share is a median {100 * np.median(spread_final_ok):.0f}% in the others"
+           if spread_final_ok else ""))
+
+
+UNLEARNS = Rule(
+    reproduced=Test("the far walk lowers it by >= {big:.0%} and more than the control",
+                    lambda m, big: m["drop"] >= big and m["drop"] > m["control"], big=0.2),
+    partly=Test("by more than the control and {floor:.0%}",
+                lambda m, floor: m["drop"] > max(m["control"], floor), floor=0.05))
+
+
+def a_walk_far_from_the_goal_unlearns(drops, control) -> dict:
+    """3. Walks far from the goal make the net unlearn (against walks anywhere, a control)."""
+    drop, ctrl = float(np.median(drops)), float(np.median(control))
+    return claim_by_rule(
+        "After a walk through states far from the goal the net 'unlearns' what it had learned.",
+        UNLEARNS, {"drop": drop, "control": ctrl},
+        f"on the networks right after trial 1 (the first reward), 500 updates with reward 0 in "
+        f"states >= 8 steps from G lower Q(below G, UP) by a median {100 * drop:.0f}% (range "
+        f"{100 * min(drops):.0f}% to {100 * max(drops):.0f}%), 500 in random states by "
+        f"{100 * ctrl:.0f}%")
+
+
+def _left_and_down_fewest(m) -> bool:
+    return set(np.argsort(m["share"])[:2]) == {LEFT, DOWN}
+
+
+def _left_and_down_worst(m) -> bool:
+    return set(np.argsort(m["error"])[-2:]) == {LEFT, DOWN}
+
+
+RARE_ACTIONS = Rule(
+    reproduced=Test("LEFT and DOWN get the fewest updates and have the largest errors",
+                    lambda m: _left_and_down_fewest(m) and _left_and_down_worst(m)),
+    partly=Test("one of the two", lambda m: _left_and_down_fewest(m) or _left_and_down_worst(m)))
+
+
+def rare_actions_are_learned_slowly(updates_per_action, q, q_star, free) -> dict:
+    """4. Rarely tried actions (LEFT, DOWN) are learned slowly."""
+    shares = updates_per_action / updates_per_action.sum(axis=1, keepdims=True)
+    share = np.median(shares, axis=0)
+    errors = np.abs(q[:, free] - q_star[free]).mean(axis=1)  # (runs, actions)
+    error = np.median(errors, axis=0)
+    return claim_by_rule(
+        "LEFT and DOWN are rarely experienced and learned more slowly than RIGHT and UP.",
+        RARE_ACTIONS, {"share": share, "error": error},
+        "share of updates per action (median, range over runs) " + ", ".join(
+            f"{ACTIONS[a]} {100 * share[a]:.0f}% ({100 * shares[:, a].min():.0f}-{100 * shares[:, a].max():.0f})"
+            for a in range(4))
+        + "; mean |Q-hat - Q*| per action at the end (median, range) " + ", ".join(
+            f"{ACTIONS[a]} {error[a]:.3f} ({errors[:, a].min():.3f}-{errors[:, a].max():.3f})"
+            for a in range(4)))
+
+
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (2 if args.quick else 10)
-    n_trials = args.trials if args.trials is not None else (4 if args.quick else REPORT_TRIALS)
+    runs = args.runs if args.runs is not None else sized(args, quick=2, full=10)
+    n_trials = args.trials if args.trials is not None else sized(args, quick=4, full=REPORT_TRIALS)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")
     world = GridWorld(p=1.0)  # §3: reward 1 at G, 0 otherwise
@@ -126,51 +237,13 @@ def run(args) -> dict:
     q, q_star = learner.q, optimal_q(world, GAMMA)
     free = world.nonterminal_states
     s_pre = world.goal_state + world.maze.shape[1]
-    claims = []
-    # 1. the outcome after the report's 161 trials: a near-optimal path, not an optimal one
-    reached = shortest <= REPORT_PATH
-    first = np.where(reached.any(axis=1), reached.argmax(axis=1) + 1, n_trials + 1)
-    median_first = float(np.median(first))
-    when = (f"reached after {float(m['wall'][int(np.ceil(median_first)) - 1]):.0f} s wall-clock "
-            f"for all {runs} runs together" if median_first <= n_trials else "never reached")
-    best_at_start = np.flatnonzero(q_star[world.start_state] >= q_star[world.start_state].max() - 1e-12)
-    greedy_start = q[:, world.start_state].argmax(axis=1)
-    greedy_ok = np.isfinite(m["greedy"][-1])
-    near = np.median(shortest[:, -1]) <= REPORT_PATH
-    claims.append(claim(
-        f"Within {REPORT_TRIALS} trials the robot finds a path of about {REPORT_PATH} steps (optimum "
-        "14) and its policy leads there, but it has not learned the best first move from S.",
-        REPRODUCED if near and greedy_ok.mean() > 0.5 else PARTLY if near else NOT_REPRODUCED,
-        f"shortest trial so far after {n_trials} trials: median {np.median(shortest[:, -1]):.0f} "
-        f"steps ({100 * reached[:, -1].mean():.0f}% of runs <= {REPORT_PATH}); first trial with a "
-        f"path <= {REPORT_PATH}: median {median_first:.0f}, {when} (the report: {REPORT_TRIALS} "
-        f"trials, about 4 hours); but the greedy policy after the last trial reaches G in only "
-        f"{int(greedy_ok.sum())} of {runs} runs (median path {np.median(m['greedy'][-1]):.0f}): the "
-        f"Boltzmann choice escapes loops that the greedy one does not. Greedy action at S: "
-        + ", ".join(f"{ACTIONS[a]} {100 * np.mean(greedy_start == a):.0f}%" for a in range(4))
-        + f"; in this maze the optimal first moves are "
-        + " and ".join(ACTIONS[a] for a in best_at_start)
-        + f" (they tie), so 'DOWN not learned' is no failure here; rule: reproduced if the median "
-          f"shortest path is <= {REPORT_PATH} and the greedy policy reaches G in more than half of "
-          "the runs, partly if only the first"))
-    # 2. a reward raises the rewarded action's value in every state (and more than the
-    #    other actions' values)
-    spread_initial = [reward_probe(initial.select([k]), learner._codes, free, s_pre) for k in range(runs)]
-    spread_final = [reward_probe(learner.net.select([k]), learner._codes, free, s_pre) for k in range(runs)]
-    spread_final_ok = [v for v in spread_final if v is not None]
-    med_initial = float(np.median([v for v in spread_initial if v is not None]))
-    claims.append(claim(
-        "A reward raises the value of the rewarded action whatever the state is.",
-        REPRODUCED if med_initial >= 0.5 else PARTLY if med_initial >= 0.25 else NOT_REPRODUCED,
-        f"one update of Q(below G, UP) towards 1 (no momentum) raises Q(x, UP) more than the "
-        f"mean of the other actions at x in a median {100 * med_initial:.0f}% of the other states "
-        f"for the untrained network; for the trained networks the update hardly moves "
-        f"Q(below G, UP) in {runs - len(spread_final_ok)} of {runs} runs"
-        + (f" and the share is a median {100 * np.median(spread_final_ok):.0f}% in the others"
-           if spread_final_ok else "")
-        + "; rule: reproduced if >= 50% for the untrained network, partly if >= 25%"))
-    # 3. walks far from the goal make the net unlearn: the networks right after the first
-    #    reward, 500 reward-0 updates far from G against 500 anywhere (a control)
+    # the probes of claim 2: one rewarded update on copies of the untrained and the
+    # trained networks
+    codes = learner.input_codes
+    spread_initial = [reward_probe(initial.select([k]), codes, free, s_pre) for k in range(runs)]
+    spread_final = [reward_probe(learner.net.select([k]), codes, free, s_pre) for k in range(runs)]
+    # the probes of claim 3: the networks right after the first reward, 500 reward-0
+    # updates far from G against 500 anywhere (a control)
     dist = cell_distances(world.maze, world.maze.goal).ravel()
     far = free[dist[free] >= 8]
     # the probes' own stream: a child of the run's seed, independent of the run's draws
@@ -178,34 +251,10 @@ def run(args) -> dict:
     probe_rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(1)[0])
     drops = [unlearn_probe(learner, early["net"].select([k]), far, probe_rng) for k in range(runs)]
     control = [unlearn_probe(learner, early["net"].select([k]), free, probe_rng) for k in range(runs)]
-    drop, ctrl = float(np.median(drops)), float(np.median(control))
-    claims.append(claim(
-        "After a walk through states far from the goal the net 'unlearns' what it had learned.",
-        REPRODUCED if drop >= 0.2 and drop > ctrl else PARTLY if drop > max(ctrl, 0.05)
-        else NOT_REPRODUCED,
-        f"on the networks right after trial 1 (the first reward), 500 updates with reward 0 in "
-        f"states >= 8 steps from G lower Q(below G, UP) by a median {100 * drop:.0f}% (range "
-        f"{100 * min(drops):.0f}% to {100 * max(drops):.0f}%), 500 in random states by "
-        f"{100 * ctrl:.0f}%; rule: reproduced if the far walk lowers it by >= 20% and more than "
-        "the control, partly if by more than the control and 5%"))
-    # 4. rarely tried actions are learned slowly
-    shares = learner.updates_per_action / learner.updates_per_action.sum(axis=1, keepdims=True)
-    share = np.median(shares, axis=0)
-    errors = np.abs(q[:, free] - q_star[free]).mean(axis=1)  # (runs, actions)
-    error = np.median(errors, axis=0)
-    rare = set(np.argsort(share)[:2]) == {LEFT, DOWN}
-    worst = set(np.argsort(error)[-2:]) == {LEFT, DOWN}
-    claims.append(claim(
-        "LEFT and DOWN are rarely experienced and learned more slowly than RIGHT and UP.",
-        REPRODUCED if rare and worst else PARTLY if rare or worst else NOT_REPRODUCED,
-        "share of updates per action (median, range over runs) " + ", ".join(
-            f"{ACTIONS[a]} {100 * share[a]:.0f}% ({100 * shares[:, a].min():.0f}-{100 * shares[:, a].max():.0f})"
-            for a in range(4))
-        + "; mean |Q-hat - Q*| per action at the end (median, range) " + ", ".join(
-            f"{ACTIONS[a]} {error[a]:.3f} ({errors[:, a].min():.3f}-{errors[:, a].max():.3f})"
-            for a in range(4))
-        + "; rule: reproduced if LEFT and DOWN get the fewest updates and have the largest "
-          "errors, partly if one of the two"))
+    claims = [the_outcome_is_a_near_optimal_path(world, shortest, m["greedy"], m["wall"], q, q_star),
+              a_reward_raises_the_action_everywhere(spread_initial, spread_final),
+              a_walk_far_from_the_goal_unlearns(drops, control),
+              rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free)]
     screen = (policy_map_text(world, q[0], POLICY) + f"\n\nShortest Path so far = "
               f"{shortest[0, -1]:.0f} steps\n\nReal Steps = {steps[0, -1]}\n\nTotal Trials = {n_trials}")
     print("\nrun 1, the report's final screen:\n" + screen)

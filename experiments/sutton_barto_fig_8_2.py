@@ -20,7 +20,8 @@ import numpy as np
 
 from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.dyna import run_dyna
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, claim, main
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.policies import EpsilonGreedy
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.worlds import GridWorld
@@ -42,8 +43,37 @@ def episodes_to_near_optimal(mean_steps: np.ndarray) -> int | None:
     return first if first <= len(mean_steps) else None
 
 
+# -- the claim, with its rule ---------------------------------------------------------------
+
+def _ordered(reached) -> bool:
+    """Every n reaches near-optimal, and n=50 no later than n=5, n=5 no later than n=0."""
+    return all(reached[n] is not None for n in PLANNING_STEPS) and \
+        reached[50] <= reached[5] <= reached[0]
+
+
+PLANNING_SPEEDS_UP = Rule(
+    reproduced=Test("they are ordered n=50 <= n=5 <= n=0 and each is within max({slack}, "
+                    "{share:.0%} of the textbook's) episodes of the textbook's",
+                    lambda m, slack, share: _ordered(m) and all(
+                        m[n] is not None and abs(m[n] - TEXTBOOK_EPISODES[n])
+                        <= max(slack, share * TEXTBOOK_EPISODES[n]) for n in PLANNING_STEPS),
+                    slack=2, share=0.4),
+    partly=Test("they are ordered", _ordered))
+
+
+def planning_reaches_near_optimal_sooner(reached, runs) -> dict:
+    """Episodes to (epsilon-)optimal: about 25, 5 and 3 for n = 0, 5, 50."""
+    return claim_by_rule(
+        "Without planning (n=0) about 25 episodes are needed to reach (epsilon-)optimal "
+        "performance, with n=5 about five, with n=50 only three (Sutton & Barto, Fig. 8.2).",
+        PLANNING_SPEEDS_UP, reached,
+        ", ".join(f"n={n}: {reached[n]} episodes (textbook ~{TEXTBOOK_EPISODES[n]})"
+                  for n in PLANNING_STEPS)
+        + f"; 'reached' = mean steps stay <= {NEAR_OPTIMAL}, over {runs} runs")
+
+
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (5 if args.quick else 30)
+    runs = args.runs if args.runs is not None else sized(args, quick=5, full=30)
     if runs < 1 or args.episodes < 1:
         raise ValueError("--runs and --episodes must be at least 1")
     rng = np.random.default_rng(args.seed)
@@ -57,14 +87,6 @@ def run(args) -> dict:
 
     means = {str(n): steps[i].mean(axis=0) for i, n in enumerate(PLANNING_STEPS)}
     reached = {n: episodes_to_near_optimal(means[str(n)]) for n in PLANNING_STEPS}
-    ordered = all(reached[n] is not None for n in PLANNING_STEPS) and \
-        reached[50] <= reached[5] <= reached[0]
-    close = [reached[n] is not None and abs(reached[n] - TEXTBOOK_EPISODES[n]) <= max(2, 0.4 * TEXTBOOK_EPISODES[n])
-             for n in PLANNING_STEPS]
-    verdict = REPRODUCED if ordered and all(close) else PARTLY if ordered else NOT_REPRODUCED
-    evidence = ", ".join(f"n={n}: {reached[n]} episodes (textbook ~{TEXTBOOK_EPISODES[n]})"
-                         for n in PLANNING_STEPS)
-    evidence += f"; 'reached' = mean steps stay <= {NEAR_OPTIMAL}, over {runs} runs"
     return {
         "config": {"runs": runs, "episodes": args.episodes, "planning_steps": list(PLANNING_STEPS),
                    "epsilon": 0.1, "alpha": 0.1, "gamma": 0.95, "start": "visited_pair",
@@ -74,10 +96,7 @@ def run(args) -> dict:
                    "steps_p25": {str(n): np.percentile(steps[i], 25, axis=0) for i, n in enumerate(PLANNING_STEPS)},
                    "steps_p75": {str(n): np.percentile(steps[i], 75, axis=0) for i, n in enumerate(PLANNING_STEPS)},
                    "episodes_to_near_optimal": {str(n): reached[n] for n in PLANNING_STEPS}},
-        "claims": [claim(
-            "Without planning (n=0) about 25 episodes are needed to reach (epsilon-)optimal "
-            "performance, with n=5 about five, with n=50 only three (Sutton & Barto, Fig. 8.2).",
-            verdict, evidence)],
+        "claims": [planning_reaches_near_optimal_sooner(reached, runs)],
     }
 
 

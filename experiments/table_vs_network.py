@@ -37,9 +37,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dyna_robot.report.agents import dyna_agent
-from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, Experiment, Progress, claim, main
+from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, TRAINED_NETWORK
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
@@ -88,7 +89,7 @@ def run_composition(agent: Composition, world, runs: int, n_trials: int, rng) ->
     def measure(trial):
         if agent.model == "network" and trial == 0:  # generalization after the first trial
             tried = np.zeros(model.next_state.shape, dtype=bool)
-            for lane, rows in enumerate(model._stored_rows):
+            for lane, rows in enumerate(model.stored_rows):
                 rows = np.asarray(rows, dtype=float).reshape(-1, 4)
                 tried[lane, rows[:, 0].astype(int), rows[:, 1].astype(int)] = True
             pair = np.zeros_like(tried)
@@ -148,9 +149,120 @@ def table_text(rows) -> str:
     return "\n".join(lines)
 
 
+# -- the claims, each with its rule ---------------------------------------------------------
+
+def _share(by, label, w="P=1"):
+    return by[(label, w)]["runs reaching a good path"]
+
+
+def _trials(by, label, w="P=1"):
+    return by[(label, w)]["trials to a good path (median of those)"]
+
+
+def _said(v) -> str:
+    return "never" if v is None else f"{v:g}"
+
+
+def _better(by, a, b, margin, sooner, w="P=1") -> bool:
+    """Agent a better than b: clearly more runs reach a good path, or about as many, a
+    trial sooner."""
+    if abs(_share(by, a, w) - _share(by, b, w)) >= margin:
+        return _share(by, a, w) > _share(by, b, w)
+    return (_trials(by, a, w) is not None and _trials(by, b, w) is not None
+            and _trials(by, a, w) <= _trials(by, b, w) - sooner)
+
+
+# with 10 runs, two runs more is the smallest difference we call a difference
+BETTER = dict(margin=0.2, sooner=1)
+
+GENERALIZES = Rule(
+    reproduced=Test("the report's network beats 'always moves' by >= {points:.0%} of the untried "
+                    "pairs",
+                    lambda m, points: m["g"][AGENTS[1].label][0] >= m["g"][AGENTS[1].label][1] + points,
+                    points=0.05),
+    partly=Test("the network trained to criterion does",
+                lambda m, points: m["g"][AGENTS[2].label][0] >= m["g"][AGENTS[2].label][1] + points,
+                points=0.05))
+
+
+def generalization_occurs(results) -> dict:
+    """1. Generalization: answers for pairs never tried."""
+    g = {lab: (np.nanmedian(results[f"{lab}, P=1"]["untried_right"]),
+               np.nanmedian(results[f"{lab}, P=1"]["untried_always_moves_right"]))
+         for lab in (AGENTS[1].label, AGENTS[2].label)}
+    return claim_by_rule(
+        "Generalization occurs: the network model answers pairs never tried.",
+        GENERALIZES, {"g": g},
+        "after trial 1, share of the untried pairs answered right (median): " + "; ".join(
+            f"{lab}: {100 * a:.0f}% (always moves: {100 * b:.0f}%)" for lab, (a, b) in g.items()))
+
+
+NETWORK_MODEL_BETTER = Rule(
+    reproduced=Test("the report's network model is better than the table model (P = 1; better: "
+                    "at least {margin:.0%} more runs reach a good path within the budget, or about "
+                    "as many at least {sooner} trial sooner)",
+                    lambda m, margin, sooner: _better(m["by"], AGENTS[1].label, AGENTS[0].label,
+                                                      margin, sooner), **BETTER),
+    partly=Test("the network trained to criterion is",
+                lambda m, margin, sooner: _better(m["by"], AGENTS[2].label, AGENTS[0].label,
+                                                  margin, sooner), **BETTER))
+
+
+def a_network_model_improves_on_the_table(rows, by) -> dict:
+    """2. Networks improve on lookup tables."""
+    table = AGENTS[0].label
+    return claim_by_rule(
+        "A neural network world model improves on the lookup table in this simple world.",
+        NETWORK_MODEL_BETTER, {"by": by},
+        "; ".join(f"{r['agent']}, {r['world']}: {100 * r['runs reaching a good path']:.0f}% of runs reach "
+                  f"a path <= {GOOD} steps (median trials "
+                  f"{_said(r['trials to a good path (median of those)'])}, "
+                  f"best path {r['best path (median)']:.0f})"
+                  for r in rows if r["agent"] in (table, AGENTS[1].label, AGENTS[2].label)))
+
+
+BOTH_SOLVE = Rule(
+    reproduced=Test("more than {share:.0%} of the runs at P = 1",
+                    lambda m, share: m["share"] > share, share=0.5),
+    partly=Test("any", lambda m: m["share"] > 0))
+
+
+def both_networks_solve_the_maze(by) -> dict:
+    """3. Both networks together solve the maze (future work)."""
+    both, table = AGENTS[4].label, AGENTS[0].label
+    return claim_by_rule(
+        "Both networks together (world model and Q-hat) solve the maze.",
+        BOTH_SOLVE, {"share": _share(by, both)},
+        f"{both}: {100 * _share(by, both):.0f}% of runs (P = 1) and "
+        f"{100 * _share(by, both, f'P={P_RANDOM:g}'):.0f}% "
+        f"(P = {P_RANDOM:g}) reach a path <= {GOOD} steps within {BUDGET} real steps (median trials "
+        f"{_said(_trials(by, both))}); its best path is a median "
+        f"{by[(both, 'P=1')]['best path (median)']:.0f} "
+        f"steps at P = 1, against {by[(table, 'P=1')]['best path (median)']:.0f} for the table model / "
+        f"table Q")
+
+
+SLOW_Q = Rule(Test("the table Q-hat is better (at least {margin:.0%} more runs reach a good path, "
+                   "or about as many at least {sooner} trial sooner)",
+                   lambda m, margin, sooner: _better(m["by"], AGENTS[0].label, AGENTS[3].label,
+                                                     margin, sooner), **BETTER))
+
+
+def a_network_q_is_slow_to_converge(by) -> dict:
+    """4. The network Q-hat converges more slowly than the table."""
+    table, netq = AGENTS[0].label, AGENTS[3].label
+    return claim_by_rule(
+        "A neural-network Q-hat is slow to converge compared with the table.",
+        SLOW_Q, {"by": by},
+        f"{table}: {100 * _share(by, table):.0f}% of runs reach a good path, median "
+        f"{_said(_trials(by, table))} trials; {netq}: {100 * _share(by, netq):.0f}%, median "
+        f"{_said(_trials(by, netq))} trials, best path {by[(netq, 'P=1')]['best path (median)']:.0f} "
+        f"(P = 1)")
+
+
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else (1 if args.quick else 10)
-    n_trials = args.trials if args.trials is not None else (2 if args.quick else 20)
+    runs = args.runs if args.runs is not None else sized(args, quick=1, full=10)
+    n_trials = args.trials if args.trials is not None else sized(args, quick=2, full=20)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")
     rng = np.random.default_rng(args.seed)
@@ -164,65 +276,10 @@ def run(args) -> dict:
     text = table_text(rows)
     print("\n" + text)
     by = {(r["agent"], r["world"]): r for r in rows}
-    share = lambda label, w="P=1": by[(label, w)]["runs reaching a good path"]  # noqa: E731
-    trials = lambda label, w="P=1": by[(label, w)]["trials to a good path (median of those)"]  # noqa: E731
-    said = lambda v: "never" if v is None else f"{v:g}"  # noqa: E731
-
-    margin = 0.2  # with 10 runs, two runs more is the smallest difference we call a difference
-
-    def faster(a, b, w="P=1"):  # agent a better than b: clearly more runs reach a good path,
-        if abs(share(a, w) - share(b, w)) >= margin:  # or about as many, a trial sooner
-            return share(a, w) > share(b, w)
-        return (trials(a, w) is not None and trials(b, w) is not None
-                and trials(a, w) <= trials(b, w) - 1)
-
-    claims = []
-    # 1. generalization: answers for pairs never tried
-    g = {lab: (np.nanmedian(results[f"{lab}, P=1"]["untried_right"]),
-               np.nanmedian(results[f"{lab}, P=1"]["untried_always_moves_right"]))
-         for lab in (AGENTS[1].label, AGENTS[2].label)}
-    report_gen = g[AGENTS[1].label][0] >= g[AGENTS[1].label][1] + 0.05
-    trained_gen = g[AGENTS[2].label][0] >= g[AGENTS[2].label][1] + 0.05
-    claims.append(claim(
-        "Generalization occurs: the network model answers pairs never tried.",
-        REPRODUCED if report_gen else PARTLY if trained_gen else NOT_REPRODUCED,
-        "after trial 1, share of the untried pairs answered right (median): " + "; ".join(
-            f"{lab}: {100 * a:.0f}% (always moves: {100 * b:.0f}%)" for lab, (a, b) in g.items())
-        + "; rule: reproduced if the report's network beats 'always moves' by >= 5 points, "
-          "partly if the network trained to criterion does"))
-    # 2. networks improve on lookup tables
-    table = AGENTS[0].label
-    netq = AGENTS[3].label
-    claims.append(claim(
-        "A neural network world model improves on the lookup table in this simple world.",
-        REPRODUCED if faster(AGENTS[1].label, table) else PARTLY if faster(AGENTS[2].label, table)
-        else NOT_REPRODUCED,
-        "; ".join(f"{r['agent']}, {r['world']}: {100 * r['runs reaching a good path']:.0f}% of runs reach "
-                  f"a path <= {GOOD} steps (median trials {said(r['trials to a good path (median of those)'])}, "
-                  f"best path {r['best path (median)']:.0f})"
-                  for r in rows if r["agent"] in (table, AGENTS[1].label, AGENTS[2].label))
-        + "; rule: better = at least 20% more runs reach a good path within the budget, or "
-          "about as many at least a trial sooner; reproduced if the report's network model is "
-          "better than the table model (P = 1), partly if the network trained to criterion is"))
-    # 3. both networks solve the maze
-    both = AGENTS[4].label
-    claims.append(claim(
-        "Both networks together (world model and Q-hat) solve the maze.",
-        REPRODUCED if share(both) > 0.5 else PARTLY if share(both) > 0 else NOT_REPRODUCED,
-        f"{both}: {100 * share(both):.0f}% of runs (P = 1) and {100 * share(both, f'P={P_RANDOM:g}'):.0f}% "
-        f"(P = {P_RANDOM:g}) reach a path <= {GOOD} steps within {BUDGET} real steps (median trials "
-        f"{said(trials(both))}); its best path is a median {by[(both, 'P=1')]['best path (median)']:.0f} "
-        f"steps at P = 1, against {by[(table, 'P=1')]['best path (median)']:.0f} for the table model / "
-        f"table Q; rule: reproduced if more than half of the runs at P = 1, partly if any"))
-    # 4. the network Q-hat converges more slowly
-    netq = AGENTS[3].label
-    claims.append(claim(
-        "A neural-network Q-hat is slow to converge compared with the table.",
-        REPRODUCED if faster(table, netq) else NOT_REPRODUCED,
-        f"{table}: {100 * share(table):.0f}% of runs reach a good path, median {said(trials(table))} "
-        f"trials; {netq}: {100 * share(netq):.0f}%, median {said(trials(netq))} trials, best path "
-        f"{by[(netq, 'P=1')]['best path (median)']:.0f} (P = 1); rule: reproduced if the table "
-        "Q-hat is better"))
+    claims = [generalization_occurs(results),
+              a_network_model_improves_on_the_table(rows, by),
+              both_networks_solve_the_maze(by),
+              a_network_q_is_slow_to_converge(by)]
     return {"series": {"rows": rows, "table_text": text,
                        "runs": {k: {kk: vv for kk, vv in v.items()} for k, v in results.items()}},
             "claims": claims,

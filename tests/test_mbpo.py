@@ -8,7 +8,8 @@ import torch
 
 from dyna_robot.mbpo import MBPOConfig, train
 from dyna_robot.robot.batched import BatchedMLP
-from dyna_robot.robot.ensemble import NonFiniteError, ProbabilisticEnsemble, gaussian_nll
+from dyna_robot.errors import NonFiniteError
+from dyna_robot.robot.ensemble import ProbabilisticEnsemble, gaussian_nll
 from dyna_robot.robot.world import RobotWorld
 from dyna_robot.robot.world_models import SimulatorModel
 from dyna_robot.seeding import spawn_streams

@@ -210,6 +210,9 @@ class DreamerLearner(Learner):
         xs, actions, rewards, next_xs, _ = zip(*rollout.steps)
         features = torch.stack(list(xs) + [next_xs[-1]])[:, 0]  # (H + 1, N, F)
         actor = self.behavior.actor
+        # DEVIATION (our choice): the log-densities are recomputed from the actions taken,
+        # not kept from sampling, so that ``act`` records nothing; the same values up to the
+        # clamp at +-(1 - 1e-6) that the tanh's inverse needs
         if self.config.actor_gradient == "reinforce":
             log_probs = [actor.log_prob(x.detach(), a) for x, a in zip(xs, actions)]
         else:

@@ -24,7 +24,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from ..robot.batched import BatchedMLP
-from ..robot.ensemble import NonFiniteError
+from ..errors import NonFiniteError
 
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 

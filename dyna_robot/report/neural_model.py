@@ -208,6 +208,12 @@ class NeuralWorldModel(WorldModel):
         """Real transitions stored so far (finished trials), per lane."""
         return np.array([len(rows) for rows in self._stored_rows])
 
+    @property
+    def stored_rows(self) -> tuple[tuple[tuple, ...], ...]:
+        """The real transitions (x, a, r, x') stored so far (finished trials), per lane: a
+        read-only copy of what the network is trained on."""
+        return tuple(tuple(rows) for rows in self._stored_rows)
+
     # -- saved state (for resuming between trials) --------------------------------------
     def state_dict(self) -> dict[str, np.ndarray]:
         if any(self._trial_rows):

@@ -77,6 +77,14 @@ class NeuralQ(Learner):
                          else np.stack([x, y, action], axis=1).astype(float))
         return np.stack(codes, axis=1)
 
+    @property
+    def input_codes(self) -> np.ndarray:
+        """Every (x, a) as the network's inputs, (states, actions, inputs): a read-only
+        view of the codes the network is trained and asked on."""
+        codes = self._codes.view()
+        codes.flags.writeable = False
+        return codes
+
     def _net_for(self, lanes):
         """The network of ``lanes``: all of it, or a copy of those lanes (``assign``
         writes a trained copy back)."""
