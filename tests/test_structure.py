@@ -145,3 +145,14 @@ def test_the_shaped_id_is_the_robot_experiments_world():
         a, ra, *_ = by_name.step(np.array([0.7, -0.2]))
         b, rb, *_ = ours.step(np.array([0.7, -0.2]))
         assert ra == rb
+
+
+def test_a_fresh_process_makes_the_task_by_module_prefixed_id():
+    """A worker process that never imported the package (a vectorised env's spawned worker)
+    makes the experiments' task by Gymnasium's "module:id" form."""
+    script = ("import gymnasium as gym\n"
+              "env = gym.make('dyna_robot:DynaRobot/RobotMaze-Shaped-v0')\n"
+              "obs, _ = env.reset(seed=0)\n"
+              "assert obs.shape == (4,) and env.spec.max_episode_steps == 200\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
