@@ -45,6 +45,13 @@ def add_arguments(parser):
                         help="held-out real trajectories (default 40; 4 with --quick)")
 
 
+def masked_mean(values: np.ndarray, where: np.ndarray) -> float:
+    """The mean of the finite ``values`` where ``where`` holds; NaN where there are none (a
+    short --quick run may have no step near, or away from, a wall at some k)."""
+    chosen = values[where & np.isfinite(values)]
+    return float(chosen.mean()) if len(chosen) else float("nan")
+
+
 def record_trajectories(config, n: int, length: int, seed: int):
     """Real (obs, action) sequences with uniformly random actions, from streams of their
     own (independent of the training run's and of every other seed's)."""
@@ -179,8 +186,8 @@ def run(args) -> dict:
     trajectories = record_trajectories(config, n_traj, 2 * horizon, args.seed)
     errors, spreads, near = open_loop_errors(model, trajectories, config.make_env().world.maze, horizon)
     mean_err = np.nanmean(errors, axis=0)
-    err_near = np.array([np.nanmean(np.where(near[:, j], errors[:, j], np.nan)) for j in range(horizon)])
-    err_away = np.array([np.nanmean(np.where(~near[:, j], errors[:, j], np.nan)) for j in range(horizon)])
+    err_near = np.array([masked_mean(errors[:, j], near[:, j]) for j in range(horizon)])
+    err_away = np.array([masked_mean(errors[:, j], ~near[:, j]) for j in range(horizon)])
     first = np.isfinite(errors[:, 0]) & np.isfinite(spreads[:, 0])
     claims = [model_errors_compound(mean_err, horizon),
               contacts_are_where_the_model_is_wrong(err_near, err_away, near, first),
