@@ -6,7 +6,7 @@ steps fill a replay of sequences; after every real step the RSSM world model tak
 update on 16 replayed sequences of 32 steps, and from 256 of that batch's posterior
 states the actor imagines 15 steps in latent space; actor and critic learn from the
 imagined trajectories only (lambda-returns, the actor by backpropagation through the
-learned dynamics). The world is MBPO's (issue 7): the report's Fig. 2 maze as the
+learned dynamics). The world is the shared robot world (``dyna_robot/robot``), as MBPO's (issue 7): the report's Fig. 2 maze as the
 continuous robot, smooth distance shaping, action noise 0.1; success = reaching G within
 200 steps, 10 evaluation trials with the mean action every 500 real steps. From state:
 2 seeds of 6000 real steps (as MBPO's runs); from pixels: 1 seed of 3000 (an update from

@@ -3,7 +3,7 @@
 The §4 system (lookup-table Q-hat, network world model, the §4 schedule) in a random
 world that applies the chosen action with probability P (otherwise one of the other
 three, see ``GridWorld.applied_actions``), for P from 1 down to 0.5, 30 runs per P, both
-network agents of ``dyna_robot/neural_dyna.py``.
+network agents of ``dyna_robot/report/neural_dyna.py``.
 
 Claims tested (report §4.3):
 1. "P = 1 is the deterministic case, and it can be seen that this case is actually the

@@ -3,7 +3,7 @@
 Each free cell shows the probability (percent) of the best action under the Boltzmann
 policy and the action's letter (U, D, R, L), as the report prints it; "*" marks a cell
 with no best action yet (all Q-hat values equal), "##" an obstacle (see
-``dyna_robot/policy_map.py``). The maps of the first run of each network agent are drawn
+``dyna_robot/report/policy_map.py``). The maps of the first run of each network agent are drawn
 and printed (the first run, not a chosen one); the claims are measured over all runs.
 
 Claims tested (read from the report's printouts, Fig. 4.11):

@@ -4,7 +4,7 @@ after each trial.
 For each (state, action) of the maze -- drawn as the four triangles of a cell, pointing
 U, D, R, L -- the share of runs in which the network's answer (next state or reward)
 differs from the real world's, after trials 1 to 5, for both network agents of
-``dyna_robot/neural_dyna.py``.
+``dyna_robot/report/neural_dyna.py``.
 
 Claim tested (report §4.3): "the world model has been corrected in the very locations
 which are the most critical to the optimal behavior of the system." The critical

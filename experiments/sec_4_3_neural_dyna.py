@@ -4,7 +4,7 @@ The report's system of §4: Q-hat a lookup table, the world model a network, bot
 Dyna loop; each real trial's transitions go to the experience file, the network is
 trained on them when the trial ends, then N hypothetical experiences from random states
 ask the network for next state and reward, tried pairs or not. Walls and obstacles give
-reward -1, the goal +1. See ``dyna_robot/neural_dyna.py`` for the three agents (the
+reward -1, the goal +1. See ``dyna_robot/report/neural_dyna.py`` for the three agents (the
 report's network, a network trained to a criterion, the lookup-table model).
 
 Claims tested (report §4.3), for each network agent over 30 seeds:

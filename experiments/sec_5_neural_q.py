@@ -3,7 +3,7 @@
 The report's network: one hidden layer of sigmoid units, a linear output, inputs (x_k,
 a_k) binary-coded, eta = 0.05 with momentum, gamma = 0.9, trained by backpropagation
 towards r + gamma max_b Q-hat(x_{k+1}, b); actions by the Boltzmann distribution; many
-hypothetical steps per real step (``dyna_robot/neural_q.py``). Its final screen, after
+hypothetical steps per real step (``dyna_robot/report/neural_q.py``). Its final screen, after
 161 trials and about 4 hours on a Sun workstation: a 17-step path (the optimum is 14),
 "the algorithm only fails to improve since the DOWN action from the start state has not
 been learned yet."

@@ -6,8 +6,8 @@ real steps, for:
 
 * table model / table Q-hat (report §3),
 * network model / table Q-hat (report §4; both the report's network and a network
-  trained to a criterion, see ``dyna_robot/neural_dyna.py``),
-* table model / network Q-hat (report §5, ``dyna_robot/neural_q.py``),
+  trained to a criterion, see ``dyna_robot/report/neural_dyna.py``),
+* table model / network Q-hat (report §5, ``dyna_robot/report/neural_q.py``),
 * network model / network Q-hat (report §6, the first item of future work: "Solve the
   2-D world problem presented above using neural networks for both the Q function and
   world model"),

@@ -1,4 +1,4 @@
-"""MBPO's parts alone (ensemble, SAC, buffers), then whole runs on small fast settings:
+"""The robot layer's ensemble and buffers and MBPO's SAC alone, then whole MBPO runs on small fast settings:
 learning, checkpoint and resume after a kill, and the guard against non-finite numbers."""
 
 

@@ -127,7 +127,8 @@ def test_bad_arguments_are_errors(kwargs):
 import gymnasium as gym  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from dyna_robot.worlds.robot_env import RobotMazeEnv  # noqa: E402  (registers the ids)
+import dyna_robot  # noqa: E402,F401  (importing the package registers the ids)
+from dyna_robot.worlds.robot_env import RobotMazeEnv  # noqa: E402
 
 
 @pytest.mark.parametrize("observation", ["state", "pixels"])

@@ -17,7 +17,7 @@ probabilities c_t = c(s_{t+1}):
   going, prod_{i<t} gamma c_i (detached).
 
 The actor is the loop's policy: the Dyna loop calls ``act`` for real steps and for the
-steps of imagination alike (``parts.DreamerLearner``).
+steps of imagination alike (``dyna_parts.DreamerLearner``).
 """
 
 from __future__ import annotations

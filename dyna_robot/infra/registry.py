@@ -1,6 +1,7 @@
 """Finds the experiment scripts in ``experiments/`` so the CLI can list and run them.
 
-A script is an experiment when its file name does not start with ``_`` or ``bench_`` and
+A script in ``experiments/`` (not its subfolders: the benchmarks live in
+``experiments/bench/``) is an experiment when its file name does not start with ``_`` and
 it defines ``EXPERIMENT``. The folder is found from the package's own location (the
 repository root), never from the working directory.
 """
@@ -42,8 +43,7 @@ def experiment_paths() -> dict[str, Path]:
         raise FileNotFoundError(
             f"no experiments/ folder at {EXPERIMENTS_DIR}: the experiment scripts live in the "
             "repository; clone it and install it with `pip install -e .`")
-    paths = {p.stem: p for p in EXPERIMENTS_DIR.glob("*.py")
-             if not p.name.startswith(("_", "bench_"))}
+    paths = {p.stem: p for p in EXPERIMENTS_DIR.glob("*.py") if not p.name.startswith("_")}
     rank = {name: i for i, name in enumerate(ORDER)}
     return dict(sorted(paths.items(), key=lambda kv: (rank.get(kv[0], len(rank)), kv[0])))
 

@@ -3,7 +3,7 @@ baseline.
 
 * The actor is a tanh-squashed Gaussian policy: ``a = tanh(mu(s) + sigma(s) * eps)``; its
   log-density carries the change-of-variables term of the tanh.
-* Two Q networks (computed as one, ``batched.BatchedMLP`` with 2 members) and their slow
+* Two Q networks (computed as one, ``robot.batched.BatchedMLP`` with 2 members) and their slow
   copies (Polyak averaging with ``tau``); targets use the smaller of the two (clipped
   double Q), which keeps the critic from chasing its own overestimates.
 * The entropy temperature alpha is learned so that the policy's entropy stays near a

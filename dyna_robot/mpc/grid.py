@@ -2,7 +2,7 @@
 robot's CEM-MPC, where everything is small enough to search exhaustively (issue 8).
 
 At every real step each lane scores *all* 4^k action sequences of length k from its
-current state through its lookup-table model (``table_model.TableModel``, learned by
+current state through its lookup-table model (``report.table_model.TableModel``, learned by
 trial and error as in report §3): the discounted sum of the model's rewards, plus
 ``gamma^k max_b Q-hat(x_k, b)`` at the end. Where the model meets a pair the robot never
 tried it knows nothing, so the sequence stops there and is valued by Q-hat(x, a) instead.

@@ -44,7 +44,7 @@ def neural_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
 
     The network (``neural_model.NeuralWorldModel``) learns between trials from the
     experience file; run it with ``planning="after_trial"`` for the report's schedule.
-    Returns ``(model, learner)`` for ``run_dyna`` / ``trials.run_trials``.
+    Returns ``(model, learner)`` for ``run_dyna`` / ``run_by_trial.run_trials``.
     """
     return dyna_agent(world, n_lanes, model="network", learner="table", rng=rng, policy=policy,
                       gamma=gamma, gain=gain,

@@ -1,7 +1,7 @@
 """The report's §4 system, shared by the §4.3 experiments: lookup-table Q-hat, a world
 model (network or table), and the schedule of §4 (real trial -> train -> plan).
 
-Three agents, all in the one loop (``dyna.run_dyna`` via ``trials.run_trials``), with
+Three agents, all in the one loop (``dyna.run_dyna`` via ``run_by_trial.run_trials``), with
 the same Q-hat, policy, gain and planning budget; only the world model differs:
 
 * ``REPORT_NETWORK``: the report's final network (§4.2: representation 4, 5 hidden units,
@@ -26,6 +26,7 @@ import numpy as np
 
 from .agents import neural_model_dyna_q, tabular_dyna_q
 from .evaluation import greedy_path_lengths
+from .neural_model import NeuralWorldModel
 from .policies import Boltzmann
 from .tabular import ConstantGain
 from .run_by_trial import run_trials
@@ -104,6 +105,6 @@ def run_agent(setting: AgentSetting, world, n_lanes: int, n_trials: int, rng: np
                         measure=measure, checkpoint=checkpoint, progress=progress,
                         fingerprint={"agent": vars(setting), "lanes": n_lanes, "p": world.p,
                                      **(fingerprint or {})})
-    if hasattr(model, "close"):
+    if isinstance(model, NeuralWorldModel):  # the experience file is closed (the table has none)
         model.close()
     return result

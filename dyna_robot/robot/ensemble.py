@@ -1,5 +1,5 @@
-"""MBPO's world model: an ensemble of probabilistic networks (Janner et al. 2019, §4;
-Chua et al. 2018, PETS).
+"""The world model of MBPO and MPC: an ensemble of probabilistic networks (Janner et al.
+2019, §4; Chua et al. 2018, PETS), used by ``world_models.EnsembleModel``.
 
 Each member maps a (state, action) pair to a Gaussian over the state change and the
 reward: ``mean, log_variance = net(normalise(s, a))``, ``(s' - s, r) ~ N(mean, exp(logvar))``.

@@ -35,7 +35,7 @@ def sweep_entry(spec: dict, seed: int) -> dict:
 
 
 def run_agents(experiment: str, agents: dict, seeds, args, quick: bool) -> dict:
-    """Every agent x seed through ``sweep.run_sweep``; returns {label: [rows per seed]}.
+    """Every agent x seed through ``infra.sweep.run_sweep``; returns {label: [rows per seed]}.
 
     ``agents`` maps a label to a configuration of any robot agent (``MBPOConfig``,
     ``MPCConfig``, ``DreamerConfig``); its ``RUN_MODULE`` names the agent that runs it.
