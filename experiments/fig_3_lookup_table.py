@@ -76,11 +76,14 @@ def first_trial_is_a_random_walk(series, walks) -> dict:
                    for w in series}
     ratios = {w: first_trial[w] / walks[w].mean() for w in series}
     return claim_by_rule(
-        "The first trial is an initial random walk, until the reward r = 1 is received.",
+        "The first trial is an initial random walk, until the reward r = 1 is received "
+        "(a sanity check: it holds by construction, since Q-hat is all 0 until the first "
+        "reward and the Boltzmann choice is then uniform).",
         RANDOM_WALK, {"ratios": ratios},
         ", ".join(f"{w} world: mean first trial {first_trial[w]:.0f} steps vs "
                   f"{walks[w].mean():.0f} for a uniform random walk (ratio {ratios[w]:.2f})"
-                  for w in series))
+                  for w in series),
+        sanity_check=True)
 
 
 QUICKLY = Rule(
@@ -141,24 +144,30 @@ def the_random_world_is_learned_too(series) -> dict:
 
 
 PERFECT = Rule(
-    reproduced=Test(">= {share:.0%} optimal greedy paths",
-                    lambda m, share: m["optimal_share"] >= share, share=0.9),
-    partly=Test("trial 2 <= {factor}x shortest",
-                lambda m, factor: m["second"] <= factor * m["optimum"], factor=1.5))
+    # the report: "when the system is given a perfect world model, it *can* learn an
+    # optimal path to the goal on the second trial" -- possible, not certain (§3 also says
+    # the shortest path is not always obtained), and owed to the perfect model
+    reproduced=Test("trial 2 takes the shortest path in some runs, and in more of them than "
+                    "with the learned table model (N=50)",
+                    lambda m: m["perfect"] > 0 and m["perfect"] > m["table"]),
+    partly=Test("it does in some runs", lambda m: m["perfect"] > 0))
 
 
-def a_perfect_model_is_optimal_on_trial_2(det, optimum) -> dict:
-    """5. A perfect model gives the optimal path on the second trial."""
+def a_perfect_model_can_be_optimal_on_trial_2(det, optimum) -> dict:
+    """5. A perfect model can give the optimal path on the second trial."""
     perfect = det["perfect model, N=50"]
     opt_share = float(np.mean(perfect["greedy_path"][:, 0] == optimum))
     second = perfect["steps"][:, 1]
+    exact, exact_table = float(np.mean(second == optimum)), float(np.mean(det["N=50"]["steps"][:, 1] == optimum))
     return claim_by_rule(
-        "With a perfect world model an optimal path is learned on the second trial.",
-        PERFECT, {"optimal_share": opt_share, "second": second.mean(), "optimum": optimum},
-        f"perfect model (hypothetical starts anywhere), N=50: the greedy path after trial 1 "
-        f"is the {optimum}-step optimum in {100 * opt_share:.0f}% of runs (median "
-        f"{np.median(perfect['greedy_path'][:, 0]):.0f}); trial 2 took {second.mean():.1f} "
-        f"steps on average, exactly {optimum} in {100 * np.mean(second == optimum):.0f}% of runs")
+        "With a perfect world model the system can learn an optimal path to the goal on the "
+        "second trial.",
+        PERFECT, {"perfect": exact, "table": exact_table},
+        f"perfect model (hypothetical starts anywhere), N=50: trial 2 took exactly the "
+        f"{optimum}-step optimum in {100 * exact:.0f}% of runs (the learned table model, N=50: "
+        f"{100 * exact_table:.0f}%), {second.mean():.1f} steps on average; the greedy path "
+        f"after trial 1 is optimal in {100 * opt_share:.0f}% of runs (median "
+        f"{np.median(perfect['greedy_path'][:, 0]):.0f})")
 
 
 def run(args) -> dict:
@@ -196,7 +205,7 @@ def run(args) -> dict:
               short_paths_are_learned_quickly(series["deterministic"], optimum, literal_trials, literal_steps),
               the_shortest_path_is_not_always_found(series["deterministic"], optimum, n_trials),
               the_random_world_is_learned_too(series),
-              a_perfect_model_is_optimal_on_trial_2(series["deterministic"], optimum)]
+              a_perfect_model_can_be_optimal_on_trial_2(series["deterministic"], optimum)]
     return {
         "config": {"runs": runs, "trials": n_trials, "planning_steps": list(PLANNING_STEPS),
                    "gamma": GAMMA, "beta": BETA, "temperature": TEMPERATURE,

@@ -50,7 +50,10 @@ def trials_to_converge(greedy: np.ndarray) -> np.ndarray:
 
 # -- the claims, each with its rule ---------------------------------------------------------
 
-NONE_CONVERGED = Test("no run converges", lambda m: m["converged"] == 0)
+# where no run of any P converges, the measure ties every P at "never" and cannot separate
+# the settings the claim compares: untestable, not "not reproduced"
+NONE_CONVERGED = Test("the median run converges at no P (the measure ties every P at 'never')",
+                      lambda m: bool((m["median_trials"] == m["never"]).all()))
 
 
 def _p1_needs_the_most(med_conv) -> bool:
@@ -64,7 +67,7 @@ WORST = Rule(
                     and (m["median_trials"][1:] < m["median_trials"][0]).all()),
     partly=Test("tied for the most with another P needing fewer",
                 lambda m: _p1_needs_the_most(m["median_trials"])),
-    unless=NONE_CONVERGED)
+    untestable=NONE_CONVERGED)
 
 
 def the_deterministic_world_is_the_worst(name, ps, med_conv, last_steps, n_trials, converged,
@@ -73,7 +76,7 @@ def the_deterministic_world_is_the_worst(name, ps, med_conv, last_steps, n_trial
     table = ", ".join(f"P {p:g}: {c:.1f}" for p, c in zip(ps, med_conv))
     return claim_by_rule(
         f"{name}: the deterministic world (P = 1) is the worst.",
-        WORST, {"median_trials": med_conv, "converged": converged},
+        WORST, {"median_trials": med_conv, "never": n_trials + 1},
         f"median trials until the greedy path takes <= {CLOSE} steps ({n_trials + 1}: never): "
         f"{table}{none}; median steps in the last trial " + ", ".join(
             f"P {p:g}: {np.median(w):.0f}" for p, w in zip(ps, last_steps)))
@@ -83,15 +86,15 @@ NOISE_HELPS = Rule(
     reproduced=Test("the rank correlation is >= {strong}", lambda m, strong: m["rho"] >= strong,
                     strong=0.5),
     partly=Test("> {floor}", lambda m, floor: m["rho"] > floor, floor=0),
-    unless=NONE_CONVERGED)
+    untestable=NONE_CONVERGED)
 
 
-def noise_helps_to_converge(name, ps, med_conv, converged, none) -> dict:
+def noise_helps_to_converge(name, ps, med_conv, n_trials, none) -> dict:
     """2. Noise helps the system converge."""
     rho = spearman(ps, med_conv)
     return claim_by_rule(
         f"{name}: noise helps the system converge.",
-        NOISE_HELPS, {"rho": rho, "converged": converged},
+        NOISE_HELPS, {"rho": rho, "median_trials": med_conv, "never": n_trials + 1},
         f"rank correlation of P with the median trials to converge {rho:+.2f} (positive: less "
         f"P, fewer trials){none}")
 
@@ -128,10 +131,11 @@ def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps,
     med_conv = np.array([np.median(c) for c in conv])
     med_err = np.array([np.median(e) for e in model_error])
     converged = float(np.mean(np.concatenate(conv) <= n_trials))
-    none = f"; no run converged at any P in {n_trials} trials" if converged == 0 else ""
+    none = (f"; the median run converges at no P in {n_trials} trials ({100 * converged:.0f}% "
+            f"of all runs converge)" if (med_conv > n_trials).all() else "")
     return [the_deterministic_world_is_the_worst(name, ps, med_conv, last_steps, n_trials,
                                                  converged, none),
-            noise_helps_to_converge(name, ps, med_conv, converged, none),
+            noise_helps_to_converge(name, ps, med_conv, n_trials, none),
             noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, med_err)]
 
 

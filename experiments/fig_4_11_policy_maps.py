@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
 from dyna_robot.report.neural_dyna import POLICY, REPORT_NETWORK, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
@@ -35,18 +35,19 @@ def add_arguments(parser):
 
 # -- the claims, each with its rule ---------------------------------------------------------
 
-UNDECIDED = Rule(
-    reproduced=Test("the median is <= {share:.0%}", lambda m, share: m["median"] <= share, share=0.1),
-    partly=Test("some run is", lambda m, share: m["lowest"] <= share, share=0.1))
+# Why the first map has no verdict: the report's printout "After 1 trial" is five rows of
+# "*" for the six-row maze, and whether each caption names the map above or below it is
+# ambiguous; the figure cannot be read, so the measured share is shown without a verdict
+UNREADABLE = ("the report's 'After 1 trial' printout has 5 rows for the 6-row maze and its "
+              "captions are ambiguous (above or below the map), so it cannot be read")
 
 
 def no_preferred_action_after_trial_1(label, decided) -> dict:
-    """1. After 1 trial no cell has a preferred action."""
-    return claim_by_rule(
-        f"{label}: after 1 trial no cell has a preferred action.",
-        UNDECIDED, {"median": np.median(decided), "lowest": decided.min()},
+    """1. After 1 trial no cell has a preferred action (untestable: the printout)."""
+    return claim(
+        f"{label}: after 1 trial no cell has a preferred action.", UNTESTABLE,
         f"after trial 1 a median {100 * np.median(decided):.0f}% of the free cells have a best "
-        f"action (lowest run {100 * decided.min():.0f}%)")
+        f"action (lowest run {100 * decided.min():.0f}%); untestable: {UNREADABLE}")
 
 
 LEADS_TO_G = Rule(

@@ -21,6 +21,7 @@ import numpy as np
 
 from dyna_robot.report.evaluation import spearman
 from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.paired import beyond_noise, describe, paired_difference
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
@@ -86,25 +87,33 @@ def the_test_error_rises_late_for_3_and_30(test) -> dict:
 
 
 FIVE_SUFFICE = Rule(
-    reproduced=Test("3->5 improves and by more than {factor}x the 5->10 change",
-                    lambda m, factor: m["3->5"] > 0 and m["3->5"] > factor * abs(m["5->10"]),
-                    factor=2),
-    partly=Test("3->5 improves", lambda m: m["3->5"] > 0))
+    reproduced=Test("3 units end higher than 5 beyond noise (a paired-seed majority and a 95% "
+                    "interval of the paired difference that excludes 0) and 5->10 gains under "
+                    "{share:.0%} of what 3->5 gains",
+                    lambda m, share: m["3 vs 5"]["higher"] > 0.5 and beyond_noise(m["3 vs 5"])
+                    and m["3 vs 5"]["mean"] > 0 and m["5 vs 10"]["mean"] < share * m["3 vs 5"]["mean"],
+                    share=0.5),
+    partly=Test("only 3 units ending higher beyond noise",
+                lambda m: m["3 vs 5"]["higher"] > 0.5 and beyond_noise(m["3 vs 5"])))
 
 
-def three_units_are_not_enough(curves, test) -> dict:
-    """3. 3 units are not enough; 5 -> 10 adds little (final test error and miss)."""
+def three_units_are_not_enough(curves, test, seed: int) -> dict:
+    """3. 3 units are not enough; 5 -> 10 adds little (final test error, seed by seed)."""
     miss = curves.median("test_miss")[:, -1]
     err = test[:, -1]
-    gain_3_5, gain_5_10 = err[0] - err[1], err[1] - err[2]
+    final = curves.test_err[:, :, -1]  # (setting, seed): HIDDEN_UNITS order
+    three, five, ten = (HIDDEN_UNITS.index(h) for h in (3, 5, 10))
+    three_vs_five = paired_difference(final[three], final[five], seed)
+    five_vs_ten = paired_difference(final[five], final[ten], seed)
     return claim_by_rule(
         "3 hidden units are not sufficient; going from 5 to 10 hidden units improves little.",
-        FIVE_SUFFICE, {"3->5": gain_3_5, "5->10": gain_5_10},
+        FIVE_SUFFICE, {"3 vs 5": three_vs_five, "5 vs 10": five_vs_ten},
         "final test error (median) " + ", ".join(f"{h}: {e:.3f}" for h, e in zip(HIDDEN_UNITS, err))
         + "; final test miss " + ", ".join(f"{h}: {100 * m:.1f}%" for h, m in zip(HIDDEN_UNITS, miss))
-        + f"; 3->5 gains {gain_3_5:+.3f}, 5->10 {gain_5_10:+.3f}; for reference, 'the robot "
-          f"always moves' misses {100 * curves.always_moves_miss.mean():.1f}% and a lookup table "
-          f"of the training samples {100 * curves.lookup_table_miss.mean():.1f}%")
+        + f"; 3 minus 5 units: {describe(three_vs_five)}; 5 minus 10 units: {describe(five_vs_ten)}"
+        + f"; for reference, 'the robot always moves' misses "
+          f"{100 * curves.always_moves_miss.mean():.1f}% and a lookup table of the training "
+          f"samples {100 * curves.lookup_table_miss.mean():.1f}%")
 
 
 SATURATION = Rule(
@@ -146,7 +155,7 @@ def run(args) -> dict:
     test = curves.median("test_err")
     claims = [the_training_error_falls_monotonically(curves),
               the_test_error_rises_late_for_3_and_30(test),
-              three_units_are_not_enough(curves, test),
+              three_units_are_not_enough(curves, test, args.seed),
               saturation_explains_the_rise(curves, seeds, cycles)]
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.paired import beyond_noise, describe, paired_difference
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
@@ -55,18 +56,21 @@ def two_layers_train_slightly_better(curves) -> dict:
         f"({100 * change:+.0f}%; lower on {100 * share:.0f}% of the training sets)")
 
 
-HIGHER_TEST = Rule(Test("two layers end higher", lambda m: m["two layers"] > m["one layer"]))
+HIGHER_TEST = Rule(Test(
+    "two layers end higher on a paired-seed majority and the 95% interval of the paired "
+    "difference excludes 0", lambda m: m["diff"]["higher"] > 0.5 and beyond_noise(m["diff"])))
 
 
-def two_layers_test_worse(curves) -> dict:
-    """2. But two layers raise the test error."""
+def two_layers_test_worse(curves, seed: int) -> dict:
+    """2. But two layers raise the test error (beyond the seed-to-seed spread)."""
     test = curves.test_err[:, :, -1]  # (setting, seed)
     med_test = np.median(test, axis=1)
+    diff = paired_difference(test[1], test[0], seed)  # two layers - one layer, seed by seed
     return claim_by_rule(
         "Two hidden layers raise the test error.",
-        HIGHER_TEST, {"one layer": med_test[0], "two layers": med_test[1]},
-        f"final test error (median) one layer {med_test[0]:.3f}, two layers {med_test[1]:.3f} "
-        f"(higher on {100 * np.mean(test[1] > test[0]):.0f}% of the sets); final test miss "
+        HIGHER_TEST, {"diff": diff},
+        f"final test error (median) one layer {med_test[0]:.3f}, two layers {med_test[1]:.3f}; "
+        f"two minus one layer: {describe(diff)}; final test miss "
         f"{100 * curves.median('test_miss')[0, -1]:.1f}% vs "
         f"{100 * curves.median('test_miss')[1, -1]:.1f}%")
 
@@ -100,7 +104,7 @@ def run(args) -> dict:
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("sec_4_2 hidden layers"))
     claims = [two_layers_train_slightly_better(curves),
-              two_layers_test_worse(curves),
+              two_layers_test_worse(curves, args.seed),
               two_layers_train_longer(curves)]
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}

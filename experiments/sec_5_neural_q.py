@@ -103,11 +103,13 @@ def unlearn_probe(learner, net, states, rng, n=500) -> float:
 # -- the claims, each with its rule ---------------------------------------------------------
 
 NEAR_OPTIMAL = Rule(
-    reproduced=Test("the median shortest path is <= {path} and the greedy policy reaches G in "
-                    "more than {share:.0%} of the runs",
-                    lambda m, path, share: m["median_shortest"] <= path and m["greedy_share"] > share,
-                    path=REPORT_PATH, share=0.5),
-    partly=Test("only the first", lambda m, path: m["median_shortest"] <= path, path=REPORT_PATH))
+    # the report's final screen: "a shortest path of 17 steps has been achieved" (the
+    # shortest path so far); its greedy actions from S lead into the obstacle, so a rule
+    # that asked the greedy policy to reach G would fail the report's own result
+    reproduced=Test("more than {share:.0%} of the runs find a path <= {path} steps within "
+                    "the report's trials", lambda m, share, path: m["share_reached"] > share,
+                    share=0.5, path=REPORT_PATH),
+    partly=Test("some run does", lambda m: m["share_reached"] > 0))
 
 
 def the_outcome_is_a_near_optimal_path(world, shortest, greedy, wall, q, q_star) -> dict:
@@ -122,9 +124,10 @@ def the_outcome_is_a_near_optimal_path(world, shortest, greedy, wall, q, q_star)
     greedy_start = q[:, world.start_state].argmax(axis=1)
     greedy_ok = np.isfinite(greedy[-1])
     return claim_by_rule(
-        f"Within {REPORT_TRIALS} trials the robot finds a path of about {REPORT_PATH} steps (optimum "
-        "14) and its policy leads there, but it has not learned the best first move from S.",
-        NEAR_OPTIMAL, {"median_shortest": np.median(shortest[:, -1]), "greedy_share": greedy_ok.mean()},
+        f"Within {REPORT_TRIALS} trials a shortest path (so far) of {REPORT_PATH} steps is "
+        "achieved (optimum 14); the algorithm fails to improve because DOWN from S is not "
+        "learned yet.",
+        NEAR_OPTIMAL, {"share_reached": reached[:, -1].mean()},
         f"shortest trial so far after {n_trials} trials: median {np.median(shortest[:, -1]):.0f} "
         f"steps ({100 * reached[:, -1].mean():.0f}% of runs <= {REPORT_PATH}); first trial with a "
         f"path <= {REPORT_PATH}: median {median_first:.0f}, {when} (the report: {REPORT_TRIALS} "

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dyna_robot.report.agents import dyna_agent
-from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.experiment import FUTURE_WORK, Experiment, Progress, claim, main
 from dyna_robot.report.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, TRAINED_NETWORK
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
@@ -221,18 +221,15 @@ def a_network_model_improves_on_the_table(rows, by) -> dict:
                   for r in rows if r["agent"] in (table, AGENTS[1].label, AGENTS[2].label)))
 
 
-BOTH_SOLVE = Rule(
-    reproduced=Test("more than {share:.0%} of the runs at P = 1",
-                    lambda m, share: m["share"] > share, share=0.5),
-    partly=Test("any", lambda m: m["share"] > 0))
-
-
 def both_networks_solve_the_maze(by) -> dict:
-    """3. Both networks together solve the maze (future work)."""
+    """3. Both networks together: the report's future work ("Time limitations prevented
+    the combination of these two approaches"), built here and measured. No verdict on the
+    report, which never ran it: the outcome is ours."""
     both, table = AGENTS[4].label, AGENTS[0].label
-    return claim_by_rule(
-        "Both networks together (world model and Q-hat) solve the maze.",
-        BOTH_SOLVE, {"share": _share(by, both)},
+    return claim(
+        "Future work (§2, §6): both networks together, world model and Q-hat; the report "
+        "never ran the combination. Built here: does it solve the maze?",
+        FUTURE_WORK,
         f"{both}: {100 * _share(by, both):.0f}% of runs (P = 1) and "
         f"{100 * _share(by, both, f'P={P_RANDOM:g}'):.0f}% "
         f"(P = {P_RANDOM:g}) reach a path <= {GOOD} steps within {BUDGET} real steps (median trials "

@@ -113,5 +113,18 @@ def test_readme_lists_every_figure_with_the_verdict_its_json_holds():
         cell = rows[0].split("|")[-2].lower()
         if "**" in cell:  # a bold verdict leads the cell; the rest may name claims' verdicts
             cell = cell.split("**")[1]
-        said = next(v for v in ("not reproduced", "partly", "reproduced", "") if v in cell)
+        said = next(v for v in ("not reproduced", "partly", "untestable", "future work, built",
+                                "reproduced", "") if v in cell)
         assert said == record["verdict"], f"README says {cell!r}, JSON {record['verdict']!r}"
+
+
+def test_every_committed_verdict_is_one_of_the_vocabulary():
+    """reproduced, partly, not reproduced, untestable, or future work, built: for every
+    committed record and every claim in it."""
+    for path in sorted((EXPERIMENTS_DIR.parent / "figures").glob("*.json")):
+        record = json.loads(path.read_text())
+        if "claims" not in record:  # a benchmark's numbers, not an experiment's record
+            continue
+        assert record["verdict"] in VERDICTS, (path.name, record["verdict"])
+        for c in record["claims"]:
+            assert c["verdict"] in VERDICTS, (path.name, c["verdict"])

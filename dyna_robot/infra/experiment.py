@@ -30,7 +30,14 @@ FIGURES_DIR = REPO_ROOT / "figures"
 QUICK_DIR = FIGURES_DIR / "quick"
 
 REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
-VERDICTS = (REPRODUCED, PARTLY, NOT_REPRODUCED)
+# the source cannot be read (a garbled figure), or the measure cannot separate the
+# settings it compares (every setting ties): no verdict either way, and the reason is said
+UNTESTABLE = "untestable"
+# what the report names as future work and never ran, built here and measured: a result of
+# ours, not a claim of the report, so no verdict on the report
+FUTURE_WORK = "future work, built"
+TESTED = (REPRODUCED, PARTLY, NOT_REPRODUCED)
+VERDICTS = TESTED + (UNTESTABLE, FUTURE_WORK)
 
 
 @dataclass
@@ -51,18 +58,32 @@ class Experiment:
     doc: str = field(default="")
 
 
-def claim(text: str, verdict: str, evidence: str) -> dict:
-    """One tested claim: the report's words, the verdict, the measured evidence."""
+def claim(text: str, verdict: str, evidence: str, *, sanity_check: bool = False) -> dict:
+    """One tested claim: the report's words, the verdict, the measured evidence.
+
+    ``sanity_check``: the claim holds by construction (the first trial of an agent whose
+    Q-hat is all zero is a random walk whatever else is right): it is checked and shown,
+    but it is no evidence for the report, so the overall verdict leaves it out."""
     if verdict not in VERDICTS:
         raise ValueError(f"verdict must be one of {VERDICTS}, got {verdict!r}")
-    return {"claim": text, "verdict": verdict, "evidence": evidence}
+    record = {"claim": text, "verdict": verdict, "evidence": evidence}
+    if sanity_check:
+        record["role"] = "sanity check"
+    return record
 
 
 def overall_verdict(claims: list[dict]) -> str:
-    verdicts = {c["verdict"] for c in claims}
-    if verdicts == {REPRODUCED}:
+    """reproduced / not reproduced if every tested claim is; partly if they are mixed.
+    Sanity checks, untestable claims and future work built do not count; a record with no
+    tested claim is untestable (or future work, built, if that is all it holds)."""
+    tested = {c["verdict"] for c in claims
+              if c["verdict"] in TESTED and c.get("role") != "sanity check"}
+    if not tested:
+        verdicts = {c["verdict"] for c in claims}
+        return FUTURE_WORK if verdicts == {FUTURE_WORK} else UNTESTABLE
+    if tested == {REPRODUCED}:
         return REPRODUCED
-    if verdicts == {NOT_REPRODUCED}:
+    if tested == {NOT_REPRODUCED}:
         return NOT_REPRODUCED
     return PARTLY
 

@@ -8,9 +8,10 @@ number appears once and the sentence cannot say another::
     within = Test("every ratio is within 1 +- {tol}",
                   lambda m, tol: all(abs(r - 1) <= tol for r in m["ratios"]), tol=0.25)
 
-A ``Rule`` orders tests: "not reproduced" first where a precondition fails (``unless``),
-then "reproduced" if its test holds, then "partly" if its test holds, else "not
-reproduced". ``Rule.judge(measured)`` gives the verdict and ``Rule.text`` the rule
+A ``Rule`` orders tests: "untestable" first where the measure cannot decide
+(``untestable``: every setting ties, or the source cannot be read), then "not reproduced"
+where a precondition fails (``unless``), then "reproduced" if its test holds, then
+"partly" if its test holds, else "not reproduced". ``Rule.judge(measured)`` gives the verdict and ``Rule.text`` the rule
 sentence that goes into the claim's evidence (``claim_by_rule``).
 """
 
@@ -19,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
-from .experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, claim
+from .experiment import NOT_REPRODUCED, PARTLY, REPRODUCED, UNTESTABLE, claim
 
 
 @dataclass(frozen=True)
@@ -49,13 +50,17 @@ class Test:
 @dataclass(frozen=True)
 class Rule:
     """reproduced if ``reproduced`` holds, partly if ``partly`` holds, else not reproduced;
-    not reproduced first wherever ``unless`` holds (a measure that could not be taken)."""
+    not reproduced first wherever ``unless`` holds (a measure that could not be taken);
+    untestable before anything else wherever ``untestable`` holds."""
 
     reproduced: Test
     partly: Test | None = None
     unless: Test | None = None
+    untestable: Test | None = None
 
     def judge(self, measured: Mapping) -> str:
+        if self.untestable is not None and self.untestable.holds(measured):
+            return UNTESTABLE
         if self.unless is not None and self.unless.holds(measured):
             return NOT_REPRODUCED
         if self.reproduced.holds(measured):
@@ -71,13 +76,16 @@ class Rule:
             parts.append(f"partly if {self.partly.text}")
         if self.unless is not None:
             parts.append(f"not reproduced if {self.unless.text}")
+        if self.untestable is not None:
+            parts.append(f"untestable if {self.untestable.text}")
         return "rule: " + ", ".join(parts)
 
 
-def claim_by_rule(text: str, rule: Rule, measured: Mapping, evidence: str) -> dict:
+def claim_by_rule(text: str, rule: Rule, measured: Mapping, evidence: str, *,
+                  sanity_check: bool = False) -> dict:
     """One tested claim whose verdict is ``rule.judge(measured)`` and whose evidence ends
     with the rule's own sentence."""
-    return claim(text, rule.judge(measured), f"{evidence}; {rule.text}")
+    return claim(text, rule.judge(measured), f"{evidence}; {rule.text}", sanity_check=sanity_check)
 
 
 def sized(args, *, quick, full):
