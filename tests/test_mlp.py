@@ -153,3 +153,32 @@ def test_bad_settings_are_errors():
     net = BackpropNetwork(3, (5,), 2, 2, rng)
     with pytest.raises(ValueError):
         net(np.zeros((2, 4, 5)))
+
+
+@pytest.mark.parametrize("hidden, linear", [((5,), False), ((5, 5), False), ((30,), True)])
+def test_the_compiled_kernel_learns_what_the_numpy_reference_learns(hidden, linear):
+    """Pattern by pattern, masked lanes and frozen lanes included: the same weights and
+    momentum (to rounding) after 200 steps, and the same error on every learning lane."""
+    import copy
+
+    rng = np.random.default_rng(0)
+    active_hidden = [np.array([5, 3, 5, 2])] * len(hidden) if hidden[0] == 5 else None
+    a = BackpropNetwork(3, hidden, 2, 4, np.random.default_rng(1), eta=[0.05, 0.1, 0.01, 0.05],
+                        momentum=0.5, linear_outputs=linear, active_hidden=active_hidden)
+    b = copy.deepcopy(a)
+    x = rng.uniform(-1, 1, (4, 200, 3))
+    t = np.sign(rng.uniform(-1, 1, (4, 200, 2)))
+    learning = rng.uniform(size=(4, 200)) > 0.2
+    for i in range(200):
+        ea = a.train_pattern_numpy(x[:, i], t[:, i], learning=learning[:, i])
+        eb = b.train_pattern(x[:, i], t[:, i], learning=learning[:, i])
+        np.testing.assert_allclose(eb[learning[:, i]], ea[learning[:, i]], rtol=1e-9, atol=1e-12)
+    for name in ("weights", "biases", "weight_steps", "bias_steps"):
+        for wa, wb in zip(getattr(a, name), getattr(b, name)):
+            np.testing.assert_allclose(wb, wa, rtol=1e-9, atol=1e-12)
+    c = copy.deepcopy(b)  # a whole sequence in one call equals the same steps one by one
+    b.train_sequence(x, t, active=learning)
+    for i in range(200):
+        c.train_pattern(x[:, i], t[:, i], learning=learning[:, i])
+    for wb, wc in zip(b.weights, c.weights):
+        np.testing.assert_array_equal(wb, wc)

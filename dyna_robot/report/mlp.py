@@ -36,6 +36,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .backprop_kernel import train_sequence
+
 INIT_RANGE = 0.5  # DEVIATION: initial weights uniform in [-INIT_RANGE, INIT_RANGE]
 
 
@@ -145,13 +147,56 @@ class BackpropNetwork:
         return self.forward(x)[-1]
 
     # -- learning -------------------------------------------------------------------
+    def train_sequence(self, x: np.ndarray, targets: np.ndarray, active=None) -> np.ndarray:
+        """Every lane's patterns, one backpropagation step each, in order (the compiled
+        kernel ``backprop_kernel.train_sequence``: the maths of ``train_pattern_numpy``);
+        returns E per lane and pattern (0 where skipped).
+
+        ``x`` has shape (lanes, patterns, inputs), ``targets`` (lanes, patterns, outputs);
+        ``active`` (lanes, patterns) bool, optional: a pattern marked False is skipped,
+        weights and momentum untouched (a lane whose training set is used up).
+        """
+        x = np.ascontiguousarray(x, dtype=float)
+        targets = np.ascontiguousarray(targets, dtype=float)
+        if x.ndim != 3 or x.shape[0] != self.n_lanes or x.shape[2] != self.sizes[0]:
+            raise ValueError(f"inputs must have shape (lanes={self.n_lanes}, patterns, "
+                             f"inputs={self.sizes[0]}), got {x.shape}")
+        if targets.shape != x.shape[:2] + (self.sizes[-1],):
+            raise ValueError(f"targets must have shape {x.shape[:2] + (self.sizes[-1],)}, "
+                             f"got {targets.shape}")
+        active = (np.ones(x.shape[:2], dtype=bool) if active is None
+                  else np.ascontiguousarray(np.broadcast_to(active, x.shape[:2]), dtype=bool))
+        for name in ("weights", "biases", "weight_steps", "bias_steps"):
+            arrays = getattr(self, name)  # the kernel writes in place: contiguous float64
+            for k, arr in enumerate(arrays):
+                if not (arr.flags.c_contiguous and arr.dtype == np.float64):
+                    arrays[k] = np.ascontiguousarray(arr, dtype=np.float64)
+        errors = np.zeros(x.shape[:2])
+        train_sequence(tuple(self.weights), tuple(self.biases), tuple(self.weight_steps),
+                       tuple(self.bias_steps), tuple(np.ascontiguousarray(m) for m in self.masks),
+                       np.ascontiguousarray(self.eta[:, 0, 0]),
+                       np.ascontiguousarray(self.momentum[:, 0, 0]),
+                       np.ascontiguousarray(self.linear_outputs[:, 0, 0]), x, targets, active,
+                       errors)
+        return errors
+
     def train_pattern(self, x: np.ndarray, target: np.ndarray, learning=None) -> np.ndarray:
-        """One backpropagation step on one pattern per lane; returns each lane's error E.
+        """One backpropagation step on one pattern per lane; returns each lane's error E
+        (0 for a lane left untouched).
 
         ``x`` has shape (lanes, inputs), ``target`` (lanes, outputs). ``learning`` (a bool
         per lane, optional) leaves the lanes marked False untouched, weights and momentum
         alike, for lanes whose training set is already used up.
         """
+        x = np.asarray(x, dtype=float)[:, None, :]
+        target = np.asarray(target, dtype=float)[:, None, :]
+        active = None if learning is None else np.asarray(learning, dtype=bool)[:, None]
+        return self.train_sequence(x, target, active)[:, 0]
+
+    def train_pattern_numpy(self, x: np.ndarray, target: np.ndarray, learning=None) -> np.ndarray:
+        """``train_pattern`` in numpy, line by line the maths of the module text: the
+        readable reference the compiled kernel is tested against (and as fast for large
+        networks; for the report's tiny ones the kernel is many times faster)."""
         # forward pass, one pattern per lane: a[k] has shape (lanes, 1, units of layer k)
         a = self.forward(np.asarray(x, dtype=float)[:, None, :])
         output = a[-1]
@@ -184,8 +229,7 @@ class BackpropNetwork:
 
         ``x`` has shape (lanes, patterns, inputs), ``targets`` (lanes, patterns, outputs).
         """
-        for i in range(x.shape[1]):
-            self.train_pattern(x[:, i], targets[:, i])
+        self.train_sequence(x, targets)
 
     # -- inspection -----------------------------------------------------------------
     def weight_norm(self) -> np.ndarray:

@@ -283,9 +283,9 @@ def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, train_pair
     for cycle in range(1, n_cycles + 1):
         # pattern by pattern (§4.2). DEVIATION (the report is silent): every cycle shows
         # the samples in the order the walk produced them, as read back from the file
-        for i in range(max_samples):
-            net.train_pattern(train_x[:, i], train_t[:, i],
-                              learning=(i < samples) if uneven else None)
+        net.train_sequence(train_x[:, :max_samples], train_t[:, :max_samples],
+                           active=(np.arange(max_samples)[None, :] < np.asarray(samples)[:, None])
+                           if uneven else None)
         record(cycle)
         if progress is not None:
             progress(cycle, n_cycles)

@@ -168,8 +168,8 @@ class NeuralWorldModel(WorldModel):
         net = self.net.select(lanes)  # train only the lanes whose trial ended
         training = lengths > 0
         for _ in range(1 if self.training == "once" else self.max_cycles):
-            for i in range(n):  # pattern by pattern, in the order they were stored
-                net.train_pattern(x[:, i], t[:, i], learning=training & (i < lengths))
+            # pattern by pattern, in the order they were stored (one compiled call)
+            net.train_sequence(x, t, active=training[:, None] & (np.arange(n)[None, :] < lengths[:, None]))
             if self.training == "until":
                 wrong = (self.rep.round_outputs(net(x)) != t).any(axis=2)
                 valid = np.arange(n)[None, :] < lengths[:, None]
