@@ -194,3 +194,42 @@ def test_the_table_model_saves_and_restores_its_state():
     other.load_state_dict(saved)
     for k, v in other.state_dict().items():
         np.testing.assert_array_equal(v, saved[k])
+
+
+def test_cyclic_training_on_every_stored_row_keeps_the_repeats():
+    """rows="all" cycles over every stored tuple as the report stores them (repeats are the
+    majority vote of noisy outcomes); "distinct" over each distinct tuple once."""
+    rows = [(1, 0, 0.0, 1), (1, 0, 0.0, 2), (1, 0, 0.0, 2), (1, 0, 0.0, 2)]
+    every = NeuralWorldModel(WORLD, 1, np.random.default_rng(0), training="until", rows="all")
+    distinct = NeuralWorldModel(WORLD, 1, np.random.default_rng(0), training="until")
+    assert every._rows_to_cycle(rows) == rows
+    assert distinct._rows_to_cycle(rows) == [rows[0], rows[1]]
+    with pytest.raises(ValueError, match="rows"):
+        NeuralWorldModel(WORLD, 1, np.random.default_rng(0), rows="some")
+
+
+@pytest.mark.parametrize("settings, stopped", [
+    (dict(criterion=0.0, max_cycles=3), "cap"),
+    (dict(criterion=0.0, max_cycles=400, patience=2, min_gain=1.0), "plateau"),
+    (dict(criterion=1.0, max_cycles=400), "criterion")])
+def test_the_training_log_says_what_ended_each_cyclic_training(settings, stopped):
+    model = NeuralWorldModel(WORLD, 2, np.random.default_rng(3), training="until", rows="all",
+                             **settings)
+    rng = np.random.default_rng(4)
+    state = np.full(2, WORLD.start_state)
+    for _ in range(40):
+        a = rng.integers(0, 4, 2)
+        s2, r, _ = WORLD.step(np.arange(2), state, a, rng)
+        model.observe(np.arange(2), state, a, r, s2)
+        state = s2
+    model.end_trial(np.arange(2))
+    (entry,) = model.training_log
+    assert list(entry["lanes"]) == [0, 1] and list(entry["stopped_by"]) == [stopped] * 2
+    # plateau: the first cycle sets the best miss, then 2 cycles without a fall of min_gain
+    # (1.0: never); criterion 1.0: met after the first cycle; cap: max_cycles
+    expected = {"cap": 3, "plateau": 3, "criterion": 1}[stopped]
+    assert list(entry["cycles"]) == [expected] * 2
+    restored = NeuralWorldModel(WORLD, 2, np.random.default_rng(3), training="until", rows="all",
+                                **settings)
+    restored.load_state_dict(model.state_dict())
+    assert restored.training_log[0]["stopped_by"].tolist() == [stopped] * 2

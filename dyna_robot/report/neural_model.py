@@ -36,6 +36,9 @@ from .model_fitting import state_action_pairs
 from .table_model import HypotheticalStarts
 
 TRAINING_RULES = ("once", "until")
+ROW_RULES = ("distinct", "all")
+# why a cyclic training ended, per lane and training (``training_log``)
+STOPPED_BY = ("criterion", "plateau", "cap")
 
 
 class NeuralWorldModel(WorldModel):
@@ -51,21 +54,37 @@ class NeuralWorldModel(WorldModel):
         The network of §4.2; the defaults are the report's final design.
     training:
         "once": after each trial, each of its transitions is shown once (the report's
-        final algorithm). "until": the distinct stored transitions are shown cyclically
-        until the training miss is at most ``criterion`` or ``max_cycles`` is reached
-        (§4: "shown to the network cyclically until some error criteria is met").
+        final algorithm). "until": the stored transitions are shown cyclically until the
+        training miss is at most ``criterion``, or (with ``patience``) it has not fallen
+        by ``min_gain`` for ``patience`` cycles, or ``max_cycles`` is reached (§4: "shown
+        to the network cyclically until some error criteria is met").
+    rows:
+        What "until" cycles over: "distinct", each distinct stored transition once (our
+        earlier choice, a DEVIATION); "all", every stored row, repeats included, as the
+        report stores them -- the repeats are the majority vote that noisy outcomes need
+        (three noisy "moved" rows against one "bump" row at a wall).
+    patience, min_gain:
+        The plateau criterion of "until": a lane stops when its training miss has not
+        fallen by at least ``min_gain`` (a share of the rows) in ``patience`` cycles.
+        None: only ``criterion`` and ``max_cycles`` end training. Why each training ended
+        is kept in ``training_log`` (so how often the cap decided can be reported).
     experience_path:
         The experience file (CSV, see ``experience.py``); None keeps the tuples in memory.
     """
 
     def __init__(self, world, n_lanes: int, rng: np.random.Generator, *, representation: int = 4,
                  hidden=(5,), eta: float = 0.05, momentum: float = 0.5, training: str = "once",
-                 criterion: float = 0.0, max_cycles: int = 50,
+                 criterion: float = 0.0, max_cycles: int = 50, rows: str = "distinct",
+                 patience: int | None = None, min_gain: float = 0.005,
                  experience_path: str | Path | None = None):
         if training not in TRAINING_RULES:
             raise ValueError(f"training must be one of {TRAINING_RULES}, got {training!r}")
+        if rows not in ROW_RULES:
+            raise ValueError(f"rows must be one of {ROW_RULES}, got {rows!r}")
         if max_cycles < 1:
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
+        if patience is not None and patience < 1:
+            raise ValueError(f"patience must be >= 1 or None, got {patience}")
         self.world = world
         self.n_lanes = n_lanes
         self.n_rows, self.n_cols = world.maze.shape
@@ -75,6 +94,9 @@ class NeuralWorldModel(WorldModel):
                                    eta=eta, momentum=momentum,
                                    linear_outputs=self.rep.linear_outputs)
         self.training, self.criterion, self.max_cycles = training, float(criterion), max_cycles
+        self.rows, self.patience, self.min_gain = rows, patience, float(min_gain)
+        # one entry per cyclic training: {"lanes", "cycles", "stopped_by"} (arrays per lane)
+        self.training_log: list[dict] = []
         # report §1 step 2, "a random state": the network answers for any state
         self.starts = HypotheticalStarts(n_lanes, world.n_states, world.n_actions, "any_state",
                                          world.nonterminal_states)
@@ -117,7 +139,7 @@ class NeuralWorldModel(WorldModel):
             self.last_trial_rows[lane] = list(new)
             self._stored_rows[lane].extend(new)
             self._trial_rows[lane] = []
-            batches.append(new if self.training == "once" else self._distinct(self._stored_rows[lane]))
+            batches.append(new if self.training == "once" else self._rows_to_cycle(self._stored_rows[lane]))
         self.trial[lanes] += 1
         self._step[lanes] = 0
         self._train(lanes, batches)
@@ -143,6 +165,10 @@ class NeuralWorldModel(WorldModel):
         y2, x2 = np.divmod(s2, self.n_cols)
         return self.rep.encode_inputs(x, y, a), self.rep.encode_targets(x, y, a, r, x2, y2)
 
+    def _rows_to_cycle(self, stored):
+        """What a cyclic training shows, in stored order: every row, or the distinct ones."""
+        return list(stored) if self.rows == "all" else self._distinct(stored)
+
     @staticmethod
     def _distinct(rows):
         """The distinct transitions among ``rows``, in the order first seen. DEVIATION:
@@ -167,16 +193,34 @@ class NeuralWorldModel(WorldModel):
                 x[i, :len(rows)], t[i, :len(rows)] = self._patterns(rows)
         net = self.net.select(lanes)  # train only the lanes whose trial ended
         training = lengths > 0
+        valid = np.arange(n)[None, :] < lengths[:, None]
+        cycles = np.zeros(len(lanes), dtype=np.intp)
+        stopped = np.full(len(lanes), STOPPED_BY.index("cap"))
+        best = np.full(len(lanes), np.inf)  # the plateau criterion's best miss so far
+        since = np.zeros(len(lanes), dtype=np.intp)  # cycles since it last fell by min_gain
         for _ in range(1 if self.training == "once" else self.max_cycles):
             # pattern by pattern, in the order they were stored (one compiled call)
-            net.train_sequence(x, t, active=training[:, None] & (np.arange(n)[None, :] < lengths[:, None]))
+            net.train_sequence(x, t, active=training[:, None] & valid)
+            cycles += training
             if self.training == "until":
                 wrong = (self.rep.round_outputs(net(x)) != t).any(axis=2)
-                valid = np.arange(n)[None, :] < lengths[:, None]
                 miss = (wrong & valid).sum(axis=1) / np.maximum(lengths, 1)
-                training &= miss > self.criterion
+                met = training & (miss <= self.criterion)
+                stopped[met] = STOPPED_BY.index("criterion")
+                training &= ~met
+                if self.patience is not None:
+                    fell = miss < best - self.min_gain
+                    best = np.where(fell, miss, best)
+                    since = np.where(fell, 0, since + 1)
+                    flat = training & (since >= self.patience)
+                    stopped[flat] = STOPPED_BY.index("plateau")
+                    training &= ~flat
                 if not training.any():
                     break
+        if self.training == "until" and (lengths > 0).any():
+            trained = lengths > 0
+            self.training_log.append({"lanes": lanes[trained].copy(), "cycles": cycles[trained],
+                                      "stopped_by": np.array([STOPPED_BY[k] for k in stopped[trained]])})
         self.net.assign(lanes, net)
         self._refresh(lanes, net)
 
@@ -223,7 +267,8 @@ class NeuralWorldModel(WorldModel):
                      stored_per_lane=self.stored_transitions(),
                      reward=self.reward.copy(),
                      rows_written=np.array(-1 if self.experience_path is None else
-                                           0 if self._log is None else self._log.rows_written))
+                                           0 if self._log is None else self._log.rows_written),
+                     training_log=[dict(entry) for entry in self.training_log])
         if self.experience_path is None:  # no file to rebuild the stored tuples from
             state["stored_lane"], state["stored_rows"] = self._flat_stored()
         return state
@@ -240,6 +285,7 @@ class NeuralWorldModel(WorldModel):
         are dropped: the resumed run writes them again)."""
         self.net.load_state_dict({k[4:]: v for k, v in state.items() if k.startswith("net_")})
         self.trial[:] = state["trial"]
+        self.training_log = [dict(entry) for entry in state.get("training_log", [])]
         self.next_state[:] = state["next_state"]
         self.reward[:] = state["reward"]
         self._step[:] = 0
