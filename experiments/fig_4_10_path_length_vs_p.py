@@ -26,14 +26,16 @@ import numpy as np
 
 from dyna_robot.report.evaluation import spearman
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.report.neural_dyna import MAX_STEPS, N_PLANNING, REPORT_NETWORK, TRAINED_NETWORK, run_agent
+from dyna_robot.report.neural_dyna import MAX_STEPS, N_PLANNING, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld
 
 P_VALUES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)
 QUICK_P = (1.0, 0.5)
-AGENTS = (REPORT_NETWORK, TRAINED_NETWORK)
+# the report's network under its own §4 procedure comes last, so the shared generator
+# gives the other agents the draws they had before it was added
+AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, REPORT_NETWORK_S4)
 CLOSE = 17
 
 
@@ -152,7 +154,7 @@ def run(args) -> dict:
         for p in ps:
             world = GridWorld(p=p, bump_reward=-1.0)
             result = run_agent(agent, world, runs, n_trials, rng,
-                               progress=Progress(f"fig_4_10 {agent.label[:20]} P={p:g}"))
+                               progress=Progress(f"fig_4_10 {agent.short} P={p:g}"))
             m = result["measures"]
             conv.append(trials_to_converge(m["greedy_path"]))
             walks.append(result["steps"][:, 0])
@@ -160,7 +162,8 @@ def run(args) -> dict:
             errors.append(m["wrong_share"][0])
             entry[f"P = {p:g}"] = {"steps": result["steps"], "truncated": result["truncated"],
                                    "greedy_path": m["greedy_path"].T, "trials_to_converge": conv[-1],
-                                   "model_wrong_share_after_trial_1": errors[-1]}
+                                   "model_wrong_share_after_trial_1": errors[-1],
+                                   "training_stops": result.get("training_stops")}
         series[agent.label] = entry
         claims += agent_claims(agent.label, ps, conv, walks, errors, last, n_trials)
     return {"series": series, "claims": claims,
@@ -170,12 +173,20 @@ def run(args) -> dict:
 
 
 def plot(record, path):
+    """Top row: each agent's path length per trial, one curve per P. Bottom row: the
+    quantity the report plots, path length (the last trial) against P; the trials until
+    the greedy path is near-optimal; and the report's explanation (first walk, model
+    error after trial 1)."""
     series = record["series"]
     ps = record["config"]["P"]
-    fig, axes = subplots(1, 4, width=17.0, height=4.2)
-    ax2 = axes[0, 3].twinx()  # model error on a second axis
+    cols = max(len(series), 3)
+    fig, axes = subplots(2, cols, width=5.2 * cols, height=8.0)
+    for ax in axes[0, len(series):]:
+        ax.set_axis_off()
+    ax2 = axes[1, 2].twinx()  # model error on a second axis
     for j, (label, entry) in enumerate(series.items()):
         ax = axes[0, j]
+        short = entry.get("short", label[:20])
         for color, p in zip(PALETTE, ps):
             steps = np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)
             trials = np.arange(1, steps.shape[1] + 1)
@@ -184,23 +195,28 @@ def plot(record, path):
         ax.set_yscale("log")
         ax.set_xlabel("trial")
         ax.set_ylabel("steps (path length)")
-        ax.set_title(label, fontsize=8)
+        ax.set_title(short, fontsize=9)
         ax.legend(fontsize=7)
+        last = [np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)[:, -1] for p in ps]
         conv = [np.asarray(entry[f"P = {p:g}"]["trials_to_converge"], dtype=float) for p in ps]
         err = [np.asarray(entry[f"P = {p:g}"]["model_wrong_share_after_trial_1"]) for p in ps]
         walk = [np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)[:, 0] for p in ps]
-        band(axes[0, 2], ps, [np.median(c) for c in conv], [np.percentile(c, 25) for c in conv],
-             [np.percentile(c, 75) for c in conv], entry.get("short", label[:20]), PALETTE[j])
-        axes[0, 3].plot(ps, [np.median(w) for w in walk], "o-", color=PALETTE[j], label=entry.get("short", label[:20]))
+        band(axes[1, 0], ps, [np.median(v) for v in last], [np.percentile(v, 25) for v in last],
+             [np.percentile(v, 75) for v in last], short, PALETTE[j])
+        band(axes[1, 1], ps, [np.median(c) for c in conv], [np.percentile(c, 25) for c in conv],
+             [np.percentile(c, 75) for c in conv], short, PALETTE[j])
+        axes[1, 2].plot(ps, [np.median(w) for w in walk], "o-", color=PALETTE[j], label=short)
         ax2.plot(ps, [100 * np.median(e) for e in err], "s--", color=PALETTE[j], alpha=0.6)
-    axes[0, 2].set_xlabel("P")
-    axes[0, 2].set_title(f"trials until the greedy path is <= {record['config']['close']} steps")
-    axes[0, 3].set_xlabel("P")
-    axes[0, 3].set_ylabel("median first walk (steps), circles")
+    axes[1, 0].set_yscale("log")
+    axes[1, 0].set_ylabel("steps in the last trial")
+    axes[1, 0].set_title("path length against P (the report's Fig. 4.10)")
+    axes[1, 1].set_title(f"trials until the greedy path is <= {record['config']['close']} steps")
+    axes[1, 2].set_ylabel("median first walk (steps), circles")
     ax2.set_ylabel("model wrong after trial 1 (%), squares")
-    axes[0, 3].set_title("the explanation: first walk and model error")
-    axes[0, 2].legend(fontsize=7)
-    axes[0, 3].legend(fontsize=7, loc="upper center")
+    axes[1, 2].set_title("the explanation: first walk and model error")
+    for ax in axes[1, :3]:
+        ax.set_xlabel("P")
+        ax.legend(fontsize=7)
     runs = record["config"]["runs"]
     fig.suptitle(f"Fig. 4.10: path length against P ({runs} runs per P; line: median, band: 25-75%)",
                  fontsize=10)

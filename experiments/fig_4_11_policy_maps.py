@@ -18,13 +18,15 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
-from dyna_robot.report.neural_dyna import POLICY, REPORT_NETWORK, TRAINED_NETWORK, run_agent
+from dyna_robot.report.neural_dyna import POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.policy_map import best_actions, draw_policy_map, policy_map_text
 from dyna_robot.worlds import GridWorld
 
-AGENTS = (REPORT_NETWORK, TRAINED_NETWORK)
+# the report's network under its own §4 procedure comes last, so the shared generator
+# gives the other agents the draws they had before it was added
+AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, REPORT_NETWORK_S4)
 SHOWN = (1, 2, 5)
 CLOSE = 17
 
@@ -75,7 +77,7 @@ def run(args) -> dict:
     series, claims = {}, []
     for agent in AGENTS:
         result = run_agent(agent, world, runs, max(SHOWN), rng,
-                           progress=Progress(f"fig_4_11 {agent.label[:30]}"))
+                           progress=Progress(f"fig_4_11 {agent.short}"))
         q = result["measures"]["q"]  # (trials, lanes, states, actions)
         maps = {f"after {t} trial{'s' * (t > 1)}": policy_map_text(world, q[t - 1, 0], POLICY)
                 for t in SHOWN}

@@ -19,13 +19,15 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.report.neural_dyna import REPORT_NETWORK, TRAINED_NETWORK, run_agent
+from dyna_robot.report.neural_dyna import REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld
 from dyna_robot.worlds.maze import cell_distances
 
-AGENTS = (REPORT_NETWORK, TRAINED_NETWORK)
+# the report's network under its own §4 procedure comes last, so the shared generator
+# gives the other agents the draws they had before it was added
+AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, REPORT_NETWORK_S4)
 N_TRIALS = 5
 
 

@@ -31,12 +31,14 @@ import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import (LOOKUP_TABLE, MAX_STEPS, N_PLANNING, REPORT_NETWORK,
-                                    TRAINED_NETWORK, run_agent)
+                                    REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
-AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, LOOKUP_TABLE)
+# the report's network under its own §4 procedure comes last, so the shared generator
+# gives the other agents the draws they had before it was added
+AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, LOOKUP_TABLE, REPORT_NETWORK_S4)
 CLOSE = 17
 
 
@@ -180,6 +182,8 @@ def run(args) -> dict:
             m["ignored_bumps"] = (m["bumps"] * before).sum(axis=(2, 3))
             entry["model_wrong_share"] = m["wrong_share"].T
             entry["bumps_the_model_ignored"] = m["ignored_bumps"].T
+            if "training_stops" in result:  # what ended each cyclic training
+                entry["training_stops"] = result["training_stops"]
             always = float(world.bumps[world.nonterminal_states].mean())
             claims += story_claims(agent.label, result["steps"], m, always)
         series[agent.label] = entry
@@ -191,8 +195,10 @@ def run(args) -> dict:
 
 def plot(record, path):
     series = record["series"]
-    fig, axes = subplots(1, 3, width=14.0, height=4.2)
+    short = {a["label"]: a["short"] for a in record["config"]["agents"]}  # legend names
+    fig, axes = subplots(1, 3, width=15.0, height=4.4)
     for color, (label, s) in zip(PALETTE, series.items()):
+        label = short.get(label, label)
         for ax, key in ((axes[0, 0], "steps"), (axes[0, 1], "greedy_path")):
             v = np.asarray([[np.nan if x is None else x for x in row] for row in s[key]], dtype=float)
             v = np.where(np.isfinite(v), v, MAX_STEPS)  # a looping greedy path drawn at the cap
@@ -210,8 +216,8 @@ def plot(record, path):
         ax.axhline(optimum, color="0.3", ls=":", lw=1)
         ax.set_yscale("log")
         ax.set_xlabel("trial")
-        ax.set_title(title)
-    axes[0, 2].set_title("share of (state, action) pairs the network answers wrongly")
+        ax.set_title(title, fontsize=9)
+    axes[0, 2].set_title("share of (state, action) pairs the network answers wrongly", fontsize=9)
     axes[0, 2].set_xlabel("trial")
     axes[0, 0].legend(fontsize=7, loc="upper right")
     runs = len(next(iter(series.values()))["steps"])

@@ -38,9 +38,10 @@ import numpy as np
 
 from dyna_robot.report.agents import dyna_agent
 from dyna_robot.infra.experiment import FUTURE_WORK, Experiment, Progress, claim, main
-from dyna_robot.report.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, TRAINED_NETWORK
+from dyna_robot.report.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.seeding import numpy_generator, spawn_streams
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
@@ -52,9 +53,10 @@ P_RANDOM = 0.8
 
 
 def _network_model(setting) -> dict:
-    return dict(representation=setting.representation, hidden=setting.hidden,
-                training=setting.training, criterion=setting.criterion,
-                max_cycles=setting.max_cycles)
+    return dict(representation=setting.representation, hidden=setting.hidden, eta=setting.eta,
+                momentum=setting.momentum, training=setting.training,
+                criterion=setting.criterion, max_cycles=setting.max_cycles, rows=setting.rows,
+                patience=setting.patience, min_gain=setting.min_gain)
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,8 @@ AGENTS = (
     Composition("table model / network Q", "table", "network"),
     Composition("network model (to criterion) / network Q", "network", "network",
                 _network_model(TRAINED_NETWORK)),
+    Composition("report's network model, §4 procedure / table Q", "network", "table",
+                _network_model(REPORT_NETWORK_S4)),
 )
 
 
@@ -137,12 +141,13 @@ def summary_row(label, world_name, r) -> dict:
 
 def table_text(rows) -> str:
     head = ("agent", "world", "reach", "trials", "best", "real", "hypoth.", "wall s")
-    lines = [f"{head[0]:42s} {head[1]:6s} {head[2]:>6s} {head[3]:>7s} {head[4]:>5s} {head[5]:>7s} "
+    width = max(len(head[0]), *(len(r["agent"]) for r in rows))  # the agent column fits all
+    lines = [f"{head[0]:{width}s} {head[1]:6s} {head[2]:>6s} {head[3]:>7s} {head[4]:>5s} {head[5]:>7s} "
              f"{head[6]:>8s} {head[7]:>7s}"]
     fmt = lambda v, spec: "never" if v is None else format(v, spec)  # noqa: E731
     for r in rows:
         lines.append(
-            f"{r['agent']:42s} {r['world']:6s} {100 * r['runs reaching a good path']:5.0f}% "
+            f"{r['agent']:{width}s} {r['world']:6s} {100 * r['runs reaching a good path']:5.0f}% "
             f"{fmt(r['trials to a good path (median of those)'], '7.1f'):>7s} {r['best path (median)']:5.0f} "
             f"{fmt(r['real steps to a good path'], '7.0f'):>7s} "
             f"{fmt(r['hypothetical steps to a good path'], '8.0f'):>8s} {r['wall-clock (s, all runs)']:7.1f}")
@@ -175,10 +180,16 @@ def _better(by, a, b, margin, sooner, w="P=1") -> bool:
 # with 10 runs, two runs more is the smallest difference we call a difference
 BETTER = dict(margin=0.2, sooner=1)
 
+def _report_models() -> tuple[str, str]:
+    """The report's network as a world model: once per sample, and under the §4 procedure."""
+    return AGENTS[1].label, AGENTS[5].label
+
+
 GENERALIZES = Rule(
-    reproduced=Test("the report's network beats 'always moves' by >= {points:.0%} of the untried "
-                    "pairs",
-                    lambda m, points: m["g"][AGENTS[1].label][0] >= m["g"][AGENTS[1].label][1] + points,
+    reproduced=Test("the report's network (once per sample or by the §4 procedure) beats 'always "
+                    "moves' by >= {points:.0%} of the untried pairs",
+                    lambda m, points: any(m["g"][lab][0] >= m["g"][lab][1] + points
+                                          for lab in _report_models()),
                     points=0.05),
     partly=Test("the network trained to criterion does",
                 lambda m, points: m["g"][AGENTS[2].label][0] >= m["g"][AGENTS[2].label][1] + points,
@@ -189,7 +200,7 @@ def generalization_occurs(results) -> dict:
     """1. Generalization: answers for pairs never tried."""
     g = {lab: (np.nanmedian(results[f"{lab}, P=1"]["untried_right"]),
                np.nanmedian(results[f"{lab}, P=1"]["untried_always_moves_right"]))
-         for lab in (AGENTS[1].label, AGENTS[2].label)}
+         for lab in (AGENTS[1].label, AGENTS[2].label, AGENTS[5].label)}
     return claim_by_rule(
         "Generalization occurs: the network model answers pairs never tried.",
         GENERALIZES, {"g": g},
@@ -198,11 +209,12 @@ def generalization_occurs(results) -> dict:
 
 
 NETWORK_MODEL_BETTER = Rule(
-    reproduced=Test("the report's network model is better than the table model (P = 1; better: "
-                    "at least {margin:.0%} more runs reach a good path within the budget, or about "
-                    "as many at least {sooner} trial sooner)",
-                    lambda m, margin, sooner: _better(m["by"], AGENTS[1].label, AGENTS[0].label,
-                                                      margin, sooner), **BETTER),
+    reproduced=Test("the report's network model (once per sample or by the §4 procedure) is "
+                    "better than the table model (P = 1; better: at least {margin:.0%} more runs "
+                    "reach a good path within the budget, or about as many at least {sooner} trial "
+                    "sooner)",
+                    lambda m, margin, sooner: any(_better(m["by"], lab, AGENTS[0].label, margin, sooner)
+                                                  for lab in _report_models()), **BETTER),
     partly=Test("the network trained to criterion is",
                 lambda m, margin, sooner: _better(m["by"], AGENTS[2].label, AGENTS[0].label,
                                                   margin, sooner), **BETTER))
@@ -218,7 +230,8 @@ def a_network_model_improves_on_the_table(rows, by) -> dict:
                   f"a path <= {GOOD} steps (median trials "
                   f"{_said(r['trials to a good path (median of those)'])}, "
                   f"best path {r['best path (median)']:.0f})"
-                  for r in rows if r["agent"] in (table, AGENTS[1].label, AGENTS[2].label)))
+                  for r in rows if r["agent"] in (table, AGENTS[1].label, AGENTS[2].label,
+                                                  AGENTS[5].label)))
 
 
 def both_networks_solve_the_maze(by) -> dict:
@@ -262,11 +275,15 @@ def run(args) -> dict:
     n_trials = args.trials if args.trials is not None else sized(args, quick=2, full=20)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")
-    rng = np.random.default_rng(args.seed)
+    worlds = (("P=1", 1.0), (f"P={P_RANDOM:g}", P_RANDOM))
+    # each (world, agent) draws from its own stream of the seed, so adding an agent or a
+    # world changes no other one's numbers
+    streams = spawn_streams(args.seed, tuple(f"{a.label}, {w}" for w, _ in worlds for a in AGENTS))
     results, rows = {}, []
-    for world_name, p in (("P=1", 1.0), (f"P={P_RANDOM:g}", P_RANDOM)):
+    for world_name, p in worlds:
         world = GridWorld(p=p)  # reward 1 at G, 0 otherwise (see the module text)
         for agent in AGENTS:
+            rng = numpy_generator(streams[f"{agent.label}, {world_name}"])
             r = run_composition(agent, world, runs, n_trials, rng)
             results[f"{agent.label}, {world_name}"] = r
             rows.append(summary_row(agent.label, world_name, r))

@@ -39,7 +39,8 @@ def tabular_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
 def neural_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
                         rng: np.random.Generator, representation: int = 4, hidden=(5,),
                         eta: float = 0.05, momentum: float = 0.5, training: str = "once",
-                        criterion: float = 0.0, max_cycles: int = 50, experience_path=None):
+                        criterion: float = 0.0, max_cycles: int = 50, rows: str = "distinct",
+                        patience: int | None = None, min_gain: float = 0.005, experience_path=None):
     """Lookup-table Q-hat with the neural-network world model of report §4.
 
     The network (``neural_model.NeuralWorldModel``) learns between trials from the
@@ -50,7 +51,8 @@ def neural_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
                       gamma=gamma, gain=gain,
                       network_model=dict(representation=representation, hidden=hidden, eta=eta,
                                          momentum=momentum, training=training, criterion=criterion,
-                                         max_cycles=max_cycles, experience_path=experience_path))
+                                         max_cycles=max_cycles, rows=rows, patience=patience,
+                                         min_gain=min_gain, experience_path=experience_path))
 
 
 def table_model_neural_q(world, n_lanes: int, *, policy, gamma: float, rng: np.random.Generator,

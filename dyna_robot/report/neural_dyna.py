@@ -47,6 +47,11 @@ class AgentSetting:
     training: str = "once"
     criterion: float = 0.02
     max_cycles: int = 20
+    rows: str = "distinct"  # what cyclic training shows: distinct tuples, or every stored one
+    patience: int | None = None  # cycles without a fall of the training miss before it stops
+    min_gain: float = 0.005  # the fall (a share of the rows) that counts for ``patience``
+    eta: float = 0.05  # the report's ETA and MOM (§4.2, final design)
+    momentum: float = 0.5
 
 
 REPORT_NETWORK = AgentSetting("network, report's design (rep. 4, 5 hidden, each sample once)",
@@ -55,6 +60,16 @@ TRAINED_NETWORK = AgentSetting("network trained to criterion (rep. 3, 30 hidden)
                                "network to criterion", "network", representation=3, hidden=(30,),
                                training="until")
 LOOKUP_TABLE = AgentSetting("lookup-table model", "lookup table", "table")
+# The report's network under the report's own §4 procedure: the stored tuples "are shown
+# to the network cyclically until some error criteria is met" -- every stored tuple,
+# repeats included, in the stored order. The criterion (the report names none): a
+# training miss of at most 2%, or no fall of 0.2 points in 100 cycles; the cap of 1000
+# cycles is there so a run ends, and the JSONs report how often each of the three ended a
+# training (in the §4.3 world the cap never did).
+REPORT_NETWORK_S4 = AgentSetting(
+    "network, report's design, report's §4 procedure (rep. 4, 5 hidden, every stored tuple "
+    "cyclically until the error criterion)", "report's network, §4 procedure", "network",
+    training="until", rows="all", criterion=0.02, max_cycles=1000, patience=100, min_gain=0.002)
 
 
 def build_agent(setting: AgentSetting, world, n_lanes: int, rng: np.random.Generator,
@@ -65,8 +80,10 @@ def build_agent(setting: AgentSetting, world, n_lanes: int, rng: np.random.Gener
         return tabular_dyna_q(world, n_lanes, start="visited_state", **common)
     model, learner = neural_model_dyna_q(
         world, n_lanes, representation=setting.representation, hidden=setting.hidden,
-        training=setting.training, criterion=setting.criterion, max_cycles=setting.max_cycles,
-        experience_path=experience_path, **common)
+        eta=setting.eta, momentum=setting.momentum, training=setting.training,
+        criterion=setting.criterion, max_cycles=setting.max_cycles, rows=setting.rows,
+        patience=setting.patience, min_gain=setting.min_gain, experience_path=experience_path,
+        **common)
     return model, learner
 
 
@@ -81,6 +98,16 @@ def bumps_of_last_trial(world, model) -> np.ndarray:
             hit = r < 0
             np.add.at(bumps[lane], (s[hit], a[hit]), 1)
     return bumps
+
+
+def training_stops(model) -> dict:
+    """What ended the cyclic trainings of a network model (criterion, plateau, cap), how
+    many there were, and the cycles they took (median, max)."""
+    stopped = np.concatenate([e["stopped_by"] for e in model.training_log]) if model.training_log else np.array([])
+    cycles = np.concatenate([e["cycles"] for e in model.training_log]) if model.training_log else np.array([0])
+    return {"trainings": int(len(stopped)),
+            **{rule: int((stopped == rule).sum()) for rule in ("criterion", "plateau", "cap")},
+            "median_cycles": float(np.median(cycles)), "max_cycles_used": int(cycles.max())}
 
 
 def run_agent(setting: AgentSetting, world, n_lanes: int, n_trials: int, rng: np.random.Generator,
@@ -105,6 +132,8 @@ def run_agent(setting: AgentSetting, world, n_lanes: int, n_trials: int, rng: np
                         measure=measure, checkpoint=checkpoint, progress=progress,
                         fingerprint={"agent": vars(setting), "lanes": n_lanes, "p": world.p,
                                      **(fingerprint or {})})
+    if setting.model == "network" and setting.training == "until":
+        result["training_stops"] = training_stops(model)
     if isinstance(model, NeuralWorldModel):  # the experience file is closed (the table has none)
         model.close()
     return result
