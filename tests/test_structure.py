@@ -117,13 +117,17 @@ def test_seed_streams_are_spawned_not_offset():
         spawn_streams(0, ("a", "a"))
 
 
-def test_import_dyna_robot_registers_every_env_without_torch_or_pymunk():
-    script = ("import sys, dyna_robot, gymnasium as gym\n"
-              "assert 'torch' not in sys.modules and 'pymunk' not in sys.modules\n"
-              "for env_id in ('DynaRobot/Robot-v0', 'DynaRobot/RobotMaze-Shaped-v0', 'DynaRobot/GridMaze-v0'):\n"
-              "    gym.make(env_id).reset(seed=0)\n")
+def _runs_in_a_fresh_interpreter(script: str) -> None:
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
+
+
+def test_import_dyna_robot_registers_every_env_without_torch_or_pymunk():
+    _runs_in_a_fresh_interpreter(
+        "import sys, dyna_robot, gymnasium as gym\n"
+        "assert 'torch' not in sys.modules and 'pymunk' not in sys.modules\n"
+        "for env_id in ('DynaRobot/Robot-v0', 'DynaRobot/RobotMaze-Shaped-v0', 'DynaRobot/GridMaze-v0'):\n"
+        "    gym.make(env_id).reset(seed=0)\n")
 
 
 def test_the_shaped_id_is_the_robot_experiments_world():
@@ -150,9 +154,8 @@ def test_the_shaped_id_is_the_robot_experiments_world():
 def test_a_fresh_process_makes_the_task_by_module_prefixed_id():
     """A worker process that never imported the package (a vectorised env's spawned worker)
     makes the experiments' task by Gymnasium's "module:id" form."""
-    script = ("import gymnasium as gym\n"
-              "env = gym.make('dyna_robot:DynaRobot/RobotMaze-Shaped-v0')\n"
-              "obs, _ = env.reset(seed=0)\n"
-              "assert obs.shape == (4,) and env.spec.max_episode_steps == 200\n")
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
+    _runs_in_a_fresh_interpreter(
+        "import gymnasium as gym\n"
+        "env = gym.make('dyna_robot:DynaRobot/RobotMaze-Shaped-v0')\n"
+        "obs, _ = env.reset(seed=0)\n"
+        "assert obs.shape == (4,) and env.spec.max_episode_steps == 200\n")
