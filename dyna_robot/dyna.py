@@ -16,9 +16,11 @@ Eq. (1) treats real and hypothetical experience alike (the report's learners ign
 Where each agent learns, in this function (search for ``LEARNS``):
 
 * the **world model** learns in ``model.observe`` after every real step (table: stores
-  the answer; §4 network: one backprop pass on the new tuple; MBPO and MPC: the ensemble
-  refits when a fit is due; Dreamer: one RSSM step on a replayed batch when due) and in
-  ``model.end_trial`` when a trial ends (§4: the network trains on the trial's tuples);
+  the answer; MBPO and MPC: the ensemble refits when a fit is due; Dreamer: one RSSM step
+  on a replayed batch when due; the §4 network only writes the tuple to its experience
+  file) and in ``model.end_trial`` when a trial ends (the §4 network trains there: each
+  new tuple once, the report's final algorithm, or every stored tuple cyclically, its §4
+  procedure);
 * the **behaviour** learns in ``learner.update`` after every real step (eq. (1); MBPO:
   G SAC updates; MPC: TD(0) on V) and in ``learner.update_rollout`` after every
   hypothetical rollout (eq. (1) per step; MBPO: stores the branch for SAC's batches;

@@ -54,8 +54,9 @@ class WorldModel(Protocol):
     def observe(self, lanes: np.ndarray, states, actions, rewards, next_states,
                 terminated: np.ndarray) -> None:
         """The world model learns from one real experience of each lane ("by trial and
-        error"): a table stores it, the §4 network trains on it, MBPO's ensemble refits when
-        a fit is due, Dreamer's RSSM takes a gradient step on a replayed batch when due."""
+        error"): a table stores it, MBPO's ensemble refits when a fit is due, Dreamer's
+        RSSM takes a gradient step on a replayed batch when due; the §4 network stores it
+        in its experience file and trains at ``end_trial``."""
         ...
 
     def sample_starts(self, lanes: np.ndarray, n: int, rng: np.random.Generator):
