@@ -195,8 +195,9 @@ class BackpropNetwork:
 
     def train_pattern_numpy(self, x: np.ndarray, target: np.ndarray, learning=None) -> np.ndarray:
         """``train_pattern`` in numpy, line by line the maths of the module text: the
-        readable reference the compiled kernel is tested against (and as fast for large
-        networks; for the report's tiny ones the kernel is many times faster)."""
+        readable reference the compiled kernel is tested against (for the report's tiny
+        networks the kernel is about 3x faster per call, and a whole cycle in one kernel
+        call about 15x: 10 lanes of the 3-5-2 network, 1000 patterns, measured once)."""
         # forward pass, one pattern per lane: a[k] has shape (lanes, 1, units of layer k)
         a = self.forward(np.asarray(x, dtype=float)[:, None, :])
         output = a[-1]
