@@ -182,3 +182,49 @@ def test_the_compiled_kernel_learns_what_the_numpy_reference_learns(hidden, line
         c.train_pattern(x[:, i], t[:, i], learning=learning[:, i])
     for wb, wc in zip(b.weights, c.weights):
         np.testing.assert_array_equal(wb, wc)
+
+
+@pytest.mark.parametrize("patience, criterion", [(None, 0.0), (3, 0.0), (None, 0.3)])
+def test_compiled_cyclic_training_follows_the_cycle_loop(patience, criterion):
+    """train_until (the whole loop compiled) against the same loop written out: a cycle of
+    train_sequence, the miss from a numpy forward pass rounded to +-1, then the stopping
+    rules. Same cycles, same reason to stop, same weights, lanes of different lengths."""
+    import copy
+
+    from dyna_robot.report import backprop_kernel
+
+    rng = np.random.default_rng(5)
+    a = BackpropNetwork(3, (5,), 2, 3, np.random.default_rng(2))
+    b = copy.deepcopy(a)
+    x = rng.uniform(-1, 1, (3, 60, 3))
+    t = np.sign(x[:, :, :2] + 0.3 * rng.normal(size=(3, 60, 2)))  # learnable, with noise
+    lengths = np.array([60, 25, 0])
+    valid = np.arange(60)[None, :] < lengths[:, None]
+    cycles, stopped = a.train_until(x, t, lengths, max_cycles=40, criterion=criterion,
+                                    patience=patience, min_gain=0.01)
+    training, n_cycles = lengths > 0, np.zeros(3, dtype=int)
+    why = np.full(3, backprop_kernel.CAP)
+    best, since = np.full(3, np.inf), np.zeros(3, dtype=int)
+    for _ in range(40):
+        b.train_sequence(x, t, active=training[:, None] & valid)
+        n_cycles += training
+        wrong = ((np.where(b(x) > 0, 1.0, -1.0) != t).any(axis=2) & valid).sum(axis=1)
+        miss = wrong / np.maximum(lengths, 1)
+        met = training & (miss <= criterion)
+        why[met] = backprop_kernel.CRITERION
+        training &= ~met
+        if patience:
+            fell = miss < best - 0.01
+            best, since = np.where(fell, miss, best), np.where(fell, 0, since + 1)
+            flat = training & (since >= patience)
+            why[flat] = backprop_kernel.PLATEAU
+            training &= ~flat
+    assert cycles.tolist() == n_cycles.tolist() and cycles[2] == 0
+    assert stopped[:2].tolist() == why[:2].tolist()
+    assert len(set(stopped[:2].tolist())) >= 1 and (cycles[:2] > 0).all()
+    for wa, wb in zip(a.weights, b.weights):
+        np.testing.assert_allclose(wa, wb, rtol=1e-9, atol=1e-12)
+    with pytest.raises(ValueError, match="plus or minus 1"):
+        a.train_until(x, 0.5 * t, lengths, max_cycles=2, criterion=0.0)
+    with pytest.raises(ValueError, match="lengths"):
+        a.train_until(x, t, [61, 0, 0], max_cycles=2, criterion=0.0)

@@ -9,6 +9,13 @@ back-propagation through the weights as they were for this pattern, and the mome
 step ``dW = -ETA * grad + MOM * dW_previous``. Lanes are independent, so looping over
 them outside changes nothing; each lane still sees its patterns one at a time, in the
 report's order. ``tests/test_mlp.py`` checks it against the numpy version step by step.
+
+``train_until`` is §4's cyclic training ("shown to the network cyclically until some
+error criteria is met") with the whole loop compiled: cycle after cycle over a lane's
+patterns, after each cycle the training miss (the share of patterns with any output on
+the wrong side of 0, the report's rounding to plus or minus 1), and the stopping rules.
+A cycle of a 3-5-2 network costs about as much as the Python around it, so the miss check
+and the stopping rules live here too, not in a numpy loop over cycles.
 """
 
 from __future__ import annotations
@@ -17,6 +24,77 @@ import math
 
 import numpy as np
 from numba import njit
+
+# why a cyclic training ended, as ``train_until`` writes it (``neural_model.STOPPED_BY``)
+CRITERION, PLATEAU, CAP = 0, 1, 2
+
+
+@njit(cache=True)
+def _scratch(masks):
+    widest = 0
+    for k in range(len(masks)):
+        widest = max(widest, masks[k].shape[2])
+    return np.zeros((len(masks), widest)), np.zeros(widest), np.zeros(widest)
+
+
+@njit(cache=True)
+def _train_lane(lane, weights, biases, weight_steps, bias_steps, masks, eta, momentum, linear,
+                x, targets, active, errors, a, delta, below):
+    """One lane's patterns in order, one backprop step each (skipping those not active).
+
+    One function for a whole lane, not one call per pattern: for the 3-5-2 network a call
+    per pattern (its tuples of arrays passed each time) costs three times the maths."""
+    n_layers = len(weights)
+    for p in range(active.shape[1]):
+        if not active[lane, p]:
+            continue
+        # forward pass: a_{k+1} = f(a_k W_k + b_k), switched-off units stay 0
+        size_in = masks[0].shape[2]
+        for i in range(size_in):
+            a[0, i] = x[lane, p, i] * masks[0][lane, 0, i]
+        for k in range(n_layers):
+            w, b, m = weights[k], biases[k], masks[k + 1]
+            fan_in, fan_out = w.shape[1], w.shape[2]
+            last = k == n_layers - 1
+            for j in range(fan_out):
+                z = 0.0
+                for i in range(fan_in):
+                    z += a[k, i] * w[lane, i, j]
+                z += b[lane, 0, j]
+                value = z if (last and linear[lane]) else math.tanh(z)
+                a[k + 1, j] = value * m[lane, 0, j]
+        # output error and delta_K = (a_K - t) f'(z_K)
+        out_mask = masks[n_layers]
+        n_out = out_mask.shape[2]
+        e_total = 0.0
+        for j in range(n_out):
+            e = (a[n_layers, j] - targets[lane, p, j]) * out_mask[lane, 0, j]
+            e_total += e * e
+            slope = 1.0 if linear[lane] else 1.0 - a[n_layers, j] ** 2
+            delta[j] = e * slope
+        errors[lane, p] = 0.5 * e_total
+        # backward pass with the momentum step, layer by layer from the output
+        for k in range(n_layers - 1, -1, -1):
+            w, b, ws, bs = weights[k], biases[k], weight_steps[k], bias_steps[k]
+            fan_in, fan_out = w.shape[1], w.shape[2]
+            if k > 0:  # delta of the layer below, through the weights before the step
+                for i in range(fan_in):
+                    back = 0.0
+                    for j in range(fan_out):
+                        back += delta[j] * w[lane, i, j]
+                    below[i] = back * (1.0 - a[k, i] ** 2)
+            for i in range(fan_in):
+                for j in range(fan_out):
+                    step = momentum[lane] * ws[lane, i, j] - eta[lane] * (a[k, i] * delta[j])
+                    ws[lane, i, j] = step
+                    w[lane, i, j] += step
+            for j in range(fan_out):
+                step = momentum[lane] * bs[lane, 0, j] - eta[lane] * delta[j]
+                bs[lane, 0, j] = step
+                b[lane, 0, j] += step
+            if k > 0:
+                for i in range(fan_in):
+                    delta[i] = below[i]
 
 
 @njit(cache=True)
@@ -29,62 +107,79 @@ def train_sequence(weights, biases, weight_steps, bias_steps, masks, eta, moment
     ``momentum`` (lanes,), ``linear`` (lanes,) bool: linear output units; ``x`` (lanes,
     patterns, inputs), ``targets`` (lanes, patterns, outputs); ``active`` (lanes,
     patterns) bool: a pattern marked False is skipped, weights and momentum untouched."""
+    a, delta, below = _scratch(masks)
+    for lane in range(active.shape[0]):
+        _train_lane(lane, weights, biases, weight_steps, bias_steps, masks, eta, momentum,
+                    linear, x, targets, active, errors, a, delta, below)
+
+
+@njit(cache=True)
+def _misses(lane, weights, biases, masks, linear, x, targets, counts, a):
+    """The weighted count of a lane's rows with an output on the wrong side of 0: row p
+    counts ``counts[lane, p]`` times (0: not a row of this lane)."""
     n_layers = len(weights)
-    n_lanes, n_patterns = active.shape
-    widest = 0
-    for k in range(n_layers + 1):
-        widest = max(widest, masks[k].shape[2])
-    a = np.zeros((n_layers + 1, widest))
-    delta = np.zeros(widest)
-    below = np.zeros(widest)
-    for lane in range(n_lanes):
-        for p in range(n_patterns):
-            if not active[lane, p]:
-                continue
-            # forward pass: a_{k+1} = f(a_k W_k + b_k), switched-off units stay 0
-            size_in = masks[0].shape[2]
-            for i in range(size_in):
-                a[0, i] = x[lane, p, i] * masks[0][lane, 0, i]
-            for k in range(n_layers):
-                w, b, m = weights[k], biases[k], masks[k + 1]
-                fan_in, fan_out = w.shape[1], w.shape[2]
-                last = k == n_layers - 1
-                for j in range(fan_out):
-                    z = 0.0
-                    for i in range(fan_in):
-                        z += a[k, i] * w[lane, i, j]
-                    z += b[lane, 0, j]
-                    value = z if (last and linear[lane]) else math.tanh(z)
-                    a[k + 1, j] = value * m[lane, 0, j]
-            # output error and delta_K = (a_K - t) f'(z_K)
-            out_mask = masks[n_layers]
-            n_out = out_mask.shape[2]
-            e_total = 0.0
-            for j in range(n_out):
-                e = (a[n_layers, j] - targets[lane, p, j]) * out_mask[lane, 0, j]
-                e_total += e * e
-                slope = 1.0 if linear[lane] else 1.0 - a[n_layers, j] ** 2
-                delta[j] = e * slope
-            errors[lane, p] = 0.5 * e_total
-            # backward pass with the momentum step, layer by layer from the output
-            for k in range(n_layers - 1, -1, -1):
-                w, b, ws, bs = weights[k], biases[k], weight_steps[k], bias_steps[k]
-                fan_in, fan_out = w.shape[1], w.shape[2]
-                if k > 0:  # delta of the layer below, through the weights before the step
-                    for i in range(fan_in):
-                        back = 0.0
-                        for j in range(fan_out):
-                            back += delta[j] * w[lane, i, j]
-                        below[i] = back * (1.0 - a[k, i] ** 2)
+    out_mask = masks[n_layers]
+    wrong = 0
+    for p in range(counts.shape[1]):
+        if counts[lane, p] == 0:
+            continue
+        for i in range(masks[0].shape[2]):
+            a[0, i] = x[lane, p, i] * masks[0][lane, 0, i]
+        for k in range(n_layers):
+            w, b, m = weights[k], biases[k], masks[k + 1]
+            fan_in, fan_out = w.shape[1], w.shape[2]
+            last = k == n_layers - 1
+            for j in range(fan_out):
+                z = 0.0
                 for i in range(fan_in):
-                    for j in range(fan_out):
-                        step = momentum[lane] * ws[lane, i, j] - eta[lane] * (a[k, i] * delta[j])
-                        ws[lane, i, j] = step
-                        w[lane, i, j] += step
-                for j in range(fan_out):
-                    step = momentum[lane] * bs[lane, 0, j] - eta[lane] * delta[j]
-                    bs[lane, 0, j] = step
-                    b[lane, 0, j] += step
-                if k > 0:
-                    for i in range(fan_in):
-                        delta[i] = below[i]
+                    z += a[k, i] * w[lane, i, j]
+                z += b[lane, 0, j]
+                # only the output's sign is read, and it is z's: no tanh on the last layer
+                a[k + 1, j] = (z if last else math.tanh(z)) * m[lane, 0, j]
+        for j in range(out_mask.shape[2]):
+            if out_mask[lane, 0, j] > 0 and (1.0 if a[n_layers, j] > 0 else -1.0) != targets[lane, p, j]:
+                wrong += counts[lane, p]
+                break
+    return wrong
+
+
+@njit(cache=True)
+def train_until(weights, biases, weight_steps, bias_steps, masks, eta, momentum, linear,
+                x, targets, active, check_x, check_targets, check_counts, max_cycles, criterion,
+                patience, min_gain, cycles, stopped):
+    """Each lane's active patterns, shown cyclically in order until its training miss is
+    at most ``criterion`` (``stopped[lane] = CRITERION``), or it has not fallen by
+    ``min_gain`` in ``patience`` cycles (``PLATEAU``; ``patience`` 0: never), or after
+    ``max_cycles`` cycles (``CAP``); ``cycles[lane]`` receives the cycles shown. A lane
+    with no active pattern is left untouched.
+
+    The miss, checked after every cycle, is the share of the lane's patterns with an
+    output on the wrong side of 0. It is counted over ``check_x``/``check_targets``, the
+    distinct patterns with their counts ``check_counts``: the weights are fixed while the
+    miss is counted, so a repeated pattern is right or wrong every time alike, and the
+    count is the same as over every pattern, for a fraction of the forward passes."""
+    a, delta, below = _scratch(masks)
+    errors = np.zeros(active.shape)
+    for lane in range(active.shape[0]):
+        n = check_counts[lane].sum()
+        if n == 0:
+            continue
+        best, since = np.inf, 0
+        stopped[lane] = CAP
+        for _ in range(max_cycles):
+            _train_lane(lane, weights, biases, weight_steps, bias_steps, masks, eta, momentum,
+                        linear, x, targets, active, errors, a, delta, below)
+            cycles[lane] += 1
+            miss = _misses(lane, weights, biases, masks, linear, check_x, check_targets,
+                           check_counts, a) / n
+            if miss <= criterion:
+                stopped[lane] = CRITERION
+                break
+            if patience > 0:
+                if miss < best - min_gain:
+                    best, since = miss, 0
+                else:
+                    since += 1
+                if since >= patience:
+                    stopped[lane] = PLATEAU
+                    break

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backprop_kernel import train_sequence
+from . import backprop_kernel
 
 INIT_RANGE = 0.5  # DEVIATION: initial weights uniform in [-INIT_RANGE, INIT_RANGE]
 
@@ -60,6 +60,25 @@ def _mask(active, n_lanes: int, size: int, name: str) -> np.ndarray:
     if (active < 1).any() or (active > size).any():
         raise ValueError(f"{name}: each lane needs between 1 and {size} units, got {active}")
     return (np.arange(size)[None, None, :] < active[:, None, None]).astype(float)
+
+
+def _distinct_patterns(x, targets, lengths):
+    """Per lane, its distinct (input, target) patterns among the first ``lengths`` and how
+    often each occurs, padded to one shape: (check_x, check_targets, counts)."""
+    per_lane = []
+    for lane, n in enumerate(lengths):
+        rows = np.concatenate([x[lane, :n], targets[lane, :n]], axis=1)
+        unique, counts = np.unique(rows, axis=0, return_counts=True)
+        per_lane.append((unique, counts))
+    width = max(len(c) for _, c in per_lane)
+    check_x = np.zeros((len(lengths), width, x.shape[2]))
+    check_targets = np.zeros((len(lengths), width, targets.shape[2]))
+    counts = np.zeros((len(lengths), width), dtype=np.int64)
+    for lane, (unique, c) in enumerate(per_lane):
+        check_x[lane, :len(c)] = unique[:, :x.shape[2]]
+        check_targets[lane, :len(c)] = unique[:, x.shape[2]:]
+        counts[lane, :len(c)] = c
+    return check_x, check_targets, counts
 
 
 class BackpropNetwork:
@@ -156,6 +175,44 @@ class BackpropNetwork:
         ``active`` (lanes, patterns) bool, optional: a pattern marked False is skipped,
         weights and momentum untouched (a lane whose training set is used up).
         """
+        x, targets = self._checked(x, targets)
+        active = (np.ones(x.shape[:2], dtype=bool) if active is None
+                  else np.ascontiguousarray(np.broadcast_to(active, x.shape[:2]), dtype=bool))
+        errors = np.zeros(x.shape[:2])
+        backprop_kernel.train_sequence(*self._kernel_arrays(), x, targets, active, errors)
+        return errors
+
+    def train_until(self, x: np.ndarray, targets: np.ndarray, lengths, *, max_cycles: int,
+                    criterion: float, patience: int | None = None, min_gain: float = 0.0):
+        """§4's cyclic training, compiled (``backprop_kernel.train_until``): lane ``l``'s
+        first ``lengths[l]`` patterns, shown in order cycle after cycle, until its training
+        miss (a pattern is a miss when any output is on the wrong side of 0, the report's
+        rounding to plus or minus 1) is at most ``criterion``, or it has not fallen by
+        ``min_gain`` in ``patience`` cycles, or ``max_cycles`` cycles have been shown.
+
+        For networks whose targets are all -1 or +1 (representations 2-4). Returns
+        ``(cycles, stopped)`` per lane; ``stopped`` holds ``backprop_kernel.CRITERION``,
+        ``PLATEAU`` or ``CAP`` (lanes with no patterns: 0 cycles, ``CAP``).
+        """
+        x, targets = self._checked(x, targets)
+        lengths = np.ascontiguousarray(lengths, dtype=np.int64)
+        if lengths.shape != (self.n_lanes,) or (lengths < 0).any() or (lengths > x.shape[1]).any():
+            raise ValueError(f"lengths must be one count per lane, each in 0..{x.shape[1]}, got {lengths}")
+        if max_cycles < 1:
+            raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
+        active = np.arange(x.shape[1])[None, :] < lengths[:, None]
+        if not np.isin(targets[active], (-1.0, 1.0)).all():
+            raise ValueError("train_until rounds outputs to plus or minus 1: targets must be -1 or +1")
+        check_x, check_targets, check_counts = _distinct_patterns(x, targets, lengths)
+        cycles = np.zeros(self.n_lanes, dtype=np.int64)
+        stopped = np.full(self.n_lanes, backprop_kernel.CAP, dtype=np.int64)
+        backprop_kernel.train_until(*self._kernel_arrays(), x, targets, active, check_x,
+                                    check_targets, check_counts, int(max_cycles),
+                                    float(criterion), int(patience or 0), float(min_gain),
+                                    cycles, stopped)
+        return cycles, stopped
+
+    def _checked(self, x, targets):
         x = np.ascontiguousarray(x, dtype=float)
         targets = np.ascontiguousarray(targets, dtype=float)
         if x.ndim != 3 or x.shape[0] != self.n_lanes or x.shape[2] != self.sizes[0]:
@@ -164,21 +221,20 @@ class BackpropNetwork:
         if targets.shape != x.shape[:2] + (self.sizes[-1],):
             raise ValueError(f"targets must have shape {x.shape[:2] + (self.sizes[-1],)}, "
                              f"got {targets.shape}")
-        active = (np.ones(x.shape[:2], dtype=bool) if active is None
-                  else np.ascontiguousarray(np.broadcast_to(active, x.shape[:2]), dtype=bool))
+        return x, targets
+
+    def _kernel_arrays(self):
+        """The arrays the compiled kernels read and write in place (contiguous float64)."""
         for name in ("weights", "biases", "weight_steps", "bias_steps"):
-            arrays = getattr(self, name)  # the kernel writes in place: contiguous float64
+            arrays = getattr(self, name)
             for k, arr in enumerate(arrays):
                 if not (arr.flags.c_contiguous and arr.dtype == np.float64):
                     arrays[k] = np.ascontiguousarray(arr, dtype=np.float64)
-        errors = np.zeros(x.shape[:2])
-        train_sequence(tuple(self.weights), tuple(self.biases), tuple(self.weight_steps),
-                       tuple(self.bias_steps), tuple(np.ascontiguousarray(m) for m in self.masks),
-                       np.ascontiguousarray(self.eta[:, 0, 0]),
-                       np.ascontiguousarray(self.momentum[:, 0, 0]),
-                       np.ascontiguousarray(self.linear_outputs[:, 0, 0]), x, targets, active,
-                       errors)
-        return errors
+        return (tuple(self.weights), tuple(self.biases), tuple(self.weight_steps),
+                tuple(self.bias_steps), tuple(np.ascontiguousarray(m) for m in self.masks),
+                np.ascontiguousarray(self.eta[:, 0, 0]),
+                np.ascontiguousarray(self.momentum[:, 0, 0]),
+                np.ascontiguousarray(self.linear_outputs[:, 0, 0]))
 
     def train_pattern(self, x: np.ndarray, target: np.ndarray, learning=None) -> np.ndarray:
         """One backpropagation step on one pattern per lane; returns each lane's error E

@@ -192,37 +192,53 @@ class NeuralWorldModel(WorldModel):
             if len(rows):
                 x[i, :len(rows)], t[i, :len(rows)] = self._patterns(rows)
         net = self.net.select(lanes)  # train only the lanes whose trial ended
+        if self.training == "once":  # pattern by pattern, in the order they were stored
+            net.train_sequence(x, t, active=np.arange(n)[None, :] < lengths[:, None])
+        elif self.rep.number != 1:  # outputs round to plus or minus 1: the compiled loop
+            cycles, stopped = net.train_until(x, t, lengths, max_cycles=self.max_cycles,
+                                              criterion=self.criterion, patience=self.patience,
+                                              min_gain=self.min_gain)
+            self._log_training(lanes, lengths, cycles, stopped)
+        else:
+            self._train_until_numpy(net, lanes, x, t, lengths)
+        self.net.assign(lanes, net)
+        self._refresh(lanes, net)
+
+    def _log_training(self, lanes, lengths, cycles, stopped):
+        trained = lengths > 0
+        if trained.any():
+            self.training_log.append({"lanes": lanes[trained].copy(), "cycles": cycles[trained],
+                                      "stopped_by": np.array([STOPPED_BY[k] for k in stopped[trained]])})
+
+    def _train_until_numpy(self, net, lanes, x, t, lengths):
+        """The cyclic training with the miss of ``round_outputs`` (representation 1's analog
+        outputs round to grid values, which the compiled loop does not do); the same rules
+        as ``BackpropNetwork.train_until``."""
+        n = x.shape[1]
         training = lengths > 0
         valid = np.arange(n)[None, :] < lengths[:, None]
         cycles = np.zeros(len(lanes), dtype=np.intp)
         stopped = np.full(len(lanes), STOPPED_BY.index("cap"))
         best = np.full(len(lanes), np.inf)  # the plateau criterion's best miss so far
         since = np.zeros(len(lanes), dtype=np.intp)  # cycles since it last fell by min_gain
-        for _ in range(1 if self.training == "once" else self.max_cycles):
-            # pattern by pattern, in the order they were stored (one compiled call)
+        for _ in range(self.max_cycles):
             net.train_sequence(x, t, active=training[:, None] & valid)
             cycles += training
-            if self.training == "until":
-                wrong = (self.rep.round_outputs(net(x)) != t).any(axis=2)
-                miss = (wrong & valid).sum(axis=1) / np.maximum(lengths, 1)
-                met = training & (miss <= self.criterion)
-                stopped[met] = STOPPED_BY.index("criterion")
-                training &= ~met
-                if self.patience is not None:
-                    fell = miss < best - self.min_gain
-                    best = np.where(fell, miss, best)
-                    since = np.where(fell, 0, since + 1)
-                    flat = training & (since >= self.patience)
-                    stopped[flat] = STOPPED_BY.index("plateau")
-                    training &= ~flat
-                if not training.any():
-                    break
-        if self.training == "until" and (lengths > 0).any():
-            trained = lengths > 0
-            self.training_log.append({"lanes": lanes[trained].copy(), "cycles": cycles[trained],
-                                      "stopped_by": np.array([STOPPED_BY[k] for k in stopped[trained]])})
-        self.net.assign(lanes, net)
-        self._refresh(lanes, net)
+            wrong = (self.rep.round_outputs(net(x)) != t).any(axis=2)
+            miss = (wrong & valid).sum(axis=1) / np.maximum(lengths, 1)
+            met = training & (miss <= self.criterion)
+            stopped[met] = STOPPED_BY.index("criterion")
+            training &= ~met
+            if self.patience is not None:
+                fell = miss < best - self.min_gain
+                best = np.where(fell, miss, best)
+                since = np.where(fell, 0, since + 1)
+                flat = training & (since >= self.patience)
+                stopped[flat] = STOPPED_BY.index("plateau")
+                training &= ~flat
+            if not training.any():
+                break
+        self._log_training(lanes, lengths, cycles, stopped)
 
     def _refresh(self, lanes, net):
         """Ask the (just trained) networks of ``lanes`` for every (state, action)."""
