@@ -201,7 +201,7 @@ def test_cyclic_training_on_every_stored_row_keeps_the_repeats():
     majority vote of noisy outcomes); "distinct" over each distinct tuple once."""
     rows = [(1, 0, 0.0, 1), (1, 0, 0.0, 2), (1, 0, 0.0, 2), (1, 0, 0.0, 2)]
     every = NeuralWorldModel(WORLD, 1, np.random.default_rng(0), training="until", rows="all")
-    distinct = NeuralWorldModel(WORLD, 1, np.random.default_rng(0), training="until")
+    distinct = NeuralWorldModel(WORLD, 1, np.random.default_rng(0), training="until", rows="distinct")
     assert every._rows_to_cycle(rows) == rows
     assert distinct._rows_to_cycle(rows) == [rows[0], rows[1]]
     with pytest.raises(ValueError, match="rows"):

@@ -20,6 +20,7 @@ EXPERIMENTS_DIR = REPO_ROOT / "experiments"
 ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sutton_barto_fig_8_2",
          "fig_4_1_representations", "fig_4_2_hidden_units", "fig_4_5_step_size",
          "fig_4_8_momentum", "sec_4_2_hidden_layers", "sec_4_2_sample_size",
+         "sec_4_2_noisy_samples",
          "sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
          "sec_4_3_model_errors", "sec_5_neural_q", "table_vs_network", "mpc_grid",
          "robot_world", "robot_tabular_dyna", "mbpo_robot", "mbpo_rollout_length",

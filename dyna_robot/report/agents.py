@@ -39,7 +39,7 @@ def tabular_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
 def neural_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
                         rng: np.random.Generator, representation: int = 4, hidden=(5,),
                         eta: float = 0.05, momentum: float = 0.5, training: str = "once",
-                        criterion: float = 0.0, max_cycles: int = 50, rows: str = "distinct",
+                        criterion: float = 0.0, max_cycles: int = 50, rows: str = "all",
                         patience: int | None = None, min_gain: float = 0.005, experience_path=None):
     """Lookup-table Q-hat with the neural-network world model of report §4.
 

@@ -50,11 +50,18 @@ class NetworkSetting:
     momentum: float = 0.5  # momentum gain MOM
     samples: int = 100  # SAMPLES, the length of the training walk
     label: str = ""
+    # P of the world the training walk is taken in (§4.3's random world: the chosen
+    # action happens with probability P). 1: the report's §4.2 protocol. Below 1 the
+    # training targets are noisy ("insensitive to noisy data", §4); the test set always
+    # comes from, and is scored against, the deterministic world: the true model.
+    sample_p: float = 1.0
 
     def __post_init__(self):
         Representation(self.representation)  # validates the number
         if self.samples < 1:
             raise ValueError(f"SAMPLES must be >= 1, got {self.samples}")
+        if not 0.0 < self.sample_p <= 1.0:
+            raise ValueError(f"sample_p must be in (0, 1], got {self.sample_p}")
 
 
 @dataclass
@@ -128,11 +135,13 @@ def state_action_pairs(world: GridWorld) -> tuple[np.ndarray, np.ndarray]:
 
 
 def random_walk_samples(world: GridWorld, n_samples: int, n_walks: int,
-                        rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+                        rng: np.random.Generator, applied: bool = False):
     """States and actions of ``n_walks`` random walks of ``n_samples`` steps (§4.2).
 
     Each walk starts at a random state and takes uniformly random actions; the samples are
-    the (state, action) pairs it tries, in order, shape (n_walks, n_samples) each.
+    the (state, action) pairs it tries, in order, shape (n_walks, n_samples) each. With
+    ``applied``, also the actions the world really applied (they differ where P < 1; the
+    sample's outcome is the applied action's).
     DEVIATION (the report is silent): a walk that enters G goes on from a new random
     state, so no sample starts in G, where the robot never acts.
     """
@@ -140,11 +149,13 @@ def random_walk_samples(world: GridWorld, n_samples: int, n_walks: int,
     state = rng.choice(starts, size=n_walks)
     states = np.empty((n_walks, n_samples), dtype=np.intp)
     actions = rng.integers(0, world.n_actions, size=(n_walks, n_samples))
+    done = np.empty_like(actions)
     for i in range(n_samples):
         states[:, i] = state
-        state, _, arrived = world.step(np.arange(n_walks), state, actions[:, i], rng)
-        state = np.where(arrived, rng.choice(starts, size=n_walks), state)
-    return states, actions
+        done[:, i] = world.applied_actions(actions[:, i], rng)
+        state = world.next_state[state, done[:, i]]
+        state = np.where(state == world.goal_state, rng.choice(starts, size=n_walks), state)
+    return (states, actions, done) if applied else (states, actions)
 
 
 def _pair_index(world: GridWorld, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
@@ -187,6 +198,15 @@ def fit_networks(settings: list[NetworkSetting], n_seeds: int, n_cycles: int,
     train_states, train_actions = random_walk_samples(world, max_samples, n_seeds, rng)
     test_states, test_actions = random_walk_samples(world, n_test, n_seeds, rng)
     train_pairs = _pair_index(world, train_states, train_actions)
+    # noisy training walks, one per seed and P below 1 (drawn after the clean walks, so a
+    # clean-only experiment draws what it always drew): the pair tried gives the inputs,
+    # the pair applied the outcome, hence the target
+    walks = {1.0: (train_pairs, train_pairs)}
+    for p in sorted({s.sample_p for s in settings} - {1.0}, reverse=True):
+        noisy = GridWorld(world.maze, p=p, goal_reward=world.goal_reward,
+                          bump_reward=world.bump_reward)
+        states, actions, done = random_walk_samples(noisy, max_samples, n_seeds, rng, applied=True)
+        walks[p] = (_pair_index(world, states, actions), _pair_index(world, states, done))
     test_counts = np.stack([np.bincount(p, minlength=n_pairs) for p in
                             _pair_index(world, test_states, test_actions)]) / n_test
 
@@ -195,12 +215,21 @@ def fit_networks(settings: list[NetworkSetting], n_seeds: int, n_cycles: int,
     unusual = world.bumps[pair_states, pair_actions] | (
         world.next_state[pair_states, pair_actions] == world.goal_state)
     always_moves = np.tile((test_counts * unusual).sum(axis=1), (len(settings), 1))
+    # the outcome (next state, reward) of each pair, to tell when two pairs' outcomes differ
+    outcome = np.stack([world.next_state[pair_states, pair_actions],
+                        world.reward[pair_states, pair_actions]], axis=1)
     lookup_table = np.zeros((len(settings), n_seeds))
     for i, setting in enumerate(settings):
+        tried, applied = walks[setting.sample_p]
         for seed in range(n_seeds):
-            seen = np.zeros(n_pairs, dtype=bool)
-            seen[train_pairs[seed, :setting.samples]] = True
-            lookup_table[i, seed] = (test_counts[seed] * (unusual & ~seen)).sum()
+            # a lookup table keeps the last outcome seen for each pair (§3): wrong where
+            # that outcome was a slip's, or, unseen, where the true outcome is unusual
+            last = np.full(n_pairs, -1)
+            last[tried[seed, :setting.samples]] = applied[seed, :setting.samples]
+            seen = last >= 0
+            wrong = np.where(seen, (outcome[np.maximum(last, 0)] != outcome).any(axis=1),
+                             unusual)
+            lookup_table[i, seed] = (test_counts[seed] * wrong).sum()
 
     shape = (len(settings), n_seeds, n_cycles + 1)
     curves = {m: np.zeros(shape) for m in MEASURES}
@@ -210,7 +239,7 @@ def fit_networks(settings: list[NetworkSetting], n_seeds: int, n_cycles: int,
     for d_i, depth in enumerate(depths):
         group = [i for i, s in enumerate(settings) if len(s.hidden) == depth]
         _fit_group(world, [settings[i] for i in group], group, n_seeds, n_cycles, rng,
-                   train_pairs, test_counts, n_pairs, curves,
+                   walks, test_counts, n_pairs, curves,
                    progress=None if progress is None else
                    (lambda done, _t, base=d_i * n_cycles: progress(base + done, total_steps)))
     constant = np.zeros((len(settings), n_seeds))
@@ -219,15 +248,19 @@ def fit_networks(settings: list[NetworkSetting], n_seeds: int, n_cycles: int,
             setting.representation, *world.maze.shape, goal_reward=world.goal_reward,
             bump_reward=world.bump_reward))
         for seed in range(n_seeds):
-            t = targets[train_pairs[seed, :setting.samples]]
+            t = targets[walks[setting.sample_p][1][seed, :setting.samples]]
             constant[i, seed] = ((t - t.mean(axis=0)) ** 2).sum(axis=1).mean()
     return ErrorCurves(settings=list(settings), always_moves_miss=always_moves,
                        lookup_table_miss=lookup_table, constant_train_err=constant, **curves)
 
 
-def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, train_pairs, test_counts,
+def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, walks, test_counts,
                n_pairs, curves, progress):
-    """Settings with one depth as lanes of one network: lane = setting * n_seeds + seed."""
+    """Settings with one depth as lanes of one network: lane = setting * n_seeds + seed.
+
+    ``walks[P]`` = (pairs tried, pairs applied), each (seeds, samples). The train measures
+    score the pairs tried against their true outcomes (for noisy walks, not the noisy
+    targets the network saw)."""
     reps = [Representation(s.representation, *world.maze.shape, goal_reward=world.goal_reward,
                            bump_reward=world.bump_reward) for s in settings]
     encoded = [encoded_pairs(world, r) for r in reps]
@@ -250,10 +283,12 @@ def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, train_pair
         pair_t[i * n_seeds:(i + 1) * n_seeds, :, :t.shape[1]] = t
     samples = per_lane([s.samples for s in settings])
     max_samples = samples.max()
-    lane_pairs = np.tile(train_pairs[:, :max_samples], (len(settings), 1))  # (lanes, samples)
+    # (lanes, samples): the pairs each lane's walk tried, and those whose outcome it saw
+    lane_pairs = np.concatenate([walks[s.sample_p][0][:, :max_samples] for s in settings])
+    lane_outcomes = np.concatenate([walks[s.sample_p][1][:, :max_samples] for s in settings])
     lanes = np.arange(net.n_lanes)
     train_x = pair_x[lanes[:, None], lane_pairs]
-    train_t = pair_t[lanes[:, None], lane_pairs]
+    train_t = pair_t[lanes[:, None], lane_outcomes]
     train_counts = np.zeros((net.n_lanes, n_pairs))
     for lane in lanes:
         train_counts[lane] = np.bincount(lane_pairs[lane, :samples[lane]], minlength=n_pairs)

@@ -8,9 +8,10 @@ the same Q-hat, policy, gain and planning budget; only the world model differs:
   ETA 0.05, MOM 0.5), each real transition shown once after its trial (§4);
 * ``TRAINED_NETWORK``: a network that can fit its data, for contrast -- representation 3
   (binary inputs, which Fig. 4.1 shows fit the training set far better), 30 hidden units,
-  and the option of §4: the stored transitions "shown to the network cyclically until some
-  error criteria is met" (train miss <= 2% on the distinct transitions, at most 20 cycles
-  per trial);
+  and the option of §4: every stored transition "shown to the network cyclically until
+  some error criteria is met" (train miss <= 2%, at most 20 cycles per trial: with noisy
+  outcomes the 2% cannot be met, and the cap ends most trainings; the JSONs count them);
+* ``REPORT_NETWORK_S4``: the report's network under the report's own §4 procedure (below);
 * ``LOOKUP_TABLE``: the lookup-table model of §3, planning from visited states.
 
 DEVIATION (the report is silent on all of these): gamma 0.9, gain 0.5, Boltzmann
@@ -47,7 +48,7 @@ class AgentSetting:
     training: str = "once"
     criterion: float = 0.02
     max_cycles: int = 20
-    rows: str = "distinct"  # what cyclic training shows: distinct tuples, or every stored one
+    rows: str = "all"  # what cyclic training shows: every stored tuple (§4), or the distinct ones
     patience: int | None = None  # cycles without a fall of the training miss before it stops
     min_gain: float = 0.005  # the fall (a share of the rows) that counts for ``patience``
     eta: float = 0.05  # the report's ETA and MOM (§4.2, final design)
@@ -56,7 +57,9 @@ class AgentSetting:
 
 REPORT_NETWORK = AgentSetting("network, report's design (rep. 4, 5 hidden, each sample once)",
                               "report's network", "network")
-TRAINED_NETWORK = AgentSetting("network trained to criterion (rep. 3, 30 hidden)",
+# DEVIATION: the cap of 20 cycles is ours (a budget); the JSONs say how often it decided
+TRAINED_NETWORK = AgentSetting("network trained to criterion (rep. 3, 30 hidden, every stored "
+                               "tuple cyclically, at most 20 cycles)",
                                "network to criterion", "network", representation=3, hidden=(30,),
                                training="until")
 LOOKUP_TABLE = AgentSetting("lookup-table model", "lookup table", "table")

@@ -59,10 +59,10 @@ class NeuralWorldModel(WorldModel):
         by ``min_gain`` for ``patience`` cycles, or ``max_cycles`` is reached (§4: "shown
         to the network cyclically until some error criteria is met").
     rows:
-        What "until" cycles over: "distinct", each distinct stored transition once (our
-        earlier choice, a DEVIATION); "all", every stored row, repeats included, as the
-        report stores them -- the repeats are the majority vote that noisy outcomes need
-        (three noisy "moved" rows against one "bump" row at a wall).
+        What "until" cycles over: "all" (the default), every stored row, repeats included,
+        as the report stores them -- the repeats are the majority vote that noisy outcomes
+        need (three noisy "moved" rows against one "bump" row at a wall); "distinct", each
+        distinct stored transition once (an earlier choice of ours, kept as an option).
     patience, min_gain:
         The plateau criterion of "until": a lane stops when its training miss has not
         fallen by at least ``min_gain`` (a share of the rows) in ``patience`` cycles.
@@ -74,7 +74,7 @@ class NeuralWorldModel(WorldModel):
 
     def __init__(self, world, n_lanes: int, rng: np.random.Generator, *, representation: int = 4,
                  hidden=(5,), eta: float = 0.05, momentum: float = 0.5, training: str = "once",
-                 criterion: float = 0.0, max_cycles: int = 50, rows: str = "distinct",
+                 criterion: float = 0.0, max_cycles: int = 50, rows: str = "all",
                  patience: int | None = None, min_gain: float = 0.005,
                  experience_path: str | Path | None = None):
         if training not in TRAINING_RULES:
@@ -171,10 +171,8 @@ class NeuralWorldModel(WorldModel):
 
     @staticmethod
     def _distinct(rows):
-        """The distinct transitions among ``rows``, in the order first seen. DEVIATION:
-        training to a criterion cycles over these rather than over every stored repeat
-        (the maze has only 184 (state, action) pairs, a trial thousands of steps), which
-        weighs each outcome once and costs a fraction of the time."""
+        """The distinct transitions among ``rows``, in the order first seen (``rows=
+        "distinct"``: each outcome weighed once, whatever its count; no experiment uses it)."""
         if not rows:
             return rows
         array = np.asarray(rows, dtype=float)
