@@ -40,13 +40,16 @@ from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.report.neural_q import (SECTION_5_GAMMA, SECTION_5_MAX_STEPS, SECTION_5_N_HYPOTHETICAL,
+                                        SECTION_5_TEMPERATURE)
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.policy_map import draw_policy_map, policy_map_text
 from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.worlds import DOWN, LEFT, UP, GridWorld
 from dyna_robot.worlds.maze import cell_distances
 
-GAMMA, TEMPERATURE, N_HYPOTHETICAL, MAX_STEPS = 0.9, 0.05, 20, 4000
+GAMMA, TEMPERATURE, N_HYPOTHETICAL, MAX_STEPS = (SECTION_5_GAMMA, SECTION_5_TEMPERATURE,
+                                                 SECTION_5_N_HYPOTHETICAL, SECTION_5_MAX_STEPS)
 REPORT_TRIALS, REPORT_PATH = 161, 17
 POLICY = Boltzmann(TEMPERATURE)
 ACTIONS = ("UP", "DOWN", "RIGHT", "LEFT")

@@ -228,3 +228,26 @@ def test_compiled_cyclic_training_follows_the_cycle_loop(patience, criterion):
         a.train_until(x, 0.5 * t, lengths, max_cycles=2, criterion=0.0)
     with pytest.raises(ValueError, match="lengths"):
         a.train_until(x, t, [61, 0, 0], max_cycles=2, criterion=0.0)
+
+
+def test_listed_lanes_learn_and_answer_as_copies_of_them_would():
+    """train_lanes / outputs_of (compiled, in place) against select + train_pattern +
+    assign: the same weights on the listed lanes, the others untouched."""
+    import copy
+
+    rng = np.random.default_rng(7)
+    a = BackpropNetwork(9, (10,), 1, 5, np.random.default_rng(3), eta=[0.05, 0.1, 0.2, 0.05, 0.01],
+                        linear_outputs=True, active_hidden=[np.array([10, 5, 10, 3, 10])])
+    b = copy.deepcopy(a)
+    for _ in range(30):
+        lanes = np.sort(rng.choice(5, size=rng.integers(1, 6), replace=False))
+        x, t = rng.uniform(-1, 1, (len(lanes), 9)), rng.uniform(-1, 1, (len(lanes), 1))
+        probe = rng.uniform(-1, 1, (len(lanes), 4, 9))
+        np.testing.assert_allclose(a.outputs_of(lanes, probe), b.select(lanes)(probe),
+                                   rtol=1e-12, atol=1e-12)
+        a.train_lanes(lanes, x, t)
+        sub = b.select(lanes)
+        sub.train_pattern(x, t)
+        b.assign(lanes, sub)
+    for wa, wb in zip(a.weights + a.weight_steps, b.weights + b.weight_steps):
+        np.testing.assert_allclose(wa, wb, rtol=1e-12, atol=1e-12)

@@ -17,12 +17,12 @@ from .experiment import REPO_ROOT, Experiment
 EXPERIMENTS_DIR = REPO_ROOT / "experiments"
 
 # The order `dyna-robot reproduce` runs them in: the report's own figure order.
-ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sutton_barto_fig_8_2",
+ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sec_1_gain", "sutton_barto_fig_8_2",
          "fig_4_1_representations", "fig_4_2_hidden_units", "fig_4_5_step_size",
          "fig_4_8_momentum", "sec_4_2_hidden_layers", "sec_4_2_sample_size",
          "sec_4_2_noisy_samples",
          "sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
-         "sec_4_3_model_errors", "sec_5_neural_q", "table_vs_network", "mpc_grid",
+         "sec_4_3_model_errors", "sec_5_neural_q", "sec_5_neural_q_settings", "table_vs_network", "mpc_grid",
          "robot_world", "robot_tabular_dyna", "mbpo_robot", "mbpo_rollout_length",
          "model_error_compounding", "mpc_robot", "mpc_horizon", "dreamer_robot",
          "dreamer_imagination")

@@ -38,20 +38,21 @@ def _scratch(masks):
 
 
 @njit(cache=True)
-def _train_lane(lane, weights, biases, weight_steps, bias_steps, masks, eta, momentum, linear,
-                x, targets, active, errors, a, delta, below):
-    """One lane's patterns in order, one backprop step each (skipping those not active).
+def _train_lane(lane, row, weights, biases, weight_steps, bias_steps, masks, eta, momentum,
+                linear, x, targets, active, errors, a, delta, below):
+    """Lane ``lane``'s patterns ``x[row]`` in order, one backprop step each (skipping
+    those not active; ``row`` is the lane's row in x, targets, active and errors).
 
     One function for a whole lane, not one call per pattern: for the 3-5-2 network a call
     per pattern (its tuples of arrays passed each time) costs three times the maths."""
     n_layers = len(weights)
     for p in range(active.shape[1]):
-        if not active[lane, p]:
+        if not active[row, p]:
             continue
         # forward pass: a_{k+1} = f(a_k W_k + b_k), switched-off units stay 0
         size_in = masks[0].shape[2]
         for i in range(size_in):
-            a[0, i] = x[lane, p, i] * masks[0][lane, 0, i]
+            a[0, i] = x[row, p, i] * masks[0][lane, 0, i]
         for k in range(n_layers):
             w, b, m = weights[k], biases[k], masks[k + 1]
             fan_in, fan_out = w.shape[1], w.shape[2]
@@ -68,11 +69,11 @@ def _train_lane(lane, weights, biases, weight_steps, bias_steps, masks, eta, mom
         n_out = out_mask.shape[2]
         e_total = 0.0
         for j in range(n_out):
-            e = (a[n_layers, j] - targets[lane, p, j]) * out_mask[lane, 0, j]
+            e = (a[n_layers, j] - targets[row, p, j]) * out_mask[lane, 0, j]
             e_total += e * e
             slope = 1.0 if linear[lane] else 1.0 - a[n_layers, j] ** 2
             delta[j] = e * slope
-        errors[lane, p] = 0.5 * e_total
+        errors[row, p] = 0.5 * e_total
         # backward pass with the momentum step, layer by layer from the output
         for k in range(n_layers - 1, -1, -1):
             w, b, ws, bs = weights[k], biases[k], weight_steps[k], bias_steps[k]
@@ -109,8 +110,47 @@ def train_sequence(weights, biases, weight_steps, bias_steps, masks, eta, moment
     patterns) bool: a pattern marked False is skipped, weights and momentum untouched."""
     a, delta, below = _scratch(masks)
     for lane in range(active.shape[0]):
-        _train_lane(lane, weights, biases, weight_steps, bias_steps, masks, eta, momentum,
+        _train_lane(lane, lane, weights, biases, weight_steps, bias_steps, masks, eta, momentum,
                     linear, x, targets, active, errors, a, delta, below)
+
+
+@njit(cache=True)
+def train_lanes(weights, biases, weight_steps, bias_steps, masks, eta, momentum, linear,
+                lanes, x, targets, errors):
+    """``train_sequence`` for the listed lanes only: row i of ``x`` (len(lanes), patterns,
+    inputs), ``targets`` and ``errors`` belongs to lane ``lanes[i]``; other lanes are
+    untouched. (A Dyna step trains the lanes whose trial goes on, without copying them.)"""
+    a, delta, below = _scratch(masks)
+    active = np.ones(x.shape[:2], dtype=np.bool_)
+    for i in range(len(lanes)):
+        _train_lane(lanes[i], i, weights, biases, weight_steps, bias_steps, masks, eta,
+                    momentum, linear, x, targets, active, errors, a, delta, below)
+
+
+@njit(cache=True)
+def forward_lanes(weights, biases, masks, linear, lanes, x, out):
+    """The outputs of the listed lanes' networks: ``out[i, p]`` for input ``x[i, p]`` of
+    lane ``lanes[i]`` (the numpy forward pass, one row at a time)."""
+    a, _, _ = _scratch(masks)
+    n_layers = len(weights)
+    for i in range(len(lanes)):
+        lane = lanes[i]
+        for p in range(x.shape[1]):
+            for u in range(masks[0].shape[2]):
+                a[0, u] = x[i, p, u] * masks[0][lane, 0, u]
+            for k in range(n_layers):
+                w, b, m = weights[k], biases[k], masks[k + 1]
+                fan_in, fan_out = w.shape[1], w.shape[2]
+                last = k == n_layers - 1
+                for j in range(fan_out):
+                    z = 0.0
+                    for u in range(fan_in):
+                        z += a[k, u] * w[lane, u, j]
+                    z += b[lane, 0, j]
+                    value = z if (last and linear[lane]) else math.tanh(z)
+                    a[k + 1, j] = value * m[lane, 0, j]
+            for j in range(out.shape[2]):
+                out[i, p, j] = a[n_layers, j]
 
 
 @njit(cache=True)
@@ -167,8 +207,8 @@ def train_until(weights, biases, weight_steps, bias_steps, masks, eta, momentum,
         best, since = np.inf, 0
         stopped[lane] = CAP
         for _ in range(max_cycles):
-            _train_lane(lane, weights, biases, weight_steps, bias_steps, masks, eta, momentum,
-                        linear, x, targets, active, errors, a, delta, below)
+            _train_lane(lane, lane, weights, biases, weight_steps, bias_steps, masks, eta,
+                        momentum, linear, x, targets, active, errors, a, delta, below)
             cycles[lane] += 1
             miss = _misses(lane, weights, biases, masks, linear, check_x, check_targets,
                            check_counts, a) / n

@@ -68,13 +68,21 @@ def spearman(a, b) -> float:
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
-def optimal_q(world, gamma: float, sweeps: int = 500) -> np.ndarray:
-    """Q* of the deterministic world by value iteration: (states, actions), Q*(G, .) = 0."""
-    q = np.zeros((world.n_states, world.n_actions))
+def optimal_q(world, gamma: float, sweeps: int = 500, p: float = 1.0) -> np.ndarray:
+    """Q* by value iteration: (states, actions), Q*(G, .) = 0. ``p``: the probability that
+    the chosen action is applied (otherwise one of the other three, uniformly, as in
+    ``GridWorld.applied_actions``); 1, the deterministic world."""
+    if not 0.0 < p <= 1.0:
+        raise ValueError(f"p must be in (0, 1], got {p}")
+    n = world.n_actions
+    applied = np.full((n, n), (1.0 - p) / (n - 1))  # applied[a, b]: chose a, b happens
+    np.fill_diagonal(applied, p)
+    q = np.zeros((world.n_states, n))
     terminal = np.zeros(world.n_states, dtype=bool)
     terminal[world.goal_state] = True
     for _ in range(sweeps):
         v = np.where(terminal, 0.0, q.max(axis=1))
-        q = world.reward + gamma * v[world.next_state]
+        outcome = world.reward + gamma * v[world.next_state]  # (states, applied action)
+        q = outcome if p == 1.0 else outcome @ applied.T
         q[terminal] = 0.0
     return q

@@ -182,6 +182,34 @@ class BackpropNetwork:
         backprop_kernel.train_sequence(*self._kernel_arrays(), x, targets, active, errors)
         return errors
 
+    def train_lanes(self, lanes, x: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """One backprop step per listed lane (distinct lanes): lane ``lanes[i]`` learns
+        pattern ``x[i]`` (inputs,) with target ``targets[i]`` (outputs,); the other lanes
+        are untouched. Returns each listed lane's E. The same maths as ``train_pattern``
+        with those lanes learning, without copying lanes out and back."""
+        lanes = np.ascontiguousarray(lanes, dtype=np.int64)
+        x = np.ascontiguousarray(x, dtype=float).reshape(len(lanes), 1, -1)
+        targets = np.ascontiguousarray(targets, dtype=float).reshape(len(lanes), 1, -1)
+        if x.shape[2] != self.sizes[0] or targets.shape[2] != self.sizes[-1]:
+            raise ValueError(f"need one pattern of {self.sizes[0]} inputs and {self.sizes[-1]} "
+                             f"targets per listed lane, got {x.shape[1:]}, {targets.shape[1:]}")
+        errors = np.zeros((len(lanes), 1))
+        backprop_kernel.train_lanes(*self._kernel_arrays(), lanes, x, targets, errors)
+        return errors[:, 0]
+
+    def outputs_of(self, lanes, x: np.ndarray) -> np.ndarray:
+        """The outputs of the listed lanes' networks, ``x`` (len(lanes), patterns, inputs):
+        what ``self.select(lanes)(x)`` gives, computed in place (compiled)."""
+        lanes = np.ascontiguousarray(lanes, dtype=np.int64)
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.ndim != 3 or x.shape[0] != len(lanes) or x.shape[2] != self.sizes[0]:
+            raise ValueError(f"inputs must have shape (lanes={len(lanes)}, patterns, "
+                             f"inputs={self.sizes[0]}), got {x.shape}")
+        out = np.empty((len(lanes), x.shape[1], self.sizes[-1]))
+        weights, biases, _, _, masks, _, _, linear = self._kernel_arrays()
+        backprop_kernel.forward_lanes(weights, biases, masks, linear, lanes, x, out)
+        return out
+
     def train_until(self, x: np.ndarray, targets: np.ndarray, lengths, *, max_cycles: int,
                     criterion: float, patience: int | None = None, min_gain: float = 0.0):
         """§4's cyclic training, compiled (``backprop_kernel.train_until``): lane ``l``'s
@@ -224,17 +252,25 @@ class BackpropNetwork:
         return x, targets
 
     def _kernel_arrays(self):
-        """The arrays the compiled kernels read and write in place (contiguous float64)."""
+        """The arrays the compiled kernels read and write in place (contiguous float64),
+        built once and reused while the network holds the same arrays (a Dyna step calls
+        the kernels a few times, and building the tuple cost more than the maths)."""
+        cached = getattr(self, "_kernel_cache", None)
+        learned = self.weights + self.biases + self.weight_steps + self.bias_steps
+        if cached is not None and all(a is b for a, b in zip(cached[-1], learned)):
+            return cached[0]
         for name in ("weights", "biases", "weight_steps", "bias_steps"):
             arrays = getattr(self, name)
             for k, arr in enumerate(arrays):
                 if not (arr.flags.c_contiguous and arr.dtype == np.float64):
                     arrays[k] = np.ascontiguousarray(arr, dtype=np.float64)
-        return (tuple(self.weights), tuple(self.biases), tuple(self.weight_steps),
-                tuple(self.bias_steps), tuple(np.ascontiguousarray(m) for m in self.masks),
-                np.ascontiguousarray(self.eta[:, 0, 0]),
-                np.ascontiguousarray(self.momentum[:, 0, 0]),
-                np.ascontiguousarray(self.linear_outputs[:, 0, 0]))
+        arrays = (tuple(self.weights), tuple(self.biases), tuple(self.weight_steps),
+                  tuple(self.bias_steps), tuple(np.ascontiguousarray(m) for m in self.masks),
+                  np.ascontiguousarray(self.eta[:, 0, 0]),
+                  np.ascontiguousarray(self.momentum[:, 0, 0]),
+                  np.ascontiguousarray(self.linear_outputs[:, 0, 0]))
+        self._kernel_cache = (arrays, self.weights + self.biases + self.weight_steps + self.bias_steps)
+        return arrays
 
     def train_pattern(self, x: np.ndarray, target: np.ndarray, learning=None) -> np.ndarray:
         """One backpropagation step on one pattern per lane; returns each lane's error E

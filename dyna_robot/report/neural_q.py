@@ -27,6 +27,11 @@ from .mlp import BackpropNetwork
 
 INPUT_CODES = ("binary", "integer")
 
+# The §5 experiments' agent (``experiments/sec_5_neural_q*.py``): gamma 0.9 (report §5);
+# DEVIATION (the report is silent): Boltzmann temperature 0.05, N = 20 hypothetical
+# experiences per real step, a trial cut off after 4000 real steps.
+SECTION_5_GAMMA, SECTION_5_TEMPERATURE, SECTION_5_N_HYPOTHETICAL, SECTION_5_MAX_STEPS = 0.9, 0.05, 20, 4000
+
 
 class NeuralQ(Learner):
     """Q-hat(x, a) as a one-hidden-layer network per lane, with an action-choosing policy.
@@ -40,7 +45,8 @@ class NeuralQ(Learner):
     policy:
         ``Boltzmann`` (report §1 step 3) or ``EpsilonGreedy``.
     gamma, hidden, eta, momentum:
-        The report's gamma = 0.9 and network of §5.
+        The report's gamma = 0.9 and network of §5; ``hidden``, ``eta`` and ``momentum``
+        may give one value per lane.
     inputs:
         "binary" (bipolar bits of x, y and the action, the report's final choice) or
         "integer" (x, y, action as numbers, the report's first attempt).
@@ -58,8 +64,13 @@ class NeuralQ(Learner):
         self.policy, self.gamma, self.rng = policy, float(gamma), rng
         self.inputs = inputs
         self._codes = self._input_codes()  # (states, actions, inputs): every (x, a) encoded
-        self.net = BackpropNetwork(self._codes.shape[2], (hidden,), 1, n_lanes, rng, eta=eta,
-                                   momentum=momentum, linear_outputs=True)
+        # hidden, eta, momentum: one value, or one per lane (a sweep of settings as lanes;
+        # a lane with fewer hidden units than the widest has the rest switched off)
+        hidden = np.asarray(hidden, dtype=int)
+        widest = int(hidden.max())
+        self.net = BackpropNetwork(self._codes.shape[2], (widest,), 1, n_lanes, rng, eta=eta,
+                                   momentum=momentum, linear_outputs=True,
+                                   active_hidden=None if hidden.ndim == 0 else [hidden])
         self.terminal = np.zeros(self.n_states, dtype=bool)
         self.terminal[world.goal_state] = True
         self.updates_per_action = np.zeros((n_lanes, self.n_actions), dtype=np.int64)
@@ -85,17 +96,10 @@ class NeuralQ(Learner):
         codes.flags.writeable = False
         return codes
 
-    def _net_for(self, lanes):
-        """The network of ``lanes``: all of it, or a copy of those lanes (``assign``
-        writes a trained copy back)."""
-        everyone = len(lanes) == self.n_lanes and np.array_equal(lanes, np.arange(self.n_lanes))
-        return (self.net, True) if everyone else (self.net.select(lanes), False)
-
     # -- Q-hat ------------------------------------------------------------------------
     def values(self, lanes, states) -> np.ndarray:
         """Q-hat(x, .) for one state per lane: (len(lanes), actions)."""
-        net, _ = self._net_for(np.asarray(lanes))
-        return net(self._codes[np.asarray(states)])[:, :, 0]
+        return self.net.outputs_of(lanes, self._codes[np.asarray(states)])[:, :, 0]
 
     @property
     def q(self) -> np.ndarray:
@@ -123,12 +127,9 @@ class NeuralQ(Learner):
             rewards, next_states = rewards[mask], next_states[mask]
         if len(lanes) == 0:
             return
-        net, everyone = self._net_for(lanes)
-        future = net(self._codes[next_states])[:, :, 0].max(axis=1)
+        future = self.net.outputs_of(lanes, self._codes[next_states])[:, :, 0].max(axis=1)
         target = rewards + self.gamma * np.where(self.terminal[next_states], 0.0, future)
-        net.train_pattern(self._codes[states, actions], target[:, None])
-        if not everyone:
-            self.net.assign(lanes, net)
+        self.net.train_lanes(lanes, self._codes[states, actions], target[:, None])
         np.add.at(self.updates_per_action, (lanes, actions), 1)
 
     def copy_of_lanes(self, lanes, net=None) -> "NeuralQ":

@@ -1,0 +1,147 @@
+"""Report §1: the gain conditions of eq. (1), in the random world.
+
+"If beta_k is a gain sequence such that 0 < beta_k < 1, sum beta_k = infinity, sum
+beta_k^2 < infinity and all actions continue to be tried from all states,
+P(lim Q-hat_k = Q) = 1" (§1, after eq. (1)). The report's experiments, and ours of Fig. 3,
+use a constant gain, which meets the first two conditions but not the third: where the
+outcome of an action is random, a constant gain keeps Q-hat moving with every sample and
+never settles on Q. In the deterministic world the difference cannot show; in the
+random world (P = 0.8) it should.
+
+The Fig. 3 agent (lookup-table Q-hat and world model, the model counting outcomes in
+the random world, N = 50 hypothetical experiences per real step from visited states,
+Boltzmann temperature 0.05, gamma 0.9), with three gains: the constant beta = 0.5 of
+Fig. 3, and ``VisitGain`` beta = 1 / (n + 1)^omega for the n-th update of a pair with
+omega = 0.8 and 1 (both meet the conditions). The three share their runs' random
+streams (run i of each gain starts from the same draws), so they are compared on paired
+runs. Q* is the random world's (``optimal_q`` with P = 0.8); the error is mean |Q-hat -
+Q*| over the (state, action) pairs the run has tried, after every trial.
+
+Claim tested (§1): "gain: with a gain sequence meeting the conditions (sum beta = inf,
+sum beta^2 < inf) Q-hat converges to Q": in the random world, the gain sequence ends
+nearer Q* than the constant gain, and its error still falls over the second half of the
+run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.paired import beyond_noise, describe, paired_difference
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.report.agents import tabular_dyna_q
+from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
+from dyna_robot.report.policies import Boltzmann
+from dyna_robot.report.run_by_trial import run_trials
+from dyna_robot.report.tabular import ConstantGain, VisitGain
+from dyna_robot.worlds import GridWorld
+
+# the Fig. 3 agent (experiments/fig_3_lookup_table.py), in its random world
+GAMMA, TEMPERATURE, P_RANDOM, N_PLANNING = 0.9, 0.05, 0.8, 50
+GAINS = {"constant beta = 0.5 (Fig. 3)": ConstantGain(0.5),
+         "visit gain, omega = 0.8": VisitGain(0.8),
+         "visit gain, omega = 1": VisitGain(1.0)}
+CONSTANT, SEQUENCE = "constant beta = 0.5 (Fig. 3)", "visit gain, omega = 0.8"
+
+
+def add_arguments(parser):
+    parser.add_argument("--runs", type=int, default=None, help="runs per gain (default 30; 4 with --quick)")
+    parser.add_argument("--trials", type=int, default=None, help="trials per run (default 30; 6 with --quick)")
+
+
+def run_gain(world, gain, runs, n_trials, seed, q_star, progress) -> dict:
+    """One gain's runs: steps, greedy path and |Q-hat - Q*| after every trial."""
+    # every gain starts from the same stream: run i of each gain sees the same first draws
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    model, learner = tabular_dyna_q(world, runs, policy=Boltzmann(TEMPERATURE), gain=gain,
+                                    gamma=GAMMA, rng=rng, start="visited_state")
+
+    def measure(_trial):
+        tried = model.known.reshape(learner.q.shape)  # the pairs the model has seen
+        error = np.abs(learner.q - q_star[None])
+        return {"q_error": (error * tried).sum(axis=(1, 2)) / np.maximum(tried.sum(axis=(1, 2)), 1),
+                "greedy_path": greedy_path_lengths(world, learner.greedy_actions())}
+
+    result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_PLANNING,
+                        rng=rng, measure=measure, progress=progress)
+    return {"steps": result["steps"], "q_error": result["measures"]["q_error"].T,
+            "greedy_path": result["measures"]["greedy_path"].T}
+
+
+CONVERGES = Rule(
+    reproduced=Test("the gain sequence's final error is below the constant gain's beyond seed "
+                    "noise (paired-run majority, 95% interval below 0) and falls over the second "
+                    "half of the run in > {share:.0%} of runs",
+                    lambda m, share: beyond_noise(m["diff"]) and m["diff"]["mean"] < 0
+                    and m["falls"] > share, share=0.5),
+    partly=Test("one of the two", lambda m, share: (beyond_noise(m["diff"]) and m["diff"]["mean"] < 0)
+                or m["falls"] > share, share=0.5))
+
+
+def the_gain_sequence_converges(diff, final, falls, paths) -> dict:
+    return claim_by_rule(
+        f"gain: with a gain sequence meeting the conditions of eq. (1) (sum beta = inf, sum "
+        f"beta^2 < inf) Q-hat converges to Q; in the random world (P = {P_RANDOM:g}) a constant "
+        "gain does not settle.",
+        CONVERGES, {"diff": diff, "falls": falls},
+        "final mean |Q-hat - Q*| over tried pairs (median) " + ", ".join(
+            f"{label}: {np.median(v):.4f}" for label, v in final.items())
+        + f"; {SEQUENCE} - {CONSTANT} {describe(diff)}; the {SEQUENCE}'s error falls from mid-run "
+          f"to the end in {100 * falls:.0f}% of runs; final greedy path <= 17 steps in " + ", ".join(
+              f"{label}: {100 * np.mean(p <= 17):.0f}%" for label, p in paths.items()) + " of runs")
+
+
+def run(args) -> dict:
+    runs = args.runs if args.runs is not None else sized(args, quick=4, full=30)
+    n_trials = args.trials if args.trials is not None else sized(args, quick=6, full=30)
+    if runs < 2 or n_trials < 4:
+        raise ValueError("--runs must be >= 2 and --trials >= 4")
+    world = GridWorld(p=P_RANDOM)
+    q_star = optimal_q(world, GAMMA, p=P_RANDOM)
+    series = {label: run_gain(world, gain, runs, n_trials, args.seed, q_star,
+                              Progress(f"sec_1 gain, {label}"))
+              for label, gain in GAINS.items()}
+    final = {label: s["q_error"][:, -1] for label, s in series.items()}
+    error = series[SEQUENCE]["q_error"]
+    falls = float(np.mean(error[:, -1] < error[:, n_trials // 2 - 1]))
+    claims = [the_gain_sequence_converges(
+        paired_difference(final[SEQUENCE], final[CONSTANT], args.seed), final, falls,
+        {label: s["greedy_path"][:, -1] for label, s in series.items()})]
+    return {"series": series, "claims": claims,
+            "config": {"runs": runs, "trials": n_trials, "P": P_RANDOM, "gamma": GAMMA,
+                       "temperature": TEMPERATURE, "n_hypothetical": N_PLANNING,
+                       "gains": {label: repr(g) for label, g in GAINS.items()}}}
+
+
+def plot(record, path):
+    series = record["series"]
+    fig, axes = subplots(1, 2, width=12.0, height=4.2)
+    for color, (label, s) in zip(PALETTE, series.items()):
+        for ax, key in ((axes[0, 0], "q_error"), (axes[0, 1], "steps")):
+            v = np.asarray(s[key], dtype=float)
+            trials = np.arange(1, v.shape[1] + 1)
+            lo, hi = np.percentile(v, [25, 75], axis=0)
+            band(ax, trials, np.median(v, axis=0), lo, hi, label, color)
+    axes[0, 0].set_yscale("log")
+    axes[0, 0].set_ylabel("mean |Q-hat - Q*| over tried pairs")
+    axes[0, 1].set_yscale("log")
+    axes[0, 1].set_ylabel("steps per trial")
+    for ax in axes[0]:
+        ax.set_xlabel("trial")
+        ax.legend(fontsize=7)
+    cfg = record["config"]
+    fig.suptitle(f"§1: constant gain against gain sequences, random world P = {cfg['P']:g} "
+                 f"({cfg['runs']} paired runs, N = {cfg['n_hypothetical']}; line median, band 25-75%)",
+                 fontsize=10)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="sec_1_gain", report_figure="§1 eq. (1) (no figure)",
+    title="The gain conditions of eq. (1): constant gain against gain sequences, P = 0.8",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=1.0, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))
