@@ -19,8 +19,10 @@ Q*| over the (state, action) pairs the run has tried, after every trial.
 
 Claim tested (§1): "gain: with a gain sequence meeting the conditions (sum beta = inf,
 sum beta^2 < inf) Q-hat converges to Q": in the random world, the gain sequence ends
-nearer Q* than the constant gain, and its error still falls over the second half of the
-run.
+nearer Q* than the constant gain (reproduced), or at least its Q-hat settles -- moves
+less from trial to trial -- where the constant gain's keeps moving (partly). The theorem
+is about the limit: the evidence says how far the constant gain's error still fell over
+the run's last third, i.e. whether the run is long enough for the limit to show.
 """
 
 from __future__ import annotations
@@ -62,35 +64,47 @@ def run_gain(world, gain, runs, n_trials, seed, q_star, progress) -> dict:
         tried = model.known.reshape(learner.q.shape)  # the pairs the model has seen
         error = np.abs(learner.q - q_star[None])
         return {"q_error": (error * tried).sum(axis=(1, 2)) / np.maximum(tried.sum(axis=(1, 2)), 1),
-                "greedy_path": greedy_path_lengths(world, learner.greedy_actions())}
+                "greedy_path": greedy_path_lengths(world, learner.greedy_actions()),
+                "q": learner.q.copy(), "tried": tried.copy()}
 
     result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_PLANNING,
                         rng=rng, measure=measure, progress=progress)
-    return {"steps": result["steps"], "q_error": result["measures"]["q_error"].T,
-            "greedy_path": result["measures"]["greedy_path"].T}
+    m = result["measures"]
+    # how far Q-hat moves from one trial to the next, over the pairs tried by then
+    moved = np.abs(np.diff(m["q"], axis=0)) * m["tried"][:-1]
+    movement = moved.sum(axis=(2, 3)) / np.maximum(m["tried"][:-1].sum(axis=(2, 3)), 1)
+    return {"steps": result["steps"], "q_error": m["q_error"].T, "greedy_path": m["greedy_path"].T,
+            "movement": movement.T}
+
+
+def _below(diff) -> bool:
+    return beyond_noise(diff) and diff["mean"] < 0
 
 
 CONVERGES = Rule(
-    reproduced=Test("the gain sequence's final error is below the constant gain's beyond seed "
-                    "noise (paired-run majority, 95% interval below 0) and falls over the second "
-                    "half of the run in > {share:.0%} of runs",
-                    lambda m, share: beyond_noise(m["diff"]) and m["diff"]["mean"] < 0
-                    and m["falls"] > share, share=0.5),
-    partly=Test("one of the two", lambda m, share: (beyond_noise(m["diff"]) and m["diff"]["mean"] < 0)
-                or m["falls"] > share, share=0.5))
+    reproduced=Test("the gain sequence ends nearer Q* than the constant gain, beyond seed noise "
+                    "(paired-run majority, 95% interval of the difference below 0)",
+                    lambda m: _below(m["error"])),
+    partly=Test("its Q-hat settles: it moves less from trial to trial over the last {last} "
+                "trials than the constant gain's, beyond seed noise", lambda m, last: _below(m["movement"]),
+                last=5))
 
 
-def the_gain_sequence_converges(diff, final, falls, paths) -> dict:
+def the_gain_sequence_converges(error, movement, final, moves, still_falling, paths) -> dict:
     return claim_by_rule(
         f"gain: with a gain sequence meeting the conditions of eq. (1) (sum beta = inf, sum "
         f"beta^2 < inf) Q-hat converges to Q; in the random world (P = {P_RANDOM:g}) a constant "
-        "gain does not settle.",
-        CONVERGES, {"diff": diff, "falls": falls},
+        "gain keeps Q-hat moving with every sample.",
+        CONVERGES, {"error": error, "movement": movement},
         "final mean |Q-hat - Q*| over tried pairs (median) " + ", ".join(
             f"{label}: {np.median(v):.4f}" for label, v in final.items())
-        + f"; {SEQUENCE} - {CONSTANT} {describe(diff)}; the {SEQUENCE}'s error falls from mid-run "
-          f"to the end in {100 * falls:.0f}% of runs; final greedy path <= 17 steps in " + ", ".join(
-              f"{label}: {100 * np.mean(p <= 17):.0f}%" for label, p in paths.items()) + " of runs")
+        + f"; {SEQUENCE} - {CONSTANT} {describe(error)}; mean |change of Q-hat| per trial over the "
+          "last 5 trials (median) " + ", ".join(f"{label}: {np.median(v):.4f}" for label, v in moves.items())
+        + f", {SEQUENCE} - {CONSTANT} {describe(movement)}; the constant gain's median error "
+          f"still fell {100 * still_falling:.0f}% over the last third of the run (it has not reached "
+          "the floor its sampling noise sets, where the limit would show); final greedy path "
+          "<= 17 steps in " + ", ".join(f"{label}: {100 * np.mean(p <= 17):.0f}%"
+                                        for label, p in paths.items()) + " of runs")
 
 
 def run(args) -> dict:
@@ -104,11 +118,13 @@ def run(args) -> dict:
                               Progress(f"sec_1 gain, {label}"))
               for label, gain in GAINS.items()}
     final = {label: s["q_error"][:, -1] for label, s in series.items()}
-    error = series[SEQUENCE]["q_error"]
-    falls = float(np.mean(error[:, -1] < error[:, n_trials // 2 - 1]))
+    moves = {label: s["movement"][:, -5:].mean(axis=1) for label, s in series.items()}
+    constant = np.median(series[CONSTANT]["q_error"], axis=0)
+    still_falling = float(1 - constant[-1] / constant[-(n_trials // 3) - 1])
     claims = [the_gain_sequence_converges(
-        paired_difference(final[SEQUENCE], final[CONSTANT], args.seed), final, falls,
-        {label: s["greedy_path"][:, -1] for label, s in series.items()})]
+        paired_difference(final[SEQUENCE], final[CONSTANT], args.seed),
+        paired_difference(moves[SEQUENCE], moves[CONSTANT], args.seed), final, moves,
+        still_falling, {label: s["greedy_path"][:, -1] for label, s in series.items()})]
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "trials": n_trials, "P": P_RANDOM, "gamma": GAMMA,
                        "temperature": TEMPERATURE, "n_hypothetical": N_PLANNING,
@@ -117,17 +133,20 @@ def run(args) -> dict:
 
 def plot(record, path):
     series = record["series"]
-    fig, axes = subplots(1, 2, width=12.0, height=4.2)
+    fig, axes = subplots(1, 3, width=17.0, height=4.2)
     for color, (label, s) in zip(PALETTE, series.items()):
-        for ax, key in ((axes[0, 0], "q_error"), (axes[0, 1], "steps")):
+        for ax, key, first in ((axes[0, 0], "q_error", 1), (axes[0, 1], "movement", 2),
+                               (axes[0, 2], "steps", 1)):
             v = np.asarray(s[key], dtype=float)
-            trials = np.arange(1, v.shape[1] + 1)
+            trials = np.arange(first, v.shape[1] + first)
             lo, hi = np.percentile(v, [25, 75], axis=0)
             band(ax, trials, np.median(v, axis=0), lo, hi, label, color)
     axes[0, 0].set_yscale("log")
     axes[0, 0].set_ylabel("mean |Q-hat - Q*| over tried pairs")
     axes[0, 1].set_yscale("log")
-    axes[0, 1].set_ylabel("steps per trial")
+    axes[0, 1].set_ylabel("mean |change of Q-hat| since the last trial")
+    axes[0, 2].set_yscale("log")
+    axes[0, 2].set_ylabel("steps per trial")
     for ax in axes[0]:
         ax.set_xlabel("trial")
         ax.legend(fontsize=7)

@@ -146,3 +146,30 @@ def test_mixed_settings_in_one_batch_equal_separate_networks(monkeypatch):
 def test_a_stochastic_world_is_refused():
     with pytest.raises(ValueError):
         fit_networks([NetworkSetting()], 2, 2, np.random.default_rng(0), world=GridWorld(p=0.8))
+
+
+def test_noisy_walks_apply_the_chosen_action_with_probability_p():
+    """A walk in a P < 1 world: the applied action is the chosen one at rate P, the next
+    sample starts where the applied action led; at P = 1 the same walk as without
+    ``applied`` (no extra draws)."""
+    noisy = GridWorld(p=0.8, bump_reward=-1.0)
+    states, actions, applied = random_walk_samples(noisy, 3000, 4, np.random.default_rng(1), applied=True)
+    assert abs((applied == actions).mean() - 0.8) < 0.02
+    follows = noisy.next_state[states[:, :-1], applied[:, :-1]]
+    moved_on = follows != noisy.goal_state  # entering G restarts the walk elsewhere
+    assert (states[:, 1:][moved_on] == follows[moved_on]).all()
+    clean = random_walk_samples(WORLD, 200, 3, np.random.default_rng(2))
+    s, a, done = random_walk_samples(WORLD, 200, 3, np.random.default_rng(2), applied=True)
+    assert (s == clean[0]).all() and (a == clean[1]).all() and (done == a).all()
+
+
+def test_noisy_samples_train_on_what_happened_and_score_against_the_true_model():
+    """sample_p < 1: a lookup table of the noisy samples (its last outcome per pair) is
+    wrong more often than one of clean samples, and the settings are checked."""
+    settings = [NetworkSetting(samples=2000, label="clean"),
+                NetworkSetting(samples=2000, sample_p=0.6, label="noisy")]
+    curves = fit_networks(settings, 3, 2, np.random.default_rng(0))
+    clean, noisy = curves.lookup_table_miss
+    assert (noisy > clean + 0.05).all()
+    with pytest.raises(ValueError, match="sample_p"):
+        NetworkSetting(sample_p=0.0)

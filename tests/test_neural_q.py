@@ -93,3 +93,21 @@ def test_cli_compare_prints_the_table(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "table model / table Q" in out and "network model (to criterion) / network Q" in out
     assert (tmp_path / "table_vs_network.json").exists()
+
+
+def test_settings_can_differ_per_lane():
+    """hidden, eta and momentum per lane (a sweep as lanes): a lane's switched-off hidden
+    units stay exactly 0 through learning, and each lane keeps its own step size."""
+    learner = NeuralQ(WORLD, 3, np.random.default_rng(0), policy=Boltzmann(0.05),
+                      hidden=np.array([10, 5, 3]), eta=np.array([0.05, 0.2, 0.05]),
+                      momentum=np.array([0.5, 0.0, 0.9]))
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        s = rng.choice(WORLD.nonterminal_states, 3)
+        a = rng.integers(0, 4, 3)
+        s2, r, _ = WORLD.step(np.arange(3), s, a, rng)
+        learner.update(np.arange(3), s, a, r, s2)
+    w_in, w_out = learner.net.weights
+    assert (w_in[1, :, 5:] == 0).all() and (w_out[1, 5:] == 0).all() and (w_in[2, :, 3:] == 0).all()
+    assert (w_in[0, :, 5:] != 0).any()
+    assert learner.net.eta[:, 0, 0].tolist() == [0.05, 0.2, 0.05]

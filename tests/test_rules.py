@@ -1,5 +1,6 @@
 """The verdict rule of a claim: one definition gives the verdict and the rule's sentence."""
 
+import numpy as np
 import pytest
 
 from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED
@@ -39,3 +40,16 @@ def test_sized_picks_the_quick_or_the_full_size():
     assert sized(Args, quick=3, full=30) == 3
     Args.quick = False
     assert sized(Args, quick=3, full=30) == 30
+
+
+def test_independent_difference_separates_shifted_samples_and_not_equal_ones():
+    from dyna_robot.infra.paired import beyond_noise, describe, independent_difference
+
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(1.0, 0.3, 12), rng.normal(0.0, 0.3, 10)
+    shifted = independent_difference(a, b, seed=0)
+    assert beyond_noise(shifted) and shifted["mean"] > 0.5 and shifted["higher"] > 0.9
+    same = independent_difference(b, rng.normal(0.0, 0.3, 10), seed=0)
+    assert same["ci"][0] < 0 < same["ci"][1] and not beyond_noise(same)
+    assert "difference of means" in describe(shifted) and "independent" in describe(shifted)
+    assert independent_difference(a, b, seed=0) == shifted  # the analysis stream is seeded

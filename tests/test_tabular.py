@@ -73,3 +73,22 @@ def test_epsilon_greedy_breaks_ties_at_random_and_explores():
 def test_bad_parameters_are_errors(make):
     with pytest.raises(ValueError):
         make()
+
+
+def test_optimal_q_of_the_random_world():
+    """optimal_q with P: at P = 1 the deterministic Q*; at P = 1/4 every action is the
+    same lottery, so the four values of a state are equal; in between Q* lies below the
+    deterministic one (slips cost)."""
+    from dyna_robot.report.evaluation import optimal_q
+    from dyna_robot.worlds import GridWorld
+
+    world = GridWorld()
+    det = optimal_q(world, 0.9)
+    assert np.allclose(optimal_q(world, 0.9, p=1.0), det)
+    uniform = optimal_q(world, 0.9, p=0.25)
+    free = world.nonterminal_states
+    assert np.allclose(uniform[free], uniform[free, :1])
+    noisy = optimal_q(world, 0.9, p=0.8)
+    assert (noisy[free].max(axis=1) < det[free].max(axis=1)).all()
+    with pytest.raises(ValueError):
+        optimal_q(world, 0.9, p=0.0)
