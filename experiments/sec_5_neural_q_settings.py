@@ -20,7 +20,9 @@ samples, not paired seeds); integer inputs run in a batch of their own.
 Measured per run: the greedy path from S after every trial; the *churn* -- how often the
 greedy action of a state changes from one trial to the next, over the second half of the
 trials -- split by the state's distance to G (near: at most 2 steps, free space: at least
-5); whether the greedy action near G is a right one (optimal by Q*); |Q-hat - Q*|.
+5); whether the greedy action near G is a right one (optimal by Q*); |Q-hat - Q*|. A run
+whose Q-hat overflows to NaN has diverged: it is counted (``diverged_runs``) and left out
+of the measures.
 
 Claims tested:
 1. "small eta (= 0.05) ... prevent[s] oscillations in the convergence to Q-hat": less
@@ -128,14 +130,15 @@ LESS = Rule(Test("the first has less, beyond seed noise (a majority of run pairs
                  lambda m: beyond_noise(m["diff"]) and m["diff"]["mean"] < 0))
 
 
-def small_eta_prevents_oscillations(diff, small, large) -> dict:
-    """1. eta 0.05 churns less than eta 0.2."""
+def small_eta_prevents_oscillations(diff, small, large, large_diverged) -> dict:
+    """1. eta 0.05 churns less than eta 0.2 (a diverged run, Q-hat NaN, counts apart)."""
     return claim_by_rule(
         "A small eta (= 0.05) prevents oscillations in the convergence to Q-hat.",
         LESS, {"diff": diff},
         f"churn of the greedy action (second half of the trials, every free state), median "
-        f"eta 0.05 {100 * np.median(small):.1f}%, {LARGE_ETA} {100 * np.median(large):.1f}%; "
-        f"eta 0.05 - {LARGE_ETA} {describe(diff)}")
+        f"eta 0.05 {100 * np.median(small):.1f}%, {LARGE_ETA} {100 * np.median(large):.1f}% "
+        f"({large_diverged} of its runs diverged and are left out); eta 0.05 - {LARGE_ETA} "
+        f"{describe(diff)}")
 
 
 def binary_inputs_beat_integers(diff, binary, integer, path_b, path_i) -> dict:
@@ -195,29 +198,36 @@ def run(args) -> dict:
     for s in settings:
         r = results[s.label]
         q = r["q"]
+        # a run whose Q-hat is no longer finite has diverged: its greedy actions (argmax of
+        # NaN) mean nothing, so its measures are NaN and it is counted instead
+        diverged = ~np.isfinite(q).all(axis=(1, 2))
         final_greedy = r["greedy_actions"][-1]
-        _, probability, _ = best_actions(q, POLICY)
-        summary[s.label] = {
+        _, probability, _ = best_actions(np.nan_to_num(q), POLICY)
+        measures = {
             "churn": churn(r["greedy_actions"], free), "churn_near_G": churn(r["greedy_actions"], near),
             "churn_free_space": churn(r["greedy_actions"], far),
             "q_error": np.abs(q[:, free] - q_star[free]).mean(axis=(1, 2)),
-            "final_greedy_path": r["greedy_path"][-1],
             "right_near_G": right_actions[near, final_greedy[:, near]].mean(axis=1),
             "best_probability_near_G": np.median(probability[:, near], axis=1),
-            "best_probability_free_space": np.median(probability[:, far], axis=1),
-            "setting": vars(s)}
+            "best_probability_free_space": np.median(probability[:, far], axis=1)}
+        summary[s.label] = {**{k: np.where(diverged, np.nan, v) for k, v in measures.items()},
+                            "final_greedy_path": np.where(diverged, np.inf, r["greedy_path"][-1]),
+                            "diverged_runs": int(diverged.sum()), "setting": vars(s)}
     d = summary[DEFAULT.label]
+    finite = lambda v: np.asarray(v)[np.isfinite(v)]  # noqa: E731  (diverged runs left out)
     claims = []
     if LARGE_ETA in summary:
+        large = summary[LARGE_ETA]
         claims.append(small_eta_prevents_oscillations(
-            independent_difference(d["churn"], summary[LARGE_ETA]["churn"], args.seed),
-            d["churn"], summary[LARGE_ETA]["churn"]))
+            independent_difference(finite(d["churn"]), finite(large["churn"]), args.seed),
+            finite(d["churn"]), finite(large["churn"]), large["diverged_runs"]))
     integer = next((s.label for s in settings if s.inputs == "integer"), None)
     if integer is not None:
         i = summary[integer]
         claims.append(binary_inputs_beat_integers(
-            independent_difference(d["q_error"], i["q_error"], args.seed), d["q_error"],
-            i["q_error"], d["final_greedy_path"], i["final_greedy_path"]))
+            independent_difference(finite(d["q_error"]), finite(i["q_error"]), args.seed),
+            finite(d["q_error"]), finite(i["q_error"]), d["final_greedy_path"],
+            i["final_greedy_path"]))
     claims.append(states_near_g_stabilise(
         paired_difference(d["churn_near_G"], d["churn_free_space"], args.seed),
         d["churn_near_G"], d["churn_free_space"], float(d["right_near_G"].mean()),
@@ -240,8 +250,11 @@ def plot(record, path):
     for ax, key, name in ((axes[0, 0], "churn", "churn of the greedy action (2nd half)"),
                           (axes[0, 1], "q_error", "mean |Q-hat - Q*| at the end")):
         values = [np.asarray(series[k][key], dtype=float) for k in labels]
-        ax.boxplot(values, positions=x, widths=0.6)
-        ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=7)
+        ax.boxplot([v[np.isfinite(v)] if np.isfinite(v).any() else [np.nan] for v in values],
+                   positions=x, widths=0.6)
+        names = [f"{k} ({series[k]['diverged_runs']} diverged)" if series[k]["diverged_runs"] else k
+                 for k in labels]
+        ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
         ax.set_title(name, fontsize=9)
     ax = axes[0, 2]
     d = series[labels[0]]
