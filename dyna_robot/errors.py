@@ -3,3 +3,9 @@
 
 class NonFiniteError(RuntimeError):
     """A loss or a prediction became NaN or infinite."""
+
+
+class DamagedFileError(ValueError):
+    """A file the package wrote (a checkpoint, an experience file) cannot be read back:
+    cut short, emptied, overwritten, or not the package's file. The message names the
+    file and says how to continue."""

@@ -124,7 +124,7 @@ class NeuralWorldModel(WorldModel):
             self._trial_rows[lane].append((s, a, r, s2))
         if self.experience_path is not None:
             if self._log is None:
-                self._log = TransitionLog(self.experience_path)
+                self._log = TransitionLog(self.experience_path, shape=self.world.maze.shape)
             y, x = np.divmod(states, self.n_cols)
             y2, x2 = np.divmod(next_states, self.n_cols)
             self._log.write(lanes, self.trial[lanes], self._step[lanes], x, y, actions, rewards, x2, y2)
@@ -311,8 +311,8 @@ class NeuralWorldModel(WorldModel):
                 raise ValueError("the saved state was taken with an experience file; give "
                                  "the model its experience_path to resume")
             self.close()
-            data = truncate_transitions(self.experience_path, rows_written)
-            self._log = TransitionLog(self.experience_path, append=True)
+            data = truncate_transitions(self.experience_path, rows_written, shape=self.world.maze.shape)
+            self._log = TransitionLog(self.experience_path, append=True, shape=self.world.maze.shape)
             s = data["y"] * self.n_cols + data["x"]
             s2 = data["next_y"] * self.n_cols + data["next_x"]
             for lane, *row in zip(data["lane"], s, data["action"], data["reward"], s2):
