@@ -235,7 +235,8 @@ def run(args) -> dict:
         "claims": claims,
         "config": {"world_model": config.to_dict(), "updates": updates, "train_steps": train_steps,
                    "test_steps": test_steps, "context": CONTEXT, "future": FUTURE,
-                   "cpu_s_per_update": training["seconds_per_update"], "hold": 8},
+                   "hold": 8},
+        "timing": {"cpu_s_per_update": training["seconds_per_update"]},  # machine-dependent
     }
 
 

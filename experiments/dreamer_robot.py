@@ -29,13 +29,14 @@ from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.run import QUICK
 from dyna_robot.infra.experiment import FIGURES_DIR, Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
-from dyna_robot.robot.multi_seed import columns, curve, run_agents, rows_of, seeds_of, steps_to
+from dyna_robot.robot.multi_seed import (TIMING_KEYS, columns, curve, run_agents, rows_of, seeds_of,
+                                         steps_to, timing_of)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
 TARGETS = {"state": 0.9, "pixels": 0.8}
 BUDGET_CPU_HOURS = 3.0  # per seed, the aim
-KEYS = ("step", "updates", "cpu_s", "wall_s", "eval_success", "eval_return", "train_success",
+KEYS = ("step", "updates", "eval_success", "eval_return", "train_success",
         "train_return", "model_loss", "recon_loss", "reward_loss", "kl", "critic_loss",
         "imagined_return", "entropy")
 
@@ -75,7 +76,9 @@ def mbpo_reference() -> dict:
     if not path.exists():
         return {}
     series = json.loads(path.read_text())["series"]
-    return {label: s for label, s in series.items() if label in ("MBPO", "SAC, G = 10", "SAC, G = 1")}
+    # without measured times (a record written before they moved to runtime holds them)
+    return {label: {**s, "runs": [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in s["runs"]]}
+            for label, s in series.items() if label in ("MBPO", "SAC, G = 10", "SAC, G = 1")}
 
 
 # -- the claims (one per observation), with their rule -------------------------------------
@@ -108,9 +111,10 @@ def dreamer_reaches_the_target(label, config, rows) -> dict:
         f"real steps to {target} per seed: "
         + ", ".join(f"{s:.0f}" + ("" if h else "+ (never)") for s, h in zip(reach, hit))
         + f"; best evaluation {', '.join(f'{b:.1f}' for b in best)}; final "
-        f"{', '.join(f'{f:.1f}' for f in final)}; CPU-hours per run "
-        f"{', '.join(f'{c / 3600:.2f}' for c in cpu)} for {config.total_steps} real steps and "
-        f"{', '.join(str(r[-1]['updates']) for r in rows)} updates")
+        f"{', '.join(f'{f:.1f}' for f in final)}; {config.total_steps} real steps and "
+        f"{', '.join(str(r[-1]['updates']) for r in rows)} updates per run; the budget is "
+        f"checked on this machine's CPU-hours per run (machine-dependent, in runtime.measured: "
+        f"{'every run within it' if all(c <= BUDGET_CPU_HOURS * 3600 for c in cpu) else 'not every run within it'})")
 
 
 def run(args) -> dict:
@@ -126,9 +130,10 @@ def run(args) -> dict:
     series = {label: {"seeds": seeds[configs[label].observation], "runs": columns(v, KEYS)}
               for label, v in rows.items()}
     return {"series": {"dreamer": series, "reference": mbpo_reference()}, "claims": claims,
+            "timing": timing_of(rows),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
                        "targets": TARGETS, "budget_cpu_hours": BUDGET_CPU_HOURS,
-                       "runs_dir": "figures/runs/dreamer_robot"}}
+                       "runs_dir": "runs/dreamer_robot"}}
 
 
 def _plot_runs(ax, runs, key, x, label, color):

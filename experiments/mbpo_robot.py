@@ -27,7 +27,8 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK
-from dyna_robot.robot.multi_seed import columns, plot_success, run_agents, seeds_of, steps_to
+from dyna_robot.robot.multi_seed import (columns, plot_success, run_agents, seeds_of, steps_to, timing_of,
+                                         with_timing)
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
@@ -107,25 +108,27 @@ def the_gain_is_not_the_update_ratio(reach, mbpo, sac_g) -> dict:
 
 
 MORE_COMPUTE = Rule(
-    reproduced=Test("every MBPO seed gets there and MBPO's CPU time is larger",
-                    lambda m: m["mbpo_hit"] and m["mbpo_cpu"] > m["sac_cpu"]),
+    reproduced=Test("every MBPO seed gets there and MBPO takes more gradient updates",
+                    lambda m: m["mbpo_hit"] and m["mbpo_updates"] > m["sac_updates"]),
     partly=Test("MBPO or SAC did not get there in every run",
                 lambda m: not (m["mbpo_hit"] and m["sac_hit"])))
 
 
-def samples_not_compute(rows, reach, cpu, mbpo, sac_1) -> dict:
-    """3. It saves samples, not compute."""
-    mbpo_cpu, sac_cpu = float(np.median(cpu[mbpo][0])), float(np.median(cpu[sac_1][0]))
+def samples_not_compute(reach, updates, mbpo, sac_1) -> dict:
+    """3. It saves samples, not compute. Decided on the SAC gradient updates to the
+    threshold, which two runs with the same seed share; CPU seconds depend on the machine
+    and are kept in the JSON's ``runtime.measured``."""
+    mbpo_u, sac_u = float(np.median(updates[mbpo][0])), float(np.median(updates[sac_1][0]))
     sac_hit = reach[sac_1][1].all()
     return claim_by_rule(
-        "The model saves samples, not compute: MBPO spends more CPU time than SAC (one update "
+        "The model saves samples, not compute: MBPO spends more compute than SAC (one update "
         "per step) to reach a success rate of 0.9.",
         MORE_COMPUTE, {"mbpo_hit": reach[mbpo][1].all(), "sac_hit": sac_hit,
-                       "mbpo_cpu": mbpo_cpu, "sac_cpu": sac_cpu},
-        f"median CPU seconds to the threshold: MBPO {mbpo_cpu:.0f}, SAC (G = 1) {sac_cpu:.0f}"
-        f"{'' if sac_hit else ' (SAC did not get there in every run: a lower bound)'}; MBPO's "
-        f"CPU seconds per real step {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[mbpo]]):.3f}, "
-        f"SAC (G = 1) {np.median([r[-1]['cpu_s'] / r[-1]['step'] for r in rows[sac_1]]):.3f}")
+                       "mbpo_updates": mbpo_u, "sac_updates": sac_u},
+        f"median SAC gradient updates to the threshold: MBPO {mbpo_u:.0f} (and its world "
+        f"model's training besides), SAC (G = 1) {sac_u:.0f}"
+        f"{'' if sac_hit else ' (SAC did not get there in every run: a lower bound)'}; the CPU "
+        "seconds (machine-dependent) are in runtime.measured")
 
 
 SIMULATOR_IS_BETTER = Rule(Test(
@@ -150,23 +153,23 @@ def run(args) -> dict:
     rows = run_agents("mbpo_robot", configs, seeds, args, args.quick)
     mbpo, oracle, sac_g, sac_1 = list(configs)
     reach = {k: steps_to(v, THRESHOLD) for k, v in rows.items()}
-    cpu = {k: steps_to(v, THRESHOLD, x="cpu_s") for k, v in rows.items()}
+    updates = {k: steps_to(v, THRESHOLD, x="updates") for k, v in rows.items()}
     claims = [the_model_saves_real_experience(reach, mbpo, sac_1),
               the_gain_is_not_the_update_ratio(reach, mbpo, sac_g),
-              samples_not_compute(rows, reach, cpu, mbpo, sac_1),
+              samples_not_compute(reach, updates, mbpo, sac_1),
               the_learned_model_limits_mbpo(reach, mbpo, oracle)]
-    keys = ("step", "cpu_s", "wall_s", "eval_success", "eval_return", "train_success", "updates")
+    keys = ("step", "eval_success", "eval_return", "train_success", "updates")
     series = {label: {"seeds": seeds, "runs": columns(v, keys)} for label, v in rows.items()}
-    return {"series": series, "claims": claims,
+    return {"series": series, "claims": claims, "timing": timing_of(rows),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
-                       "threshold": THRESHOLD, "runs_dir": "figures/runs/mbpo_robot"}}
+                       "threshold": THRESHOLD, "runs_dir": "runs/mbpo_robot"}}
 
 
 def plot(record, path):
     fig, axes = subplots(1, 2, width=11.0, height=4.0)
-    plot_success(axes[0], record["series"], record["config"]["threshold"])
+    plot_success(axes[0], with_timing(record), record["config"]["threshold"])
     axes[0, 0].set_title("Against real experience (mean, band: min-max over seeds)", fontsize=9)
-    axes[0, 1].set_title("Against compute", fontsize=9)
+    axes[0, 1].set_title("Against compute (this machine's CPU seconds)", fontsize=9)
     save(fig, path)
 
 

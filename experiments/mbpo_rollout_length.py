@@ -18,7 +18,7 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK
-from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of, steps_to
+from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of, steps_to, timing_of
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
@@ -77,10 +77,10 @@ def run(args) -> dict:
     final = {label: np.array([run_rows[-1]["eval_success"] for run_rows in v]) for label, v in rows.items()}
     mean_auc = {label: float(a.mean()) for label, a in auc.items()}
     claims = [short_rollouts_beat_long_ones(rows, mean_auc, final, lengths)]
-    series = {label: {"runs": columns(v, ("step", "eval_success", "cpu_s")),
+    series = {label: {"runs": columns(v, ("step", "eval_success")),
                       "mean_success": auc[label], "final": final[label]}
               for label, v in rows.items()}
-    return {"series": series, "claims": claims,
+    return {"series": series, "claims": claims, "timing": timing_of(rows),
             "config": {"lengths": list(lengths), "transitions_per_step": per_step, "seeds": seeds,
                        "agents": {k: c.to_dict() for k, c in configs.items()}, "threshold": THRESHOLD}}
 

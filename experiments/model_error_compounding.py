@@ -29,7 +29,7 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig, train
 from dyna_robot.mbpo.run import QUICK, load_run
-from dyna_robot.robot.multi_seed import RUNS_DIR, wall_distance
+from dyna_robot.robot.multi_seed import runs_dir, wall_distance
 from dyna_robot.seeding import integer_seeds, numpy_generator, spawn_streams
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.worlds.robot import RADIUS
@@ -177,8 +177,8 @@ def run(args) -> dict:
     steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
     n_traj = args.trajectories if args.trajectories is not None else sized(args, quick=4, full=40)
     config = MBPOConfig(**{**base, "total_steps": steps})
-    root = sized(args, quick=RUNS_DIR.parent / "quick" / "runs", full=RUNS_DIR)
-    run_dir = root / "mbpo_robot" / f"mbpo-seed{args.seed}"
+    # mbpo_robot's run of this seed, in this experiment's output folder
+    run_dir = runs_dir(args) / "mbpo_robot" / f"mbpo-seed{args.seed}"
     # mbpo_robot's run: resumed (or returned at once, when finished) from its checkpoint
     train(config, args.seed, run_dir, resume=True, progress=not args.quick, label="MBPO")
     _, model = load_run(run_dir, config, args.seed)
@@ -201,7 +201,7 @@ def run(args) -> dict:
     return {"series": series, "claims": claims,
             "config": {"mbpo": config.to_dict(), "trajectories": n_traj, "horizon": horizon,
                        "near_cells": NEAR, "segments": int(len(errors)),
-                       "run_dir": f"figures/runs/mbpo_robot/mbpo-seed{args.seed}"}}
+                       "run_dir": f"runs/mbpo_robot/mbpo-seed{args.seed}"}}
 
 
 def plot(record, path):

@@ -55,7 +55,8 @@ def planning_further_ahead_speeds_learning(series, horizons, n_trials) -> dict:
     q_only = series["Q-learning (N = 0)"]["trials_to_good"] or n_trials + 1
     evidence = "; ".join(
         f"{label}: median steps {', '.join(f'{m:.0f}' for m in s['median'][:5])}, ...; first trial with "
-        f"median <= {GOOD}: {s['trials_to_good'] or 'never'}; {s['cpu_ms_per_step']:.2f} CPU-ms per real step"
+        f"median <= {GOOD}: {s['trials_to_good'] or 'never'}; {s['sequences_per_step']} sequences "
+        f"scored per real step"
         for label, s in series.items())
     return claim_by_rule(
         "(ours) Planning at decision time with the learned lookup-table model speeds learning "
@@ -76,7 +77,7 @@ def run(args) -> dict:
     agents = {"Q-learning (N = 0)": (None, 0)}
     agents.update({f"MPC, k = {k}": (k, 0) for k in horizons})
     agents[f"Dyna-Q (N = {N_DYNA})"] = (None, N_DYNA)
-    series = {}
+    series, timing = {}, {}
     for label, (k, n) in agents.items():
         model, q = tabular_dyna_q(world, runs, policy=EpsilonGreedy(EPSILON), gain=ConstantGain(BETA),
                                   gamma=GAMMA, rng=rng)
@@ -88,13 +89,14 @@ def run(args) -> dict:
         median = np.median(steps, axis=0)
         good = np.nonzero(median <= GOOD)[0]
         cpu = time.process_time() - t0
-        series[label] = {"steps": steps, "median": median, "cpu_s": cpu,
-                         "cpu_ms_per_step": 1000 * cpu / steps.sum(),
+        # the CPU cost is this machine's: kept apart from the numbers a seed fixes
+        timing[label] = {"cpu_s": cpu, "cpu_ms_per_step": 1000 * cpu / steps.sum()}
+        series[label] = {"steps": steps, "median": median,
                          "trials_to_good": int(good[0]) + 1 if len(good) else None,
                          "sequences_per_step": 4 ** k if k else 0,
                          "hypothetical_per_step": n}
     claims = [planning_further_ahead_speeds_learning(series, horizons, n_trials)]
-    return {"series": series, "claims": claims,
+    return {"series": series, "claims": claims, "timing": timing,
             "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "beta": BETA,
                        "epsilon": EPSILON, "horizons": list(horizons), "n_dyna": N_DYNA,
                        "good": GOOD, "optimum": shortest_path_length(dyna_maze())}}
@@ -114,7 +116,8 @@ def plot(record, path):
     ax.set_title(f"Grid maze, {record['config']['runs']} runs per agent", fontsize=9)
     ax = axes[0, 1]
     horizons = record["config"]["horizons"]
-    cpu = [record["series"][f"MPC, k = {k}"]["cpu_ms_per_step"] for k in horizons]
+    measured = record.get("runtime", {}).get("measured") or record["series"]  # older records
+    cpu = [measured[f"MPC, k = {k}"]["cpu_ms_per_step"] for k in horizons]
     ax.semilogy(horizons, cpu, "o-", color=PALETTE[0], label=f"MPC ({record['config']['runs']} runs as lanes)")
     ax.semilogy(horizons, [4.0 ** (k - horizons[-1]) * cpu[-1] for k in horizons], ":",
                 color="0.4", label="4^k, through the last point")

@@ -4,7 +4,8 @@ MBPO and SAC on the pymunk robot (issue 8; the background notes, Parts 2 and 13)
 The same Dyna loop with N = 0 hypothetical experiences: the learner's ``act`` is a
 search through the world model (``dyna_robot/mpc``), the model is learned from real
 steps as in MBPO (refitted every 250 steps). MBPO and SAC are the runs of
-``mbpo_robot`` (same seeds, same world), read from ``figures/runs/mbpo_robot/``.
+``mbpo_robot`` (same seeds, same world), read from ``runs/mbpo_robot/`` in the output
+folder, or else from ``figures/runs/mbpo_robot/``.
 
 Claim tested (the notes'): with a learned model, planning at every step (CEM-MPC)
 reaches a success rate of 0.9 in fewer real steps than model-free SAC.
@@ -18,7 +19,8 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc import MPCConfig
 from dyna_robot.mpc.run import QUICK
-from dyna_robot.robot.multi_seed import RUNS_DIR, columns, plot_success, run_agents, seeds_of, steps_to
+from dyna_robot.robot.multi_seed import (columns, finished_runs_dir, plot_success, run_agents, seeds_of,
+                                         steps_to, timing_of, with_timing)
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments, load_records
 
@@ -37,7 +39,7 @@ def add_arguments(parser):
 
 def mbpo_and_sac(seeds, args) -> dict:
     """The finished runs of mbpo_robot for these seeds, by agent (empty where missing)."""
-    folder = sized(args, quick=RUNS_DIR.parent / "quick" / "runs", full=RUNS_DIR) / "mbpo_robot" / "sweep"
+    folder = finished_runs_dir(args, "mbpo_robot") / "sweep"
     out: dict[str, list] = {}
     for record in load_records(folder).values():
         spec = record["config"]
@@ -91,15 +93,15 @@ def run(args) -> dict:
     rows = run_agents("mpc_robot", configs, seeds, args, args.quick)
     rows.update(mbpo_and_sac(seeds, args))
     claims = [planning_beats_sac(rows)]
-    series = {label: {"runs": columns(v, ("step", "eval_success", "cpu_s"))} for label, v in rows.items()}
-    return {"series": series, "claims": claims,
+    series = {label: {"runs": columns(v, ("step", "eval_success"))} for label, v in rows.items()}
+    return {"series": series, "claims": claims, "timing": timing_of(rows),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
                        "threshold": THRESHOLD}}
 
 
 def plot(record, path):
     fig, axes = subplots(1, 2, width=11.0, height=4.0)
-    plot_success(axes[0], record["series"], record["config"]["threshold"])
+    plot_success(axes[0], with_timing(record), record["config"]["threshold"])
     axes[0, 0].set_title("MPC against MBPO and SAC (mean, band: min-max over seeds)", fontsize=9)
     axes[0, 1].set_title("Against compute", fontsize=9)
     save(fig, path)

@@ -115,14 +115,14 @@ NEAR_OPTIMAL = Rule(
     partly=Test("some run does", lambda m: m["share_reached"] > 0))
 
 
-def the_outcome_is_a_near_optimal_path(world, shortest, greedy, wall, q, q_star) -> dict:
+def the_outcome_is_a_near_optimal_path(world, shortest, greedy, q, q_star) -> dict:
     """1. The outcome after the report's 161 trials: a near-optimal path, not an optimal one."""
     runs, n_trials = shortest.shape
     reached = shortest <= REPORT_PATH
     first = np.where(reached.any(axis=1), reached.argmax(axis=1) + 1, n_trials + 1)
     median_first = float(np.median(first))
-    when = (f"reached after {float(wall[int(np.ceil(median_first)) - 1]):.0f} s wall-clock "
-            f"for all {runs} runs together" if median_first <= n_trials else "never reached")
+    when = ("the wall-clock seconds to it (this machine's) are in runtime.measured"
+            if median_first <= n_trials else "never reached")
     best_at_start = np.flatnonzero(q_star[world.start_state] >= q_star[world.start_state].max() - 1e-12)
     greedy_start = q[:, world.start_state].argmax(axis=1)
     greedy_ok = np.isfinite(greedy[-1])
@@ -257,7 +257,7 @@ def run(args) -> dict:
     probe_rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(1)[0])
     drops = [unlearn_probe(learner, early["net"].select([k]), far, probe_rng) for k in range(runs)]
     control = [unlearn_probe(learner, early["net"].select([k]), free, probe_rng) for k in range(runs)]
-    claims = [the_outcome_is_a_near_optimal_path(world, shortest, m["greedy"], m["wall"], q, q_star),
+    claims = [the_outcome_is_a_near_optimal_path(world, shortest, m["greedy"], q, q_star),
               a_reward_raises_the_action_everywhere(spread_initial, spread_final),
               a_walk_far_from_the_goal_unlearns(drops, control),
               rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free)]
@@ -270,6 +270,7 @@ def run(args) -> dict:
                        "reward_spread": {"untrained": spread_initial, "trained": spread_final},
                        "unlearning_drop": {"far from G": drops, "random states": control}},
             "claims": claims,
+            "timing": {"wall_s_after_each_trial": m["wall"]},  # all runs together, this machine
             "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "temperature": TEMPERATURE,
                        "n_hypothetical": N_HYPOTHETICAL, "max_steps_per_trial": MAX_STEPS,
                        "hidden": learner.net.sizes[1], "eta": 0.05, "momentum": 0.5,

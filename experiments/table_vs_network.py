@@ -135,22 +135,24 @@ def summary_row(label, world_name, r) -> dict:
             "trials to a good path (median of those)": med(r["first_good_trial"]),
             "best path (median)": float(np.median(r["best_path"])),
             "real steps to a good path": med(r["real_steps_to_good"]),
-            "hypothetical steps to a good path": med(r["hypothetical_steps_to_good"]),
-            "wall-clock (s, all runs)": round(float(r["wall_s"]), 1)}
+            "hypothetical steps to a good path": med(r["hypothetical_steps_to_good"])}
 
 
-def table_text(rows) -> str:
+def table_text(rows, wall_s=None) -> str:
+    """The comparison as a text table; with ``wall_s`` (one per row: this machine's
+    seconds, so not in the JSON's series) a wall-clock column too."""
     head = ("agent", "world", "reach", "trials", "best", "real", "hypoth.", "wall s")
     width = max(len(head[0]), *(len(r["agent"]) for r in rows))  # the agent column fits all
     lines = [f"{head[0]:{width}s} {head[1]:6s} {head[2]:>6s} {head[3]:>7s} {head[4]:>5s} {head[5]:>7s} "
-             f"{head[6]:>8s} {head[7]:>7s}"]
+             f"{head[6]:>8s}" + (f" {head[7]:>7s}" if wall_s is not None else "")]
     fmt = lambda v, spec: "never" if v is None else format(v, spec)  # noqa: E731
-    for r in rows:
+    for i, r in enumerate(rows):
         lines.append(
             f"{r['agent']:{width}s} {r['world']:6s} {100 * r['runs reaching a good path']:5.0f}% "
             f"{fmt(r['trials to a good path (median of those)'], '7.1f'):>7s} {r['best path (median)']:5.0f} "
             f"{fmt(r['real steps to a good path'], '7.0f'):>7s} "
-            f"{fmt(r['hypothetical steps to a good path'], '8.0f'):>8s} {r['wall-clock (s, all runs)']:7.1f}")
+            f"{fmt(r['hypothetical steps to a good path'], '8.0f'):>8s}"
+            + (f" {wall_s[i]:7.1f}" if wall_s is not None else ""))
     return "\n".join(lines)
 
 
@@ -279,16 +281,17 @@ def run(args) -> dict:
     # each (world, agent) draws from its own stream of the seed, so adding an agent or a
     # world changes no other one's numbers
     streams = spawn_streams(args.seed, tuple(f"{a.label}, {w}" for w, _ in worlds for a in AGENTS))
-    results, rows = {}, []
+    results, rows, wall_s = {}, [], []
     for world_name, p in worlds:
         world = GridWorld(p=p)  # reward 1 at G, 0 otherwise (see the module text)
         for agent in AGENTS:
             rng = numpy_generator(streams[f"{agent.label}, {world_name}"])
             r = run_composition(agent, world, runs, n_trials, rng)
+            wall_s.append(r.pop("wall_s"))
             results[f"{agent.label}, {world_name}"] = r
             rows.append(summary_row(agent.label, world_name, r))
     text = table_text(rows)
-    print("\n" + text)
+    print("\n" + table_text(rows, wall_s))
     by = {(r["agent"], r["world"]): r for r in rows}
     claims = [generalization_occurs(results),
               a_network_model_improves_on_the_table(rows, by),
@@ -297,6 +300,7 @@ def run(args) -> dict:
     return {"series": {"rows": rows, "table_text": text,
                        "runs": {k: {kk: vv for kk, vv in v.items()} for k, v in results.items()}},
             "claims": claims,
+            "timing": {"wall_s, all runs": {f"{r['agent']}, {r['world']}": w for r, w in zip(rows, wall_s)}},
             "config": {"runs": runs, "trials": n_trials, "budget_real_steps": BUDGET, "good_path": GOOD,
                        "world": "Fig. 2 maze, reward 1 at G, 0 otherwise",
                        "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,

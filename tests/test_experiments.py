@@ -35,10 +35,26 @@ def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
     assert {"config", "series", "runtime", "version"} <= set(record)
     for c in record["claims"]:
         assert c["verdict"] in VERDICTS
+    # measured times differ between two runs of one seed: they belong in runtime only
+    timed = [k for k in _keys(record["series"]) | _keys(record["config"])
+             if k in ("cpu_s", "wall_s", "wall") or "per_update" in k or "ms_per" in k]
+    assert not timed, f"machine-dependent times outside runtime: {timed}"
+    if name in ("mbpo_robot", "mbpo_rollout_length", "mpc_robot", "mpc_horizon", "dreamer_robot"):
+        assert (tmp_path / "runs" / name).is_dir()  # run folders go under --out
+
+
+def _keys(obj) -> set:
+    """Every dict key in a JSON tree."""
+    if isinstance(obj, dict):
+        return set(obj) | set().union(*(_keys(v) for v in obj.values()))
+    if isinstance(obj, list):
+        return set().union(*(_keys(v) for v in obj)) if obj else set()
+    return set()
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["sutton_barto_fig_8_2", "fig_3_lookup_table", "fig_4_8_momentum"])
+@pytest.mark.parametrize("name", ["sutton_barto_fig_8_2", "fig_3_lookup_table", "fig_4_8_momentum",
+                                  "sec_5_neural_q", "mpc_grid", "table_vs_network"])
 def test_same_seed_gives_the_same_json(name, tmp_path):
     experiment = load_experiment(name)
     for folder in ("a", "b"):
@@ -56,15 +72,15 @@ def test_sutton_barto_json_holds_50_means_per_n(tmp_path):
     assert steps["50"][1] < steps["0"][1]  # planning pays off from the second episode
 
 
-def test_redraw_uses_the_saved_json_without_rerunning(tmp_path):
+def test_redraw_uses_the_saved_json_without_rerunning(tmp_path, capsys):
     experiment = load_experiment("fig_2_world")
     main(experiment, ["--out", str(tmp_path)])
     png = tmp_path / "fig_2_world.png"
     png.unlink()
     main(experiment, ["--redraw", "--out", str(tmp_path)])
     assert png.exists()
-    with pytest.raises(FileNotFoundError):
-        main(experiment, ["--redraw", "--out", str(tmp_path / "empty")])
+    assert main(experiment, ["--redraw", "--out", str(tmp_path / "empty")]) == 2
+    assert "--redraw needs" in capsys.readouterr().err
 
 
 def test_script_runs_alone_from_any_working_directory(tmp_path):

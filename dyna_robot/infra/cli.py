@@ -7,7 +7,7 @@ import concurrent.futures as cf
 import sys
 from pathlib import Path
 
-from .experiment import FIGURES_DIR, QUICK_DIR, parser_for, run_experiment
+from .experiment import FIGURES_DIR, QUICK_DIR, _one_line, parser_for, run_experiment
 from .registry import all_experiments, load_experiment
 from .sweep import Run, add_sweep_arguments, run_sweep
 
@@ -97,8 +97,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args)
-    except (KeyError, FileNotFoundError, ValueError) as err:
+    except (KeyError, ValueError) as err:
         print(f"dyna-robot: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # not a folder, no permission, disk full, a run holding the lock
+        print(f"dyna-robot: {_one_line(err)}", file=sys.stderr)
         return 2
 
 

@@ -24,6 +24,7 @@ from typing import Callable
 import numpy as np
 
 from .. import __version__
+from .output import OutputError, output_lock, prepare_output_dir, write_atomic
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 FIGURES_DIR = REPO_ROOT / "figures"
@@ -105,13 +106,25 @@ def to_jsonable(obj):
     return obj
 
 
+def _seed(text: str) -> int:
+    """--seed: a non-negative integer (numpy's SeedSequence takes no negative seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
+    return value
+
+
 def parser_for(experiment: Experiment) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=f"{experiment.name}.py",
         description=f"{experiment.report_figure}: {experiment.title}")
     parser.add_argument("--quick", action="store_true",
                         help="small settings for a fast check; writes to figures/quick/ unless --out")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the experiment's generator")
+    parser.add_argument("--seed", type=_seed, default=0, help="seed of the experiment's generator "
+                        "(a non-negative integer)")
     parser.add_argument("--out", type=Path, default=None,
                         help="folder for the PNG and JSON (default: figures/, or figures/quick/ with --quick)")
     parser.add_argument("--redraw", action="store_true",
@@ -128,9 +141,18 @@ def output_dir(args: argparse.Namespace) -> Path:
 
 
 def run_experiment(experiment: Experiment, args: argparse.Namespace) -> dict:
-    """Run, record and draw one experiment; return its JSON record."""
-    out = output_dir(args)
-    out.mkdir(parents=True, exist_ok=True)
+    """Run, record and draw one experiment; return its JSON record.
+
+    The output folder is checked before the work and locked for it (a second run of the
+    same experiment into the same folder is refused, ``output.OutputLocked``); the JSON is
+    written first and whole (``output.write_atomic``), then the PNG, so a result is kept
+    even where the figure cannot be drawn."""
+    out = prepare_output_dir(output_dir(args))
+    with output_lock(out, experiment.name):
+        return _run_locked(experiment, args, out)
+
+
+def _run_locked(experiment: Experiment, args: argparse.Namespace, out: Path) -> dict:
     json_path, png_path = out / f"{experiment.name}.json", out / f"{experiment.name}.png"
     if args.redraw:
         if not json_path.exists():
@@ -156,22 +178,35 @@ def run_experiment(experiment: Experiment, args: argparse.Namespace) -> dict:
         "version": __version__,
     }
     record = to_jsonable(record)
-    experiment.plot(record, png_path)
-    # runtime is the one entry that differs between two runs with the same seed
+    # runtime is the one entry that differs between two runs with the same seed: the run's
+    # CPU and wall seconds, and any times the experiment measured (``result["timing"]``)
     record["runtime"] = {"cpu_s": round(time.process_time() - cpu0, 3),
-                         "wall_s": round(time.perf_counter() - wall0, 3)}
-    json_path.write_text(json.dumps(record, indent=1) + "\n")
+                         "wall_s": round(time.perf_counter() - wall0, 3),
+                         **({"measured": to_jsonable(result["timing"])} if "timing" in result else {})}
+    write_atomic(json_path, json.dumps(record, indent=1) + "\n")
+    experiment.plot(record, png_path)
     return record
 
 
 def main(experiment: Experiment, argv: list[str] | None = None) -> int:
     """Command-line entry of one experiment script."""
     args = parser_for(experiment).parse_args(argv)
-    record = run_experiment(experiment, args)
+    try:
+        record = run_experiment(experiment, args)
+    except OSError as err:  # a folder or disk problem (OutputError says what to do): one line
+        print(f"{experiment.name}: error: {_one_line(err)}", file=sys.stderr)
+        return 2
     out = output_dir(args)
     print(f"{experiment.name}: {record['verdict']} -- {record['evidence']} "
           f"[{out / (experiment.name + '.png')}]")
     return 0
+
+
+def _one_line(err: OSError) -> str:
+    """An OS error as one line: ours carry their message; the system's their file and why."""
+    if isinstance(err, OutputError) or not err.strerror:
+        return str(err)
+    return f"{err.filename}: {err.strerror}" if err.filename else err.strerror
 
 
 class Progress:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+
 from pathlib import Path
 
 import matplotlib
@@ -9,6 +11,8 @@ import matplotlib
 matplotlib.use("Agg")  # figures are files; no display is needed or assumed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from .output import write_atomic  # noqa: E402
 
 PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf")
 
@@ -43,12 +47,15 @@ def mean_band(ax, x, runs, label: str, color: str):
 
 
 def save(fig, path: Path):
+    """Draw ``fig`` into ``path`` (its suffix names the format), whole or not at all."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
+    buffer = io.BytesIO()
     # no timestamp in the PNG's metadata, so the same numbers give the same file
-    fig.savefig(path, metadata={"Software": None})
+    fig.savefig(buffer, format=path.suffix.lstrip(".") or "png", metadata={"Software": None})
     plt.close(fig)
+    write_atomic(path, buffer.getvalue())
 
 
 ERROR_PANELS = (("train_err", "train err (squared)"), ("test_err", "test err (squared)"),

@@ -1,8 +1,9 @@
 """What the robot experiment scripts share (MBPO, MPC, Dreamer): runs as (configuration,
 seed) through the sweep runner, and their learning curves summarised over seeds.
 
-Each run keeps its own folder, ``figures/runs/<experiment>/<run>/``, with ``config.json``
-and ``metrics.csv`` (committed, so figures can be redrawn from them) and
+Each run keeps its own folder, ``<out>/runs/<experiment>/<run>/`` (``<out>`` the
+experiment's output folder: ``figures/``, ``figures/quick/`` or ``--out``), with
+``config.json`` and ``metrics.csv`` (committed, so figures can be redrawn from them) and
 ``checkpoint.pt`` (not committed). A sweep interrupted and started again with
 ``--resume`` skips finished runs, and a run killed midway continues from its checkpoint.
 """
@@ -16,10 +17,25 @@ from pathlib import Path
 
 import numpy as np
 
-from ..infra.experiment import FIGURES_DIR
+from ..infra.experiment import FIGURES_DIR, output_dir
 from ..infra.sweep import Run, run_sweep
 
-RUNS_DIR = FIGURES_DIR / "runs"
+RUNS_DIR = FIGURES_DIR / "runs"  # the full-scale runs' folder when no --out is given
+
+
+def runs_dir(args) -> Path:
+    """Where an experiment's run folders go: ``runs/`` in its output folder, so that
+    ``--out DIR`` keeps every file of the run under DIR."""
+    return output_dir(args) / "runs"
+
+
+def finished_runs_dir(args, experiment: str) -> Path:
+    """Another experiment's run folders, to read its finished runs: in this run's output
+    folder if it has them, else where a default run of that experiment puts them."""
+    mine = runs_dir(args) / experiment
+    if mine.exists():
+        return mine
+    return (FIGURES_DIR / "quick" / "runs" if args.quick else RUNS_DIR) / experiment
 ENTRY = "dyna_robot.robot.multi_seed:sweep_entry"
 
 
@@ -42,7 +58,7 @@ def run_agents(experiment: str, agents: dict, seeds, args, quick: bool) -> dict:
     ``args`` carries the sweep options (--jobs, --scheduler, --resume). Without --resume a
     run's old folder is removed first, so the numbers are always this code's.
     """
-    root = (FIGURES_DIR / "quick" / "runs" if quick else RUNS_DIR) / experiment
+    root = runs_dir(args) / experiment
     runs, names = [], {}
     for label, config in agents.items():
         for seed in seeds:
@@ -126,6 +142,29 @@ def seeds_of(args, full: int = 3) -> list[int]:
 def columns(rows_per_seed: list[list[dict]], keys) -> list[dict]:
     """Each run's rows as columns, {key: [value per row]}: how the JSON stores a curve."""
     return [{k: [r[k] for r in rows] for k in keys} for rows in rows_per_seed]
+
+
+TIMING_KEYS = ("cpu_s", "wall_s")  # machine-dependent: kept out of the series
+
+
+def timing_of(rows_per_agent: dict) -> dict:
+    """The measured times of every run, {label: {"runs": [{"step", "cpu_s", "wall_s"}]}}:
+    what an experiment returns as ``timing`` (the JSON keeps it in ``runtime.measured``,
+    apart from the numbers two runs with the same seed share)."""
+    return {label: {"runs": columns(v, ("step",) + TIMING_KEYS)} for label, v in rows_per_agent.items()}
+
+
+def with_timing(record: dict) -> dict:
+    """The record's series with each run's measured times put back beside its steps, for
+    plotting against compute (a record written before the times moved keeps its own)."""
+    measured = record.get("runtime", {}).get("measured", {})
+    series = {}
+    for label, s in record["series"].items():
+        runs = [dict(r) for r in s["runs"]]
+        for r, t in zip(runs, measured.get(label, {}).get("runs", [])):
+            r.update({k: t[k] for k in TIMING_KEYS if k in t})
+        series[label] = {**s, "runs": runs}
+    return series
 
 
 def rows_of(run_columns: dict) -> list[dict]:
