@@ -111,6 +111,16 @@ class ActorCritic(nn.Module):
         # V(s_0) .. V(s_H) bootstrap the returns
         values = self.value(features, slow=True)
         returns = lambda_returns(rewards, continues, values, c.gamma, c.lam)
+        if not torch.isfinite(returns).all():  # say which input, before the two-hot does
+            parts = {"imagined states": features, "predicted rewards": rewards,
+                     "continuations": continues, "slow critic's values": values}
+            bad = [k for k, v in parts.items() if not torch.isfinite(v).all()]
+            cause = (f"the critic diverged (lower critic_lr, now {c.critic_lr:g})"
+                     if bad == ["slow critic's values"] else
+                     f"the world model diverged (lower model_lr, now {c.model_lr:g})")
+            raise NonFiniteError(f"the imagined lambda-returns of actor-critic update {self.updates + 1} "
+                                 f"are not finite (not finite: {', '.join(bad) or 'the returns only'}): "
+                                 f"{cause}")
         with torch.no_grad():  # DEVIATION: s_0 has weight 1 (V3: the replayed state's continuation)
             alive = torch.cumprod(torch.cat([torch.ones_like(continues[:1]), c.gamma * continues[:-1]]), 0)
         scale = self.scale.update(returns)

@@ -15,7 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..robot.config import RobotRunConfig
+from ..robot.config import RobotRunConfig, count, fraction, learning_rate, one_of, real
 
 OBSERVATIONS = ("state", "pixels")
 LATENTS = ("categorical", "gaussian")
@@ -126,27 +126,28 @@ class DreamerConfig(RobotRunConfig):
     max_std: float = 1.0
     """Largest standard deviation of the actor's Gaussian. V3: 1."""
 
-    POSITIVE: ClassVar[tuple] = RobotRunConfig.POSITIVE + (
-        "train_every", "deter", "stoch", "classes", "hidden", "layers", "cnn_depth",
-        "batch_size", "seq_len", "horizon", "imagine_starts", "reward_bins")
+    RULES: ClassVar[dict] = {
+        **RobotRunConfig.RULES, "observation": one_of(OBSERVATIONS), "train_every": count(1),
+        "image_size": count(8), "robot_min_pixels": real(low=0.0),
+        "latent": one_of(LATENTS), "deter": count(1), "stoch": count(1), "classes": count(1),
+        "unimix": fraction, "hidden": count(1), "layers": count(1), "cnn_depth": count(1),
+        "model_lr": learning_rate, "batch_size": count(1), "seq_len": count(2),
+        "kl_free": real(low=0.0), "kl_dyn": real(low=0.0), "kl_rep": real(low=0.0),
+        "reward_bins": count(2), "model_grad_clip": real(low=0.0, low_open=True),
+        "replay_size": count(2), "horizon": count(1), "lam": fraction,
+        "imagine_starts": count(1), "actor_gradient": one_of(ACTOR_GRADIENTS),
+        "entropy": real(low=0.0), "actor_lr": learning_rate, "critic_lr": learning_rate,
+        "slow_critic_mix": fraction, "return_decay": fraction,
+        "actor_grad_clip": real(low=0.0, low_open=True),
+        "min_std": real(low=0.0, low_open=True), "max_std": real(low=0.0, low_open=True)}
 
     def __post_init__(self):
         super().__post_init__()
-        checks = {"observation": (self.observation, OBSERVATIONS), "latent": (self.latent, LATENTS),
-                  "actor_gradient": (self.actor_gradient, ACTOR_GRADIENTS)}
-        for name, (value, allowed) in checks.items():
-            if value not in allowed:
-                raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
-        if self.seq_len < 2:
-            raise ValueError(f"seq_len must be at least 2, got {self.seq_len}")
         size = self.image_size
         if self.observation == "pixels" and (size < 16 or size & (size - 1)):
             raise ValueError(f"image_size must be a power of 2, at least 16, got {size}")
-        for name in ("lam", "unimix", "slow_critic_mix", "return_decay"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if not 0 < self.min_std <= self.max_std:
-            raise ValueError("need 0 < min_std <= max_std")
+        if self.min_std > self.max_std:
+            raise ValueError(f"min_std ({self.min_std}) cannot exceed max_std ({self.max_std})")
 
     @classmethod
     def paper_like(cls, **overrides) -> "DreamerConfig":

@@ -26,10 +26,12 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from ..errors import NonFiniteError
 from ..loop_parts import Learner, Rollout, WorldModel
 from ..seeding import numpy_generator, torch_generator
 from .behavior import ActorCritic
 from .replay import SequenceReplay, as_tensors
+from .rssm import NonFiniteLatent
 from .world_model import WorldModel as RSSMWorldModel
 
 ACT_DIM = 2
@@ -81,14 +83,29 @@ class DreamerModel(WorldModel):
         """A replayed batch as tensors (images stay uint8 until the encoder)."""
         return as_tensors(self.replay.sample(batch_size, length, self.rng), self.device)
 
+    def diverged(self, error, doing: str) -> NonFiniteError:
+        """``error`` (non-finite latent logits, or its text) with what a reader needs: the
+        world model's weights diverged, after which of its updates, with which losses, and
+        what to lower. The driver adds the real step and the checkpoint kept."""
+        c, wm = self.config, self.world_model
+        losses = ", ".join(f"{k} {v:.4g}" for k, v in self.last_metrics.items()) or "none yet"
+        return NonFiniteError(
+            f"{error} while {doing}: the world model's weights diverged after its update "
+            f"{wm.updates} (whose losses were: {losses}); lower model_lr (now {c.model_lr:g}) "
+            f"or model_grad_clip (now {c.model_grad_clip:g})")
+
     def learn(self) -> None:
         """One world-model update on a replayed batch; ``imagine_starts`` of its posterior
         states become the starts of the next hypothetical experience."""
         c = self.config
         self.world_model.requires_grad_(True)
-        metrics, posterior = self.world_model.train_step(self.batch(c.batch_size, c.seq_len),
-                                                         self.generator)
-        self.world_model.requires_grad_(False)
+        try:
+            metrics, posterior = self.world_model.train_step(self.batch(c.batch_size, c.seq_len),
+                                                             self.generator)
+        except NonFiniteLatent as error:  # (a non-finite loss: train_step has named it)
+            raise self.diverged(error, "filtering a replayed batch") from error
+        finally:
+            self.world_model.requires_grad_(False)
         self.last_metrics = metrics
         flat = posterior.reshape(-1, self.world_model.rssm.feature_dim)
         count = min(c.imagine_starts, len(flat))
@@ -108,8 +125,13 @@ class DreamerModel(WorldModel):
         """Step 4: the prior's next latent state and the predicted reward, with gradients."""
         if x.shape[-2] == 0:  # no update was due: nothing to imagine
             return torch.zeros(tuple(x.shape[:-1])), x, np.ones(tuple(x.shape[:-1]), dtype=bool)
-        next_feature, _ = self.world_model.rssm.img_step(x, a, self.generator)
+        try:
+            next_feature, _ = self.world_model.rssm.img_step(x, a, self.generator)
+        except NonFiniteLatent as error:
+            raise self.diverged(error, "imagining a step") from error
         reward = self.world_model.reward(next_feature)
+        if not torch.isfinite(reward).all():  # finite weights too large to give a finite reward
+            raise self.diverged("the reward head's prediction is not finite", "imagining a step")
         return reward, next_feature, np.ones(tuple(x.shape[:-1]), dtype=bool)
 
     # imagined branches never stop early (the protocol's default is_terminal): Dreamer
@@ -160,8 +182,11 @@ class DreamerLearner(Learner):
     def _filter(self, obs, sample: bool) -> torch.Tensor:
         obs = torch.as_tensor(np.asarray(obs, dtype=self.config.obs_dtype), device=self.device)
         wm = self.model.world_model
-        self._state, _, _ = wm.rssm.obs_step(self._state, self._prev_action, wm.embed(obs),
-                                             self.generator, sample)
+        try:
+            self._state, _, _ = wm.rssm.obs_step(self._state, self._prev_action, wm.embed(obs),
+                                                 self.generator, sample)
+        except NonFiniteLatent as error:
+            raise self.model.diverged(error, "filtering a real observation") from error
         return self._state
 
     @torch.no_grad()

@@ -19,8 +19,13 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ..errors import NonFiniteError
 from .distributions import categorical_kl, categorical_latent, gaussian_kl, gaussian_latent
 from .networks import init_weights, mlp
+
+
+class NonFiniteLatent(NonFiniteError):
+    """A latent head's logits are NaN or inf: the world model's weights have diverged."""
 
 
 class RSSM(nn.Module):
@@ -49,8 +54,14 @@ class RSSM(nn.Module):
     def split(self, feature: torch.Tensor):
         return feature[..., :self.deter], feature[..., self.deter:]
 
-    def _sample(self, out: torch.Tensor, generator, sample: bool) -> torch.Tensor:
-        """A head's output -> z, flat (..., stoch_dim)."""
+    def _sample(self, out: torch.Tensor, generator, sample: bool, head: str) -> torch.Tensor:
+        """A head's output -> z, flat (..., stoch_dim). Non-finite logits (weights that
+        diverged) raise ``NonFiniteError`` here, before ``torch.multinomial`` fails on them
+        with a message about probabilities that names no cause (issue 18)."""
+        if not torch.isfinite(out).all():
+            bad = int((~torch.isfinite(out)).sum())
+            raise NonFiniteLatent(f"the RSSM's {head} logits are not finite ({bad} of {out.numel()} "
+                                 "are NaN or inf)")
         if self.latent == "categorical":
             logits = out.reshape(out.shape[:-1] + (self.stoch, self.classes))
             return categorical_latent(logits, self.unimix, generator, sample).reshape(out.shape[:-1] + (self.stoch_dim,))
@@ -75,7 +86,7 @@ class RSSM(nn.Module):
         """One imagined step: the prior. Returns (next feature, prior head output)."""
         h = self._deter(feature, action)
         prior = self.prior_net(h)
-        return torch.cat([h, self._sample(prior, generator, sample)], -1), prior
+        return torch.cat([h, self._sample(prior, generator, sample, "prior")], -1), prior
 
     def obs_step(self, feature: torch.Tensor, action: torch.Tensor, embed: torch.Tensor,
                  generator=None, sample: bool = True):
@@ -84,7 +95,7 @@ class RSSM(nn.Module):
         h = self._deter(feature, action)
         prior = self.prior_net(h)
         post = self.post_net(torch.cat([h, embed], -1))
-        return torch.cat([h, self._sample(post, generator, sample)], -1), post, prior
+        return torch.cat([h, self._sample(post, generator, sample, "posterior")], -1), post, prior
 
     def observe(self, embed: torch.Tensor, actions: torch.Tensor, is_first: torch.Tensor,
                 generator=None, start: torch.Tensor | None = None):

@@ -12,6 +12,8 @@ the reward received on arriving at o_t, c_t = 1 unless o_t is terminal.
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import nn
 from torch.nn import functional as F
@@ -99,8 +101,10 @@ class WorldModel(nn.Module):
         """One Adam step on ``loss``; returns (metrics as floats, detached posterior features)."""
         loss, metrics, features = self.loss(batch, generator)
         if not torch.isfinite(loss):
-            raise NonFiniteError(f"the world model's loss is {loss.item()} (metrics "
-                                 f"{ {k: float(v) for k, v in metrics.items()} })")
+            values = {k: float(v) for k, v in metrics.items()}
+            bad = ", ".join(k for k, v in values.items() if not math.isfinite(v) and k != "model_loss")
+            raise NonFiniteError(f"the world model's loss is {loss.item()} in its update {self.updates + 1}"
+                                 f" (not finite: {bad or 'the sum only'}; metrics {values})")
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         nn.utils.clip_grad_norm_(self.parameters(), self.config.model_grad_clip)

@@ -13,7 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from ..robot.config import EnsembleConfig
+from ..robot.config import (EnsembleConfig, count, flag, fraction, learning_rate, one_of,
+                            optional, real)
 
 
 @dataclass
@@ -74,20 +75,26 @@ class MBPOConfig(EnsembleConfig):
     target_entropy: float | None = None
     """Entropy target of the temperature; None: -action_dim (paper)."""
 
-    POSITIVE: ClassVar[tuple] = EnsembleConfig.POSITIVE + (
-        "epoch_length", "rollout_batch", "rollout_min_length", "rollout_max_length",
-        "sac_batch_size", "sac_hidden", "sac_layers", "model_retain_epochs")
+    RULES: ClassVar[dict] = {
+        **EnsembleConfig.RULES, "use_model": flag,
+        "world_model": one_of(("ensemble", "simulator")), "epoch_length": count(1),
+        "rollout_batch": count(1), "rollout_min_length": count(1), "rollout_max_length": count(1),
+        "rollout_min_epoch": count(0), "rollout_max_epoch": count(0),
+        "model_retain_epochs": count(1), "max_disagreement": optional(real(low=0.0, low_open=True)),
+        "updates_per_step": count(0), "real_ratio": fraction, "sac_batch_size": count(1),
+        "sac_hidden": count(1), "sac_layers": count(1), "sac_lr": learning_rate,
+        "tau": real(0.0, 1.0, low_open=True),
+        "init_alpha": real(low=0.0, low_open=True),  # the temperature is learned as its log
+        "target_entropy": optional(real())}
 
     def __post_init__(self):
         super().__post_init__()
-        if self.world_model not in ("ensemble", "simulator"):
-            raise ValueError(f"world_model must be 'ensemble' or 'simulator', got {self.world_model!r}")
-        if not 0.0 <= self.real_ratio <= 1.0:
-            raise ValueError(f"real_ratio must lie in [0, 1], got {self.real_ratio}")
         if self.rollout_min_length > self.rollout_max_length:
-            raise ValueError("rollout_min_length cannot exceed rollout_max_length")
-        if self.updates_per_step < 0:
-            raise ValueError("updates_per_step must be >= 0")
+            raise ValueError(f"rollout_min_length ({self.rollout_min_length}) cannot exceed "
+                             f"rollout_max_length ({self.rollout_max_length})")
+        if self.rollout_min_epoch > self.rollout_max_epoch:
+            raise ValueError(f"rollout_min_epoch ({self.rollout_min_epoch}) cannot exceed "
+                             f"rollout_max_epoch ({self.rollout_max_epoch})")
 
     def rollout_length(self, step: int) -> int:
         """k at a real step: linear in the epoch from min to max length (MBPO's schedule)."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from ..robot.config import EnsembleConfig
+from ..robot.config import EnsembleConfig, count, flag, learning_rate, one_of, real
 
 PLANNERS = ("cem", "random")
 
@@ -44,12 +44,10 @@ class MPCConfig(EnsembleConfig):
     value_tau: float = 0.005
     """Polyak rate of V's target copy."""
 
-    POSITIVE: ClassVar[tuple] = EnsembleConfig.POSITIVE + (
-        "horizon", "cem_iterations", "value_batch_size", "value_hidden", "value_layers")
-
-    def __post_init__(self):
-        super().__post_init__()
-        if self.planner not in PLANNERS:
-            raise ValueError(f"planner must be one of {PLANNERS}, got {self.planner!r}")
-        if self.candidates < 2:
-            raise ValueError(f"candidates must be >= 2, got {self.candidates}")
+    RULES: ClassVar[dict] = {
+        **EnsembleConfig.RULES, "planner": one_of(PLANNERS), "horizon": count(1),
+        "candidates": count(2), "cem_iterations": count(1),
+        "cem_elite_fraction": real(0.0, 1.0, low_open=True), "value_bootstrap": flag,
+        "value_updates_per_step": count(0), "value_batch_size": count(1),
+        "value_hidden": count(1), "value_layers": count(1), "value_lr": learning_rate,
+        "value_tau": real(0.0, 1.0, low_open=True)}

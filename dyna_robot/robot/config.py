@@ -10,10 +10,88 @@ Each field names the paper's value and ours where they differ; a difference carr
 
 from __future__ import annotations
 
+import re
 from dataclasses import asdict, dataclass, field, fields
 from typing import ClassVar
 
+from ..worlds.checks import choice, integer, number, probability
+from ..worlds.maze import parse_maze
+from ..worlds.robot import SHAPINGS
 from ..worlds.robot_env import RobotMazeEnv
+
+# -- the rules of the settings: each checks (name, value) and raises a ValueError that
+# names the setting, the value and what is allowed (named so that no field hides them
+# inside a config's class body) ---------------------------------------------------------
+
+
+def count(minimum: int):
+    """An integer >= ``minimum`` (not a float such as 5.0: a count is exact)."""
+    return lambda name, value: integer(name, value, minimum)
+
+
+def real(low: float | None = None, high: float | None = None, **bounds):
+    """A finite number within the bounds (``number``'s)."""
+    return lambda name, value: number(name, value, low, high, **bounds)
+
+
+def fraction(name: str, value) -> None:
+    """A finite number in [0, 1] (a discount, a mix, a share)."""
+    number(name, value, 0.0, 1.0)
+
+
+def learning_rate(name: str, value) -> None:
+    """A step size: finite and > 0."""
+    number(name, value, low=0.0, low_open=True,
+           what="is a learning rate and must be a finite number > 0")
+
+
+def probability_of(what: str):
+    return lambda name, value: probability(name, value, what)
+
+
+def one_of(allowed: tuple):
+    return lambda name, value: choice(name, value, allowed)
+
+
+def optional(rule):
+    """None, or a value that passes ``rule``."""
+    def check(name, value):
+        if value is not None:
+            try:
+                rule(name, value)
+            except ValueError as error:
+                raise ValueError(str(error).replace("must be ", "must be None or ", 1)) from None
+    return check
+
+
+def flag(name: str, value) -> None:
+    choice(name, value, (False, True))
+
+
+def text_map(name: str, value) -> None:
+    """None, or a text map that ``parse_maze`` reads (the world would refuse it later)."""
+    if value is None:
+        return
+    if not isinstance(value, str):
+        raise ValueError(f"{name} must be None or a text map (a str), got {type(value).__name__}; "
+                         "to use a map file, pass Path(name).read_text()")
+    try:
+        parse_maze(value)
+    except ValueError as error:
+        raise ValueError(f"{name}: {error}") from None
+
+
+DEVICE = re.compile(r"cpu|mps|cuda(:\d+)?")
+
+
+def torch_device(name: str, value) -> None:
+    if not (isinstance(value, str) and DEVICE.fullmatch(value)):
+        raise ValueError(f"{name} must be a torch device: 'cpu', 'cuda', 'cuda:N' or 'mps', got {value!r}")
+
+
+def notes(name: str, value) -> None:
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a dict of notes, got {type(value).__name__}")
 
 
 @dataclass
@@ -76,17 +154,19 @@ class RobotRunConfig:
     extra: dict = field(default_factory=dict)
     """Free-form notes saved with the configuration (for example the experiment's name)."""
 
-    # the fields that must be >= 1; an agent's config adds its own
-    POSITIVE: ClassVar[tuple] = ("total_steps", "max_episode_steps", "eval_every", "eval_episodes")
+    # what each setting may be, checked when the config is made (issue 18: a bad value
+    # is refused at once, not when training reaches it); an agent's config adds its own
+    RULES: ClassVar[dict] = {
+        "total_steps": count(1), "init_steps": count(0), "max_episode_steps": count(1),
+        "maze_map": text_map, "shaping": one_of(SHAPINGS), "shaping_gamma": fraction,
+        "action_noise": real(low=0.0), "p": probability_of("the probability P"),
+        "gamma": fraction, "eval_every": count(1), "eval_episodes": count(1),
+        "checkpoint_every": count(0), "device": torch_device, "threads": optional(count(1)),
+        "extra": notes}
 
     def __post_init__(self):
-        for name in self.POSITIVE:
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.init_steps < 0 or self.checkpoint_every < 0:
-            raise ValueError("init_steps and checkpoint_every must be >= 0")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"gamma must lie in [0, 1], got {self.gamma}")
+        for name, rule in self.RULES.items():
+            rule(name, getattr(self, name))
 
     def env_settings(self) -> dict:
         """The world's keyword arguments for ``RobotMazeEnv`` (state observations)."""
@@ -138,9 +218,13 @@ class EnsembleConfig(RobotRunConfig):
     replay_size: int = 1_000_000
     """Capacity of the real buffer (never full here). Paper: 1e6."""
 
-    POSITIVE: ClassVar[tuple] = RobotRunConfig.POSITIVE + (
-        "ensemble_size", "n_elites", "model_hidden", "model_layers", "model_batch_size",
-        "model_train_freq", "replay_size")
+    RULES: ClassVar[dict] = {
+        **RobotRunConfig.RULES, "ensemble_size": count(1), "n_elites": count(1),
+        "model_hidden": count(1), "model_layers": count(1), "model_lr": learning_rate,
+        "model_batch_size": count(1), "model_train_freq": count(1),
+        # all held out would leave nothing to train on
+        "holdout_ratio": real(0.0, 1.0, high_open=True), "model_patience": count(1),
+        "model_max_epochs": optional(count(1)), "replay_size": count(1)}
 
     def __post_init__(self):
         super().__post_init__()

@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..loop_parts import World
-from .maze import Maze, dyna_maze
+from .checks import number, probability
+from .maze import Maze, check_maze
 
 # report §3: "The robot can move UP, DOWN, RIGHT, or LEFT" -- in that order.
 UP, DOWN, RIGHT, LEFT = 0, 1, 2, 3
@@ -42,12 +43,12 @@ class GridWorld(World):
 
     def __init__(self, maze: Maze | None = None, p: float = 1.0,
                  goal_reward: float = 1.0, bump_reward: float = 0.0):
-        if not 0.0 <= p <= 1.0:
-            raise ValueError(f"P is a probability and must lie in [0, 1], got {p}")
-        self.maze = maze if maze is not None else dyna_maze()
-        self.p = float(p)
-        self.goal_reward = float(goal_reward)
-        self.bump_reward = float(bump_reward)
+        # a NaN here would pass a plain range test (every comparison with NaN is False)
+        # and turn up later as NaN rewards
+        self.p = probability("P", p)
+        self.goal_reward = number("goal_reward", goal_reward)
+        self.bump_reward = number("bump_reward", bump_reward)
+        self.maze = check_maze(maze)
         self.n_states = self.maze.n_states
         self.start_state = self.maze.start_state
         self.goal_state = self.maze.goal_state

@@ -12,10 +12,13 @@ row-major from the top-left corner: ``state = row * n_cols + col``.
 
 from __future__ import annotations
 
+import os
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+
+from .checks import integer
 
 # report Fig. 2: start S at (2, 0), goal G at (0, 8), seven obstacles; 14 steps S -> G.
 DYNA_MAZE = """\
@@ -73,8 +76,37 @@ class Maze:
         return "\n".join(rows) + "\n"
 
 
+_PATH_ENDINGS = (".txt", ".map", ".maze")
+
+
+def _looks_like_path(text: str) -> bool:
+    """One line with a path separator or a file ending, or the name of a file that exists:
+    a file name given where the map's text was meant."""
+    text = text.strip()
+    if not text or "\n" in text:
+        return False
+    if "/" in text or "\\" in text or text.lower().endswith(_PATH_ENDINGS):
+        return True
+    try:
+        return os.path.isfile(text)
+    except (OSError, ValueError):  # a name the file system cannot hold (e.g. a NUL byte)
+        return False
+
+
 def parse_maze(text: str) -> Maze:
-    """Read a maze from a text map; raise ``ValueError`` saying what is wrong with a bad one."""
+    """Read a maze from a text map (a ``str``, not a file name: to read a file, pass
+    ``Path(name).read_text()``); raise ``ValueError`` saying what is wrong with a bad map,
+    ``TypeError`` for something that is not text."""
+    if not isinstance(text, str):
+        if isinstance(text, (bytes, bytearray)):
+            how = ("decode it (parse_maze(data.decode())), or read the file as text: "
+                   "parse_maze(Path(name).read_text())")
+        elif isinstance(text, os.PathLike):
+            how = f"read the file first: parse_maze(Path({os.fspath(text)!r}).read_text())"
+        else:
+            how = "to read a map from a file: parse_maze(Path(name).read_text())"
+        raise TypeError(f"a maze map is text (a str, one line per row of S, G, #, X and .), "
+                        f"got {type(text).__name__}; {how}")
     lines = [line.strip() for line in text.strip("\n").splitlines()]
     lines = [line for line in lines if line]
     if not lines:
@@ -88,6 +120,10 @@ def parse_maze(text: str) -> Maze:
             )
         for c, ch in enumerate(line):
             if ch not in _KNOWN:
+                if _looks_like_path(text):
+                    raise ValueError(
+                        f"{text.strip()!r} looks like a file path, but a maze map is the map's "
+                        f"text; read the file first: parse_maze(Path({text.strip()!r}).read_text())")
                 raise ValueError(
                     f"unknown character {ch!r} at row {r}, column {c}; use S, G, #, X or ."
                 )
@@ -158,6 +194,7 @@ def continuous_distances(maze: Maze, source: tuple[int, int], resolution: int = 
     over-estimate of the Euclidean geodesic by at most 8 %."""
     import heapq
 
+    resolution = integer("resolution", resolution, minimum=1)
     fine = np.repeat(np.repeat(~maze.obstacles, resolution, axis=0), resolution, axis=1)
     dist = np.full(fine.shape, np.inf)
     r0, c0 = source
@@ -189,3 +226,14 @@ def shortest_path_length(maze: Maze) -> int | None:
 def dyna_maze() -> Maze:
     """The world of report Fig. 2."""
     return parse_maze(DYNA_MAZE)
+
+
+def check_maze(maze) -> Maze:
+    """A world's ``maze`` argument: a ``Maze``, or None for the report's Fig. 2 maze."""
+    if maze is None:
+        return dyna_maze()
+    if not isinstance(maze, Maze):
+        hint = "; read a text map with parse_maze(text)" if isinstance(maze, str) else ""
+        raise ValueError(f"maze must be a Maze or None (the report's Fig. 2 maze), "
+                         f"got {type(maze).__name__}{hint}")
+    return maze

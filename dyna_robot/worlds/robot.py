@@ -25,13 +25,62 @@ built on it elsewhere.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pymunk
 
-from .maze import Maze, cell_distances, continuous_distances, dyna_maze
+from .checks import choice, integer, number, probability
+from .maze import Maze, cell_distances, check_maze, continuous_distances, parse_maze
 
 RADIUS = 0.3  # the robot's radius, in cells
 WALL = 0.5  # thickness of the border walls, outside the maze (thick: no tunnelling)
+SHAPINGS = (False, True, "cell", "smooth")
+FIELDS_CACHED = 4  # maps whose distance fields are kept (a 200 x 200 map's: 20 MB)
+
+
+@functools.lru_cache(maxsize=FIELDS_CACHED)
+def smooth_distance_field(map_text: str, resolution: int = 8) -> np.ndarray:
+    """``maze.continuous_distances`` to G of the map ``map_text`` (``Maze.to_text()``),
+    computed once per map and resolution: read-only, shared by every world on that map.
+    It is a pure function of the map, so a cached field is the field (issue 18: 35 s to
+    build a 200 x 200 map's, at every evaluation)."""
+    maze = parse_maze(map_text)
+    field = continuous_distances(maze, maze.goal, resolution)
+    field.flags.writeable = False
+    return field
+
+
+@functools.lru_cache(maxsize=FIELDS_CACHED)
+def cell_distance_field(map_text: str) -> np.ndarray:
+    """``maze.cell_distances`` to G of the map, cached and read-only as the smooth one."""
+    maze = parse_maze(map_text)
+    field = cell_distances(maze, maze.goal)
+    field.flags.writeable = False
+    return field
+
+
+def check_seed(seed):
+    """A world's ``seed``: None, an integer >= 0, or a numpy SeedSequence / Generator."""
+    if isinstance(seed, (np.random.SeedSequence, np.random.Generator, np.random.BitGenerator)):
+        return seed
+    return integer("seed", seed, minimum=0, none_ok=True)
+
+
+def check_action(action) -> np.ndarray:
+    """A command as 2 finite floats (vx, vy); else ``ValueError`` saying what is wrong.
+    A NaN would otherwise reach the physics and fail far away, as a NaN position."""
+    try:
+        a = np.asarray(action, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"the action must be 2 numbers (vx, vy) in [-1, 1], got {action!r}") from None
+    if a.size != 2:
+        raise ValueError(f"the action must be 2 numbers (vx, vy) in [-1, 1], got shape {a.shape}: {action!r}")
+    a = a.reshape(2)
+    if not np.isfinite(a).all():
+        raise ValueError(f"the action is not finite: {a.tolist()}; a command must be 2 finite "
+                         "numbers in [-1, 1] (a policy that outputs NaN or inf has diverged)")
+    return a
 
 
 class RobotMaze:
@@ -68,26 +117,27 @@ class RobotMaze:
                  top_speed: float = 0.5, goal_reward: float = 1.0, bump_reward: float = -0.1,
                  shaping: bool | str = False, gamma: float = 0.99, substeps: int = 5,
                  seed: int | None = None):
-        if not 0.0 <= p <= 1.0:
-            raise ValueError(f"P is a probability and must lie in [0, 1], got {p}")
-        if action_noise < 0:
-            raise ValueError(f"action_noise must be >= 0, got {action_noise}")
-        if not 0 < top_speed <= 1.0:
-            raise ValueError(f"top_speed must lie in (0, 1] cells per step, got {top_speed}")
-        if substeps < 1:
-            raise ValueError(f"substeps must be >= 1, got {substeps}")
-        self.maze = maze if maze is not None else dyna_maze()
-        self.p, self.action_noise, self.top_speed = float(p), float(action_noise), float(top_speed)
-        self.goal_reward, self.bump_reward = float(goal_reward), float(bump_reward)
-        if shaping not in (False, True, "cell", "smooth"):
-            raise ValueError(f"shaping must be False, True, 'cell' or 'smooth', got {shaping!r}")
-        self.shaping = "cell" if shaping is True else shaping
-        self.gamma, self.substeps = float(gamma), int(substeps)
+        # every number is checked for finiteness too: NaN passes a plain range test
+        # (each comparison with it is False) and would come back as NaN rewards
+        self.p = probability("P", p)
+        self.action_noise = number("action_noise", action_noise, low=0.0)
+        self.top_speed = number("top_speed", top_speed, low=0.0, high=1.0, low_open=True,
+                                what="must be a finite number in (0, 1] cells per step")
+        self.goal_reward = number("goal_reward", goal_reward)
+        self.bump_reward = number("bump_reward", bump_reward)
+        self.shaping = choice("shaping", shaping, SHAPINGS)
+        self.shaping = "cell" if self.shaping is True else self.shaping
+        self.gamma = number("gamma", gamma, low=0.0, high=1.0)
+        self.substeps = integer("substeps", substeps, minimum=1)
+        self.maze = check_maze(maze)
         self.n_rows, self.n_cols = self.maze.shape
-        self.rng = np.random.default_rng(seed)
-        # geodesic distance to G of every cell, for shaping (inf: obstacle)
-        self._distance = cell_distances(self.maze, self.maze.goal)
-        self._fine = continuous_distances(self.maze, self.maze.goal) if self.shaping == "smooth" else None
+        self.rng = np.random.default_rng(check_seed(seed))
+        # geodesic distance to G of every cell, for shaping (inf: obstacle); both fields
+        # are computed once per map and shared read-only (the smooth one costs seconds on
+        # a large map, and the evaluation builds a fresh world every time)
+        text = self.maze.to_text()
+        self._distance = cell_distance_field(text)
+        self._fine = smooth_distance_field(text) if self.shaping == "smooth" else None
         self.space = None
         self.reset()
 
@@ -172,7 +222,7 @@ class RobotMaze:
 
     def applied(self, action) -> np.ndarray:
         """The command the world applies: turned with probability 1 - P, plus noise."""
-        a = np.clip(np.asarray(action, dtype=float).reshape(2), -1.0, 1.0)
+        a = np.clip(check_action(action), -1.0, 1.0)
         if self.p < 1.0 and self.rng.random() >= self.p:
             quarter = self.rng.integers(1, 4)  # 90, 180 or 270 degrees
             angle = quarter * np.pi / 2

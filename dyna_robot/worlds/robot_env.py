@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .checks import choice, integer, number
 from .maze import Maze, dyna_maze, parse_maze
 from .registration import MAX_EPISODE_STEPS  # noqa: F401  (the ids' trial length)
 from .robot import RADIUS, RobotMaze
@@ -100,12 +101,11 @@ class RobotMazeEnv(gym.Env):
     def __init__(self, observation: str = "state", size: int = 64, render_mode: str | None = None,
                  maze_map: str | None = None, render_size: int = 256,
                  min_robot_pixels: float = 0.0, **world_kwargs):
-        if observation not in OBSERVATIONS:
-            raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
-        if int(size) < 8 or int(render_size) < 8:
-            raise ValueError(f"size and render_size must be >= 8 pixels, got {size}, {render_size}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        observation = choice("observation", observation, OBSERVATIONS)
+        size = integer("size", size, minimum=8)  # pixels
+        render_size = integer("render_size", render_size, minimum=8)
+        render_mode = choice("render_mode", render_mode, (None, "rgb_array"))
+        min_robot_pixels = number("min_robot_pixels", min_robot_pixels, low=0.0)
         maze = parse_maze(maze_map) if maze_map is not None else dyna_maze()
         self.world = RobotMaze(maze, **world_kwargs)
         self.observation_kind, self.render_mode = observation, render_mode

@@ -18,8 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..loop_parts import World
+from .checks import integer
 from .grid import MOVES, N_ACTIONS, GridWorld
-from .maze import Maze, dyna_maze
+from .maze import Maze, check_maze
 from .robot import RobotMaze
 
 MAX_CONTROL_STEPS = 8  # per grid move
@@ -34,17 +35,17 @@ class RobotGridWorld(World):
 
     def __init__(self, n_lanes: int, maze: Maze | None = None, *, seed: int = 0,
                  goal_reward: float = 1.0, bump_reward: float = 0.0, **robot_kwargs):
-        if n_lanes < 1:
-            raise ValueError(f"n_lanes must be >= 1, got {n_lanes}")
-        self.maze = maze if maze is not None else dyna_maze()
+        n_lanes = integer("n_lanes", n_lanes, minimum=1)
+        seed = integer("seed", seed, minimum=0)
+        self.maze = check_maze(maze)
         # the grid world of the same map: its tables describe the intended moves (for
-        # evaluating greedy paths) and its numbering of states is shared
+        # evaluating greedy paths) and its numbering of states is shared; it checks the rewards
         self.grid = GridWorld(self.maze, goal_reward=goal_reward, bump_reward=bump_reward)
-        self.goal_reward, self.bump_reward = float(goal_reward), float(bump_reward)
-        self.p = float(robot_kwargs.get("p", 1.0))
+        self.goal_reward, self.bump_reward = self.grid.goal_reward, self.grid.bump_reward
         seeds = np.random.SeedSequence(seed).spawn(n_lanes)
         self.robots = [RobotMaze(self.maze, goal_reward=goal_reward, bump_reward=bump_reward,
                                  seed=np.random.default_rng(s), **robot_kwargs) for s in seeds]
+        self.p = self.robots[0].p  # checked by the robot
         self.control_steps = np.zeros(n_lanes, dtype=np.int64)  # cost in robot steps
 
     # the grid world's description of the maze
