@@ -19,7 +19,7 @@ from ..robot.world_models import EnsembleModel, NoModel, SimulatorModel
 from .config import MBPOConfig
 from .sac_learner import SACLearner
 
-OBS_DIM, ACT_DIM = 4, 2
+OBS_DIM, ACT_DIM = 4, 2  # the robot maze's (state observations); other tasks read theirs
 MBPO_COLUMNS = ("rollout_length", "model_fits", "model_holdout_mse", "model_epochs",
                 "disagreement_first", "disagreement_last", "model_buffer", "critic_loss", "alpha",
                 "entropy")
@@ -40,17 +40,18 @@ def build(config: MBPOConfig, streams: dict) -> Agent:
     """MBPO's three parts, wired at construction: the real buffer that the learner fills
     is the one the world model fits and starts its branches from."""
     world = RobotWorld(config, streams["world"])
-    real = ReplayBuffer(config.replay_size, OBS_DIM, ACT_DIM)
+    obs_dim, act_dim = world.dimensions  # any task: the sizes come from its spaces
+    real = ReplayBuffer(config.replay_size, obs_dim, act_dim)
     if not config.use_model:
         model = NoModel()
     elif config.world_model == "simulator":
         model = SimulatorModel(config, streams, real, world.is_terminal,
                                rollout_batch=config.rollout_batch)
     else:
-        model = EnsembleModel(config, OBS_DIM, ACT_DIM, streams, real, world.is_terminal,
+        model = EnsembleModel(config, obs_dim, act_dim, streams, real, world.is_terminal,
                               rollout_batch=config.rollout_batch,
                               max_disagreement=config.max_disagreement)
-    learner = SACLearner(config, OBS_DIM, ACT_DIM, streams, real, world.is_terminal)
+    learner = SACLearner(config, obs_dim, act_dim, streams, real, world.is_terminal)
     n_hypothetical = 1 if config.use_model else 0
 
     def metrics() -> dict:

@@ -18,7 +18,7 @@ from ..robot.world_models import EnsembleModel
 from .agent import MPCLearner
 from .config import MPCConfig
 
-OBS_DIM, ACT_DIM = 4, 2
+OBS_DIM, ACT_DIM = 4, 2  # the robot maze's (state observations); other tasks read theirs
 COLUMNS = ("model_fits", "model_holdout_mse", "model_epochs", "plans", "critic_loss")
 CONFIG = MPCConfig
 # every MPC script's --quick: a tiny model, few candidates, a few hundred steps
@@ -31,9 +31,10 @@ QUICK = dict(total_steps=300, init_steps=100, ensemble_size=3, n_elites=2, model
 def build(config: MPCConfig, streams: dict) -> Agent:
     """The robot world, the ensemble world model, and the planner as the learner."""
     world = RobotWorld(config, streams["world"])
-    real = ReplayBuffer(config.replay_size, OBS_DIM, ACT_DIM)
-    model = EnsembleModel(config, OBS_DIM, ACT_DIM, streams, real, world.is_terminal)
-    learner = MPCLearner(config, OBS_DIM, ACT_DIM, streams, real, model, world.is_terminal)
+    obs_dim, act_dim = world.dimensions  # any task: the sizes come from its spaces
+    real = ReplayBuffer(config.replay_size, obs_dim, act_dim)
+    model = EnsembleModel(config, obs_dim, act_dim, streams, real, world.is_terminal)
+    learner = MPCLearner(config, obs_dim, act_dim, streams, real, model, world.is_terminal)
 
     def metrics() -> dict:
         fit = model.last_fit

@@ -14,10 +14,13 @@ import re
 from dataclasses import asdict, dataclass, field, fields
 from typing import ClassVar
 
+import numpy as np
+
 from ..worlds.checks import choice, integer, number, probability
 from ..worlds.maze import parse_maze
 from ..worlds.robot import SHAPINGS
 from ..worlds.robot_env import RobotMazeEnv
+from .terminations import TERMINATIONS
 
 # -- the rules of the settings: each checks (name, value) and raises a ValueError that
 # names the setting, the value and what is allowed (named so that no field hides them
@@ -89,6 +92,23 @@ def torch_device(name: str, value) -> None:
         raise ValueError(f"{name} must be a torch device: 'cpu', 'cuda', 'cuda:N' or 'mps', got {value!r}")
 
 
+def env_name(name: str, value) -> None:
+    """A registered Gymnasium id (the package's ``DynaRobot/...`` ones included)."""
+    import gymnasium as gym
+
+    from .. import worlds  # noqa: F401  (registers the package's ids)
+
+    if not isinstance(value, str) or value not in gym.registry:
+        close = [k for k in gym.registry if isinstance(value, str) and value.split("-")[0].lower() in k.lower()][:5]
+        raise ValueError(f"{name} must be a registered Gymnasium id, got {value!r}"
+                         + (f" (similar: {', '.join(close)})" if close else ""))
+
+
+def keywords(name: str, value) -> None:
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a dict of keyword arguments, got {type(value).__name__}")
+
+
 def notes(name: str, value) -> None:
     if not isinstance(value, dict):
         raise ValueError(f"{name} must be a dict of notes, got {type(value).__name__}")
@@ -112,6 +132,16 @@ class RobotRunConfig:
     Gymnasium ``TimeLimit``."""
 
     # -- the world ------------------------------------------------------------------------
+    env_id: str | None = None
+    """A registered Gymnasium environment to train on instead of the robot maze (issue 19:
+    "any Gymnasium env"), e.g. "Pendulum-v1"; its action space must be a ``Box``, rescaled
+    to [-1, 1]. None: the robot maze of the settings below."""
+    env_kwargs: dict = field(default_factory=dict)
+    """Keyword arguments for ``gymnasium.make(env_id, ...)``."""
+    termination: str = "auto"
+    """The termination function of hypothetical branches (``robot.terminations``): "auto"
+    (the robot maze's goal cell), "none" (Pendulum), "pole_angle" (InvertedPendulum),
+    "maze_goal". A Gymnasium task must name it: the model predicts states, not endings."""
     maze_map: str | None = None
     """A text map of the maze (``worlds.maze``); None: the report's Fig. 2 maze."""
     shaping: bool | str = "smooth"
@@ -162,7 +192,8 @@ class RobotRunConfig:
         "action_noise": real(low=0.0), "p": probability_of("the probability P"),
         "gamma": fraction, "eval_every": count(1), "eval_episodes": count(1),
         "checkpoint_every": count(0), "device": torch_device, "threads": optional(count(1)),
-        "extra": notes}
+        "extra": notes, "env_id": optional(env_name), "env_kwargs": keywords,
+        "termination": one_of(TERMINATIONS)}
 
     def __post_init__(self):
         for name, rule in self.RULES.items():
@@ -173,9 +204,29 @@ class RobotRunConfig:
         return dict(observation="state", maze_map=self.maze_map, shaping=self.shaping,
                     gamma=self.shaping_gamma, action_noise=self.action_noise, p=self.p)
 
-    def make_env(self) -> RobotMazeEnv:
-        """The robot world of these settings, as a Gymnasium env."""
-        return RobotMazeEnv(**self.env_settings())
+    def make_env(self):
+        """The world of these settings as a Gymnasium env: the robot maze, or ``env_id``
+        with its actions rescaled to [-1, 1] (the learners' tanh range)."""
+        if self.env_id is None:
+            return RobotMazeEnv(**self.env_settings())
+        import gymnasium as gym
+
+        env = gym.make(self.env_id, **self.env_kwargs)
+        if not isinstance(env.action_space, gym.spaces.Box):
+            raise ValueError(f"{self.env_id} has a {type(env.action_space).__name__} action "
+                             "space; the robot agents need a Box (continuous actions)")
+        if not (np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)):
+            dtype = env.action_space.dtype
+            env = gym.wrappers.RescaleAction(env, np.full(env.action_space.shape, -1, dtype),
+                                             np.full(env.action_space.shape, 1, dtype))
+        return env
+
+    def dimensions(self) -> tuple[int, int]:
+        """(observation size, action size) of the world, read from its spaces."""
+        env = self.make_env()
+        obs_dim, act_dim = int(np.prod(env.observation_space.shape)), int(np.prod(env.action_space.shape))
+        env.close()
+        return obs_dim, act_dim
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -88,20 +88,27 @@ class Agent:
 
 def evaluate(learner: RobotLearner, config, episode_seeds: list[int]) -> dict:
     """One trial per seed with the policy's mean action; the seeds are the run's own,
-    the same at every evaluation, so every evaluation of a run meets the same noise."""
+    the same at every evaluation, so every evaluation of a run meets the same noise.
+
+    Mean return for any task; the success rate where the env reports
+    ``info["is_success"]`` (the robot maze), NaN where it does not (Pendulum)."""
     env = config.make_env()
     returns, successes, steps = [], [], []
     for episode_seed in episode_seeds:
         obs, _ = env.reset(seed=episode_seed)
         learner.new_trial()  # no state carried from another trial
-        total, done, t = 0.0, False, 0
-        while not done and t < config.max_episode_steps:
-            obs, reward, done, _, _ = env.step(learner.mean_action(obs[None])[0])
-            total += reward
+        total, ended, t, success = 0.0, False, 0, float("nan")
+        while not ended and t < config.max_episode_steps:
+            obs, reward, terminated, truncated, info = env.step(learner.mean_action(obs[None])[0])
+            total += float(reward)
             t += 1
+            ended = terminated or truncated
+            if "is_success" in info:
+                success = float(info["is_success"])
         returns.append(total)
-        successes.append(done)
+        successes.append(success)
         steps.append(t)
+    env.close()
     return {"eval_success": float(np.mean(successes)), "eval_return": float(np.mean(returns)),
             "eval_steps": float(np.mean(steps))}
 

@@ -1,7 +1,8 @@
-"""The pymunk robot maze as the Dyna loop's ``World``, one lane (one run per process):
-the world MBPO, MPC and Dreamer act in.
+"""The world a robot agent (MBPO, SAC, MPC, Dreamer) acts in, as the Dyna loop's
+``World``, one lane (one run per process): the pymunk robot maze, or any Gymnasium task
+with continuous actions (``RobotRunConfig.env_id``).
 
-Keeps the statistics of the trial in progress (return, bumps) and of finished trials,
+Keeps the statistics of the trial in progress (return, success) and of finished trials,
 which the driver reports as the training success. Its random draws (the action noise)
 come from the environment's own generator, seeded from the run's "world" stream.
 """
@@ -12,17 +13,21 @@ import numpy as np
 
 from ..loop_parts import World
 from ..seeding import integer_seeds
+from .terminations import termination_for
 
 
 class RobotWorld(World):
-    """The robot maze of ``config.make_env()`` (state or pixel observations)."""
+    """The world of ``config.make_env()`` (state or pixel observations).
+
+    ``step`` passes on the env's *termination* only: a trial cut by a time limit
+    (truncation) is not a terminal state, so learners still bootstrap from its last
+    state. A trial counts as a success where the env reports ``info["is_success"]`` (the
+    robot maze: G reached); for a task that reports none, success is not measured."""
 
     def __init__(self, config, stream: np.random.SeedSequence):
         self.env = config.make_env()
         self.env.reset(seed=integer_seeds(stream, 1)[0])
-        maze = self.env.world.maze
-        self.n_rows, self.n_cols = maze.shape
-        self.goal = maze.goal
+        self._ended = termination_for(config.termination, self.env)
         self.episode_return = 0.0
         self.finished: list[tuple] = []  # finished trials: (return, success, steps)
         self._steps, self._reached = 0, False
@@ -38,31 +43,34 @@ class RobotWorld(World):
 
     def step(self, lanes, x, a, rng):
         obs, reward, terminated, _, info = self.env.step(np.asarray(a, dtype=np.float64)[0])
-        self.episode_return += reward
+        self.episode_return += float(reward)
         self._steps += 1
-        self._reached = bool(terminated)
-        return self._lane(obs), np.array([reward]), np.array([terminated])
+        self._reached = bool(info["is_success"]) if "is_success" in info else float("nan")
+        return self._lane(obs), np.array([float(reward)]), np.array([terminated])
+
+    @property
+    def dimensions(self) -> tuple[int, int]:
+        """(observation size, action size), read from the env's spaces."""
+        return (int(np.prod(self.env.observation_space.shape)),
+                int(np.prod(self.env.action_space.shape)))
 
     @staticmethod
     def _lane(obs: np.ndarray) -> np.ndarray:
         """An observation as the loop's one-lane array: states in float64, images kept uint8."""
+        obs = np.asarray(obs)
         return obs[None] if obs.dtype == np.uint8 else obs[None].astype(np.float64)
 
     def is_terminal(self, obs):
-        """The known termination function of a state observation: the robot's centre is in
-        G's cell (MBPO ends hypothetical branches, and MPC its candidates, by it)."""
-        import torch  # the planners pass tensors
-
-        floor = torch.floor if isinstance(obs, torch.Tensor) else np.floor
-        obs = obs if isinstance(obs, torch.Tensor) else np.asarray(obs)
-        row = floor(obs[..., 1] * self.n_rows)
-        col = floor(obs[..., 0] * self.n_cols)
-        return (row == self.goal[0]) & (col == self.goal[1])
+        """The known termination function of a state observation (``config.termination``):
+        MBPO ends hypothetical branches by it, and MPC its candidates."""
+        return self._ended(obs)
 
     def state_dict(self) -> dict:
         return {"rng": self.env.np_random.bit_generator.state, "finished": list(self.finished)}
 
     def load_state_dict(self, state: dict) -> None:
         self.env.np_random.bit_generator.state = state["rng"]
-        self.env.world.rng = self.env.np_random
+        world = getattr(self.env.unwrapped, "world", None)
+        if world is not None:  # the robot maze draws its noise from the env's generator
+            world.rng = self.env.np_random
         self.finished = [tuple(f) for f in state["finished"]]

@@ -122,8 +122,11 @@ class SimulatorModel(WorldModel):
         self.config, self.real, self._is_terminal = config, real, is_terminal
         self.rollout_batch = rollout_batch
         self.env = config.make_env()
+        if not hasattr(self.env.unwrapped, "world"):
+            raise ValueError("world_model='simulator' places states in the robot maze's "
+                             f"simulator; {config.env_id} has none: use the ensemble")
         self.env.reset(seed=integer_seeds(streams["simulator"], 1)[0])
-        self.world = self.env.world
+        self.world = self.env.unwrapped.world
         self.rng = numpy_generator(streams["model_data"])
 
     def observe(self, lanes, x, a, r, x_next, terminated=None) -> None:

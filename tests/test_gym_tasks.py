@@ -1,0 +1,68 @@
+"""MBPO, SAC and MPC on any Gymnasium task with continuous actions (issue 19): the public
+``train`` with ``env_id``, sizes read from the spaces, actions rescaled, the named
+termination function, return for every task and success where the task reports it."""
+
+import numpy as np
+import pytest
+import torch
+
+from dyna_robot.mbpo import MBPOConfig, train
+from dyna_robot.mbpo.run import QUICK
+from dyna_robot.mpc import MPCConfig
+from dyna_robot.mpc import train as train_mpc
+from dyna_robot.mpc.run import QUICK as MPC_QUICK
+from dyna_robot.robot.terminations import maze_goal, never, pole_angle, termination_for
+from dyna_robot.robot.world import RobotWorld
+
+PENDULUM = dict(env_id="Pendulum-v1", termination="none")
+
+
+@pytest.mark.parametrize("use_model", [False, True])
+def test_sac_and_mbpo_train_on_pendulum_through_the_public_api(tmp_path, use_model):
+    config = MBPOConfig(**PENDULUM, **{**QUICK, "total_steps": 250}, use_model=use_model)
+    result = train(config, seed=0, out_dir=tmp_path, progress=False)
+    rows = result["rows"]
+    assert rows[-1]["step"] == 250 and rows[-1]["updates"] > 0
+    returns = [r["eval_return"] for r in rows]
+    assert np.isfinite(returns).all() and max(returns) <= 0  # Pendulum's reward is <= 0
+    assert all(np.isnan(r["eval_success"]) for r in rows)  # Pendulum reports no success
+    if use_model:
+        assert rows[-1]["model_fits"] >= 1 and rows[-1]["model_buffer"] > 0
+
+
+def test_mpc_plans_on_pendulum(tmp_path):
+    config = MPCConfig(**PENDULUM, **{**MPC_QUICK, "total_steps": 150, "init_steps": 100})
+    rows = train_mpc(config, seed=0, out_dir=tmp_path, progress=False)["rows"]
+    assert rows[-1]["step"] == 150 and rows[-1]["plans"] > 0
+
+
+def test_the_world_reads_sizes_and_rescales_actions():
+    world = RobotWorld(MBPOConfig(**PENDULUM), np.random.SeedSequence(0))
+    assert world.dimensions == (3, 1)
+    space = world.env.action_space
+    assert np.all(space.low == -1) and np.all(space.high == 1)  # torque in [-2, 2], rescaled
+    x = world.reset([0])
+    x2, r, terminated = world.step([0], x, np.array([[1.0]]), None)
+    assert x2.shape == (1, 3) and x2.dtype == np.float64 and not terminated[0]
+    maze = RobotWorld(MBPOConfig(), np.random.SeedSequence(0))
+    assert maze.dimensions == (4, 2)
+
+
+def test_termination_functions_know_their_tasks():
+    obs = np.array([[0.0, 0.1, 0, 0], [0.0, -0.3, 0, 0], [0.0, np.nan, 0, 0]])
+    assert pole_angle(obs).tolist() == [False, True, True]
+    assert pole_angle(torch.tensor(obs)).tolist() == [False, True, True]
+    assert never(obs).tolist() == [False] * 3 and never(torch.tensor(obs)).tolist() == [False] * 3
+    ended = maze_goal(6, 9, (0, 8))
+    assert ended(np.array([[8.5 / 9, 0.5 / 6, 0, 0], [0.5 / 9, 0.5 / 6, 0, 0]])).tolist() == [True, False]
+    with pytest.raises(ValueError, match="name the rule"):  # a task must say how it ends
+        termination_for("auto", MBPOConfig(**PENDULUM).make_env())
+
+
+def test_tasks_the_agents_cannot_run_are_refused():
+    with pytest.raises(ValueError, match="registered Gymnasium id"):
+        MBPOConfig(env_id="Pendulm-v1")
+    with pytest.raises(ValueError, match="Box"):
+        MBPOConfig(env_id="CartPole-v1", termination="none").make_env()
+    with pytest.raises(ValueError, match="termination"):
+        MBPOConfig(**{**PENDULUM, "termination": "goal"})
