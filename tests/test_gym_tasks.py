@@ -66,3 +66,20 @@ def test_tasks_the_agents_cannot_run_are_refused():
         MBPOConfig(env_id="CartPole-v1", termination="none").make_env()
     with pytest.raises(ValueError, match="termination"):
         MBPOConfig(**{**PENDULUM, "termination": "goal"})
+
+
+def test_the_sb3_reference_runs_with_our_settings_and_reports_as_our_driver(tmp_path):
+    """Stable-Baselines3's SAC at an MBPOConfig's SAC settings, rows with the driver's
+    columns: evaluations at 0 and every eval_every steps, gradient updates counted."""
+    pytest.importorskip("stable_baselines3")
+    from dyna_robot.mbpo.sb3_reference import SB3SACConfig, train as train_sb3
+
+    config = SB3SACConfig(**PENDULUM, total_steps=200, init_steps=100, eval_every=100,
+                          eval_episodes=2, sac_hidden=32, sac_batch_size=32)
+    rows = train_sb3(config, seed=0, out_dir=tmp_path, progress=False)["rows"]
+    assert [r["step"] for r in rows] == [0, 100, 200]
+    assert rows[0]["updates"] == 0 and rows[-1]["updates"] > 0
+    assert all(np.isfinite(r["eval_return"]) and r["eval_return"] <= 0 for r in rows)
+    assert (tmp_path / "metrics.csv").exists()
+    again = train_sb3(config, seed=0, out_dir=tmp_path / "again", progress=False)["rows"]
+    assert [r["eval_return"] for r in again] == [r["eval_return"] for r in rows]  # seeded

@@ -1,0 +1,186 @@
+"""MBPO and SAC on tasks with known answers, beside Stable-Baselines3's SAC (issue 19).
+
+Before "MBPO needs more real steps than SAC on the robot" can be a finding, the package's
+SAC and MBPO must do what they are known to do where the answer is known. Two Gymnasium
+tasks: ``Pendulum-v1`` (200-step episodes, returns from about -1600 to about -150; solved
+above -200) and MuJoCo's ``InvertedPendulum-v5`` (up to 1000 steps, +1 per step while
+the pole stays up; solved at 1000). Agents, through the public ``train`` with ``env_id``:
+
+* the package's SAC, one gradient update per real step (G = 1), and G = 10;
+* MBPO with the MBPO authors' InvertedPendulum configuration: 7 members, 5 elites,
+  4 x 200 units, real ratio 0.05, k = 1, G = 10, 500 random steps first, the model
+  trained every 250 steps;
+* Stable-Baselines3's SAC (G = 1) at the same SAC settings: the external reference.
+
+SAC's settings for every SAC here (ours and SB3's): 2 x 256 units, Adam 3e-4, batch 256,
+tau 0.005, gamma 0.99, the entropy coefficient learned from 1.0, target entropy -|A|:
+SAC's published defaults, which SB3 uses too.
+
+Claims tested (Janner et al. 2019, and the issue's check of our SAC):
+1. (ours) The package's SAC learns as SB3's does: real steps to the threshold within
+   1.5x of SB3's (median over seeds), on every task.
+2. MBPO reaches the threshold in at least 3x fewer real steps than SAC (G = 1), on every
+   task ("MBPO ... matches the asymptotic performance of the best model-free algorithms
+   ... with a fraction of the samples").
+Real steps to the threshold: the first evaluation (mean return of the evaluation trials,
+deterministic actions) at or above it; a run that never gets there counts its whole
+budget (a lower bound, said so).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.sweep import add_sweep_arguments
+from dyna_robot.mbpo import MBPOConfig
+from dyna_robot.mbpo.run import QUICK
+from dyna_robot.mbpo.sb3_reference import SB3SACConfig
+from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of, timing_of
+
+# DEVIATION (the paper gives no Pendulum budget): 6000 real steps for Pendulum, 15 000
+# for InvertedPendulum (the paper's curve spans 15 epochs of 1000 steps)
+TASKS = {
+    "Pendulum-v1": dict(termination="none", threshold=-200.0, total_steps=6000,
+                        max_episode_steps=200, eval_every=500),
+    "InvertedPendulum-v5": dict(termination="pole_angle", threshold=1000.0, total_steps=15000,
+                                max_episode_steps=1000, eval_every=1000),
+}
+QUICK_TASKS = ("Pendulum-v1",)
+SAC = dict(sac_hidden=256, sac_layers=2, sac_lr=3e-4, sac_batch_size=256, tau=0.005,
+           gamma=0.99, init_alpha=1.0, init_steps=500)
+# the MBPO authors' InvertedPendulum configuration (mbpo/examples/config/inverted_pendulum.py)
+MBPO_PAPER = dict(ensemble_size=7, n_elites=5, model_hidden=200, model_layers=4, real_ratio=0.05,
+                  rollout_min_length=1, rollout_max_length=1, updates_per_step=10,
+                  model_train_freq=250, epoch_length=1000)
+AGENTS = ("SAC, G = 1", "SAC, G = 10", "MBPO", "SB3 SAC, G = 1")
+EVAL_EPISODES = 5
+
+
+def add_arguments(parser):
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per agent and task (default 5; 1 with --quick)")
+    parser.add_argument("--tasks", nargs="+", default=None, choices=list(TASKS),
+                        help="tasks to run (default: both)")
+    parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+    add_sweep_arguments(parser)
+
+
+def agents_for(task: str, args) -> dict:
+    spec = {k: v for k, v in TASKS[task].items() if k != "threshold"}
+    base = dict(env_id=task, eval_episodes=EVAL_EPISODES, device=args.device, **SAC, **spec)
+    if args.quick:
+        base.update({k: v for k, v in QUICK.items() if k not in ("eval_episodes", "updates_per_step")},
+                    total_steps=300, max_episode_steps=spec["max_episode_steps"], eval_every=100)
+    extra = {"experiment": "mbpo_benchmarks", "task": task}
+    paper = {} if args.quick else MBPO_PAPER
+    return {"SAC, G = 1": MBPOConfig(**base, use_model=False, updates_per_step=1, extra=extra),
+            "SAC, G = 10": MBPOConfig(**base, use_model=False, updates_per_step=10, extra=extra),
+            "MBPO": MBPOConfig(**{**base, **paper}, extra=extra),
+            "SB3 SAC, G = 1": SB3SACConfig(**base, updates_per_step=1, extra=extra)}
+
+
+def steps_to_threshold(rows_per_seed, threshold: float):
+    """Per seed: real steps at the first evaluation with mean return >= threshold, and
+    whether it got there (if not: the run's last step, a lower bound)."""
+    steps, reached = [], []
+    for rows in rows_per_seed:
+        hit = next((r for r in rows if r["eval_return"] is not None and r["eval_return"] >= threshold), None)
+        steps.append(hit["step"] if hit else rows[-1]["step"])
+        reached.append(hit is not None)
+    return np.array(steps, dtype=float), np.array(reached)
+
+
+def _describe(steps, reached) -> str:
+    return (f"median {np.median(steps):.0f} real steps ({int(reached.sum())}/{len(reached)} "
+            f"seeds got there{'' if reached.all() else '; the others count their whole budget'})")
+
+
+SAC_MATCHES_SB3 = Rule(
+    reproduced=Test("on every task our SAC's median steps to the threshold are within "
+                    "{ratio}x of SB3's, both reaching it in most seeds",
+                    lambda m, ratio: all(t["ours_ok"] and t["sb3_ok"] and 1 / ratio <= t["ratio"] <= ratio
+                                         for t in m.values()), ratio=1.5),
+    partly=Test("on some task", lambda m, ratio: any(t["ours_ok"] and t["sb3_ok"]
+                                                    and 1 / ratio <= t["ratio"] <= ratio
+                                                    for t in m.values()), ratio=1.5))
+
+
+def our_sac_learns_as_sb3s(reach) -> dict:
+    measured, parts = {}, []
+    for task, r in reach.items():
+        (ours, ours_hit), (sb3, sb3_hit) = r["SAC, G = 1"], r["SB3 SAC, G = 1"]
+        ratio = float(np.median(ours) / max(np.median(sb3), 1))
+        measured[task] = {"ratio": ratio, "ours_ok": ours_hit.mean() > 0.5, "sb3_ok": sb3_hit.mean() > 0.5}
+        parts.append(f"{task}: ours {_describe(ours, ours_hit)}, SB3 {_describe(sb3, sb3_hit)}, "
+                     f"ratio {ratio:.2f}")
+    return claim_by_rule("(ours) The package's SAC learns as Stable-Baselines3's SAC does at the "
+                         "same settings.", SAC_MATCHES_SB3, measured, "; ".join(parts))
+
+
+MBPO_IS_FASTER = Rule(
+    reproduced=Test("on every task MBPO's median steps to the threshold are <= 1/{factor} of "
+                    "SAC's (G = 1), MBPO reaching it in most seeds",
+                    lambda m, factor: all(t["mbpo_ok"] and t["ratio"] <= 1 / factor for t in m.values()),
+                    factor=3),
+    partly=Test("MBPO needs fewer steps than SAC on every task",
+                lambda m, factor: all(t["mbpo_ok"] and t["ratio"] < 1 for t in m.values()), factor=3))
+
+
+def mbpo_needs_fewer_real_steps(reach) -> dict:
+    measured, parts = {}, []
+    for task, r in reach.items():
+        (mbpo, mbpo_hit), (sac, sac_hit) = r["MBPO"], r["SAC, G = 1"]
+        ratio = float(np.median(mbpo) / max(np.median(sac), 1))
+        measured[task] = {"ratio": ratio, "mbpo_ok": mbpo_hit.mean() > 0.5}
+        parts.append(f"{task}: MBPO {_describe(mbpo, mbpo_hit)}, SAC (G = 1) {_describe(sac, sac_hit)}, "
+                     f"SAC (G = 10) {_describe(*r['SAC, G = 10'])}; MBPO / SAC {ratio:.2f}")
+    return claim_by_rule("MBPO reaches the threshold return in at least 3x fewer real steps than "
+                         "SAC (Janner et al. 2019).", MBPO_IS_FASTER, measured, "; ".join(parts))
+
+
+def run(args) -> dict:
+    seeds = seeds_of(args, full=5)
+    tasks = args.tasks or sized(args, quick=QUICK_TASKS, full=tuple(TASKS))
+    series, reach, timing = {}, {}, {}
+    for task in tasks:
+        configs = agents_for(task, args)
+        rows = run_agents(f"mbpo_benchmarks/{task}", configs, seeds, args, args.quick)
+        threshold = TASKS[task]["threshold"]
+        reach[task] = {label: steps_to_threshold(v, threshold) for label, v in rows.items()}
+        series[task] = {label: {"seeds": seeds, "runs": columns(v, ("step", "updates", "eval_return"))}
+                        for label, v in rows.items()}
+        timing[task] = timing_of(rows)
+    claims = [our_sac_learns_as_sb3s(reach), mbpo_needs_fewer_real_steps(reach)]
+    return {"series": series, "claims": claims, "timing": timing,
+            "config": {"tasks": {t: TASKS[t] for t in tasks}, "seeds": seeds, "sac": SAC,
+                       "mbpo_paper": MBPO_PAPER, "eval_episodes": EVAL_EPISODES,
+                       "agents": {t: {k: c.to_dict() for k, c in agents_for(t, args).items()} for t in tasks}}}
+
+
+def plot(record, path):
+    tasks = list(record["series"])
+    fig, axes = subplots(1, len(tasks), width=5.5 * len(tasks), height=4.0)
+    for ax, task in zip(axes[0], tasks):
+        for color, (label, s) in zip(PALETTE, record["series"][task].items()):
+            grid, values = curve([rows_of(r) for r in s["runs"]], "eval_return")
+            band(ax, grid, np.nanmedian(values, axis=0), np.nanmin(values, axis=0),
+                 np.nanmax(values, axis=0), f"{label} ({len(s['runs'])} seeds)", color)
+        ax.axhline(record["config"]["tasks"][task]["threshold"], color="0.3", ls=":", lw=1)
+        ax.set_xlabel("real environment steps")
+        ax.set_ylabel("evaluation return")
+        ax.set_title(task, fontsize=9)
+        ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle("MBPO and SAC against SB3's SAC (median, band: min-max over seeds)", fontsize=10)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="mbpo_benchmarks", report_figure="— (MBPO check)", group="robot",
+    title="MBPO and SAC on Pendulum and InvertedPendulum, beside Stable-Baselines3's SAC",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=120, full_run_pending=True,
+    doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))
