@@ -63,6 +63,9 @@ def add_arguments(parser):
     parser.add_argument("--seeds", type=int, default=None, help="seeds per agent and task (default 5; 1 with --quick)")
     parser.add_argument("--tasks", nargs="+", default=None, choices=list(TASKS),
                         help="tasks to run (default: both)")
+    parser.add_argument("--agents", nargs="+", default=None, choices=AGENTS,
+                        help="run only these agents (default: all four); the claims need all "
+                             "but SAC (G = 10), and each agent's finished runs are kept with --resume")
     parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
     add_sweep_arguments(parser)
 
@@ -75,10 +78,12 @@ def agents_for(task: str, args) -> dict:
                     total_steps=300, max_episode_steps=spec["max_episode_steps"], eval_every=100)
     extra = {"experiment": "mbpo_benchmarks", "task": task}
     paper = {} if args.quick else MBPO_PAPER
-    return {"SAC, G = 1": MBPOConfig(**base, use_model=False, updates_per_step=1, extra=extra),
-            "SAC, G = 10": MBPOConfig(**base, use_model=False, updates_per_step=10, extra=extra),
-            "MBPO": MBPOConfig(**{**base, **paper}, extra=extra),
-            "SB3 SAC, G = 1": SB3SACConfig(**base, updates_per_step=1, extra=extra)}
+    every = {"SAC, G = 1": MBPOConfig(**base, use_model=False, updates_per_step=1, extra=extra),
+             "SAC, G = 10": MBPOConfig(**base, use_model=False, updates_per_step=10, extra=extra),
+             "MBPO": MBPOConfig(**{**base, **paper}, extra=extra),
+             "SB3 SAC, G = 1": SB3SACConfig(**base, updates_per_step=1, extra=extra)}
+    chosen = getattr(args, "agents", None) or AGENTS
+    return {label: config for label, config in every.items() if label in chosen}
 
 
 def steps_to_threshold(rows_per_seed, threshold: float):
@@ -107,7 +112,22 @@ SAC_MATCHES_SB3 = Rule(
                                                     for t in m.values()), ratio=1.5))
 
 
+def _missing(reach, labels) -> str | None:
+    """The agents a claim compares that were not run (``--agents``)."""
+    gone = sorted({label for r in reach.values() for label in labels if label not in r})
+    return ", ".join(gone) or None
+
+
+def not_run(text, missing) -> dict:
+    from dyna_robot.infra.experiment import UNTESTABLE, claim
+    return claim(text, UNTESTABLE, f"not run here ({missing}; see --agents)")
+
+
 def our_sac_learns_as_sb3s(reach) -> dict:
+    text = ("(ours) The package's SAC learns as Stable-Baselines3's SAC does at the same "
+            "settings.")
+    if missing := _missing(reach, ("SAC, G = 1", "SB3 SAC, G = 1")):
+        return not_run(text, missing)
     measured, parts = {}, []
     for task, r in reach.items():
         (ours, ours_hit), (sb3, sb3_hit) = r["SAC, G = 1"], r["SB3 SAC, G = 1"]
@@ -115,8 +135,7 @@ def our_sac_learns_as_sb3s(reach) -> dict:
         measured[task] = {"ratio": ratio, "ours_ok": ours_hit.mean() > 0.5, "sb3_ok": sb3_hit.mean() > 0.5}
         parts.append(f"{task}: ours {_describe(ours, ours_hit)}, SB3 {_describe(sb3, sb3_hit)}, "
                      f"ratio {ratio:.2f}")
-    return claim_by_rule("(ours) The package's SAC learns as Stable-Baselines3's SAC does at the "
-                         "same settings.", SAC_MATCHES_SB3, measured, "; ".join(parts))
+    return claim_by_rule(text, SAC_MATCHES_SB3, measured, "; ".join(parts))
 
 
 MBPO_IS_FASTER = Rule(
@@ -129,15 +148,19 @@ MBPO_IS_FASTER = Rule(
 
 
 def mbpo_needs_fewer_real_steps(reach) -> dict:
+    text = ("MBPO reaches the threshold return in at least 3x fewer real steps than SAC "
+            "(Janner et al. 2019).")
+    if missing := _missing(reach, ("MBPO", "SAC, G = 1")):
+        return not_run(text, missing)
     measured, parts = {}, []
     for task, r in reach.items():
         (mbpo, mbpo_hit), (sac, sac_hit) = r["MBPO"], r["SAC, G = 1"]
         ratio = float(np.median(mbpo) / max(np.median(sac), 1))
         measured[task] = {"ratio": ratio, "mbpo_ok": mbpo_hit.mean() > 0.5}
-        parts.append(f"{task}: MBPO {_describe(mbpo, mbpo_hit)}, SAC (G = 1) {_describe(sac, sac_hit)}, "
-                     f"SAC (G = 10) {_describe(*r['SAC, G = 10'])}; MBPO / SAC {ratio:.2f}")
-    return claim_by_rule("MBPO reaches the threshold return in at least 3x fewer real steps than "
-                         "SAC (Janner et al. 2019).", MBPO_IS_FASTER, measured, "; ".join(parts))
+        g10 = f", SAC (G = 10) {_describe(*r['SAC, G = 10'])}" if "SAC, G = 10" in r else ""
+        parts.append(f"{task}: MBPO {_describe(mbpo, mbpo_hit)}, SAC (G = 1) {_describe(sac, sac_hit)}"
+                     f"{g10}; MBPO / SAC {ratio:.2f}")
+    return claim_by_rule(text, MBPO_IS_FASTER, measured, "; ".join(parts))
 
 
 def run(args) -> dict:
