@@ -74,10 +74,11 @@ def test_the_sb3_reference_runs_with_our_settings_and_reports_as_our_driver(tmp_
     pytest.importorskip("stable_baselines3")
     from dyna_robot.mbpo.sb3_reference import SB3SACConfig, train as train_sb3
 
-    config = SB3SACConfig(**PENDULUM, total_steps=200, init_steps=100, eval_every=100,
+    config = SB3SACConfig(**PENDULUM, total_steps=450, init_steps=100, eval_every=150,
                           eval_episodes=2, sac_hidden=32, sac_batch_size=32)
     rows = train_sb3(config, seed=0, out_dir=tmp_path, progress=False)["rows"]
-    assert [r["step"] for r in rows] == [0, 100, 200]
+    # at the first trial boundary (every 200 steps) after each 150 steps, as the driver does
+    assert [r["step"] for r in rows] == [0, 200, 400, 450]
     assert rows[0]["updates"] == 0 and rows[-1]["updates"] > 0
     assert all(np.isfinite(r["eval_return"]) and r["eval_return"] <= 0 for r in rows)
     assert (tmp_path / "metrics.csv").exists()

@@ -93,10 +93,16 @@ def train(config: SB3SACConfig, seed: int, out_dir: str | Path, *, resume: bool 
             print(f"[{label} seed {seed}] step {step}/{config.total_steps}  eval return "
                   f"{row['eval_return']:.1f}", flush=True)
 
+    next_eval = [config.eval_every]
+
     class Evaluations(BaseCallback):
+        """Evaluate as the driver does: at the first trial boundary after each
+        ``eval_every`` real steps (so both agents are measured at the same steps)."""
+
         def _on_step(self) -> bool:
-            if self.num_timesteps % config.eval_every == 0:
+            if self.num_timesteps >= next_eval[0] and bool(self.locals["dones"][0]):
                 record(self.num_timesteps)
+                next_eval[0] = self.num_timesteps + config.eval_every
             return True
 
     record(0)
