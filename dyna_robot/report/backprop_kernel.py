@@ -156,7 +156,9 @@ def forward_lanes(weights, biases, masks, linear, lanes, x, out):
 @njit(cache=True)
 def _misses(lane, weights, biases, masks, linear, x, targets, counts, a):
     """The weighted count of a lane's rows with an output on the wrong side of 0: row p
-    counts ``counts[lane, p]`` times (0: not a row of this lane)."""
+    counts ``counts[lane, p]`` times (0: not a row of this lane). The forward pass is
+    written out again here, as in ``forward_lanes``: a shared function called per pattern
+    cost more than the arithmetic (see ``_train_lane``)."""
     n_layers = len(weights)
     out_mask = masks[n_layers]
     wrong = 0
