@@ -233,3 +233,23 @@ def test_the_training_log_says_what_ended_each_cyclic_training(settings, stopped
                                 **settings)
     restored.load_state_dict(model.state_dict())
     assert restored.training_log[0]["stopped_by"].tolist() == [stopped] * 2
+
+
+def test_representation_1_trains_to_criterion_with_its_own_rounding():
+    """Representation 1's analog outputs round to grid values, so its cyclic training runs
+    the numpy loop (_train_until_numpy), with the same stopping rules as the compiled one:
+    a cap stops it after max_cycles, and the log says so."""
+    model = NeuralWorldModel(WORLD, 2, np.random.default_rng(3), representation=1,
+                             training="until", criterion=0.0, max_cycles=4)
+    rng = np.random.default_rng(4)
+    state = np.full(2, WORLD.start_state)
+    for _ in range(30):
+        a = rng.integers(0, 4, 2)
+        s2, r, _ = WORLD.step(np.arange(2), state, a, rng)
+        model.observe(np.arange(2), state, a, r, s2)
+        state = s2
+    before = [w.copy() for w in model.net.weights]
+    model.end_trial(np.arange(2))
+    (entry,) = model.training_log
+    assert list(entry["cycles"]) == [4, 4] and list(entry["stopped_by"]) == ["cap", "cap"]
+    assert any(not np.array_equal(b, w) for b, w in zip(before, model.net.weights))
