@@ -67,16 +67,21 @@ MBPO_PAPER = dict(ensemble_size=7, n_elites=5, model_hidden=200, model_layers=4,
                   rollout_min_length=1, rollout_max_length=1, updates_per_step=10,
                   model_train_freq=250, epoch_length=250, model_retain_epochs=1,
                   target_entropy=-0.05)
-AGENTS = ("SAC, G = 1", "SAC, G = 10", "MBPO", "SB3 SAC, G = 1", "MBPO, simulator as model")
+ENTROPY_ABLATION = "MBPO, SAC's entropy target"
+AGENTS = ("SAC, G = 1", "SAC, G = 10", "MBPO", "SB3 SAC, G = 1", "MBPO, simulator as model",
+          ENTROPY_ABLATION)
 # The ablation of the issue's "the simulator as a perfect model on Pendulum (is the learner
 # the limit or the model?)": MBPO's loop with the task's own simulator answering every
 # branch (``robot.simulators``). DEVIATION (compute): on Pendulum only, on the first 3
 # seeds, each run stopped once 3 evaluations in a row reach the threshold.
 ABLATION_TASKS, ABLATION_SEEDS = ("Pendulum-v1",), 3
-# DEVIATION (compute; short of the issue's 5 seeds, issue 19 stays open for them): on
-# InvertedPendulum, SAC (G = 10) and MBPO on the first 3 seeds, the session's CPU time
-# having run out (seeds 3 and 4 are run by setting these to 5 and --resume)
-FEWER_SEEDS = {("InvertedPendulum-v5", "SAC, G = 10"): 3, ("InvertedPendulum-v5", "MBPO"): 3}
+ABLATION_AGENTS = ("MBPO, simulator as model", ENTROPY_ABLATION)
+# A confound of the Pendulum comparison: MBPO runs the authors' InvertedPendulum entropy
+# target (-0.05) while SAC keeps its default -|A| = -1. This ablation is MBPO with SAC's
+# target, on the simulator ablation's seeds and stop rule, so that the model's gain is not
+# mistaken for (or hidden by) a temperature choice.
+# Agents run on fewer seeds than ``seeds`` (none since issue 19's last two seeds were run)
+FEWER_SEEDS: dict = {}
 EVAL_EPISODES = 5
 
 
@@ -106,6 +111,9 @@ def agents_for(task: str, args) -> dict:
     if task in ABLATION_TASKS:
         every["MBPO, simulator as model"] = MBPOConfig(
             **{**base, **paper}, world_model="simulator", stop_return=TASKS[task]["threshold"],
+            extra=extra)
+        every[ENTROPY_ABLATION] = MBPOConfig(
+            **{**base, **paper, "target_entropy": None}, stop_return=TASKS[task]["threshold"],
             extra=extra)
     chosen = getattr(args, "agents", None) or AGENTS
     return {label: config for label, config in every.items() if label in chosen}
@@ -243,10 +251,27 @@ def simulator_ablation(reach, simulator_seeds, seeds) -> dict:
     on = [seeds.index(s) for s in simulator_seeds]
     out = {"what": " ".join(simulator_ablation.__doc__.split()), "seeds": list(simulator_seeds)}
     for label, (steps, hit) in reach.items():
+        if label == ENTROPY_ABLATION:
+            continue
         chosen = steps if "simulator" in label else steps[on]
         reached = hit if "simulator" in label else hit[on]
         out[label] = {"steps_to_threshold": chosen.tolist(), "reached": reached.tolist(),
                       "median": float(np.median(chosen))}
+    return out
+
+
+def entropy_ablation(reach, ablation_seeds, seeds) -> dict:
+    """Real steps to the threshold of MBPO with SAC's entropy target (-|A|) beside MBPO with
+    the authors' (-0.05) and SAC (G = 1) on the same seeds: whether the temperature, not the
+    model, decides MBPO's ratio on this task."""
+    on = [seeds.index(s) for s in ablation_seeds]
+    out = {"what": " ".join(entropy_ablation.__doc__.split()), "seeds": list(ablation_seeds)}
+    for label in (ENTROPY_ABLATION, "MBPO", "SAC, G = 1"):
+        if label in reach:
+            steps, hit = reach[label]
+            steps, hit = (steps, hit) if label == ENTROPY_ABLATION else (steps[on], hit[on])
+            out[label] = {"steps_to_threshold": steps.tolist(), "reached": hit.tolist(),
+                          "median": float(np.median(steps))}
     return out
 
 
@@ -317,7 +342,7 @@ def run(args) -> dict:
     series, reach, timing, ablations = {}, {}, {}, {}
     for task in tasks:
         configs = agents_for(task, args)
-        seeds_per_agent = {label: seeds[:ABLATION_SEEDS] if "simulator" in label
+        seeds_per_agent = {label: seeds[:ABLATION_SEEDS] if label in ABLATION_AGENTS
                            else seeds[:FEWER_SEEDS.get((task, label), len(seeds))]
                            for label in configs}
         rows = run_agents(f"mbpo_benchmarks/{task}", configs, seeds_per_agent, args, args.quick)
@@ -332,6 +357,9 @@ def run(args) -> dict:
                       for s in seeds]
             ablations.setdefault(task, {})["model_errors"] = {
                 "what": " ".join(model_errors.__doc__.split("\n\n")[0].split()), "per_seed": checks}
+        if ENTROPY_ABLATION in rows:
+            ablations.setdefault(task, {})["entropy_target"] = entropy_ablation(
+                reach[task], seeds_per_agent[ENTROPY_ABLATION], seeds)
         if "MBPO, simulator as model" in rows:
             ablations.setdefault(task, {})["simulator_as_model"] = simulator_ablation(
                 reach[task], seeds_per_agent["MBPO, simulator as model"], seeds)

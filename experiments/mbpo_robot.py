@@ -34,6 +34,7 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK
+from dyna_robot.robot.collapse import collapse_summary
 from dyna_robot.robot.multi_seed import columns, plot_success, run_agents, seeds_of, timing_of, with_timing
 from dyna_robot.robot.protocol import (HOLD, SAC_SEED_FACTOR, SEEDS, THRESHOLD, describe_interval,
                                        protocol_settings, ratio_of_medians, reach as sustained, summary)
@@ -204,7 +205,9 @@ def run(args) -> dict:
               the_learned_model_limits_mbpo(reach, mbpo, oracle)]
     keys = ("step", "eval_success", "eval_return", "train_success", "updates")
     series = {label: {"seeds": seeds_per_agent[label], "runs": columns(v, keys),
-                      "summary": summary(v, budget[label], args.seed)}
+                      "summary": summary(v, budget[label], args.seed),
+                      # issue 20: the collapse after success, "measure what changes when it happens"
+                      "collapse": collapse_summary(v)}
               for label, v in rows.items()}
     return {"series": series, "claims": claims, "timing": timing_of(rows),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,

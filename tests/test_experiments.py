@@ -45,6 +45,11 @@ def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
     if name == "mbpo_benchmarks":  # the model check of every MBPO run, from its checkpoint
         checks = record["ablations"]["Pendulum-v1"]["model_errors"]["per_seed"]
         assert checks and all(np.isfinite([c["one_step_state"], c["reward"]]).all() for c in checks)
+        entropy = record["ablations"]["Pendulum-v1"]["entropy_target"]
+        assert {"MBPO, SAC's entropy target", "MBPO", "SAC, G = 1"} <= set(entropy)
+    if name == "mbpo_robot":  # issue 20: the collapse after success, counted per agent
+        for s in record["series"].values():
+            assert s["collapse"]["runs"] == len(s["seeds"]) >= s["collapse"]["reached"]
 
 
 def _keys(obj) -> set:
