@@ -16,6 +16,13 @@ bound), the area under its success curve and its final success; over seeds by th
 and IQM with bootstrap 95 % intervals (``robot.protocol.summary``, in each agent's
 ``series``). 5 seeds per agent, 10 for SAC at one update per step (cheap).
 
+The collapse after success (issue 20: "measure what changes when it happens"): per agent,
+``series.<agent>.collapse`` sets the logged quantities (temperature, entropy, critic
+loss, training success, model error) before and at each run's first fall from 0.9 to 0.5
+or under (``robot.collapse``), and ``collapsed_at_end`` replays every run that ends
+fallen from its final checkpoint, with the mean and with sampled actions, and says where
+its failed trials end (``robot.failures``).
+
 Claims tested (MBPO's and the background notes', not the report's):
 1. the model saves real experience: MBPO sustains a success rate of 0.9 with at most a
    third of the real steps that SAC at one update per step needs;
@@ -33,9 +40,11 @@ import numpy as np
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.mbpo.run import QUICK
-from dyna_robot.robot.collapse import collapse_summary
-from dyna_robot.robot.multi_seed import columns, plot_success, run_agents, seeds_of, timing_of, with_timing
+from dyna_robot.mbpo.run import QUICK, load_run
+from dyna_robot.robot.collapse import COLLAPSE_BELOW, collapse_summary
+from dyna_robot.robot.failures import run_failures
+from dyna_robot.robot.multi_seed import (columns, plot_success, run_agents, run_dir_of, seeds_of,
+                                         timing_of, with_timing)
 from dyna_robot.robot.protocol import (HOLD, SAC_SEED_FACTOR, SEEDS, THRESHOLD, describe_interval,
                                        protocol_settings, ratio_of_medians, reach as sustained, summary)
 from dyna_robot.infra.plotting import save, subplots
@@ -186,6 +195,27 @@ def the_learned_model_limits_mbpo(reach, mbpo, oracle) -> dict:
         f"step, the simulator is slow); {describe(reach, mbpo)}")
 
 
+def where_collapsed_runs_fail(args, label, config, seeds, rows_per_seed) -> dict:
+    """issue 20's collapse, from the policy: each run that reached the threshold and ends
+    at ``COLLAPSE_BELOW`` or under is replayed from its final checkpoint
+    (``robot.failures``): success with the mean action and with sampled actions, and
+    where its failed trials end. Runs without a checkpoint (a copy of the committed
+    folders) are skipped and counted."""
+    out, missing = {}, 0
+    for seed, rows in zip(seeds, rows_per_seed):
+        success = [r["eval_success"] for r in rows]
+        if max(success) < THRESHOLD or success[-1] > COLLAPSE_BELOW:
+            continue
+        try:
+            learner, _ = load_run(run_dir_of(args, "mbpo_robot", label, seed), config, seed)
+        except FileNotFoundError:
+            missing += 1
+            continue
+        out[str(seed)] = run_failures(learner, config, seed)
+    return {"what": " ".join(where_collapsed_runs_fail.__doc__.split()), "per_seed": out,
+            "without_checkpoint": missing}
+
+
 def run(args) -> dict:
     seeds = seeds_of(args, full=SEEDS)
     configs = agents(args)
@@ -207,7 +237,9 @@ def run(args) -> dict:
     series = {label: {"seeds": seeds_per_agent[label], "runs": columns(v, keys),
                       "summary": summary(v, budget[label], args.seed),
                       # issue 20: the collapse after success, "measure what changes when it happens"
-                      "collapse": collapse_summary(v)}
+                      "collapse": collapse_summary(v),
+                      "collapsed_at_end": where_collapsed_runs_fail(
+                          args, label, configs[label], seeds_per_agent[label], v)}
               for label, v in rows.items()}
     return {"series": series, "claims": claims, "timing": timing_of(rows),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,

@@ -50,6 +50,7 @@ def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
     if name == "mbpo_robot":  # issue 20: the collapse after success, counted per agent
         for s in record["series"].values():
             assert s["collapse"]["runs"] == len(s["seeds"]) >= s["collapse"]["reached"]
+            assert s["collapsed_at_end"]["without_checkpoint"] == 0  # its runs are under --out
 
 
 def _keys(obj) -> set:

@@ -1,0 +1,87 @@
+"""Where a robot policy's failed trials end (issue 20: "the collapse after success ... is a
+finding to explain, not to hide: measure what changes when it happens").
+
+``robot.collapse`` sets the logged quantities before and at a fall; this module looks at
+the policy itself, from a run's checkpoint. It replays the protocol's evaluation trials
+(the spread start cells, ``driver.evaluate``) twice: with the policy's mean action, as the
+evaluation does, and with actions *sampled* from the policy, as training does. For each
+trial it keeps whether it reached G, the maze distance (cells) from where it ended to G,
+the robot's speed at the end and the share of its last steps that bumped. Two questions
+follow: does the sampled policy still reach G where the mean action fails (the mean is a
+fixed point the noise escapes), and do the failed trials end next to G (the last step in
+is what fails), far from it in many places (the policy does not know the way), or in one
+place (an attractor every failing trial runs into)?
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..seeding import integer_seeds, spawn_streams
+from ..worlds.maze import cell_distances, spread_cells
+
+LAST_STEPS = 20  # the window of a trial's end in which bumps are counted
+NEAR_G = 1.0  # cells: a failed trial that ends this close to G failed on the way in
+
+
+def trials_end(learner, config, seed: int, sampled: bool = False) -> list[dict]:
+    """The protocol's evaluation trials of ``learner`` from ``config.eval_episodes`` spread
+    start cells (noise seeds from a stream of their own, ``seed``'s "failures" stream),
+    with the mean action or (``sampled``) actions drawn from the policy."""
+    if config.eval_starts != "spread":
+        raise ValueError("trials_end replays the spread evaluation starts; "
+                         f"this run has eval_starts={config.eval_starts!r}")
+    episode_seeds = integer_seeds(spawn_streams(seed, ("failures",))["failures"], config.eval_episodes)
+    env = config.make_env()
+    world = env.unwrapped.world
+    to_goal = cell_distances(world.maze, world.maze.goal)
+    trials = []
+    for episode_seed, cell in zip(episode_seeds, spread_cells(world.maze, len(episode_seeds))):
+        obs, _ = env.reset(seed=episode_seed, options={"cell": cell})
+        learner.new_trial()
+        bumps, success, ended, t, action, so_far = [], False, False, 0, np.zeros(2), 0
+        while not ended and t < config.max_episode_steps:
+            action = (learner.act(np.arange(1), obs[None])[0] if sampled
+                      else learner.mean_action(obs[None])[0])
+            obs, _, terminated, truncated, info = env.step(action)
+            bumps.append(info["bumps"] > so_far)  # the env counts the episode's bumps
+            so_far = info["bumps"]
+            success = bool(info.get("is_success", False))
+            ended = terminated or truncated
+            t += 1
+        trials.append({"start": list(cell), "success": success, "steps": t,
+                       "end_cell": list(world.cell()), "end_push": float(np.hypot(*action)),
+                       "end_distance": float(to_goal[world.cell()]),
+                       "end_speed": float(np.hypot(*world.state()[2:])),
+                       "bumped_at_end": float(np.mean(bumps[-LAST_STEPS:]))})
+    env.close()
+    return trials
+
+
+def failure_summary(mean_trials: list[dict], sampled_trials: list[dict]) -> dict:
+    """One run's two replays side by side: success with the mean action and with sampled
+    actions; of the mean action's failed trials, where they end (median distance to G,
+    share within ``NEAR_G`` cells), how fast the robot still moves and how often it bumps
+    at the end."""
+    failed = [t for t in mean_trials if not t["success"]]
+    cells, counts = np.unique([t["end_cell"] for t in failed], axis=0, return_counts=True) if failed else ([], [])
+    median = lambda key: float(np.median([t[key] for t in failed])) if failed else None  # noqa: E731
+    return {"trials": len(mean_trials),
+            "success_mean_action": float(np.mean([t["success"] for t in mean_trials])),
+            "success_sampled": float(np.mean([t["success"] for t in sampled_trials])),
+            "failed": len(failed),
+            "failed_end_distance": median("end_distance"),
+            "failed_near_g": (float(np.mean([t["end_distance"] <= NEAR_G for t in failed]))
+                              if failed else None),
+            "failed_end_speed": median("end_speed"),
+            "failed_end_push": median("end_push"),
+            # where most failed trials end, and their share: one attractor, or many places
+            "failed_common_end": ({"cell": cells[np.argmax(counts)].tolist(),
+                                   "share": float(counts.max() / len(failed))} if failed else None),
+            "failed_bumped_at_end": median("bumped_at_end")}
+
+
+def run_failures(learner, config, seed: int) -> dict:
+    """``failure_summary`` of a trained learner, both replays made here."""
+    return failure_summary(trials_end(learner, config, seed),
+                           trials_end(learner, config, seed, sampled=True))

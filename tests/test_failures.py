@@ -1,0 +1,59 @@
+"""Where a policy's failed trials end (issue 20's collapse): ``robot.failures`` replays the
+spread evaluation starts and reports where the failed ones stop."""
+
+import numpy as np
+import pytest
+
+from dyna_robot.mbpo import MBPOConfig
+from dyna_robot.robot.failures import failure_summary, run_failures, trials_end
+from dyna_robot.robot.protocol import ROBOT_PROTOCOL
+
+
+class AlwaysUp:
+    """A policy that pushes up (towards row 0) whatever it sees; sampled: the same, so the
+    two replays agree."""
+
+    def new_trial(self):
+        pass
+
+    def mean_action(self, obs):
+        return np.tile([0.0, -1.0], (len(obs), 1))
+
+    def act(self, lanes, x):
+        return self.mean_action(x)
+
+
+def config(**kw):
+    return MBPOConfig(**{**ROBOT_PROTOCOL, "eval_episodes": 8, "max_episode_steps": 60, **kw})
+
+
+def test_a_policy_that_pushes_up_fails_against_the_top_wall_unless_it_starts_below_g():
+    trials = trials_end(AlwaysUp(), config(), seed=0)
+    assert len(trials) == 8
+    for t in trials:
+        if t["success"]:
+            assert t["start"][1] == 8  # G's column: straight up is the way in
+        else:
+            assert t["end_cell"][0] <= t["start"][0]  # it went up, then a wall stopped it
+            assert t["bumped_at_end"] > 0.5 and t["end_push"] == pytest.approx(1.0)
+    assert not all(t["success"] for t in trials)
+
+
+def test_the_summary_finds_the_common_end_and_compares_mean_and_sampled_actions():
+    run = run_failures(AlwaysUp(), config(), seed=0)
+    assert run["success_mean_action"] == run["success_sampled"] < 1.0
+    assert run["failed"] == round(8 * (1 - run["success_mean_action"]))
+    assert 0 < run["failed_common_end"]["share"] <= 1.0
+    assert run["failed_near_g"] == 0.0  # pushing up never leaves a failed trial next to G
+
+
+def test_no_failures_gives_no_end_measures():
+    done = [{"success": True, "end_cell": [0, 8], "end_distance": 0.0, "end_speed": 0.5,
+             "end_push": 1.0, "bumped_at_end": 0.0}]
+    out = failure_summary(done, done)
+    assert out["failed"] == 0 and out["failed_common_end"] is None and out["failed_end_distance"] is None
+
+
+def test_the_replay_needs_the_spread_starts():
+    with pytest.raises(ValueError, match="spread"):
+        trials_end(AlwaysUp(), config(eval_starts="train"), seed=0)
