@@ -129,7 +129,7 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
         n_planning = (n_per_lane[None, :] > np.arange(n)[:, None]).sum(axis=1)
         x, a = model.sample_starts(lanes, n, rng)  # step 2: random states
         if a is None:
-            for k, m in enumerate(n_planning):
+            for k, m in enumerate(n_planning.tolist()):  # Python ints: cheaper slicing
                 sub, x_k, going, rollout = lanes[:m], x[k, :m], None, Rollout()
                 for depth in range(rollout_length):  # 1 step in the report, k in MBPO
                     a_k = learner.act(sub, x_k, hypothetical=True)  # step 3: Boltzmann (or other)

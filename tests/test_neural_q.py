@@ -111,3 +111,33 @@ def test_settings_can_differ_per_lane():
     assert (w_in[1, :, 5:] == 0).all() and (w_out[1, 5:] == 0).all() and (w_in[2, :, 3:] == 0).all()
     assert (w_in[0, :, 5:] != 0).any()
     assert learner.net.eta[:, 0, 0].tolist() == [0.05, 0.2, 0.05]
+
+
+@pytest.mark.parametrize("inputs, hidden", [("binary", [10, 5, 20, 10]), ("integer", 10)])
+def test_the_compiled_q_hat_is_the_networks_bit_for_bit(inputs, hidden):
+    """``values`` and ``update`` (``neural_q_kernel``) against the network's own forward pass
+    and backprop step (``outputs_of``, ``train_lanes``): the same numbers, exactly, with
+    lanes of different widths, masked experiences, and lanes that diverge."""
+    kw = dict(policy=POLICY, inputs=inputs, hidden=hidden, eta=[0.05, 0.5, 0.2, 0.9],
+              momentum=[0.5, 0.9, 0.0, 0.9])
+    fast, ref = (NeuralQ(WORLD, 4, np.random.default_rng(5), **kw) for _ in range(2))
+    rng = np.random.default_rng(6)
+    for _ in range(400):
+        lanes = np.sort(rng.choice(4, rng.integers(1, 5), replace=False))
+        s, a, s2 = (rng.integers(0, n, len(lanes)) for n in (WORLD.n_states, 4, WORLD.n_states))
+        r = 5.0 * (rng.random(len(lanes)) < 0.3)
+        mask = rng.random(len(lanes)) < 0.8
+        expected = ref.net.outputs_of(lanes, ref._codes[s])[:, :, 0]
+        assert np.array_equal(fast.values(lanes, s), expected, equal_nan=True)
+        fast.update(lanes, s, a, r, s2, mask=mask)
+        l, s, a, r, s2 = lanes[mask], s[mask], a[mask], r[mask], s2[mask]
+        if len(l) == 0:
+            continue
+        future = ref.net.outputs_of(l, ref._codes[s2])[:, :, 0].max(axis=1)
+        target = r + ref.gamma * np.where(ref.terminal[s2], 0.0, future)
+        ref.net.train_lanes(l, ref._codes[s, a], target[:, None])
+    for mine, theirs in zip(fast.net.weights + fast.net.biases + fast.net.weight_steps,
+                            ref.net.weights + ref.net.biases + ref.net.weight_steps):
+        assert np.array_equal(mine, theirs, equal_nan=True)
+    if inputs == "binary":  # a large-eta lane diverged (|Q-hat| huge, or NaN)
+        assert not (np.abs(fast.q) < 1e6).all()

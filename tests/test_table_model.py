@@ -48,3 +48,25 @@ def test_perfect_model_answers_as_the_world_even_for_untried_pairs():
     assert known[0] and s2[0] == world.goal_state and r[0] == 1.0
     s, a = m.sample_starts(L, 500, np.random.default_rng(0))
     assert a is None and world.goal_state not in s and set(np.unique(s)) <= set(world.free_states)
+
+
+def test_the_compiled_stochastic_answer_is_the_numpy_formulas_bit_for_bit():
+    """``predict`` of a stochastic table (``_sample_outcomes``) against the numpy version:
+    x' the first outcome whose cumulative count exceeds u times the total, r its mean."""
+    rng = np.random.default_rng(0)
+    model = TableModel(3, 12, 4, stochastic=True)
+    for _ in range(300):
+        lanes, s, a, s2 = (rng.integers(0, n, 4) for n in (3, 12, 4, 12))
+        model.observe(lanes, s, a, rng.choice([0.0, 1.0, -1.0, 0.3], 4), s2)
+    for shape in [(3,), (5, 3)]:  # one start per lane, or n starts per lane
+        lanes, s, a = (rng.integers(0, n, shape) for n in (3, 12, 4))
+        r, x2, known = model.predict(lanes, s, a, np.random.default_rng(1))
+        counts = model.counts[model._key(lanes, s, a)]
+        cumulative = counts.cumsum(axis=-1)
+        u = np.random.default_rng(1).random(shape + (1,)) * cumulative[..., -1:]
+        expected_x2 = np.minimum((cumulative <= u).sum(axis=-1), 11)
+        n_seen = np.take_along_axis(counts, expected_x2[..., None], -1)[..., 0]
+        sums = model.reward_sums[model._key(lanes, s, a)]
+        sums = np.take_along_axis(sums, expected_x2[..., None], -1)[..., 0]
+        assert np.array_equal(x2, expected_x2) and x2.dtype == expected_x2.dtype
+        assert np.array_equal(r, sums / np.maximum(n_seen, 1.0))

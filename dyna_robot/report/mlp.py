@@ -255,9 +255,11 @@ class BackpropNetwork:
         """The arrays the compiled kernels read and write in place (contiguous float64),
         built once and reused while the network holds the same arrays (a Dyna step calls
         the kernels a few times, and building the tuple cost more than the maths)."""
-        cached = getattr(self, "_kernel_cache", None)
+        cached = self.__dict__.get("_kernel_cache")
         learned = self.weights + self.biases + self.weight_steps + self.bias_steps
-        if cached is not None and all(a is b for a, b in zip(cached[-1], learned)):
+        # the same arrays as when cached: compared by id, which is safe because the cache
+        # holds those arrays (no new array can take the id of one still alive)
+        if cached is not None and cached[1] == list(map(id, learned)):
             return cached[0]
         for name in ("weights", "biases", "weight_steps", "bias_steps"):
             arrays = getattr(self, name)
@@ -269,7 +271,8 @@ class BackpropNetwork:
                   np.ascontiguousarray(self.eta[:, 0, 0]),
                   np.ascontiguousarray(self.momentum[:, 0, 0]),
                   np.ascontiguousarray(self.linear_outputs[:, 0, 0]))
-        self._kernel_cache = (arrays, self.weights + self.biases + self.weight_steps + self.bias_steps)
+        learned = self.weights + self.biases + self.weight_steps + self.bias_steps
+        self._kernel_cache = (arrays, list(map(id, learned)), learned)
         return arrays
 
     def train_pattern(self, x: np.ndarray, target: np.ndarray, learning=None) -> np.ndarray:

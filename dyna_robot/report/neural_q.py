@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..loop_parts import Learner
+from . import neural_q_kernel
 from .encodings import Representation
 from .mlp import BackpropNetwork
 
@@ -63,7 +64,8 @@ class NeuralQ(Learner):
         self.n_states, self.n_actions = world.n_states, world.n_actions
         self.policy, self.gamma, self.rng = policy, float(gamma), rng
         self.inputs = inputs
-        self._codes = self._input_codes()  # (states, actions, inputs): every (x, a) encoded
+        # (states, actions, inputs): every (x, a) encoded, contiguous float64 (the kernels')
+        self._codes = np.ascontiguousarray(self._input_codes(), dtype=float)
         # hidden, eta, momentum: one value, or one per lane (a sweep of settings as lanes;
         # a lane with fewer hidden units than the widest has the rest switched off)
         hidden = np.asarray(hidden, dtype=int)
@@ -71,6 +73,10 @@ class NeuralQ(Learner):
         self.net = BackpropNetwork(self._codes.shape[2], (widest,), 1, n_lanes, rng, eta=eta,
                                    momentum=momentum, linear_outputs=True,
                                    active_hidden=None if hidden.ndim == 0 else [hidden])
+        # the leading inputs that code the state alone, the same for every action (the
+        # compiled Q-hat sums their part of each hidden unit's input once per state)
+        same = (self._codes == self._codes[:, :1, :]).all(axis=(0, 1))
+        self._n_shared = int(np.argmin(same)) if not same.all() else len(same)
         self.terminal = np.zeros(self.n_states, dtype=bool)
         self.terminal[world.goal_state] = True
         self.updates_per_action = np.zeros((n_lanes, self.n_actions), dtype=np.int64)
@@ -98,8 +104,32 @@ class NeuralQ(Learner):
 
     # -- Q-hat ------------------------------------------------------------------------
     def values(self, lanes, states) -> np.ndarray:
-        """Q-hat(x, .) for one state per lane: (len(lanes), actions)."""
-        return self.net.outputs_of(lanes, self._codes[np.asarray(states)])[:, :, 0]
+        """Q-hat(x, .) for one state per lane: (len(lanes), actions); compiled
+        (``neural_q_kernel.values``), the numbers of ``self.net.outputs_of(lanes,
+        self._codes[states])[:, :, 0]``."""
+        lanes = np.ascontiguousarray(lanes, dtype=np.int64)
+        states = np.ascontiguousarray(states, dtype=np.int64)
+        if states.shape != lanes.shape:
+            raise ValueError(f"need one state per lane, got {states.shape} for {lanes.shape}")
+        w0, b0, w1, b1, _, _, _, _, m0, m1, m2, _, _, linear = self._net_arrays()
+        out = np.empty((len(lanes), self.n_actions))
+        neural_q_kernel.values(w0, b0, w1, b1, m0, m1, m2, linear, self._codes, self._n_shared,
+                               lanes, states, out)
+        return out
+
+    def _net_arrays(self):
+        """The network's arrays as the kernels take them, one by one (weights, biases,
+        their momentum steps, masks, eta, momentum, linear), rebuilt only when the network
+        holds new arrays (``BackpropNetwork._kernel_arrays``)."""
+        arrays = self.net._kernel_arrays()
+        cached = self.__dict__.get("_net_arrays_cache")
+        if cached is None or cached[0] is not arrays:
+            weights, biases, weight_steps, bias_steps, masks, eta, momentum, linear = arrays
+            flat = (*(p for pair in zip(weights, biases) for p in pair),
+                    *(p for pair in zip(weight_steps, bias_steps) for p in pair),
+                    *masks, eta, momentum, linear)
+            self._net_arrays_cache = cached = (arrays, flat)
+        return cached[1]
 
     @property
     def q(self) -> np.ndarray:
@@ -120,17 +150,23 @@ class NeuralQ(Learner):
                hypothetical: bool = False):
         """One backprop step of Q-hat(x, a) towards r + gamma max_b Q-hat(x', b) (§5);
         real and hypothetical experience alike (``hypothetical`` is ignored)."""
-        lanes, states, actions = np.asarray(lanes), np.asarray(states), np.asarray(actions)
-        rewards, next_states = np.asarray(rewards, dtype=float), np.asarray(next_states)
-        if mask is not None:
-            lanes, states, actions = lanes[mask], states[mask], actions[mask]
-            rewards, next_states = rewards[mask], next_states[mask]
-        if len(lanes) == 0:
-            return
-        future = self.net.outputs_of(lanes, self._codes[next_states])[:, :, 0].max(axis=1)
-        target = rewards + self.gamma * np.where(self.terminal[next_states], 0.0, future)
-        self.net.train_lanes(lanes, self._codes[states, actions], target[:, None])
-        np.add.at(self.updates_per_action, (lanes, actions), 1)
+        # compiled (``neural_q_kernel.update``), the numbers of this numpy version:
+        #   future = self.net.outputs_of(lanes, self._codes[next_states])[:, :, 0].max(axis=1)
+        #   target = rewards + self.gamma * np.where(self.terminal[next_states], 0.0, future)
+        #   self.net.train_lanes(lanes, self._codes[states, actions], target[:, None])
+        lanes = np.ascontiguousarray(lanes, dtype=np.int64)
+        n = len(lanes)
+        valid = np.ones(n, dtype=bool) if mask is None else np.ascontiguousarray(mask, dtype=bool)
+        if valid.shape != (n,):
+            raise ValueError(f"mask needs one entry per lane ({n}), got shape {valid.shape}")
+        states, actions, next_states = (np.ascontiguousarray(v, dtype=np.int64)
+                                        for v in (states, actions, next_states))
+        rewards = np.ascontiguousarray(rewards, dtype=float)
+        if not states.shape == actions.shape == rewards.shape == next_states.shape == (n,):
+            raise ValueError(f"need one state, action, reward and next state per lane ({n})")
+        neural_q_kernel.update(*self._net_arrays(), self._codes, self._n_shared, self.terminal,
+                               self.gamma, lanes, states, actions, rewards, next_states, valid,
+                               self.updates_per_action)
 
     def copy_of_lanes(self, lanes, net=None) -> "NeuralQ":
         """An independent NeuralQ holding only ``lanes`` (or the given network), for

@@ -27,17 +27,22 @@ class Boltzmann:
         if not self.temperature > 0:
             raise ValueError(f"Boltzmann temperature must be > 0, got {self.temperature}")
 
+    # The Dyna loop chooses ~10^5 times a run on tiny rows, so these call the ufuncs that
+    # ``q.max``, ``w.sum`` and ``np.cumsum`` call, without their Python wrappers (same
+    # operations, same numbers).
+
     def probabilities(self, q: np.ndarray) -> np.ndarray:
-        z = (q - q.max(axis=-1, keepdims=True)) / self.temperature  # shift: exp cannot overflow
+        # shift: exp cannot overflow
+        z = (q - np.maximum.reduce(q, axis=-1, keepdims=True)) / self.temperature
         w = np.exp(z)
-        return w / w.sum(axis=-1, keepdims=True)
+        return w / np.add.reduce(w, axis=-1, keepdims=True)
 
     def choose(self, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        cumulative = np.cumsum(self.probabilities(q), axis=-1)
+        cumulative = np.add.accumulate(self.probabilities(q), axis=-1)
         u = rng.random(q.shape[:-1] + (1,))
         # first action whose cumulative probability exceeds u (inverse-CDF sampling);
         # clipped in case rounding leaves the last cumulative value a hair below 1
-        return np.minimum((cumulative <= u).sum(axis=-1), q.shape[-1] - 1)
+        return np.minimum(np.add.reduce(cumulative <= u, axis=-1), q.shape[-1] - 1)
 
 
 @dataclass(frozen=True)

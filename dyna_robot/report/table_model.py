@@ -13,6 +13,7 @@ paragraph) that with a perfect model the optimal path is learned on the second t
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ..loop_parts import WorldModel
 
@@ -130,13 +131,15 @@ class TableModel(WorldModel):
         known = self.known[key]
         if not self.stochastic:
             return self.reward[key], self.next_state[key], known
-        counts = self.counts[key]
-        cumulative = counts.cumsum(axis=-1)
-        u = rng.random(key.shape + (1,)) * cumulative[..., -1:]
-        next_states = np.minimum((cumulative <= u).sum(axis=-1), self.n_states - 1)
-        n_seen = np.take_along_axis(counts, next_states[..., None], -1)[..., 0]
-        reward_sum = np.take_along_axis(self.reward_sums[key], next_states[..., None], -1)[..., 0]
-        return reward_sum / np.maximum(n_seen, 1.0), next_states, known
+        # x' drawn in proportion to the counts (inverse-CDF: the first x' whose cumulative
+        # count exceeds u times the total), its reward the mean seen for it; compiled,
+        # as this runs once per hypothetical step (``_sample_outcomes``)
+        key = np.ascontiguousarray(key)
+        u = rng.random(key.shape)
+        rewards, next_states = np.empty(key.shape), np.empty(key.shape, dtype=np.intp)
+        _sample_outcomes(self.counts, self.reward_sums, key.reshape(-1), u.reshape(-1),
+                         rewards.reshape(-1), next_states.reshape(-1))
+        return rewards, next_states, known
 
     def rewards_all_zero(self, lanes) -> np.ndarray:
         """True for lanes whose model has seen no nonzero reward yet."""
@@ -184,3 +187,32 @@ class PerfectModel(WorldModel):
 
     def rewards_all_zero(self, lanes) -> np.ndarray:
         return np.full(len(lanes), self._all_zero)
+
+
+@njit(cache=True)
+def _sample_outcomes(counts, reward_sums, keys, u, rewards, next_states):
+    """For each table row ``keys[i]``: the outcome x' whose cumulative count first exceeds
+    ``u[i]`` times the row's total, and the mean reward seen for it; ``rewards`` and
+    ``next_states`` receive them. The numbers of the numpy version
+
+        cumulative = counts[key].cumsum(axis=-1)
+        x' = min(count of (cumulative <= u * cumulative[-1]), n_states - 1)
+        r  = reward_sums[key, x'] / max(counts[key, x'], 1)
+
+    exactly: the counts are whole numbers, so every cumulative sum is exact whatever its
+    order, and they never fall, so counting those <= u is finding the first above it."""
+    n_states = counts.shape[1]
+    for i in range(len(keys)):
+        row = keys[i]
+        total = 0.0
+        for s in range(n_states):
+            total += counts[row, s]
+        threshold = u[i] * total
+        cumulative, pick = 0.0, n_states - 1  # clipped, as numpy's min(..., n_states - 1)
+        for s in range(n_states):
+            cumulative += counts[row, s]
+            if cumulative > threshold:
+                pick = s
+                break
+        next_states[i] = pick
+        rewards[i] = reward_sums[row, pick] / max(counts[row, pick], 1.0)

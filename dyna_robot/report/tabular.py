@@ -112,9 +112,10 @@ class TabularQ(Learner):
         if mask is not None:
             lanes, states, actions = lanes[mask], states[mask], actions[mask]
             rewards, next_states = np.asarray(rewards)[mask], next_states[mask]
-        idx = self._row(lanes, states) * self.n_actions + actions
+        base = lanes * self.n_states  # the lane's first row, shared by x and x'
+        idx = (base + states) * self.n_actions + actions
         q = self._flat[idx]
-        target = rewards + self.gamma * _row_max(self._rows[self._row(lanes, next_states)])
+        target = rewards + self.gamma * _row_max(self._rows[base + next_states])
         self._flat[idx] = q + self.gain(self._gain_counts, idx) * (target - q)
 
     def update_sequence(self, lanes, states, actions, rewards, next_states, n_active, known=None):

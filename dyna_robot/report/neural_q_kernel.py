@@ -1,0 +1,126 @@
+"""The neural Q-hat's two hot steps (``neural_q.NeuralQ``), compiled: Q-hat(x, .) for one
+state per lane, and one eq. (1)-style update per lane.
+
+A Dyna step with N = 20 hypothetical experiences asks the network for Q-hat(x, .) and
+updates it 21 times per real step; the networks are tiny (9 inputs, 10 hidden units, 1
+output), so as numpy calls each step cost a few dozen interpreter round trips and almost
+no arithmetic. Here each of the two steps is one call:
+
+    values:  out[i, b] = Q-hat_lane(x_i, b)                  lane = lanes[i]
+    update:  target_i  = r_i + gamma * (0 if x'_i is G else max_b Q-hat_lane(x'_i, b))
+             one backprop step of Q-hat_lane(x_i, a_i) towards target_i       (report §5)
+
+The numbers are those of the numpy-plus-kernel version this replaces (``mlp``
+``outputs_of`` for Q-hat, ``backprop_kernel.train_lanes`` for the step), bit for bit:
+every value is computed by the same operations in the same order (numba compiles without
+fast-math: no fused multiply-adds, no reordered sums). The step is
+``backprop_kernel._train_lane`` itself. Q-hat(x, .) is written for the four actions at
+once, and two things make it faster without changing a number:
+
+* the inputs that code the state are the same for every action, and each hidden unit
+  sums its inputs in order, the state's first: that part of the sums is done once;
+* the loop over the hidden units is the inner one, each unit's sum still running over
+  the inputs in order (i = 0, 1, ...), so the units' sums advance side by side.
+
+The network has one hidden layer (report §5: "a feedforward net with 1 hidden layer")
+and one output, so its arrays are passed one by one: numba checks the types of plain
+arrays much faster than those of tuples of arrays, and these functions run ~10^5 times.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .backprop_kernel import _train_lane
+
+
+@njit(cache=True)
+def _check(lane, state, action, w0, codes):
+    """numpy's IndexError where numpy indexing would raise one (the loops do not check)."""
+    if not (-w0.shape[0] <= lane < w0.shape[0] and -codes.shape[0] <= state < codes.shape[0]
+            and -codes.shape[1] <= action < codes.shape[1]):
+        raise IndexError("lane, state or action out of range")
+
+
+@njit(cache=True)
+def _state_values(lane, codes, state, n_shared, w0, b0, w1, b1, m0, m1, m2, linear, out,
+                  shared, hidden):
+    """``out[b]`` = Q-hat_lane(state, b) for every action b: ``forward_lanes``'s forward
+    pass, the same operations in the same order for each unit. ``codes[state, b]`` are
+    the inputs, whose first ``n_shared`` code the state alone; ``shared`` and ``hidden``
+    are scratch, one entry per hidden unit."""
+    n_in, n_hid = w0.shape[1], w0.shape[2]
+    # the state's part of every hidden unit's sum z_j = sum_i (x_i * mask_i) w_ij
+    for j in range(n_hid):
+        shared[j] = 0.0
+    for i in range(n_shared):
+        x_i = codes[state, 0, i] * m0[lane, 0, i]
+        for j in range(n_hid):
+            shared[j] += x_i * w0[lane, i, j]
+    for b in range(codes.shape[1]):
+        for j in range(n_hid):
+            hidden[j] = shared[j]
+        for i in range(n_shared, n_in):  # the action's part, continuing the same sums
+            x_i = codes[state, b, i] * m0[lane, 0, i]
+            for j in range(n_hid):
+                hidden[j] += x_i * w0[lane, i, j]
+        for j in range(n_hid):
+            hidden[j] = math.tanh(hidden[j] + b0[lane, 0, j]) * m1[lane, 0, j]
+        z = 0.0
+        for j in range(n_hid):
+            z += hidden[j] * w1[lane, j, 0]
+        z += b1[lane, 0, 0]
+        value = z if linear[lane] else math.tanh(z)
+        out[b] = value * m2[lane, 0, 0]
+
+
+@njit(cache=True)
+def values(w0, b0, w1, b1, m0, m1, m2, linear, codes, n_shared, lanes, states, out):
+    """``out[i, b]`` = Q-hat(states[i], b) of lane ``lanes[i]``, for every action b;
+    ``codes`` (states, actions, inputs) holds every (x, a) as the network's inputs."""
+    shared, hidden = np.empty(w0.shape[2]), np.empty(w0.shape[2])
+    for i in range(len(lanes)):
+        _check(lanes[i], states[i], 0, w0, codes)
+        _state_values(lanes[i], codes, states[i], n_shared, w0, b0, w1, b1, m0, m1, m2,
+                      linear, out[i], shared, hidden)
+
+
+@njit(cache=True)
+def update(w0, b0, w1, b1, ws0, bs0, ws1, bs1, m0, m1, m2, eta, momentum, linear,
+           codes, n_shared, terminal, gamma, lanes, states, actions, rewards, next_states,
+           valid, updates_per_action):
+    """One backprop step per listed lane (distinct lanes) towards r + gamma max_b Q-hat(x', b)
+    (r alone where x' is terminal), skipping the rows where ``valid`` is False; counts each
+    step in ``updates_per_action[lane, a]``. Weights and momentum change in place.
+
+    Each lane's target is read before its own step, and a lane's step touches only its own
+    weights, so taking the lanes one by one is the numpy version's "all targets, then all
+    steps"."""
+    n_in, n_hid = w0.shape[1], w0.shape[2]
+    shared, hidden, q = np.empty(n_hid), np.empty(n_hid), np.empty(codes.shape[1])
+    # what _train_lane reads and writes: one pattern
+    x, target = np.empty((1, 1, n_in)), np.empty((1, 1, 1))
+    active, errors = np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1))
+    widest = max(n_in, n_hid, 1)
+    a, delta, below = np.zeros((3, widest)), np.zeros(widest), np.zeros(widest)
+    for i in range(len(lanes)):
+        if not valid[i]:
+            continue
+        lane, s2 = lanes[i], next_states[i]
+        _check(lane, states[i], actions[i], w0, codes)
+        _check(lane, s2, 0, w0, codes)
+        _state_values(lane, codes, s2, n_shared, w0, b0, w1, b1, m0, m1, m2, linear, q,
+                      shared, hidden)
+        future = q[0]  # max_b Q-hat(x', b), NaN-propagating as numpy's max
+        for b in range(1, len(q)):
+            if q[b] > future or q[b] != q[b]:
+                future = q[b]
+        target[0, 0, 0] = rewards[i] + gamma * (0.0 if terminal[s2] else future)
+        for u in range(n_in):
+            x[0, 0, u] = codes[states[i], actions[i], u]
+        _train_lane(lane, 0, (w0, w1), (b0, b1), (ws0, ws1), (bs0, bs1), (m0, m1, m2), eta,
+                    momentum, linear, x, target, active, errors, a, delta, below)
+        updates_per_action[lane, actions[i]] += 1
