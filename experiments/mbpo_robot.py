@@ -257,12 +257,10 @@ def plot(record, path):
     save(fig, path)
 
 
-# full_run_pending: the committed JSON is the old protocol's (every evaluation from S, 3
-# seeds); the issue-20 protocol's full run is still to be made
 EXPERIMENT = Experiment(
     name="mbpo_robot", report_figure="— (MBPO)", group="robot",
     title="MBPO against model-free SAC on the pymunk robot, per real step and per CPU second",
-    run=run, plot=plot, add_arguments=add_arguments, minutes=30, full_run_pending=True, doc=__doc__)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=100, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))
