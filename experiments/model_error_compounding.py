@@ -260,7 +260,6 @@ EXPERIMENT = Experiment(
     name="model_error_compounding", report_figure="— (MBPO)", group="robot",
     title="The ensemble's open-loop error against the horizon, near walls and away, and its disagreement",
     run=run, plot=plot, add_arguments=add_arguments, minutes=12,
-    full_run_pending=True,  # the committed JSON is the old protocol's (issue 20)
     doc=__doc__)
 
 if __name__ == "__main__":
