@@ -49,7 +49,8 @@ def test_the_summary_finds_the_common_end_and_compares_mean_and_sampled_actions(
 
 def test_no_failures_gives_no_end_measures():
     done = [{"success": True, "end_cell": [0, 8], "end_distance": 0.0, "end_speed": 0.5,
-             "end_push": 1.0, "bumped_at_end": 0.0}]
+             "end_push": 1.0, "bumped_at_end": 0.0, "start_q": None, "end_q": None,
+             "staying_return": 0.0}]
     out = failure_summary(done, done)
     assert out["failed"] == 0 and out["failed_common_end"] is None and out["failed_end_distance"] is None
 
@@ -57,3 +58,32 @@ def test_no_failures_gives_no_end_measures():
 def test_the_replay_needs_the_spread_starts():
     with pytest.raises(ValueError, match="spread"):
         trials_end(AlwaysUp(), config(eval_starts="train"), seed=0)
+
+
+class TwinCritics:
+    """SAC's interface for ``critic_value``: two Q estimates of (s, a)."""
+
+    critic = None
+
+    def q_values(self, critic, obs, act):
+        import torch
+
+        return torch.stack([obs.sum(-1) + act.sum(-1), obs.sum(-1) - act.sum(-1)])
+
+
+def test_the_critic_value_is_the_smaller_twin_and_none_without_a_critic():
+    from dyna_robot.robot.failures import critic_value
+
+    learner = AlwaysUp()
+    assert critic_value(learner, np.ones(4), np.ones(2)) is None
+    learner.sac = TwinCritics()
+    assert critic_value(learner, np.ones(4), np.ones(2)) == pytest.approx(2.0)  # min(4 + 2, 4 - 2)
+
+
+def test_the_replay_reports_the_critic_at_the_failed_ends_and_what_staying_returns():
+    learner = AlwaysUp()
+    learner.sac = TwinCritics()
+    run = run_failures(learner, config(), seed=0)
+    assert run["failed_end_q"] is not None and run["failed_staying_return"] < 0  # it bumps: reward < 0
+    plain = run_failures(AlwaysUp(), config(), seed=0)
+    assert plain["failed_end_q"] is None and plain["succeeded_start_q"] is None

@@ -21,6 +21,19 @@ from ..seeding import integer_seeds, spawn_streams
 from ..worlds.maze import cell_distances, spread_cells
 
 LAST_STEPS = 20  # the window of a trial's end in which bumps are counted
+
+
+def critic_value(learner, obs, action) -> float | None:
+    """The learner's own estimate Q(s, a) (the smaller of SAC's twin critics), or None for
+    a learner without a critic."""
+    sac = getattr(learner, "sac", None)
+    if sac is None:
+        return None
+    import torch  # only learners with a critic need it
+
+    with torch.no_grad():
+        as_tensor = lambda v: torch.as_tensor(np.asarray(v)[None], dtype=torch.float32)  # noqa: E731
+        return float(sac.q_values(sac.critic, as_tensor(obs), as_tensor(action)).min(dim=0).values)
 NEAR_G = 1.0  # cells: a failed trial that ends this close to G failed on the way in
 
 
@@ -40,10 +53,12 @@ def trials_end(learner, config, seed: int, sampled: bool = False) -> list[dict]:
         obs, _ = env.reset(seed=episode_seed, options={"cell": cell})
         learner.new_trial()
         bumps, success, ended, t, action, so_far = [], False, False, 0, np.zeros(2), 0
+        start_q = critic_value(learner, obs, learner.mean_action(obs[None])[0])
+        reward = 0.0
         while not ended and t < config.max_episode_steps:
             action = (learner.act(np.arange(1), obs[None])[0] if sampled
                       else learner.mean_action(obs[None])[0])
-            obs, _, terminated, truncated, info = env.step(action)
+            obs, reward, terminated, truncated, info = env.step(action)
             bumps.append(info["bumps"] > so_far)  # the env counts the episode's bumps
             so_far = info["bumps"]
             success = bool(info.get("is_success", False))
@@ -53,7 +68,11 @@ def trials_end(learner, config, seed: int, sampled: bool = False) -> list[dict]:
                        "end_cell": list(world.cell()), "end_push": float(np.hypot(*action)),
                        "end_distance": float(to_goal[world.cell()]),
                        "end_speed": float(np.hypot(*world.state()[2:])),
-                       "bumped_at_end": float(np.mean(bumps[-LAST_STEPS:]))})
+                       "bumped_at_end": float(np.mean(bumps[-LAST_STEPS:])),
+                       # the critic's value where the trial started and where it ended, and
+                       # what staying at the end is worth (its last reward, forever)
+                       "start_q": start_q, "end_q": critic_value(learner, obs, action),
+                       "staying_return": float(reward) / (1.0 - config.gamma)})
     env.close()
     return trials
 
@@ -78,7 +97,14 @@ def failure_summary(mean_trials: list[dict], sampled_trials: list[dict]) -> dict
             # where most failed trials end, and their share: one attractor, or many places
             "failed_common_end": ({"cell": cells[np.argmax(counts)].tolist(),
                                    "share": float(counts.max() / len(failed))} if failed else None),
-            "failed_bumped_at_end": median("bumped_at_end")}
+            "failed_bumped_at_end": median("bumped_at_end"),
+            # an attractor the critic over-values: its Q at the failed ends against what
+            # staying there returns, and against its Q where successful trials started
+            "failed_end_q": median("end_q") if failed and failed[0]["end_q"] is not None else None,
+            "failed_staying_return": median("staying_return"),
+            "succeeded_start_q": (float(np.median([t["start_q"] for t in mean_trials if t["success"]]))
+                                  if any(t["success"] for t in mean_trials)
+                                  and mean_trials[0]["start_q"] is not None else None)}
 
 
 def run_failures(learner, config, seed: int) -> dict:
