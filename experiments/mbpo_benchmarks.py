@@ -243,36 +243,36 @@ def model_fit_ablation(task: str, fixed_rows, threshold: float, patience: int) -
             "before": describe([read_metrics(p) for p in old_runs]), "after": describe(fixed_rows)}
 
 
+def on_ablation_seeds(reach, ablation: str, ablation_seeds, seeds, beside) -> dict:
+    """Real steps to the threshold of an ablation agent (run on ``ablation_seeds`` only)
+    and of the agents ``beside`` it on the same seeds."""
+    on = [seeds.index(s) for s in ablation_seeds]
+    out = {"seeds": list(ablation_seeds)}
+    for label in (ablation, *beside):
+        if label in reach:
+            steps, hit = reach[label]
+            steps, hit = (steps, hit) if label == ablation else (steps[on], hit[on])
+            out[label] = {"steps_to_threshold": steps.tolist(), "reached": hit.tolist(),
+                          "median": float(np.median(steps))}
+    return out
+
+
 def simulator_ablation(reach, simulator_seeds, seeds) -> dict:
     """Real steps to the threshold on the ablation's seeds: MBPO's loop with the task's own
     simulator as its model, beside the learned model's MBPO and the SACs on the same seeds.
     If the perfect model is no faster than the learned one, the learner and the recipe (k,
     G, real ratio) are the limit, not the model."""
-    on = [seeds.index(s) for s in simulator_seeds]
-    out = {"what": " ".join(simulator_ablation.__doc__.split()), "seeds": list(simulator_seeds)}
-    for label, (steps, hit) in reach.items():
-        if label == ENTROPY_ABLATION:
-            continue
-        chosen = steps if "simulator" in label else steps[on]
-        reached = hit if "simulator" in label else hit[on]
-        out[label] = {"steps_to_threshold": chosen.tolist(), "reached": reached.tolist(),
-                      "median": float(np.median(chosen))}
-    return out
+    beside = [label for label in reach if label not in ABLATION_AGENTS]
+    return {"what": " ".join(simulator_ablation.__doc__.split()),
+            **on_ablation_seeds(reach, "MBPO, simulator as model", simulator_seeds, seeds, beside)}
 
 
 def entropy_ablation(reach, ablation_seeds, seeds) -> dict:
     """Real steps to the threshold of MBPO with SAC's entropy target (-|A|) beside MBPO with
     the authors' (-0.05) and SAC (G = 1) on the same seeds: whether the temperature, not the
     model, decides MBPO's ratio on this task."""
-    on = [seeds.index(s) for s in ablation_seeds]
-    out = {"what": " ".join(entropy_ablation.__doc__.split()), "seeds": list(ablation_seeds)}
-    for label in (ENTROPY_ABLATION, "MBPO", "SAC, G = 1"):
-        if label in reach:
-            steps, hit = reach[label]
-            steps, hit = (steps, hit) if label == ENTROPY_ABLATION else (steps[on], hit[on])
-            out[label] = {"steps_to_threshold": steps.tolist(), "reached": hit.tolist(),
-                          "median": float(np.median(steps))}
-    return out
+    return {"what": " ".join(entropy_ablation.__doc__.split()),
+            **on_ablation_seeds(reach, ENTROPY_ABLATION, ablation_seeds, seeds, ("MBPO", "SAC, G = 1"))}
 
 
 MODEL_CHECK_EPISODES, MODEL_CHECK_K = 3, 10
