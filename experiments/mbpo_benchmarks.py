@@ -80,8 +80,6 @@ ABLATION_AGENTS = ("MBPO, simulator as model", ENTROPY_ABLATION)
 # target (-0.05) while SAC keeps its default -|A| = -1. This ablation is MBPO with SAC's
 # target, on the simulator ablation's seeds and stop rule, so that the model's gain is not
 # mistaken for (or hidden by) a temperature choice.
-# Agents run on fewer seeds than ``seeds`` (none since issue 19's last two seeds were run)
-FEWER_SEEDS: dict = {}
 EVAL_EPISODES = 5
 
 
@@ -342,8 +340,7 @@ def run(args) -> dict:
     series, reach, timing, ablations = {}, {}, {}, {}
     for task in tasks:
         configs = agents_for(task, args)
-        seeds_per_agent = {label: seeds[:ABLATION_SEEDS] if label in ABLATION_AGENTS
-                           else seeds[:FEWER_SEEDS.get((task, label), len(seeds))]
+        seeds_per_agent = {label: seeds[:ABLATION_SEEDS] if label in ABLATION_AGENTS else seeds
                            for label in configs}
         rows = run_agents(f"mbpo_benchmarks/{task}", configs, seeds_per_agent, args, args.quick)
         threshold = TASKS[task]["threshold"]

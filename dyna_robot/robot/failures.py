@@ -5,12 +5,17 @@ finding to explain, not to hide: measure what changes when it happens").
 the policy itself, from a run's checkpoint. It replays the protocol's evaluation trials
 (the spread start cells, ``driver.evaluate``) twice: with the policy's mean action, as the
 evaluation does, and with actions *sampled* from the policy, as training does. For each
-trial it keeps whether it reached G, the maze distance (cells) from where it ended to G,
-the robot's speed at the end and the share of its last steps that bumped. Two questions
+trial it keeps whether it reached G, the cell where it ended and that cell's maze
+distance (cells) to G, the robot's speed and the action's size (the push) at the end, the
+share of its last steps that bumped, and, for a learner with a critic, the critic's
+Q(s, a) where the trial started and where it ended beside what staying there returns. Two questions
 follow: does the sampled policy still reach G where the mean action fails (the mean is a
 fixed point the noise escapes), and do the failed trials end next to G (the last step in
 is what fails), far from it in many places (the policy does not know the way), or in one
-place (an attractor every failing trial runs into)?
+place (an attractor every failing trial runs into), and does the critic over-value it?
+
+The replay steps the env itself rather than calling ``driver.evaluate``, which keeps only
+the evaluation's means; the starts and the stepping are the same.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from ..seeding import integer_seeds, spawn_streams
 from ..worlds.maze import cell_distances, spread_cells
 
 LAST_STEPS = 20  # the window of a trial's end in which bumps are counted
+NEAR_G = 1.0  # cells: a failed trial that ends this close to G failed on the way in
 
 
 def critic_value(learner, obs, action) -> float | None:
@@ -34,7 +40,6 @@ def critic_value(learner, obs, action) -> float | None:
     with torch.no_grad():
         as_tensor = lambda v: torch.as_tensor(np.asarray(v)[None], dtype=torch.float32)  # noqa: E731
         return float(sac.q_values(sac.critic, as_tensor(obs), as_tensor(action)).min(dim=0).values)
-NEAR_G = 1.0  # cells: a failed trial that ends this close to G failed on the way in
 
 
 def trials_end(learner, config, seed: int, sampled: bool = False) -> list[dict]:
