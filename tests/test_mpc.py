@@ -16,13 +16,19 @@ TARGET = torch.tensor([[0.5, -0.3], [0.2, 0.9], [-0.7, 0.0]])  # a known best se
 
 
 def quadratic(actions):
-    """Score of a sequence: minus its squared distance to TARGET (best: TARGET itself)."""
-    return -((actions - TARGET) ** 2).sum(dim=(1, 2))
+    """Score of a sequence: minus its squared distance to TARGET (best: TARGET itself);
+    ``actions``: (lanes, n, horizon, action_dim), every lane the same objective."""
+    return -((actions - TARGET) ** 2).sum(dim=(-2, -1))
+
+
+def per_lane(targets):
+    """Lane i's score: minus the squared distance to targets[i]."""
+    return lambda actions: -((actions - targets[:, None]) ** 2).sum(dim=(-2, -1))
 
 
 def test_cem_finds_the_best_sequence_and_its_distribution_narrows():
     cem = CEM(3, 2, candidates=200, iterations=8, generator=torch.Generator().manual_seed(0))
-    best = cem.plan(quadratic)
+    best = cem.plan(quadratic)[0]
     assert float((best - TARGET).abs().max()) < 0.05
     assert cem.history[-1] < 0.5 * cem.history[0]  # the Gaussian narrowed
     assert all(b <= a + 1e-6 for a, b in zip(cem.history, cem.history[1:]))
@@ -30,9 +36,9 @@ def test_cem_finds_the_best_sequence_and_its_distribution_narrows():
 
 def test_cem_warm_start_shifts_the_plan_by_one_step():
     cem = CEM(3, 2, candidates=200, iterations=8, generator=torch.Generator().manual_seed(0))
-    plan = cem.plan(quadratic)
-    torch.testing.assert_close(cem.mean[:2], plan[1:], atol=0.05, rtol=0)
-    assert float(cem.mean[2].abs().max()) == 0.0
+    plan = cem.plan(quadratic)[0]
+    torch.testing.assert_close(cem.mean[0, :2], plan[1:], atol=0.05, rtol=0)
+    assert float(cem.mean[0, 2].abs().max()) == 0.0
     cem.reset()
     assert float(cem.mean.abs().max()) == 0.0
 
@@ -42,10 +48,33 @@ def test_random_shooting_gets_close_with_many_candidates_and_cem_beats_it():
     cem = CEM(3, 2, candidates=400, iterations=5, generator=torch.Generator().manual_seed(0))
     best_random = shooting.plan(quadratic)
     best_cem = cem.plan(quadratic)  # 2000 scores in all, as random shooting
-    assert float(quadratic(best_random[None])) > -1.0
-    assert float(quadratic(best_cem[None])) > float(quadratic(best_random[None]))
+    assert float(quadratic(best_random)) > -1.0
+    assert float(quadratic(best_cem)) > float(quadratic(best_random))
     with pytest.raises(ValueError):
         CEM(3, 2, elite_fraction=0.0)
+
+
+def test_lanes_are_separate_searches_and_one_lane_draws_as_before():
+    targets = torch.stack([TARGET, -TARGET, TARGET.flip(0)])
+    cem = CEM(3, 2, candidates=200, iterations=8, generator=torch.Generator().manual_seed(0))
+    cem.reset(lanes=3)
+    best = cem.plan(per_lane(targets))
+    assert float((best - targets).abs().max()) < 0.05  # each lane found its own target
+    # planning a subset of the lanes moves only theirs
+    before = cem.mean.clone()
+    cem.plan(per_lane(targets[[2]]), lanes=[2])
+    torch.testing.assert_close(cem.mean[:2], before[:2], atol=0, rtol=0)
+    assert not torch.equal(cem.mean[2], before[2])
+    # one lane: the same generator calls as the search without lanes (draws of (n, k, a))
+    g = torch.Generator().manual_seed(3)
+    noise = torch.randn((200, 3, 2), generator=g)
+    one = CEM(3, 2, candidates=200, iterations=1, generator=torch.Generator().manual_seed(3))
+    seen = []
+    one.plan(lambda actions: seen.append(actions) or quadratic(actions))
+    torch.testing.assert_close(seen[0][0], torch.clamp(0.5 * noise, -1, 1), atol=0, rtol=0)
+    shooting = RandomShooting(3, 2, candidates=50, generator=torch.Generator().manual_seed(0))
+    shooting.reset(lanes=2)
+    assert shooting.plan(per_lane(targets[:2])).shape == (2, 3, 2)
 
 
 def test_batched_scoring_equals_a_loop_over_candidates():
@@ -53,20 +82,22 @@ def test_batched_scoring_equals_a_loop_over_candidates():
                        candidates=10, value_bootstrap=True)
     learner = build(config, spawn_streams(0, STREAMS)).learner
     ens = learner.model.ensemble
-    obs = np.array([0.1, 0.4, 0.0, 0.0])
-    actions = torch.rand(7, 4, 2, generator=torch.Generator().manual_seed(1)) * 2 - 1
-    members = torch.tensor([0, 1, 1, 0, 1, 1, 1])
+    # two lanes (two states planned side by side), 7 candidates each
+    obs = np.array([[0.1, 0.4, 0.0, 0.0], [0.6, 0.2, 0.1, -0.1]])
+    actions = torch.rand(2, 7, 4, 2, generator=torch.Generator().manual_seed(1)) * 2 - 1
+    members = torch.tensor([[0, 1, 1, 0, 1, 1, 1], [1, 1, 0, 0, 0, 1, 0]])
     with torch.no_grad():
         batched = learner.predicted_returns(obs, actions, members)
-        for i in range(7):
-            state, total = torch.as_tensor(obs, dtype=torch.float32)[None], 0.0
-            member = ens.elite_index[members[i]][None]
+        assert batched.shape == (2, 7)
+        for lane, i in ((lane, i) for lane in range(2) for i in range(7)):
+            state, total = torch.as_tensor(obs[lane], dtype=torch.float32)[None], 0.0
+            member = ens.elite_index[members[lane, i]][None]
             for t in range(4):
-                mean, _ = ens(state, actions[i, t][None], member)
+                mean, _ = ens(state, actions[lane, i, t][None], member)
                 total += config.gamma ** t * float(mean[0, 0, 4])
                 state = state + mean[0, :, :4]
             total += config.gamma ** 4 * float(learner.value(state)[0])
-            assert float(batched[i]) == pytest.approx(total, rel=1e-5, abs=1e-6)
+            assert float(batched[lane, i]) == pytest.approx(total, rel=1e-5, abs=1e-6)
 
 
 def test_quick_mpc_run_beats_a_random_policy_on_the_corridor(tmp_path):

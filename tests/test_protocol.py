@@ -367,3 +367,42 @@ def test_the_summary_holds_each_measure_with_intervals_and_one_run_has_none():
     assert ratio_of_medians([500.0], [1000.0, 3000.0], seed=0)["ci"] is None
     assert ratio_of_medians([500.0, 700.0], [1000.0, 3000.0], seed=0) == ratio_interval(
         [500.0, 700.0], [1000.0, 3000.0], seed=0)
+
+
+class Steer:
+    """A deterministic policy of the observation: straight at G, damped, blind to walls,
+    so some trials reach G early and the others run to the limit."""
+
+    def new_trial(self):
+        pass
+
+    def mean_action(self, obs):
+        obs = np.asarray(obs)
+        goal = np.array([17 / 18, 1 / 12])  # the centre of G's cell (0, 8), as (x, y)
+        return np.clip(4 * (goal - obs[:, :2]) - 0.5 * obs[:, 2:], -1, 1)
+
+
+class SteerSideBySide(Steer):
+    """The same policy, asking to play the trials side by side (as MPC does)."""
+
+    def __init__(self):
+        self.batches = []
+
+    def new_trials(self, n):
+        self.n = n
+
+    def mean_action(self, obs, trials=None):
+        assert trials is not None and len(trials) == len(obs) and max(trials) < self.n
+        self.batches.append(len(obs))
+        return super().mean_action(obs)
+
+
+def test_side_by_side_evaluation_plays_the_same_trials_as_one_by_one():
+    config = RobotRunConfig(eval_starts="spread", eval_episodes=12, max_episode_steps=60, start="random")
+    seeds = list(range(200, 212))
+    side = SteerSideBySide()
+    result = evaluate(side, config, seeds)
+    assert result == evaluate(Steer(), config, seeds)
+    assert 0 < result["eval_success"] < 1 and result["eval_steps"] < 60  # trials of unequal length
+    assert side.batches[0] == 12 and len(side.batches) == 60  # one call per step, not per trial
+    assert sorted(side.batches, reverse=True) == side.batches and side.batches[-1] < 12  # ended ones drop out

@@ -93,26 +93,31 @@ class MPCLearner(Learner):
                           members: torch.Tensor | None = None) -> torch.Tensor:
         """Sum of predicted rewards (discounted by gamma) of each candidate, plus
         gamma^k V(s_k) where a value function is used; a candidate that reaches G stops
-        earning there. ``actions``: (n, k, act_dim); returns (n,).
+        earning there. ``obs``: (lanes, obs_dim), each lane's state; ``actions``: (lanes, n,
+        k, act_dim), each lane's candidates; returns (lanes, n).
 
-        Each candidate is followed through one elite (``members``: its elite's position,
-        drawn at random if not given -- trajectory sampling), all candidates of all elites
-        in one batched pass per step: candidates are sorted by elite into an (elites,
-        per elite) block, padded where the elites' shares differ."""
+        Each candidate is followed through one elite (``members``, (lanes, n): its elite's
+        position, drawn at random if not given -- trajectory sampling), all candidates of
+        all lanes and elites in one batched pass per step: candidates are sorted by elite
+        into an (elites, per elite) block, padded where the elites' shares differ."""
         ens = self.model.ensemble
-        n, horizon, _ = actions.shape
+        lanes, n, horizon, _ = actions.shape
         e = ens.n_elites
         if members is None:
-            members = torch.randint(0, e, (n,), generator=self.generator, device=self.device)
+            members = torch.randint(0, e, (lanes, n), generator=self.generator, device=self.device)
+        members, actions = members.reshape(-1), actions.reshape(lanes * n, horizon, self.act_dim)
+        start = torch.as_tensor(np.asarray(obs), dtype=torch.float32, device=self.device)
+        start = start.reshape(lanes, -1).repeat_interleave(n, dim=0)  # each candidate's lane's state
         counts = torch.bincount(members, minlength=e)
         per = int(counts.max())
-        slot = torch.zeros(n, dtype=torch.long, device=self.device)  # place within its elite's row
+        slot = torch.zeros(lanes * n, dtype=torch.long, device=self.device)  # place within its elite's row
         order = torch.argsort(members, stable=True)
         starts = torch.cumsum(counts, 0) - counts
-        slot[order] = torch.arange(n, device=self.device) - starts[members[order]]
+        slot[order] = torch.arange(lanes * n, device=self.device) - starts[members[order]]
         grouped = torch.zeros((e, per, horizon, self.act_dim), device=self.device)
         grouped[members, slot] = actions
-        state = torch.as_tensor(obs, dtype=torch.float32, device=self.device).expand(e, per, -1)
+        state = torch.zeros((e, per, start.shape[-1]), device=self.device)  # padding rows stay at 0
+        state[members, slot] = start
         total = torch.zeros((e, per), device=self.device)
         alive = torch.ones((e, per), device=self.device)
         discount = 1.0
@@ -123,7 +128,11 @@ class MPCLearner(Learner):
             discount *= self.config.gamma
         if self.value is not None:
             total = total + discount * alive * self.value(state)
-        return total[members, slot]
+        return total[members, slot].reshape(lanes, n)
+
+    def new_trials(self, lanes: int) -> None:
+        """``lanes`` trials start side by side (the evaluation's): one search each."""
+        self.planner.reset(lanes)
 
     @torch.no_grad()
     def act(self, lanes, x, hypothetical: bool = False) -> np.ndarray:
@@ -131,17 +140,23 @@ class MPCLearner(Learner):
         (uniformly random before ``init_steps`` and before the first fit)."""
         if hypothetical:
             raise RuntimeError("MPC makes no hypothetical experience: run it with N = 0")
-        x = np.asarray(x)
+        return self._plan(np.asarray(x), None)
+
+    def _plan(self, x: np.ndarray, trials) -> np.ndarray:
+        """Each row of ``x`` planned in its own search (``trials``: which of the searches
+        of ``new_trials``; the one search of a training trial when None)."""
         if self.real_steps < self.config.init_steps or not self.model.ensemble.trained:
             a = torch.rand((len(x), self.act_dim), generator=self.generator, device=self.device) * 2 - 1
             return a.cpu().numpy().astype(np.float64)
-        plan = self.planner.plan(lambda actions: self.predicted_returns(x[0], actions))
-        self.plans += 1
-        return plan[0].cpu().numpy().astype(np.float64)[None]
+        plan = self.planner.plan(lambda actions: self.predicted_returns(x, actions), lanes=trials)
+        self.plans += len(x)
+        return plan[:, 0].cpu().numpy().astype(np.float64)
 
-    def mean_action(self, obs) -> np.ndarray:
-        """Evaluation acts as training does: by planning (MPC has no separate policy)."""
-        return self.act(np.arange(1), obs)
+    @torch.no_grad()
+    def mean_action(self, obs, trials=None) -> np.ndarray:
+        """Evaluation acts as training does: by planning (MPC has no separate policy);
+        ``trials``: which of the side-by-side trials of ``new_trials`` these rows are."""
+        return self._plan(np.asarray(obs), trials)
 
     # -- learning --------------------------------------------------------------------------
     def update(self, lanes, x, a, r, x_next, mask=None, hypothetical: bool = False):
@@ -181,5 +196,6 @@ class MPCLearner(Learner):
         if self.value is not None:
             self.value.load_state_dict(state["value"])
             self.value.optimizer.load_state_dict(state["value_optimizer"])
-        if "cem" in state:
-            self.planner.mean, self.planner.std = state["cem"]["mean"], state["cem"]["std"]
+        if "cem" in state:  # (a checkpoint from before lanes keeps one search unbatched)
+            mean, std = state["cem"]["mean"], state["cem"]["std"]
+            self.planner.mean, self.planner.std = (mean[None], std[None]) if mean.dim() == 2 else (mean, std)

@@ -1,16 +1,20 @@
 """Two optimisers over action sequences for model-predictive control: random shooting and
 the cross-entropy method (background notes, Parts 2 and 13; Chua et al. 2018, PETS).
 
-Both maximise ``score(actions) -> (n,)`` over sequences ``actions`` of shape
-(n, horizon, action_dim) in [-1, 1]; the score is the model's predicted return of each
-candidate (``mpc.agent``). Every candidate of an iteration is scored in one call, so the
-model sees one batch, not a Python loop over candidates.
+Both maximise ``score(actions) -> (lanes, n)`` over sequences ``actions`` of shape
+(lanes, n, horizon, action_dim) in [-1, 1]; the score is the model's predicted return of
+each candidate (``mpc.agent``). A lane is one search: the one trial being trained on, or
+each of the evaluation trials planned side by side. Every candidate of every lane of an
+iteration is scored in one call, so the model sees one batch, not a Python loop.
 
 * Random shooting: ``candidates`` sequences uniform in the action box; the best wins.
-* CEM: a Gaussian per time step and action coordinate; each iteration draws candidates
-  from it, keeps the ``elite_fraction`` best, and moves mean and spread towards theirs.
-  Between real steps the mean is shifted by one step (the plan made at t, less its first
-  action, starts the search at t + 1) -- the warm start.
+* CEM: a Gaussian per lane, time step and action coordinate; each iteration draws
+  candidates from it, keeps the ``elite_fraction`` best, and moves mean and spread towards
+  theirs. Between real steps the mean is shifted by one step (the plan made at t, less
+  its first action, starts the search at t + 1) -- the warm start.
+
+With one lane the draws are those of a search without lanes (the same generator calls in
+the same order), so a training run's plans do not depend on how evaluation is batched.
 """
 
 from __future__ import annotations
@@ -27,15 +31,20 @@ class RandomShooting:
             raise ValueError(f"horizon and candidates must be >= 1, got {horizon}, {candidates}")
         self.horizon, self.action_dim, self.candidates = horizon, action_dim, candidates
         self.generator, self.device = generator, torch.device(device)
+        self.reset()
 
-    def reset(self) -> None:
-        """A new trial: nothing carries over (random shooting keeps no state)."""
+    def reset(self, lanes: int = 1) -> None:
+        """New trials: nothing carries over (random shooting keeps no state)."""
+        self.lanes = lanes
 
-    def plan(self, score) -> torch.Tensor:
-        """The best sequence found: (horizon, action_dim)."""
-        actions = torch.rand((self.candidates, self.horizon, self.action_dim),
+    def plan(self, score, lanes=None) -> torch.Tensor:
+        """The best sequence found in each lane: (lanes, horizon, action_dim); ``lanes``
+        (indices) picks some of the lanes, all by default."""
+        n_lanes = self.lanes if lanes is None else len(lanes)
+        actions = torch.rand((n_lanes, self.candidates, self.horizon, self.action_dim),
                              generator=self.generator, device=self.device) * 2 - 1
-        return actions[torch.argmax(score(actions))]
+        best = torch.argmax(score(actions), dim=1)
+        return actions[torch.arange(n_lanes, device=self.device), best]
 
 
 class CEM:
@@ -56,34 +65,39 @@ class CEM:
         self.generator, self.device = generator, torch.device(device)
         self.reset()
 
-    def reset(self) -> None:
-        """A new trial: the search starts from zero mean, full spread."""
-        self.mean = torch.zeros((self.horizon, self.action_dim), device=self.device)
-        self.std = torch.full((self.horizon, self.action_dim), self.initial_std, device=self.device)
+    def reset(self, lanes: int = 1) -> None:
+        """New trials, one per lane: each search starts from zero mean, full spread."""
+        self.mean = torch.zeros((lanes, self.horizon, self.action_dim), device=self.device)
+        self.std = torch.full((lanes, self.horizon, self.action_dim), self.initial_std, device=self.device)
         self.history: list[float] = []  # mean std after each iteration (for tests and plots)
 
-    def plan(self, score) -> torch.Tensor:
-        """Refit the Gaussian ``iterations`` times; return the best candidate seen, then shift
-        the Gaussian's mean for the next step."""
-        mean, std = self.mean, self.std
-        best, best_score = mean, -float("inf")
+    def plan(self, score, lanes=None) -> torch.Tensor:
+        """Refit each lane's Gaussian ``iterations`` times; return the best candidate each
+        lane has seen, (lanes, horizon, action_dim), then shift the Gaussians' means for the
+        next step. ``lanes`` (indices) picks some of the lanes, all by default."""
+        picked = slice(None) if lanes is None else torch.as_tensor(lanes, device=self.device)
+        mean, std = self.mean[picked], self.std[picked]
+        n_lanes = len(mean)
+        rows = torch.arange(n_lanes, device=self.device)
+        best, best_score = mean.clone(), torch.full((n_lanes,), -float("inf"), device=self.device)
         self.history = []
         for _ in range(self.iterations):
-            noise = torch.randn((self.candidates, self.horizon, self.action_dim),
+            noise = torch.randn((n_lanes, self.candidates, self.horizon, self.action_dim),
                                 generator=self.generator, device=self.device)
-            actions = torch.clamp(mean + std * noise, -1.0, 1.0)
+            actions = torch.clamp(mean[:, None] + std[:, None] * noise, -1.0, 1.0)
             scores = score(actions)
-            top = torch.topk(scores, self.n_elites).indices
-            elites = actions[top]
-            if float(scores[top[0]]) > best_score:
-                best, best_score = actions[top[0]], float(scores[top[0]])
+            top = torch.topk(scores, self.n_elites, dim=1).indices  # (lanes, elites)
+            elites = actions[rows[:, None], top]  # (lanes, elites, horizon, action_dim)
+            better = scores[rows, top[:, 0]] > best_score
+            best = torch.where(better[:, None, None], actions[rows, top[:, 0]], best)
+            best_score = torch.where(better, scores[rows, top[:, 0]], best_score)
             # move towards the elites' statistics (a little smoothing keeps it from collapsing)
-            mean = self.smoothing * mean + (1 - self.smoothing) * elites.mean(dim=0)
-            std = self.smoothing * std + (1 - self.smoothing) * elites.std(dim=0)
+            mean = self.smoothing * mean + (1 - self.smoothing) * elites.mean(dim=1)
+            std = self.smoothing * std + (1 - self.smoothing) * elites.std(dim=1)
             std = torch.clamp(std, min=self.min_std)
             self.history.append(float(std.mean()))
         # warm start: the plan for t + 1 is this plan less its first step, padded with zeros
-        self.mean = torch.cat([mean[1:], torch.zeros_like(mean[:1])])
-        self.std = torch.cat([torch.clamp(std[1:] * 2, max=self.initial_std),
-                              torch.full_like(std[:1], self.initial_std)])
+        self.mean[picked] = torch.cat([mean[:, 1:], torch.zeros_like(mean[:, :1])], dim=1)
+        self.std[picked] = torch.cat([torch.clamp(std[:, 1:] * 2, max=self.initial_std),
+                                      torch.full_like(std[:, :1], self.initial_std)], dim=1)
         return best

@@ -94,12 +94,26 @@ def evaluate(learner: RobotLearner, config, episode_seeds: list[int]) -> dict:
     (n the number of seeds), else where the world starts it (``config.start``, drawn
     from the trial's seed).
 
+    A learner with ``new_trials(n)`` (MPC, whose every action is a search) acts for all
+    trials side by side, one batched call per step; the others play them one by one.
+    Either way each trial is its own env, reset with its own seed.
+
     Mean return for any task; the success rate where the env reports
     ``info["is_success"]`` (the robot maze), NaN where it does not (Pendulum)."""
     env = config.make_env()
     starts = [None] * len(episode_seeds)
     if config.eval_starts == "spread":
         starts = [{"cell": cell} for cell in spread_cells(env.unwrapped.world.maze, len(episode_seeds))]
+    env.close()
+    play = _side_by_side if hasattr(learner, "new_trials") else _one_by_one
+    returns, successes, steps = play(learner, config, episode_seeds, starts)
+    return {"eval_success": float(np.mean(successes)), "eval_return": float(np.mean(returns)),
+            "eval_steps": float(np.mean(steps))}
+
+
+def _one_by_one(learner: RobotLearner, config, episode_seeds, starts) -> tuple[list, list, list]:
+    """Each trial's return, success (NaN if the env does not say) and steps, in turn."""
+    env = config.make_env()
     returns, successes, steps = [], [], []
     for episode_seed, start in zip(episode_seeds, starts):
         obs, _ = env.reset(seed=episode_seed, options=start)
@@ -116,8 +130,33 @@ def evaluate(learner: RobotLearner, config, episode_seeds: list[int]) -> dict:
         successes.append(success)
         steps.append(t)
     env.close()
-    return {"eval_success": float(np.mean(successes)), "eval_return": float(np.mean(returns)),
-            "eval_steps": float(np.mean(steps))}
+    return returns, successes, steps
+
+
+def _side_by_side(learner, config, episode_seeds, starts) -> tuple[list, list, list]:
+    """As ``_one_by_one``, with every unfinished trial's action from one call of
+    ``learner.mean_action(obs, trials=...)`` per step (the same trials, the same ends)."""
+    envs = [config.make_env() for _ in episode_seeds]
+    obs = [env.reset(seed=s, options=start)[0] for env, s, start in zip(envs, episode_seeds, starts)]
+    n = len(envs)
+    learner.new_trials(n)  # one fresh search per trial, nothing carried from another
+    returns, successes, steps = [0.0] * n, [float("nan")] * n, [0] * n
+    running = [i for i in range(n) if config.max_episode_steps > 0]
+    while running:
+        actions = learner.mean_action(np.stack([obs[i] for i in running]), trials=running)
+        still = []
+        for i, action in zip(running, actions):
+            obs[i], reward, terminated, truncated, info = envs[i].step(action)
+            returns[i] += float(reward)
+            steps[i] += 1
+            if "is_success" in info:
+                successes[i] = float(info["is_success"])
+            if not (terminated or truncated) and steps[i] < config.max_episode_steps:
+                still.append(i)
+        running = still
+    for env in envs:
+        env.close()
+    return returns, successes, steps
 
 
 def read_metrics(path: str | Path) -> list[dict]:

@@ -1,6 +1,9 @@
 """Benchmark: milliseconds per MPC planning step (one real step's search) against the
 number of candidates and the horizon, on one core (issue 8 target: 500 candidates,
-horizon 10, 5 CEM iterations in <= 30 ms), for the world model of the MPC settings.
+horizon 10, 5 CEM iterations in <= 30 ms), for the world model of the MPC settings;
+and, for that setting, the cost per trial-step of an evaluation's 20 trials planned side
+by side (one batched search, ``MPCLearner.new_trials``) against one by one, in the same run
+(issue 20: the protocol's 20 evaluation trials made MPC's evaluation its dearest part).
 
 The ensemble is untrained (its cost does not depend on its weights). Usage:
 ``python experiments/bench/bench_mpc.py [--repeats 20] [--model-hidden 64] [--model-layers 3]``; writes
@@ -38,6 +41,30 @@ def planning_ms(config: MPCConfig, repeats: int) -> float:
     return 1000 * (time.process_time() - t0) / repeats
 
 
+def evaluation_ms(config: MPCConfig, trials: int, repeats: int) -> dict:
+    """Milliseconds per trial-step of evaluation: ``trials`` searches at once, against
+    the same searches one at a time."""
+    agent = build(config, spawn_streams(0, STREAMS))
+    learner = agent.learner
+    agent.model.ensemble.trained = True
+    learner.real_steps = config.init_steps
+    obs = np.concatenate([agent.world.reset(np.arange(1)) for _ in range(trials)])
+    lanes = list(range(trials))
+    learner.new_trials(trials)
+    learner.mean_action(obs, trials=lanes)  # warm-up
+    t0 = time.process_time()
+    for _ in range(repeats):
+        learner.mean_action(obs, trials=lanes)
+    side = 1000 * (time.process_time() - t0) / (repeats * trials)
+    t0 = time.process_time()
+    for _ in range(repeats):
+        for i in lanes:
+            learner.mean_action(obs[i:i + 1], trials=[i])
+    alone = 1000 * (time.process_time() - t0) / (repeats * trials)
+    return {"trials": trials, "side_by_side_ms_per_trial_step": side, "one_by_one_ms_per_trial_step": alone,
+            "speed_up": alone / side}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
@@ -63,9 +90,12 @@ def main() -> int:
     config = MPCConfig(**base)
     print(f"CEM, 500 candidates, horizon 10, 5 iterations: {target['ms']:.1f} ms (target <= {TARGET_MS}: "
           f"{verdict}); world model {config.model_layers} x {config.model_hidden}, {config.n_elites} elites")
+    evaluation = evaluation_ms(config, 20, max(2, args.repeats // 4))
+    print(f"evaluation, 20 trials: {evaluation['side_by_side_ms_per_trial_step']:.1f} ms per trial-step side by "
+          f"side, {evaluation['one_by_one_ms_per_trial_step']:.1f} one by one ({evaluation['speed_up']:.1f}x)")
     (FIGURES_DIR / "bench_mpc.json").write_text(json.dumps(
         {"target_ms": TARGET_MS, "verdict": verdict, "model_hidden": config.model_hidden,
-         "model_layers": config.model_layers, "rows": rows}, indent=1) + "\n")
+         "model_layers": config.model_layers, "rows": rows, "evaluation": evaluation}, indent=1) + "\n")
     return 0
 
 
