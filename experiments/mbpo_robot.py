@@ -62,16 +62,19 @@ def add_arguments(parser):
     add_sweep_arguments(parser)
 
 
-def agents(args) -> dict[str, MBPOConfig]:
+def agents(args, world: dict | None = None, simulator: bool = True) -> dict[str, MBPOConfig]:
+    """The compared agents, in the robot world with ``world``'s settings changed (none:
+    the shaped world of this experiment); ``simulator``: with MBPO on the simulator."""
     base = sized(args, quick=dict(QUICK), full={})
     steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
-    common = {**base, **protocol_settings(args.quick), "device": args.device}
+    common = {**base, **protocol_settings(args.quick), "device": args.device, **(world or {})}
     g = MBPOConfig(**common).updates_per_step
+    oracle = {"MBPO, simulator as model": MBPOConfig(**{**common, "world_model": "simulator",
+                                                        "total_steps": max(steps // 2, 1),
+                                                        "rollout_batch": sized(args, quick=16, full=100)})}
     return {
         "MBPO": MBPOConfig(**{**common, "total_steps": steps}),
-        "MBPO, simulator as model": MBPOConfig(**{**common, "world_model": "simulator",
-                                                  "total_steps": max(steps // 2, 1),
-                                                  "rollout_batch": sized(args, quick=16, full=100)}),
+        **(oracle if simulator else {}),
         f"SAC, G = {g}": MBPOConfig(**{**common, "total_steps": steps, "use_model": False}),
         "SAC, G = 1": MBPOConfig(**{**common, "use_model": False, "updates_per_step": 1,
                                     "total_steps": steps + sized(args, quick=100, full=10_000)}),
@@ -195,7 +198,7 @@ def the_learned_model_limits_mbpo(reach, mbpo, oracle) -> dict:
         f"step, the simulator is slow); {describe(reach, mbpo)}")
 
 
-def where_collapsed_runs_fail(args, label, config, seeds, rows_per_seed) -> dict:
+def where_collapsed_runs_fail(args, experiment, label, config, seeds, rows_per_seed) -> dict:
     """issue 20's collapse, from the policy: each run that reached the threshold and ends
     at ``COLLAPSE_BELOW`` or under is replayed from its final checkpoint
     (``robot.failures``): success with the mean action and with sampled actions, and
@@ -207,7 +210,7 @@ def where_collapsed_runs_fail(args, label, config, seeds, rows_per_seed) -> dict
         if max(success) < THRESHOLD or success[-1] > COLLAPSE_BELOW:
             continue
         try:
-            learner, _ = load_run(run_dir_of(args, "mbpo_robot", label, seed), config, seed)
+            learner, _ = load_run(run_dir_of(args, experiment, label, seed), config, seed)
         except FileNotFoundError:
             missing += 1
             continue
@@ -217,13 +220,20 @@ def where_collapsed_runs_fail(args, label, config, seeds, rows_per_seed) -> dict
 
 
 def run(args) -> dict:
+    return compare(args, "mbpo_robot", agents(args))
+
+
+def compare(args, experiment: str, configs: dict[str, MBPOConfig]) -> dict:
+    """Run ``configs`` (``agents``'s, with or without the simulator run) under the protocol
+    and decide the claims; the runs go to ``runs/<experiment>``."""
     seeds = seeds_of(args, full=SEEDS)
-    configs = agents(args)
-    mbpo, oracle, sac_g, sac_1 = list(configs)
+    labels = list(configs)
+    mbpo, sac_g, sac_1 = labels[0], labels[-2], labels[-1]
+    oracle = labels[1] if len(labels) == 4 else None
     # issue 20: "more for SAC, which is cheap"; the others' seeds are its first ones
     seeds_per_agent = {label: seeds for label in configs}
     seeds_per_agent[sac_1] = seeds_of(args, full=SEEDS, times=SAC_SEED_FACTOR)
-    rows = run_agents("mbpo_robot", configs, seeds_per_agent, args, args.quick)
+    rows = run_agents(experiment, configs, seeds_per_agent, args, args.quick)
     budget = {k: configs[k].total_steps for k in configs}
     reach = {k: sustained(v, budget[k]) for k, v in rows.items()}
     updates = {k: sustained(v, budget[k], x="updates") for k, v in rows.items()}
@@ -231,22 +241,24 @@ def run(args) -> dict:
     ratio_g = ratio_of_medians(reach[mbpo][0], reach[sac_g][0], args.seed)
     claims = [the_model_saves_real_experience(reach, ratio, mbpo, sac_1),
               the_gain_is_not_the_update_ratio(reach, ratio_g, mbpo, sac_g),
-              samples_not_compute(reach, updates, mbpo, sac_1),
-              the_learned_model_limits_mbpo(reach, mbpo, oracle)]
+              samples_not_compute(reach, updates, mbpo, sac_1)]
+    if oracle is not None:
+        claims.append(the_learned_model_limits_mbpo(reach, mbpo, oracle))
     keys = ("step", "eval_success", "eval_return", "train_success", "updates")
     series = {label: {"seeds": seeds_per_agent[label], "runs": columns(v, keys),
                       "summary": summary(v, budget[label], args.seed),
                       # issue 20: the collapse after success, "measure what changes when it happens"
                       "collapse": collapse_summary(v),
                       "collapsed_at_end": where_collapsed_runs_fail(
-                          args, label, configs[label], seeds_per_agent[label], v)}
+                          args, experiment, label, configs[label], seeds_per_agent[label], v)}
               for label, v in rows.items()}
     return {"series": series, "claims": claims, "timing": timing_of(rows),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
                        "seeds_per_agent": seeds_per_agent,
                        "eval_episodes": configs[mbpo].eval_episodes,
                        "start": configs[mbpo].start, "eval_starts": configs[mbpo].eval_starts,
-                       "threshold": THRESHOLD, "hold": HOLD, "runs_dir": "runs/mbpo_robot"}}
+                       "shaping": configs[mbpo].shaping,
+                       "threshold": THRESHOLD, "hold": HOLD, "runs_dir": f"runs/{experiment}"}}
 
 
 def plot(record, path):

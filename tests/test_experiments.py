@@ -40,14 +40,22 @@ def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
     timed = [k for k in _keys(record["series"]) | _keys(record["config"])
              if k in ("cpu_s", "wall_s", "wall") or "per_update" in k or "ms_per" in k]
     assert not timed, f"machine-dependent times outside runtime: {timed}"
-    if name in ("mbpo_robot", "mbpo_rollout_length", "mpc_robot", "mpc_horizon", "dreamer_robot"):
+    if name in ("mbpo_robot", "mbpo_robot_sparse", "mbpo_rollout_length", "mpc_robot", "mpc_horizon",
+                "dreamer_robot"):
         assert (tmp_path / "runs" / name).is_dir()  # run folders go under --out
     if name == "mbpo_benchmarks":  # the model check of every MBPO run, from its checkpoint
         checks = record["ablations"]["Pendulum-v1"]["model_errors"]["per_seed"]
         assert checks and all(np.isfinite([c["one_step_state"], c["reward"]]).all() for c in checks)
         entropy = record["ablations"]["Pendulum-v1"]["entropy_target"]
         assert {"MBPO, SAC's entropy target", "MBPO", "SAC, G = 1"} <= set(entropy)
-    if name == "mbpo_robot":  # issue 20: the collapse after success, counted per agent
+    if name == "mbpo_robot_sparse":  # the variant: its world, its own claims, no simulator run
+        agents = record["config"]["agents"]
+        assert record["config"]["shaping"] is False and all(a["shaping"] is False for a in agents.values())
+        assert "MBPO, simulator as model" not in agents and len(record["claims"]) == 3
+        assert all(c["claim"].startswith("With the reward only at G") for c in record["claims"])
+    if name == "mbpo_robot":
+        assert record["config"]["shaping"] == "smooth" and len(record["claims"]) == 4
+    if name in ("mbpo_robot", "mbpo_robot_sparse"):  # issue 20: the collapse after success, per agent
         for s in record["series"].values():
             assert s["collapse"]["runs"] == len(s["seeds"]) >= s["collapse"]["reached"]
             assert s["collapsed_at_end"]["without_checkpoint"] == 0  # its runs are under --out

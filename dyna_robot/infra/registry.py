@@ -23,16 +23,21 @@ ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sec_1_
          "sec_4_2_noisy_samples",
          "sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
          "sec_4_3_model_errors", "sec_5_neural_q", "sec_5_neural_q_settings", "table_vs_network", "mpc_grid",
-         "robot_world", "robot_tabular_dyna", "mbpo_benchmarks", "mbpo_robot", "mbpo_rollout_length",
+         "robot_world", "robot_tabular_dyna", "mbpo_benchmarks", "mbpo_robot", "mbpo_robot_sparse", "mbpo_rollout_length",
          "model_error_compounding", "mpc_robot", "mpc_horizon", "dreamer_robot",
          "dreamer_imagination")
 
 
-def _load(path: Path) -> Experiment:
+def _module(path: Path):
     spec = importlib.util.spec_from_file_location(f"dyna_robot_experiments.{path.stem}", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # dataclasses in a script look their module up there
     spec.loader.exec_module(module)
+    return module
+
+
+def _load(path: Path) -> Experiment:
+    module = _module(path)
     experiment = getattr(module, "EXPERIMENT", None)
     if not isinstance(experiment, Experiment):
         raise TypeError(f"{path} defines no EXPERIMENT = Experiment(...)")
@@ -55,6 +60,15 @@ def load_experiment(name: str) -> Experiment:
         raise KeyError(f"no experiment named {name!r}; `dyna-robot list` shows them: "
                        + ", ".join(paths))
     return _load(paths[name])
+
+
+def experiment_module(name: str):
+    """An experiment script as a module, for a variant that reuses its parts (the
+    scripts are files, not a package: this is how one imports another)."""
+    paths = experiment_paths()
+    if name not in paths:
+        raise KeyError(f"no experiment named {name!r}")
+    return _module(paths[name])
 
 
 def all_experiments() -> list[Experiment]:
