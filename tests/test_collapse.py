@@ -46,3 +46,40 @@ def test_the_summary_counts_runs_and_in_how_many_falls_a_quantity_rose():
 def test_a_bound_at_or_above_the_threshold_is_refused():
     with pytest.raises(ValueError, match="below < threshold"):
         collapse_of(rows_of([1.0]), threshold=0.9, below=0.9)
+
+
+def test_robot_collapse_compares_the_fall_with_the_last_evaluation_at_the_threshold(tmp_path):
+    """robot_collapse's reading of a run: the fall's evaluation against the last one at 0.9
+    before it, from the run's trials.jsonl (written here by hand)."""
+    import argparse
+    import json
+
+    from dyna_robot.infra.registry import experiment_module
+    from dyna_robot.robot.multi_seed import run_dir_of
+
+    module = experiment_module("robot_collapse")
+    args = argparse.Namespace(out=str(tmp_path), quick=False)
+    ok = {"success": 1.0, "start": [5, 0], "end_cell": [0, 8], "end_distance": 0.0, "end_speed": 0.3,
+          "end_push": 1.0, "bumped_at_end": 0.0, "start_q": 5.0, "end_q": 1.0, "staying_return": 0.0}
+    stuck = {**ok, "success": 0.0, "end_cell": [0, 5], "end_distance": 9.0, "end_speed": 0.0,
+             "bumped_at_end": 1.0, "start_q": 9.0, "end_q": 12.0, "staying_return": -10.0}
+    elsewhere = {**stuck, "end_cell": [3, 2], "end_q": -20.0}
+    success = [0.2, 0.9, 1.0, 0.4, 1.0]
+    evaluations = [[ok] * 2 + [stuck] * 8, [ok] * 9 + [stuck], [ok] * 10,
+                   [ok] * 4 + [stuck] * 4 + [elsewhere] * 2, [ok] * 10]
+    folder = run_dir_of(args, "robot_collapse", module.AGENT, 7)
+    folder.mkdir(parents=True)
+    steps = [0, 500, 1000, 1500, 2000]
+    (folder / "trials.jsonl").write_text("".join(
+        json.dumps({"step": s, "trials": t}) + "\n" for s, t in zip(steps, evaluations)))
+    rows = [{"step": s, "eval_success": x} for s, x in zip(steps, success)]
+    fall = module.at_the_fall(args, 7, rows)
+    assert (fall["before_step"], fall["fall_step"], fall["peak_step"]) == (1000, 1500, 500)
+    assert fall["recovered"] and fall["success_at"] == 0.4
+    assert fall["at"]["failed"] == 6 and fall["at"]["failed_common_end"] == {"cell": [0, 5], "share": 4 / 6}
+    assert fall["before"]["failed"] == 0
+    assert fall["start_q_before"] == 5.0 and fall["start_q_at"] == 9.0  # median of 4 x 5.0 and 6 x 9.0
+    assert len(fall["failed_trials"]) == 6
+    # a run that never fell, or never reached the threshold, has no fall
+    assert module.at_the_fall(args, 7, [{"step": s, "eval_success": 0.95} for s in steps]) is None
+    assert module.at_the_fall(args, 7, [{"step": s, "eval_success": 0.1} for s in steps]) is None

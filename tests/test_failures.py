@@ -1,12 +1,15 @@
 """Where a policy's failed trials end (issue 20's collapse): ``robot.failures`` replays the
 spread evaluation starts and reports where the failed ones stop."""
 
+import json
+
 import numpy as np
 import pytest
 
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.robot.failures import failure_summary, run_failures, trials_end
 from dyna_robot.robot.protocol import ROBOT_PROTOCOL
+from dyna_robot.worlds.maze import dyna_maze, spread_cells
 
 
 class AlwaysUp:
@@ -72,7 +75,7 @@ class TwinCritics:
 
 
 def test_the_critic_value_is_the_smaller_twin_and_none_without_a_critic():
-    from dyna_robot.robot.failures import critic_value
+    from dyna_robot.robot.trials import critic_value
 
     learner = AlwaysUp()
     assert critic_value(learner, np.ones(4), np.ones(2)) is None
@@ -87,3 +90,28 @@ def test_the_replay_reports_the_critic_at_the_failed_ends_and_what_staying_retur
     assert run["failed_end_q"] is not None and run["failed_staying_return"] < 0  # it bumps: reward < 0
     plain = run_failures(AlwaysUp(), config(), seed=0)
     assert plain["failed_end_q"] is None and plain["succeeded_start_q"] is None
+
+
+def test_log_trials_keeps_each_evaluations_trials_and_changes_no_number(tmp_path):
+    from dyna_robot.mbpo import train
+
+    settings = dict(ROBOT_PROTOCOL, eval_episodes=6, total_steps=300, init_steps=100, use_model=False,
+                    updates_per_step=1, sac_hidden=32, sac_batch_size=32, eval_every=100, max_episode_steps=50,
+                    checkpoint_every=0)
+    plain = train(MBPOConfig(**settings), seed=4, out_dir=tmp_path / "plain", progress=False)["rows"]
+    logged = train(MBPOConfig(**settings, log_trials=True), seed=4, out_dir=tmp_path / "logged",
+                   progress=False)["rows"]
+    timing = ("wall_s", "cpu_s")
+    untimed = lambda rows: json.dumps([{k: v for k, v in r.items() if k not in timing} for r in rows])  # noqa: E731
+    assert untimed(plain) == untimed(logged)  # (as JSON: NaN equals NaN)
+    assert not (tmp_path / "plain" / "trials.jsonl").exists()
+    lines = [json.loads(line) for line in (tmp_path / "logged" / "trials.jsonl").read_text().splitlines()]
+    assert [line["step"] for line in lines] == [r["step"] for r in logged]
+    for line, row in zip(lines, logged):
+        trials = line["trials"]
+        assert len(trials) == 6 and {t["start"][0] * 9 + t["start"][1] for t in trials} == {
+            r * 9 + c for r, c in spread_cells(dyna_maze(), 6)}
+        assert np.mean([t["success"] for t in trials]) == row["eval_success"]
+        assert np.mean([t["steps"] for t in trials]) == row["eval_steps"]
+        assert all(t["end_q"] is not None and t["start_q"] is not None for t in trials)  # SAC has a critic
+        assert all((t["end_distance"] == 0) == bool(t["success"]) for t in trials)

@@ -23,7 +23,7 @@ ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sec_1_
          "sec_4_2_noisy_samples",
          "sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
          "sec_4_3_model_errors", "sec_5_neural_q", "sec_5_neural_q_settings", "table_vs_network", "mpc_grid",
-         "robot_world", "robot_tabular_dyna", "mbpo_benchmarks", "mbpo_robot", "mbpo_robot_sparse", "mbpo_rollout_length",
+         "robot_world", "robot_tabular_dyna", "mbpo_benchmarks", "mbpo_robot", "mbpo_robot_sparse", "robot_collapse", "mbpo_rollout_length",
          "model_error_compounding", "mpc_robot", "mpc_horizon", "dreamer_robot",
          "dreamer_imagination")
 

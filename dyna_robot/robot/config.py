@@ -188,6 +188,11 @@ class RobotRunConfig:
     DEVIATION (our choice, issue 20; the report evaluates nothing but trials from S). The
     robot maze only, and ``eval_episodes`` at most its cells that are neither obstacles
     nor G."""
+    log_trials: bool = False
+    """Write every evaluation's trials to ``trials.jsonl`` in the run folder: where each
+    ended, how fast and how hard it pushed, how often it bumped, and the critic's values
+    (``robot.trials``; the robot maze only). What a run keeps to explain a fall after
+    success at the evaluation where it happens (issue 20); it changes no number of the run."""
     checkpoint_every: int = 1000
     """Real steps between checkpoints (at the next trial boundary); 0: none."""
     stop_return: float | None = None
@@ -216,7 +221,7 @@ class RobotRunConfig:
         "extra": notes, "env_id": optional(env_name), "env_kwargs": keywords,
         "termination": one_of(TERMINATIONS), "stop_return": optional(real()),
         "stop_evaluations": count(1), "start": one_of(STARTS),
-        "eval_starts": one_of(("train", "spread"))}
+        "eval_starts": one_of(("train", "spread")), "log_trials": flag}
 
     def __post_init__(self):
         for name, rule in self.RULES.items():
@@ -224,7 +229,8 @@ class RobotRunConfig:
         # the start settings place the robot in maze cells: a Gymnasium task has none
         if self.env_id is not None:
             for name, value, default in (("start", self.start, "fixed"),
-                                         ("eval_starts", self.eval_starts, "train")):
+                                         ("eval_starts", self.eval_starts, "train"),
+                                         ("log_trials", self.log_trials, False)):
                 if value != default:
                     raise ValueError(f"{name}={value!r} places the robot maze's trials in its "
                                      f"cells; {self.env_id} starts its episodes by its own "

@@ -34,6 +34,7 @@ from ..infra.checkpoint import Checkpoint
 from ..loop_parts import Learner, WorldModel
 from ..seeding import integer_seeds, numpy_generator, spawn_streams
 from ..worlds.maze import spread_cells
+from .trials import play_one_by_one, play_side_by_side
 from .world import RobotWorld
 
 # The named random streams of one robot run, spawned in this order from its seed (a new
@@ -87,76 +88,40 @@ class Agent:
     columns: tuple  # their names
 
 
-def evaluate(learner: RobotLearner, config, episode_seeds: list[int]) -> dict:
+def evaluate(learner: RobotLearner, config, episode_seeds: list[int], details: bool = False) -> dict:
     """One trial per seed with the policy's mean action; the seeds are the run's own,
     the same at every evaluation, so every evaluation of a run meets the same noise.
     With ``config.eval_starts="spread"`` trial i starts at ``spread_cells(maze, n)[i]``
     (n the number of seeds), else where the world starts it (``config.start``, drawn
-    from the trial's seed).
-
-    A learner with ``new_trials(n)`` (MPC, whose every action is a search) acts for all
-    trials side by side, one batched call per step; the others play them one by one.
-    Either way each trial is its own env, reset with its own seed.
+    from the trial's seed). The trials are played by ``robot.trials``: side by side for
+    a learner with ``new_trials`` (MPC), else one by one.
 
     Mean return for any task; the success rate where the env reports
-    ``info["is_success"]`` (the robot maze), NaN where it does not (Pendulum)."""
+    ``info["is_success"]`` (the robot maze), NaN where it does not (Pendulum). With
+    ``details`` (the robot maze, one by one) also ``trials``: each trial's record, where
+    and how it ended (``robot.trials``)."""
+    starts = evaluation_starts(config, len(episode_seeds))
+    if hasattr(learner, "new_trials"):
+        if details:
+            raise ValueError("a side-by-side evaluation (MPC) keeps no trial details")
+        trials = play_side_by_side(learner, config, episode_seeds, starts)
+    else:
+        trials = play_one_by_one(learner, config, episode_seeds, starts, details=details)
+    out = {"eval_success": float(np.mean([t["success"] for t in trials])),
+           "eval_return": float(np.mean([t["return"] for t in trials])),
+           "eval_steps": float(np.mean([t["steps"] for t in trials]))}
+    return {**out, "trials": trials} if details else out
+
+
+def evaluation_starts(config, n: int) -> list:
+    """The reset options of an evaluation's n trials: the spread start cells, or None
+    (the world's own start) for each."""
+    if config.eval_starts != "spread":
+        return [None] * n
     env = config.make_env()
-    starts = [None] * len(episode_seeds)
-    if config.eval_starts == "spread":
-        starts = [{"cell": cell} for cell in spread_cells(env.unwrapped.world.maze, len(episode_seeds))]
+    maze = env.unwrapped.world.maze
     env.close()
-    play = _side_by_side if hasattr(learner, "new_trials") else _one_by_one
-    returns, successes, steps = play(learner, config, episode_seeds, starts)
-    return {"eval_success": float(np.mean(successes)), "eval_return": float(np.mean(returns)),
-            "eval_steps": float(np.mean(steps))}
-
-
-def _one_by_one(learner: RobotLearner, config, episode_seeds, starts) -> tuple[list, list, list]:
-    """Each trial's return, success (NaN if the env does not say) and steps, in turn."""
-    env = config.make_env()
-    returns, successes, steps = [], [], []
-    for episode_seed, start in zip(episode_seeds, starts):
-        obs, _ = env.reset(seed=episode_seed, options=start)
-        learner.new_trial()  # no state carried from another trial
-        total, ended, t, success = 0.0, False, 0, float("nan")
-        while not ended and t < config.max_episode_steps:
-            obs, reward, terminated, truncated, info = env.step(learner.mean_action(obs[None])[0])
-            total += float(reward)
-            t += 1
-            ended = terminated or truncated
-            if "is_success" in info:
-                success = float(info["is_success"])
-        returns.append(total)
-        successes.append(success)
-        steps.append(t)
-    env.close()
-    return returns, successes, steps
-
-
-def _side_by_side(learner, config, episode_seeds, starts) -> tuple[list, list, list]:
-    """As ``_one_by_one``, with every unfinished trial's action from one call of
-    ``learner.mean_action(obs, trials=...)`` per step (the same trials, the same ends)."""
-    envs = [config.make_env() for _ in episode_seeds]
-    obs = [env.reset(seed=s, options=start)[0] for env, s, start in zip(envs, episode_seeds, starts)]
-    n = len(envs)
-    learner.new_trials(n)  # one fresh search per trial, nothing carried from another
-    returns, successes, steps = [0.0] * n, [float("nan")] * n, [0] * n
-    running = [i for i in range(n) if config.max_episode_steps > 0]
-    while running:
-        actions = learner.mean_action(np.stack([obs[i] for i in running]), trials=running)
-        still = []
-        for i, action in zip(running, actions):
-            obs[i], reward, terminated, truncated, info = envs[i].step(action)
-            returns[i] += float(reward)
-            steps[i] += 1
-            if "is_success" in info:
-                successes[i] = float(info["is_success"])
-            if not (terminated or truncated) and steps[i] < config.max_episode_steps:
-                still.append(i)
-        running = still
-    for env in envs:
-        env.close()
-    return returns, successes, steps
+    return [{"cell": cell} for cell in spread_cells(maze, n)]
 
 
 def read_metrics(path: str | Path) -> list[dict]:
@@ -178,13 +143,18 @@ def read_metrics(path: str | Path) -> list[dict]:
 def keep_rows(path: Path, n_rows: int) -> None:
     """Cut the metrics file back to its header and first ``n_rows`` rows (a resumed run
     rewrites what came after its checkpoint)."""
+    keep_lines(path, 1 + n_rows)
+
+
+def keep_lines(path: Path, n_lines: int) -> None:
+    """Cut a file back to its first ``n_lines`` lines (nothing if it does not exist)."""
     if not path.exists():
         return
     with open(path, newline="") as f:  # keep the csv module's line endings as they are
         lines = f.read().splitlines(keepends=True)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", newline="") as f:
-        f.write("".join(lines[:1 + n_rows]))
+        f.write("".join(lines[:n_lines]))
     os.replace(tmp, path)
 
 
@@ -227,6 +197,7 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
     identity = {"config": config.to_dict(), "seed": seed}
     checkpoint = Checkpoint(out / "checkpoint.pt", identity, same=_same_run(type(config)))
     metrics_path = out / "metrics.csv"
+    trials_path = out / "trials.jsonl"  # with config.log_trials: each evaluation's trials
     rows: list[dict] = []
     loop = {"next_eval": 0, "next_checkpoint": config.checkpoint_every, "elapsed_wall": 0.0,
             "elapsed_cpu": 0.0, "trials": 0}
@@ -238,9 +209,13 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
         rng.bit_generator.state = saved["rng"]
         loop, rows = saved["loop"], saved["rows"]
         keep_rows(metrics_path, len(rows))
+        if config.log_trials:
+            keep_lines(trials_path, len(rows))
     else:
         with open(metrics_path, "w", newline="") as f:
             csv.writer(f).writerow(columns)
+        if config.log_trials:
+            trials_path.write_text("")
     (out / "config.json").write_text(json.dumps({**identity, "label": label}, indent=2))
     started_wall = time.perf_counter() - loop["elapsed_wall"]
     started_cpu = time.process_time() - loop["elapsed_cpu"]
@@ -251,9 +226,13 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
                 "rows": list(rows)}
 
     def record() -> None:
+        measured = evaluate(learner, config, episode_seeds, details=config.log_trials)
+        if config.log_trials:  # one line per evaluation, beside metrics.csv's row
+            with open(trials_path, "a") as f:
+                f.write(json.dumps({"step": learner.real_steps, "trials": measured.pop("trials")}) + "\n")
         row = {"step": learner.real_steps, "trials": loop["trials"], "updates": learner.updates,
                "wall_s": time.perf_counter() - started_wall, "cpu_s": time.process_time() - started_cpu,
-               **evaluate(learner, config, episode_seeds)}
+               **measured}
         recent = world.finished[-10:]
         row["train_success"] = float(np.mean([f[1] for f in recent])) if recent else float("nan")
         row["train_return"] = float(np.mean([f[0] for f in recent])) if recent else float("nan")

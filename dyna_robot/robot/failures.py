@@ -14,8 +14,8 @@ fixed point the noise escapes), and do the failed trials end next to G (the last
 is what fails), far from it in many places (the policy does not know the way), or in one
 place (an attractor every failing trial runs into), and does the critic over-value it?
 
-The replay steps the env itself rather than calling ``driver.evaluate``, which keeps only
-the evaluation's means; the starts and the stepping are the same.
+The replay plays the trials as ``driver.evaluate`` does (``robot.trials``), with noise
+seeds of its own; a run with ``log_trials`` keeps the same records at every evaluation.
 """
 
 from __future__ import annotations
@@ -23,68 +23,29 @@ from __future__ import annotations
 import numpy as np
 
 from ..seeding import integer_seeds, spawn_streams
-from ..worlds.maze import cell_distances, spread_cells
+from .driver import evaluation_starts
+from .trials import play_one_by_one
 
-LAST_STEPS = 20  # the window of a trial's end in which bumps are counted
 NEAR_G = 1.0  # cells: a failed trial that ends this close to G failed on the way in
-
-
-def critic_value(learner, obs, action) -> float | None:
-    """The learner's own estimate Q(s, a) (the smaller of SAC's twin critics), or None for
-    a learner without a critic."""
-    sac = getattr(learner, "sac", None)
-    if sac is None:
-        return None
-    import torch  # only learners with a critic need it
-
-    with torch.no_grad():
-        as_tensor = lambda v: torch.as_tensor(np.asarray(v)[None], dtype=torch.float32)  # noqa: E731
-        return float(sac.q_values(sac.critic, as_tensor(obs), as_tensor(action)).min(dim=0).values)
 
 
 def trials_end(learner, config, seed: int, sampled: bool = False) -> list[dict]:
     """The protocol's evaluation trials of ``learner`` from ``config.eval_episodes`` spread
     start cells (noise seeds from a stream of their own, ``seed``'s "failures" stream),
-    with the mean action or (``sampled``) actions drawn from the policy."""
+    with the mean action or (``sampled``) actions drawn from the policy; each trial's
+    record as ``robot.trials`` keeps it with ``details``."""
     if config.eval_starts != "spread":
         raise ValueError("trials_end replays the spread evaluation starts; "
                          f"this run has eval_starts={config.eval_starts!r}")
     episode_seeds = integer_seeds(spawn_streams(seed, ("failures",))["failures"], config.eval_episodes)
-    env = config.make_env()
-    world = env.unwrapped.world
-    to_goal = cell_distances(world.maze, world.maze.goal)
-    trials = []
-    for episode_seed, cell in zip(episode_seeds, spread_cells(world.maze, len(episode_seeds))):
-        obs, _ = env.reset(seed=episode_seed, options={"cell": cell})
-        learner.new_trial()
-        bumps, success, ended, t, action, so_far = [], False, False, 0, np.zeros(2), 0
-        start_q = critic_value(learner, obs, learner.mean_action(obs[None])[0])
-        reward = 0.0
-        while not ended and t < config.max_episode_steps:
-            action = (learner.act(np.arange(1), obs[None])[0] if sampled
-                      else learner.mean_action(obs[None])[0])
-            obs, reward, terminated, truncated, info = env.step(action)
-            bumps.append(info["bumps"] > so_far)  # the env counts the episode's bumps
-            so_far = info["bumps"]
-            success = bool(info.get("is_success", False))
-            ended = terminated or truncated
-            t += 1
-        trials.append({"start": list(cell), "success": success, "steps": t,
-                       "end_cell": list(world.cell()), "end_push": float(np.hypot(*action)),
-                       "end_distance": float(to_goal[world.cell()]),
-                       "end_speed": float(np.hypot(*world.state()[2:])),
-                       "bumped_at_end": float(np.mean(bumps[-LAST_STEPS:])),
-                       # the critic's value where the trial started and where it ended, and
-                       # what staying at the end is worth (its last reward, forever)
-                       "start_q": start_q, "end_q": critic_value(learner, obs, action),
-                       "staying_return": float(reward) / (1.0 - config.gamma)})
-    env.close()
-    return trials
+    return play_one_by_one(learner, config, episode_seeds, evaluation_starts(config, len(episode_seeds)),
+                           sampled=sampled, details=True)
 
 
-def failure_summary(mean_trials: list[dict], sampled_trials: list[dict]) -> dict:
+def failure_summary(mean_trials: list[dict], sampled_trials: list[dict] | None = None) -> dict:
     """One run's two replays side by side: success with the mean action and with sampled
-    actions; of the mean action's failed trials, where they end (median distance to G,
+    actions (None where only the mean action's trials were played: an evaluation's own
+    trials); of the mean action's failed trials, where they end (median distance to G,
     share within ``NEAR_G`` cells), how fast the robot still moves and how often it bumps
     at the end."""
     failed = [t for t in mean_trials if not t["success"]]
@@ -92,7 +53,8 @@ def failure_summary(mean_trials: list[dict], sampled_trials: list[dict]) -> dict
     median = lambda key: float(np.median([t[key] for t in failed])) if failed else None  # noqa: E731
     return {"trials": len(mean_trials),
             "success_mean_action": float(np.mean([t["success"] for t in mean_trials])),
-            "success_sampled": float(np.mean([t["success"] for t in sampled_trials])),
+            "success_sampled": (float(np.mean([t["success"] for t in sampled_trials]))
+                                if sampled_trials is not None else None),
             "failed": len(failed),
             "failed_end_distance": median("end_distance"),
             "failed_near_g": (float(np.mean([t["end_distance"] <= NEAR_G for t in failed]))

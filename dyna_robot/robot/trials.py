@@ -1,0 +1,110 @@
+"""Playing a robot policy's evaluation trials: the one place that steps the env for an
+evaluation (``driver.evaluate``) and for the replay of a finished run
+(``robot.failures``).
+
+A trial starts where the protocol says (``starts``: reset options, e.g. the spread start
+cells, or None), with its own noise seed, and runs until the env ends it or
+``config.max_episode_steps``. Each trial gives its return, its success (NaN where the env
+does not say) and its steps; with ``details`` also where and how it ended (the robot maze
+only, whose world has cells and counts bumps):
+
+* ``end_cell`` and ``end_distance`` (its maze distance to G, cells), ``end_speed`` and
+  ``end_push`` (the size of the last action), ``bumped_at_end`` (the share of the last
+  ``LAST_STEPS`` steps that bumped);
+* for a learner with a critic (SAC's), ``start_q`` and ``end_q``: the critic's Q(s, a)
+  where the trial started (with the mean action) and where it ended, and
+  ``staying_return``: what staying at the end is worth (its last reward, forever).
+
+Trials are played one by one, or, for a learner with ``new_trials(n)`` (MPC, whose every
+action is a search), side by side: one batched call for every unfinished trial per step.
+Either way each trial is its own env reset with its own seed, so both give the same
+trials.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..worlds.maze import cell_distances
+
+LAST_STEPS = 20  # the window of a trial's end in which bumps are counted
+
+
+def critic_value(learner, obs, action) -> float | None:
+    """The learner's own estimate Q(s, a) (the smaller of SAC's twin critics), or None for
+    a learner without a critic."""
+    sac = getattr(learner, "sac", None)
+    if sac is None:
+        return None
+    import torch  # only learners with a critic need it
+
+    with torch.no_grad():
+        as_tensor = lambda v: torch.as_tensor(np.asarray(v)[None], dtype=torch.float32)  # noqa: E731
+        return float(sac.q_values(sac.critic, as_tensor(obs), as_tensor(action)).min(dim=0).values)
+
+
+def play_one_by_one(learner, config, episode_seeds, starts, *, sampled: bool = False,
+                    details: bool = False) -> list[dict]:
+    """Each trial in turn, with the policy's mean action or (``sampled``) actions drawn
+    from it as in training (which draws from the learner's generator)."""
+    env = config.make_env()
+    world = env.unwrapped.world if details else None
+    to_goal = cell_distances(world.maze, world.maze.goal) if details else None
+    trials = []
+    for episode_seed, start in zip(episode_seeds, starts):
+        obs, _ = env.reset(seed=episode_seed, options=start)
+        learner.new_trial()  # no state carried from another trial
+        start_q = (critic_value(learner, obs, learner.mean_action(obs[None])[0])
+                   if details and getattr(learner, "sac", None) is not None else None)
+        total, ended, t, success = 0.0, False, 0, float("nan")
+        bumps, so_far, action, reward = [], 0, np.zeros(2), 0.0
+        while not ended and t < config.max_episode_steps:
+            action = (learner.act(np.arange(1), obs[None])[0] if sampled
+                      else learner.mean_action(obs[None])[0])
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += float(reward)
+            t += 1
+            ended = terminated or truncated
+            if "is_success" in info:
+                success = float(info["is_success"])
+            if details:
+                bumps.append(info["bumps"] > so_far)  # the env counts the episode's bumps
+                so_far = info["bumps"]
+        trial = {"return": total, "success": success, "steps": t}
+        if details:
+            trial.update(
+                start=list(start["cell"]) if start and "cell" in start else None,
+                end_cell=list(world.cell()), end_distance=float(to_goal[world.cell()]),
+                end_speed=float(np.hypot(*world.state()[2:])), end_push=float(np.hypot(*action)),
+                bumped_at_end=float(np.mean(bumps[-LAST_STEPS:])) if bumps else 0.0,
+                start_q=start_q, end_q=critic_value(learner, obs, action),
+                staying_return=float(reward) / (1.0 - config.gamma))
+        trials.append(trial)
+    env.close()
+    return trials
+
+
+def play_side_by_side(learner, config, episode_seeds, starts) -> list[dict]:
+    """As ``play_one_by_one`` with the mean action, every unfinished trial's action from
+    one call of ``learner.mean_action(obs, trials=...)`` per step."""
+    envs = [config.make_env() for _ in episode_seeds]
+    obs = [env.reset(seed=s, options=start)[0] for env, s, start in zip(envs, episode_seeds, starts)]
+    n = len(envs)
+    learner.new_trials(n)  # one fresh search per trial, nothing carried from another
+    trials = [{"return": 0.0, "success": float("nan"), "steps": 0} for _ in range(n)]
+    running = [i for i in range(n) if config.max_episode_steps > 0]
+    while running:
+        actions = learner.mean_action(np.stack([obs[i] for i in running]), trials=running)
+        still = []
+        for i, action in zip(running, actions):
+            obs[i], reward, terminated, truncated, info = envs[i].step(action)
+            trials[i]["return"] += float(reward)
+            trials[i]["steps"] += 1
+            if "is_success" in info:
+                trials[i]["success"] = float(info["is_success"])
+            if not (terminated or truncated) and trials[i]["steps"] < config.max_episode_steps:
+                still.append(i)
+        running = still
+    for env in envs:
+        env.close()
+    return trials

@@ -1,0 +1,190 @@
+"""What happens when SAC's success on the robot falls after it has been reached (issue 20:
+"the collapse after success ... is a finding to explain, not to hide: measure what
+changes when it happens").
+
+In ``mbpo_robot`` every run of SAC at one update per step (10 of 10) sustains 0.9 and
+then falls to 0.5 or under, all between steps 3234 and 4203, and comes back; the logs
+show that the training trials keep succeeding and the temperature only follows its
+trend, and those runs keep only their final checkpoint, so a fall cannot be replayed.
+This experiment runs the same 10 runs again (the same configuration and seeds, so the
+same numbers: checked against ``mbpo_robot``'s runs where they are here) with
+``log_trials``: every evaluation keeps each of its 20 trials' end (``robot.trials``):
+the cell, its distance to G, the speed, the push, the bumps, and the critic's Q(s, a) at
+the start and at the end beside what staying at the end returns.
+
+At each run's first fall (``robot.collapse``) it compares the fall's evaluation with the
+last one before it at the threshold. Claims tested (ours, hypotheses from the one replay
+``mbpo_robot`` made, of MBPO's seed 1):
+1. the failed trials of a fall end in one place: the most common end cell holds at
+   least half of them (an attractor, not a policy lost everywhere);
+2. the critic over-values where they end: its Q(s, a) there exceeds what staying there
+   returns and the Q it gives the starts from which trials still succeed.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.plotting import PALETTE, save, subplots
+from dyna_robot.infra.registry import experiment_module
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
+from dyna_robot.infra.sweep import add_sweep_arguments, load_records
+from dyna_robot.robot.collapse import COLLAPSE_BELOW, collapse_of
+from dyna_robot.robot.failures import failure_summary
+from dyna_robot.robot.multi_seed import finished_runs_dir, run_agents, run_dir_of, seeds_of
+from dyna_robot.robot.protocol import SAC_SEED_FACTOR, SEEDS, THRESHOLD
+
+BASE = experiment_module("mbpo_robot")
+AGENT = "SAC, G = 1"
+# DEVIATION (our rule): "one place" = the most common end cell of the failed trials holds
+# at least half of them; a claim holds when it holds in a majority of the falls
+ONE_PLACE = 0.5
+
+
+def add_arguments(parser):
+    parser.add_argument("--seeds", type=int, default=None,
+                        help=f"runs (default {SEEDS * SAC_SEED_FACTOR}, as mbpo_robot's SAC at G = 1; 1 with --quick)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="real steps (default 6000 + 10 000, as mbpo_robot's)")
+    parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+    add_sweep_arguments(parser)
+
+
+def evaluations(args, seed: int) -> list[dict]:
+    """A run's trials.jsonl: one {"step", "trials"} per evaluation."""
+    path = run_dir_of(args, "robot_collapse", AGENT, seed) / "trials.jsonl"
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def same_as_mbpo_robot(args, config, seeds, rows) -> dict:
+    """Each run's evaluation successes against mbpo_robot's run of the same seed and
+    configuration (without log_trials), where that run is here."""
+    mine = {k: v for k, v in config.to_dict().items() if k != "log_trials"}
+    theirs = {}
+    for record in load_records(finished_runs_dir(args, "mbpo_robot") / "sweep").values():
+        spec = record["config"]
+        their = {k: v for k, v in spec["config"].items() if k != "log_trials"}
+        if spec["label"] == AGENT and their == mine:
+            theirs[record["seed"]] = [r["eval_success"] for r in record["result"]["rows"]]
+    compared = [s for s in seeds if s in theirs]
+    same = [s for s, r in zip(seeds, rows) if s in theirs and theirs[s] == [x["eval_success"] for x in r]]
+    return {"compared": compared, "identical": same}
+
+
+def at_the_fall(args, seed: int, rows: list[dict]) -> dict | None:
+    """The fall's evaluation against the last one before it at the threshold."""
+    fall = collapse_of(rows)
+    if fall is None or fall["collapse_step"] is None:
+        return None
+    by_step = {e["step"]: e["trials"] for e in evaluations(args, seed)}
+    steps = [r["step"] for r in rows]
+    i = steps.index(fall["collapse_step"])
+    before = max(j for j in range(i) if rows[j]["eval_success"] >= THRESHOLD)
+    summary = failure_summary(by_step[steps[i]])
+    return {"seed": seed, "peak_step": fall["peak_step"], "fall_step": steps[i], "before_step": steps[before],
+            "success_before": rows[before]["eval_success"], "success_at": rows[i]["eval_success"],
+            "recovered": fall["recovered"], "at": summary,
+            "before": failure_summary(by_step[steps[before]]),
+            # the critic's Q where each trial started, before and at the fall (medians)
+            "start_q_before": float(np.median([t["start_q"] for t in by_step[steps[before]]])),
+            "start_q_at": float(np.median([t["start_q"] for t in by_step[steps[i]]])),
+            "failed_trials": [{k: t[k] for k in ("start", "end_cell", "end_q", "staying_return", "end_distance")}
+                              for t in by_step[steps[i]] if not t["success"]]}
+
+
+ATTRACTOR = Rule(
+    reproduced=Test("in a majority of the falls the most common end cell holds at least "
+                    "{share:.0%} of the failed trials", lambda m, share: m["one_place"] > m["falls"] / 2,
+                    share=ONE_PLACE),
+    partly=Test("in some falls", lambda m: m["one_place"] > 0),
+    untestable=Test("no run fell", lambda m: m["falls"] == 0))
+
+OVER_VALUED = Rule(
+    reproduced=Test("in a majority of the falls the critic's median Q at the failed ends exceeds both "
+                    "what staying there returns and its median Q at the starts of the trials that succeed",
+                    lambda m: m["over"] > m["falls"] / 2),
+    partly=Test("in some falls", lambda m: m["over"] > 0),
+    untestable=Test("no run fell", lambda m: m["falls"] == 0))
+
+
+def run(args) -> dict:
+    seeds = seeds_of(args, full=SEEDS, times=SAC_SEED_FACTOR)
+    config = BASE.agents(args)[AGENT]
+    config = type(config).from_dict({**config.to_dict(), "log_trials": True})
+    rows = run_agents("robot_collapse", {AGENT: config}, seeds, args, args.quick)[AGENT]
+    falls = [f for f in (at_the_fall(args, s, r) for s, r in zip(seeds, rows)) if f is not None]
+    one_place = [f for f in falls if f["at"]["failed_common_end"] and f["at"]["failed_common_end"]["share"] >= ONE_PLACE]
+
+    def over_valued(f):
+        a = f["at"]
+        return (a["failed_end_q"] is not None and a["failed_end_q"] > a["failed_staying_return"]
+                and (a["succeeded_start_q"] is None or a["failed_end_q"] > a["succeeded_start_q"]))
+
+    over = [f for f in falls if over_valued(f)]
+    ends = "; ".join(f"seed {f['seed']} at step {f['fall_step']} ({f['success_before']:.2f} -> {f['success_at']:.2f}): "
+                     f"{f['at']['failed']} failed, most at {tuple(f['at']['failed_common_end']['cell'])} "
+                     f"({f['at']['failed_common_end']['share']:.0%}), median {f['at']['failed_end_distance']:.0f} "
+                     f"cells from G, bumping {f['at']['failed_bumped_at_end']:.0%} of the last steps"
+                     for f in falls if f["at"]["failed"])
+    values = "; ".join(f"seed {f['seed']}: Q at the failed ends {f['at']['failed_end_q']:.1f}, staying returns "
+                       f"{f['at']['failed_staying_return']:.1f}, Q at the succeeding starts "
+                       + (f"{f['at']['succeeded_start_q']:.1f}" if f["at"]["succeeded_start_q"] is not None else "none")
+                       for f in falls if f["at"]["failed"])
+    measured = {"falls": len(falls), "one_place": len(one_place), "over": len(over)}
+    claims = [
+        claim_by_rule("(ours) The failed trials of a fall after success end in one place: an attractor, "
+                      "not a policy lost everywhere.", ATTRACTOR, measured,
+                      f"{len(falls)} of {len(seeds)} runs fell from {THRESHOLD} to {COLLAPSE_BELOW} or under; "
+                      f"in {len(one_place)} the most common end holds >= {ONE_PLACE:.0%}; {ends}"),
+        claim_by_rule("(ours) The critic over-values where the failed trials end: its Q there exceeds what "
+                      "staying returns and the Q of the starts that still succeed.", OVER_VALUED, measured,
+                      f"over-valued in {len(over)} of {len(falls)} falls; {values}")]
+    return {"series": {"runs": [{"seed": s, "step": [x["step"] for x in r],
+                                 "eval_success": [x["eval_success"] for x in r],
+                                 "train_success": [x["train_success"] for x in r]} for s, r in zip(seeds, rows)],
+                       "falls": falls},
+            "claims": claims, "same_as_mbpo_robot": same_as_mbpo_robot(args, config, seeds, rows),
+            "config": {"agent": AGENT, "seeds": seeds, "eval_episodes": config.eval_episodes,
+                       "start": config.start, "eval_starts": config.eval_starts, "threshold": THRESHOLD,
+                       "below": COLLAPSE_BELOW, "one_place": ONE_PLACE, "agents": {AGENT: config.to_dict()}}}
+
+
+def plot(record, path):
+    fig, axes = subplots(1, 2, width=11.0, height=4.0)
+    ax = axes[0, 0]
+    falls = {f["seed"]: f for f in record["series"]["falls"]}
+    for color, r in zip(PALETTE * 4, record["series"]["runs"]):
+        ax.plot(r["step"], r["eval_success"], color=color, lw=1, alpha=0.8)
+        if r["seed"] in falls:
+            f = falls[r["seed"]]
+            ax.plot([f["fall_step"]], [f["success_at"]], "v", color=color)
+    ax.axhline(record["config"]["threshold"], color="grey", ls=":", lw=1)
+    ax.set_xlabel("real environment steps")
+    ax.set_ylabel("evaluation success (20 spread starts)")
+    ax.set_title(f"{record['config']['agent']}: each run, its first fall marked", fontsize=9)
+    ax = axes[0, 1]
+    for color, f in zip(PALETTE * 4, record["series"]["falls"]):
+        trials = f["failed_trials"]
+        if trials:
+            ax.scatter([t["staying_return"] for t in trials], [t["end_q"] for t in trials], s=10,
+                       color=color, label=f"seed {f['seed']}")
+    lims = ax.get_xlim()
+    ax.plot(lims, lims, color="grey", lw=1, ls=":")
+    ax.set_xlabel("what staying at the end returns (its last reward, forever)")
+    ax.set_ylabel("the critic's Q at the failed trial's end")
+    ax.set_title("At the fall: failed trials' ends (dotted: Q = staying)", fontsize=9)
+    if record["series"]["falls"]:
+        ax.legend(fontsize=7)
+    save(fig, path)
+
+
+EXPERIMENT = Experiment(
+    name="robot_collapse", report_figure="— (SAC)", group="robot",
+    title="What happens when SAC's success on the robot falls after it has been reached",
+    run=run, plot=plot, add_arguments=add_arguments, minutes=25, doc=__doc__)
+
+if __name__ == "__main__":
+    raise SystemExit(main(EXPERIMENT))
