@@ -145,9 +145,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="mpc_robot", report_figure="— (MPC)", group="robot",
     title="CEM and random-shooting MPC with the learned ensemble against MBPO and SAC",
-    run=run, plot=plot, add_arguments=add_arguments, minutes=30,
-    full_run_pending=True,  # the committed JSON is the old protocol's (issue 20)
-    doc=__doc__)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=40, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))
