@@ -10,15 +10,19 @@ This experiment runs the same 10 runs again (the same configuration and seeds, s
 same numbers: checked against ``mbpo_robot``'s runs where they are here) with
 ``log_trials``: every evaluation keeps each of its 20 trials' end (``robot.trials``):
 the cell, its distance to G, the speed, the push, the bumps, and the critic's Q(s, a) at
-the start and at the end beside what staying at the end returns.
+the start and at the end beside the most a trial from there can still return.
 
 At each run's first fall (``robot.collapse``) it compares the fall's evaluation with the
-last one before it at the threshold. Claims tested (ours, hypotheses from the one replay
-``mbpo_robot`` made, of MBPO's seed 1):
+last one before it at the threshold. Claims tested (ours: hypotheses, the first from the
+one replay ``mbpo_robot`` made, of MBPO's seed 1; the second and third written after a
+first look at these runs' falls, so they are descriptions checked on every run, not
+predictions):
 1. the failed trials of a fall end in one place: the most common end cell holds at
    least half of them (an attractor, not a policy lost everywhere);
-2. the critic over-values where they end: its Q(s, a) there exceeds what staying there
-   returns and the Q it gives the starts from which trials still succeed.
+2. the mean action fails on the way in: the failed trials end within one cell of G;
+3. the critic over-values where they end: its Q(s, a) there exceeds the most any trial
+   from there can return (``robot.trials.best_return``), so the critic is wrong, not only
+   the mean action.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.infra.sweep import add_sweep_arguments, load_records
 from dyna_robot.robot.collapse import COLLAPSE_BELOW, collapse_of
-from dyna_robot.robot.failures import failure_summary
+from dyna_robot.robot.failures import NEAR_G, failure_summary
 from dyna_robot.robot.multi_seed import finished_runs_dir, run_agents, run_dir_of, seeds_of
 from dyna_robot.robot.protocol import SAC_SEED_FACTOR, SEEDS, THRESHOLD
 
@@ -91,8 +95,12 @@ def at_the_fall(args, seed: int, rows: list[dict]) -> dict | None:
             # the critic's Q where each trial started, before and at the fall (medians)
             "start_q_before": float(np.median([t["start_q"] for t in by_step[steps[before]]])),
             "start_q_at": float(np.median([t["start_q"] for t in by_step[steps[i]]])),
-            "failed_trials": [{k: t[k] for k in ("start", "end_cell", "end_q", "staying_return", "end_distance")}
-                              for t in by_step[steps[i]] if not t["success"]]}
+            "failed_trials": [{k: t.get(k) for k in ("start", "end_cell", "end_position", "end_action", "end_q",
+                                                     "end_best_return", "end_distance")}
+                              for t in by_step[steps[i]] if not t["success"]],
+            # the mean action where the trials ended, before (its last step into G) and at the fall
+            "push_before": float(np.median([t["end_push"] for t in by_step[steps[before]]])),
+            "push_at": float(np.median([t["end_push"] for t in by_step[steps[i]] if not t["success"]] or [np.nan]))}
 
 
 ATTRACTOR = Rule(
@@ -102,10 +110,15 @@ ATTRACTOR = Rule(
     partly=Test("in some falls", lambda m: m["one_place"] > 0),
     untestable=Test("no run fell", lambda m: m["falls"] == 0))
 
+NEXT_TO_G = Rule(
+    reproduced=Test("in a majority of the falls at least half of the failed trials end within "
+                    "{near:.0f} cell of G", lambda m, near: m["near_g"] > m["falls"] / 2, near=NEAR_G),
+    partly=Test("in some falls", lambda m: m["near_g"] > 0),
+    untestable=Test("no run fell", lambda m: m["falls"] == 0))
+
 OVER_VALUED = Rule(
-    reproduced=Test("in a majority of the falls the critic's median Q at the failed ends exceeds both "
-                    "what staying there returns and its median Q at the starts of the trials that succeed",
-                    lambda m: m["over"] > m["falls"] / 2),
+    reproduced=Test("in a majority of the falls the critic's median Q at the failed ends exceeds the "
+                    "median of the most a trial from there can return", lambda m: m["over"] > m["falls"] / 2),
     partly=Test("in some falls", lambda m: m["over"] > 0),
     untestable=Test("no run fell", lambda m: m["falls"] == 0))
 
@@ -116,31 +129,30 @@ def run(args) -> dict:
     config = type(config).from_dict({**config.to_dict(), "log_trials": True})
     rows = run_agents("robot_collapse", {AGENT: config}, seeds, args, args.quick)[AGENT]
     falls = [f for f in (at_the_fall(args, s, r) for s, r in zip(seeds, rows)) if f is not None]
-    one_place = [f for f in falls if f["at"]["failed_common_end"] and f["at"]["failed_common_end"]["share"] >= ONE_PLACE]
-
-    def over_valued(f):
-        a = f["at"]
-        return (a["failed_end_q"] is not None and a["failed_end_q"] > a["failed_staying_return"]
-                and (a["succeeded_start_q"] is None or a["failed_end_q"] > a["succeeded_start_q"]))
-
-    over = [f for f in falls if over_valued(f)]
+    failed = [f for f in falls if f["at"]["failed"]]
+    one_place = [f for f in failed if f["at"]["failed_common_end"]["share"] >= ONE_PLACE]
+    near_g = [f for f in failed if f["at"]["failed_near_g"] >= 0.5]
+    over = [f for f in failed if f["at"]["failed_end_q"] is not None
+            and f["at"]["failed_end_q"] > f["at"]["failed_best_return"]]
     ends = "; ".join(f"seed {f['seed']} at step {f['fall_step']} ({f['success_before']:.2f} -> {f['success_at']:.2f}): "
-                     f"{f['at']['failed']} failed, most at {tuple(f['at']['failed_common_end']['cell'])} "
-                     f"({f['at']['failed_common_end']['share']:.0%}), median {f['at']['failed_end_distance']:.0f} "
-                     f"cells from G, bumping {f['at']['failed_bumped_at_end']:.0%} of the last steps"
-                     for f in falls if f["at"]["failed"])
-    values = "; ".join(f"seed {f['seed']}: Q at the failed ends {f['at']['failed_end_q']:.1f}, staying returns "
-                       f"{f['at']['failed_staying_return']:.1f}, Q at the succeeding starts "
-                       + (f"{f['at']['succeeded_start_q']:.1f}" if f["at"]["succeeded_start_q"] is not None else "none")
-                       for f in falls if f["at"]["failed"])
-    measured = {"falls": len(falls), "one_place": len(one_place), "over": len(over)}
+                     f"{f['at']['failed']} failed, {f['at']['failed_common_end']['share']:.0%} of them at "
+                     f"{tuple(f['at']['failed_common_end']['cell'])}, median {f['at']['failed_end_distance']:.0f} "
+                     f"cells from G, speed {f['at']['failed_end_speed']:.2f}, push {f['at']['failed_end_push']:.2f}"
+                     for f in failed)
+    values = "; ".join(f"seed {f['seed']}: Q at the failed ends {f['at']['failed_end_q']:.2f}, the most a trial "
+                       f"from there returns {f['at']['failed_best_return']:.2f}" for f in failed)
+    measured = {"falls": len(falls), "one_place": len(one_place), "near_g": len(near_g), "over": len(over)}
+    fell = f"{len(falls)} of {len(seeds)} runs fell from {THRESHOLD} to {COLLAPSE_BELOW} or under"
     claims = [
         claim_by_rule("(ours) The failed trials of a fall after success end in one place: an attractor, "
                       "not a policy lost everywhere.", ATTRACTOR, measured,
-                      f"{len(falls)} of {len(seeds)} runs fell from {THRESHOLD} to {COLLAPSE_BELOW} or under; "
-                      f"in {len(one_place)} the most common end holds >= {ONE_PLACE:.0%}; {ends}"),
-        claim_by_rule("(ours) The critic over-values where the failed trials end: its Q there exceeds what "
-                      "staying returns and the Q of the starts that still succeed.", OVER_VALUED, measured,
+                      f"{fell}; in {len(one_place)} the most common end holds >= {ONE_PLACE:.0%}; {ends}"),
+        claim_by_rule("(ours) The mean action fails on the way in: the failed trials of a fall end within "
+                      "one cell of G.", NEXT_TO_G, measured,
+                      f"{fell}; in {len(near_g)} at least half of the failed trials end within {NEAR_G:.0f} "
+                      "cell of G"),
+        claim_by_rule("(ours) The critic over-values where the failed trials end: its Q there exceeds the "
+                      "most a trial from there can return.", OVER_VALUED, measured,
                       f"over-valued in {len(over)} of {len(falls)} falls; {values}")]
     return {"series": {"runs": [{"seed": s, "step": [x["step"] for x in r],
                                  "eval_success": [x["eval_success"] for x in r],
@@ -169,13 +181,13 @@ def plot(record, path):
     for color, f in zip(PALETTE * 4, record["series"]["falls"]):
         trials = f["failed_trials"]
         if trials:
-            ax.scatter([t["staying_return"] for t in trials], [t["end_q"] for t in trials], s=10,
+            ax.scatter([t["end_best_return"] for t in trials], [t["end_q"] for t in trials], s=10,
                        color=color, label=f"seed {f['seed']}")
     lims = ax.get_xlim()
     ax.plot(lims, lims, color="grey", lw=1, ls=":")
-    ax.set_xlabel("what staying at the end returns (its last reward, forever)")
+    ax.set_xlabel("the most a trial from the end can return")
     ax.set_ylabel("the critic's Q at the failed trial's end")
-    ax.set_title("At the fall: failed trials' ends (dotted: Q = staying)", fontsize=9)
+    ax.set_title("At the fall: failed trials' ends (above the dotted line: over-valued)", fontsize=9)
     if record["series"]["falls"]:
         ax.legend(fontsize=7)
     save(fig, path)

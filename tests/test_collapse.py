@@ -60,9 +60,10 @@ def test_robot_collapse_compares_the_fall_with_the_last_evaluation_at_the_thresh
     module = experiment_module("robot_collapse")
     args = argparse.Namespace(out=str(tmp_path), quick=False)
     ok = {"success": 1.0, "start": [5, 0], "end_cell": [0, 8], "end_distance": 0.0, "end_speed": 0.3,
-          "end_push": 1.0, "bumped_at_end": 0.0, "start_q": 5.0, "end_q": 1.0, "staying_return": 0.0}
-    stuck = {**ok, "success": 0.0, "end_cell": [0, 5], "end_distance": 9.0, "end_speed": 0.0,
-             "bumped_at_end": 1.0, "start_q": 9.0, "end_q": 12.0, "staying_return": -10.0}
+          "end_push": 1.0, "bumped_at_end": 0.0, "start_q": 5.0, "end_q": 1.0, "staying_return": 0.0,
+          "end_best_return": 0.0}
+    stuck = {**ok, "success": 0.0, "end_cell": [0, 5], "end_distance": 9.0, "end_speed": 0.0, "end_push": 0.2,
+             "bumped_at_end": 1.0, "start_q": 9.0, "end_q": 12.0, "staying_return": -10.0, "end_best_return": 10.0}
     elsewhere = {**stuck, "end_cell": [3, 2], "end_q": -20.0}
     success = [0.2, 0.9, 1.0, 0.4, 1.0]
     evaluations = [[ok] * 2 + [stuck] * 8, [ok] * 9 + [stuck], [ok] * 10,
@@ -79,7 +80,8 @@ def test_robot_collapse_compares_the_fall_with_the_last_evaluation_at_the_thresh
     assert fall["at"]["failed"] == 6 and fall["at"]["failed_common_end"] == {"cell": [0, 5], "share": 4 / 6}
     assert fall["before"]["failed"] == 0
     assert fall["start_q_before"] == 5.0 and fall["start_q_at"] == 9.0  # median of 4 x 5.0 and 6 x 9.0
-    assert len(fall["failed_trials"]) == 6
+    assert len(fall["failed_trials"]) == 6 and fall["at"]["failed_best_return"] == 10.0
+    assert fall["push_before"] == 1.0 and fall["push_at"] == pytest.approx(0.2)
     # a run that never fell, or never reached the threshold, has no fall
     assert module.at_the_fall(args, 7, [{"step": s, "eval_success": 0.95} for s in steps]) is None
     assert module.at_the_fall(args, 7, [{"step": s, "eval_success": 0.1} for s in steps]) is None

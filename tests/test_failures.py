@@ -115,3 +115,18 @@ def test_log_trials_keeps_each_evaluations_trials_and_changes_no_number(tmp_path
         assert np.mean([t["steps"] for t in trials]) == row["eval_steps"]
         assert all(t["end_q"] is not None and t["start_q"] is not None for t in trials)  # SAC has a critic
         assert all((t["end_distance"] == 0) == bool(t["success"]) for t in trials)
+
+
+def test_the_best_return_is_the_goal_plus_the_shaping_still_to_come():
+    from dyna_robot.robot.trials import best_return
+    from dyna_robot.worlds.robot_env import RobotMazeEnv
+
+    def at(cell, **kw):
+        env = RobotMazeEnv(**kw)
+        env.reset(seed=0, options={"cell": cell})
+        return best_return(env.world)
+
+    below_g, far = at((1, 8), shaping="smooth", gamma=1.0), at((5, 0), shaping="smooth", gamma=1.0)
+    assert 1.5 < below_g < 2.5 and far > below_g + 8  # one cell from G, and 14 moves away
+    assert at((1, 8), shaping=False) == 1.0  # the goal's reward alone
+    assert np.isnan(at((1, 8), shaping="smooth", gamma=0.99))  # discounted shaping: no such bound

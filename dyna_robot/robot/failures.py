@@ -69,6 +69,9 @@ def failure_summary(mean_trials: list[dict], sampled_trials: list[dict] | None =
             # staying there returns, and against its Q where successful trials started
             "failed_end_q": median("end_q") if failed and failed[0]["end_q"] is not None else None,
             "failed_staying_return": median("staying_return"),
+            # the most a trial from the failed ends could still return: a Q above it is
+            # wrong whatever the policy (trials replayed before this was kept lack it)
+            "failed_best_return": median("end_best_return") if failed and "end_best_return" in failed[0] else None,
             "succeeded_start_q": (float(np.median([t["start_q"] for t in mean_trials if t["success"]]))
                                   if any(t["success"] for t in mean_trials)
                                   and mean_trials[0]["start_q"] is not None else None)}

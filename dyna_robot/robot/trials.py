@@ -8,12 +8,15 @@ cells, or None), with its own noise seed, and runs until the env ends it or
 does not say) and its steps; with ``details`` also where and how it ended (the robot maze
 only, whose world has cells and counts bumps):
 
-* ``end_cell`` and ``end_distance`` (its maze distance to G, cells), ``end_speed`` and
-  ``end_push`` (the size of the last action), ``bumped_at_end`` (the share of the last
+* ``end_cell`` and ``end_distance`` (its maze distance to G, cells), ``end_position``
+  (x, y in cells), ``end_speed``, ``end_action`` and ``end_push`` (the last action and
+  its size), ``bumped_at_end`` (the share of the last
   ``LAST_STEPS`` steps that bumped);
 * for a learner with a critic (SAC's), ``start_q`` and ``end_q``: the critic's Q(s, a)
   where the trial started (with the mean action) and where it ended, and
-  ``staying_return``: what staying at the end is worth (its last reward, forever).
+  ``staying_return``: what staying at the end is worth (its last reward, forever);
+* ``end_best_return``: the most any trial from the end can still return (``best_return``),
+  the bound a critic's Q there should not exceed.
 
 Trials are played one by one, or, for a learner with ``new_trials(n)`` (MPC, whose every
 action is a search), side by side: one batched call for every unfinished trial per step.
@@ -41,6 +44,16 @@ def critic_value(learner, obs, action) -> float | None:
     with torch.no_grad():
         as_tensor = lambda v: torch.as_tensor(np.asarray(v)[None], dtype=torch.float32)  # noqa: E731
         return float(sac.q_values(sac.critic, as_tensor(obs), as_tensor(action)).min(dim=0).values)
+
+
+def best_return(world) -> float:
+    """The most a trial from the robot's position can return: the goal's reward plus what
+    the shaping pays on the way, which with undiscounted shaping (``shaping_gamma = 1``,
+    every robot run's) telescopes to minus the potential here; bumps only subtract, and
+    a discount only lowers it. With discounted shaping this is not a bound (NaN)."""
+    if world.shaping and world.gamma != 1.0:
+        return float("nan")
+    return float(world.goal_reward - (world.potential() if world.shaping else 0.0))
 
 
 def play_one_by_one(learner, config, episode_seeds, starts, *, sampled: bool = False,
@@ -75,10 +88,13 @@ def play_one_by_one(learner, config, episode_seeds, starts, *, sampled: bool = F
             trial.update(
                 start=list(start["cell"]) if start and "cell" in start else None,
                 end_cell=list(world.cell()), end_distance=float(to_goal[world.cell()]),
+                end_position=[float(v) for v in world.state()[:2]],  # (x, y) in cells
                 end_speed=float(np.hypot(*world.state()[2:])), end_push=float(np.hypot(*action)),
+                end_action=[float(v) for v in action],  # its direction too: into which wall
                 bumped_at_end=float(np.mean(bumps[-LAST_STEPS:])) if bumps else 0.0,
                 start_q=start_q, end_q=critic_value(learner, obs, action),
-                staying_return=float(reward) / (1.0 - config.gamma))
+                staying_return=float(reward) / (1.0 - config.gamma),
+                end_best_return=best_return(world))
         trials.append(trial)
     env.close()
     return trials
