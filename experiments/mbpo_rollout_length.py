@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.paired import describe, paired_difference
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK
@@ -41,18 +42,28 @@ def add_arguments(parser):
 
 # -- the claim, with its rule ---------------------------------------------------------------
 
+# "Reproduced" needs an effect beyond seed noise (the project's rule, issue 17): the k
+# runs share their seeds, so k = 5 against the longest k is a paired difference of the
+# areas under the success curves, with a paired-seed majority and a bootstrap interval
+# that excludes 0 (``infra.paired``). Made stricter before the protocol run was read (the
+# old rule compared the IQMs alone).
 SHORT_BEATS_LONG = Rule(
-    reproduced=Test("k = 5 beats the longest k and a short k (k in {short}) is best",
-                    lambda m, short: m["k = 5"] > m["longest"] and m["best_k"] in short, short=(1, 5)),
-    partly=Test("k = 5 beats the longest k only", lambda m: m["k = 5"] > m["longest"]))
+    reproduced=Test("k = 5 beats the longest k beyond seed noise (a paired-seed majority and a 95% "
+                    "interval of the paired difference above 0) and a short k (k in {short}) is best",
+                    lambda m, short: m["beyond_noise"] and m["best_k"] in short, short=(1, 5)),
+    partly=Test("k = 5 beats the longest k beyond seed noise, but a long k is best",
+                lambda m: m["beyond_noise"]),
+    untestable=Test("a single seed (no paired interval)", lambda m: m["single"]))
 
 
-def short_rollouts_beat_long_ones(rows, mean_auc, final, lengths, budget) -> dict:
-    """Short rollouts beat long ones (``mean_auc``: each k's IQM over seeds of the area
-    under the success curve)."""
+def short_rollouts_beat_long_ones(rows, auc, mean_auc, final, lengths, budget, seed) -> dict:
+    """Short rollouts beat long ones (``auc``: each k's area under the success curve per
+    seed, the seeds in the same order for every k; ``mean_auc``: their IQM)."""
     reach = {label: sustained(v, budget) for label, v in rows.items()}
     best = max(mean_auc, key=mean_auc.get)
     longest = f"k = {lengths[-1]}"
+    single = len(auc["k = 5"]) < 2
+    diff = None if single else paired_difference(auc["k = 5"], auc[longest], seed)
     evidence = "; ".join(
         f"{label}: mean success over the run (IQM over seeds) {mean_auc[label]:.2f}, final "
         f"{', '.join(f'{x:.2f}' for x in final[label])}, steps to a sustained {THRESHOLD}: "
@@ -60,10 +71,10 @@ def short_rollouts_beat_long_ones(rows, mean_auc, final, lengths, budget) -> dic
         for label in rows)
     return claim_by_rule(
         "Short model rollouts (k about 5) beat long ones, because model errors compound.",
-        SHORT_BEATS_LONG, {"k = 5": mean_auc["k = 5"], "longest": mean_auc[longest],
-                           "best_k": int(best.removeprefix("k = "))},
-        f"{evidence} ('+': never sustained it, its budget); best k by mean success: {best}; the longest k: "
-        f"{longest}")
+        SHORT_BEATS_LONG, {"beyond_noise": not single and diff["higher"] > 0.5 and diff["ci"][0] > 0,
+                           "best_k": int(best.removeprefix("k = ")), "single": single},
+        f"{evidence} ('+': never sustained it, its budget); best k by mean success: {best}; k = 5 against "
+        f"{longest}: " + ("one seed" if single else describe(diff)))
 
 
 def run(args) -> dict:
@@ -82,7 +93,7 @@ def run(args) -> dict:
     final = {label: np.array([final_success(run_rows) for run_rows in v]) for label, v in rows.items()}
     # over seeds, the IQM (issue 20: "the median or interquartile mean"), not the mean
     mean_auc = {label: iqm(a) for label, a in auc.items()}
-    claims = [short_rollouts_beat_long_ones(rows, mean_auc, final, lengths, steps)]
+    claims = [short_rollouts_beat_long_ones(rows, auc, mean_auc, final, lengths, steps, args.seed)]
     series = {label: {"runs": columns(v, ("step", "eval_success")),
                       "mean_success": auc[label], "final": final[label],
                       "summary": summary(v, steps, args.seed)}

@@ -53,3 +53,35 @@ def test_independent_difference_separates_shifted_samples_and_not_equal_ones():
     assert same["ci"][0] < 0 < same["ci"][1] and not beyond_noise(same)
     assert "difference of means" in describe(shifted) and "independent" in describe(shifted)
     assert independent_difference(a, b, seed=0) == shifted  # the analysis stream is seeded
+
+
+def test_rollout_lengths_rule_needs_k5_beyond_noise_against_the_longest():
+    import numpy as np
+
+    from dyna_robot.infra.registry import experiment_module
+
+    module = experiment_module("mbpo_rollout_length")
+    lengths = (1, 5, 50)
+    rows = {f"k = {k}": [[{"step": 0, "eval_success": 0.0}, {"step": 100, "eval_success": 1.0}]] * 5
+            for k in lengths}
+    final = {label: np.ones(5) for label in rows}
+
+    def verdict(auc):
+        auc = {label: np.asarray(v, dtype=float) for label, v in auc.items()}
+        mean = {label: float(np.mean(v)) for label, v in auc.items()}
+        return module.short_rollouts_beat_long_ones(rows, auc, mean, final, lengths, 100, seed=0)["verdict"]
+
+    clear = {"k = 1": [0.5] * 5, "k = 5": [0.6, 0.7, 0.65, 0.62, 0.68], "k = 50": [0.3, 0.35, 0.2, 0.4, 0.3]}
+    assert verdict(clear) == "reproduced"
+    # higher on average but from one lucky seed: within noise, not reproduced
+    lucky = {**clear, "k = 5": [0.9, 0.3, 0.25, 0.35, 0.3]}
+    assert verdict(lucky) == "not reproduced"
+    # beyond noise against k = 50, but k = 20 is best: partly
+    rows["k = 20"] = rows["k = 5"]
+    module_lengths = (1, 5, 20, 50)
+    auc = {label: np.asarray(v, dtype=float) for label, v in {**clear, "k = 20": [0.9] * 5}.items()}
+    mean = {label: float(np.mean(v)) for label, v in auc.items()}
+    assert module.short_rollouts_beat_long_ones(rows, auc, mean, final | {"k = 20": np.ones(5)},
+                                                module_lengths, 100, seed=0)["verdict"] == "partly"
+    # below k = 50 on every seed: not reproduced
+    assert verdict({**clear, "k = 5": [0.29, 0.34, 0.19, 0.39, 0.29]}) == "not reproduced"
