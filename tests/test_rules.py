@@ -77,11 +77,11 @@ def test_rollout_lengths_rule_needs_k5_beyond_noise_against_the_longest():
     lucky = {**clear, "k = 5": [0.9, 0.3, 0.25, 0.35, 0.3]}
     assert verdict(lucky) == "not reproduced"
     # beyond noise against k = 50, but k = 20 is best: partly
-    rows["k = 20"] = rows["k = 5"]
+    rows_20 = {**rows, "k = 20": rows["k = 5"]}
     module_lengths = (1, 5, 20, 50)
     auc = {label: np.asarray(v, dtype=float) for label, v in {**clear, "k = 20": [0.9] * 5}.items()}
     mean = {label: float(np.mean(v)) for label, v in auc.items()}
-    assert module.short_rollouts_beat_long_ones(rows, auc, mean, final | {"k = 20": np.ones(5)},
+    assert module.short_rollouts_beat_long_ones(rows_20, auc, mean, final | {"k = 20": np.ones(5)},
                                                 module_lengths, 100, seed=0)["verdict"] == "partly"
     # below k = 50 on every seed: not reproduced
     assert verdict({**clear, "k = 5": [0.29, 0.34, 0.19, 0.39, 0.29]}) == "not reproduced"
