@@ -1,8 +1,10 @@
 """Does Dreamer's world model learn the robot's latent dynamics? Open-loop imagination of
 15 future frames against copying the last frame (issue 9).
 
-Data: 32 x 32 pixel observations of the robot maze under a random policy that holds each
-random action for 8 steps (training: 6000 steps; held out: 1500 steps; each replay from a
+Data: pixel observations of the robot maze, 32 high and 48 wide (the 6 x 9 maze's aspect:
+no border bands) with the robot drawn 6 px across in red (issue 21; ``--frame square
+--robot-colour blue --robot-pixels 3`` gives issue 9's 32 x 32 frames), under a random
+policy that holds each random action for 8 steps (training: 6000 steps; held out: 1500 steps; each replay from a
 stream of its own of the run's seed). The world model of ``dreamer_robot`` (CPU configuration) is trained alone on the
 training replay, 16 sequences of 32 steps per update. Then, on held-out sequences that
 stay inside one episode: the model filters 5 real context frames, and imagines the next
@@ -12,14 +14,18 @@ Claims tested (the issue's targets):
 1. the open-loop prediction beats the trivial predictor that copies the last context
    frame, at k = 5 and k = 15 (mean squared pixel error on held-out data): otherwise the
    latent dynamics are not learned;
-2. (ours) it beats the training data's mean frame too, over the whole frame and on the
-   pixels where the robot is (where the real frame differs from the empty maze): a model that draws the empty maze
-   beats copying the last frame -- which shows the robot in the wrong place -- without
-   having learned any dynamics; only this test tells the two apart;
+2. (ours; issue 21's target) on the pixels where the robot is (where the real frame
+   differs from the empty maze) it beats both copying the last frame and the training
+   data's mean frame, and over the whole frame it beats the mean frame: a model that
+   draws the empty maze beats copying the last frame -- which shows the robot in the
+   wrong place -- without having learned any dynamics; only this test tells the two
+   apart;
 3. the reward head's prediction on held-out real sequences beats predicting the
    training data's mean reward.
-Also drawn: reconstructions of held-out frames as training goes on (a second figure,
-``dreamer_imagination_reconstructions.png``).
+Also drawn: the open loop of the held-out window in which the real robot moves farthest
+(``dreamer_imagination_frames.png``; chosen on the real frames, not the model's), and
+reconstructions of held-out frames as training goes on
+(``dreamer_imagination_reconstructions.png``).
 """
 
 from __future__ import annotations
@@ -42,11 +48,22 @@ from dyna_robot.seeding import numpy_generator, spawn_streams, torch_generator
 
 CONTEXT, FUTURE = 5, 15
 CHECK_K = (5, 15)
+# DEVIATION (issue 21): dreamer_robot's config draws 32 x 32 frames, a third of them border
+# bands, with a 3 px blue robot, under 1 % of the squared error, which the decoder left out
+# (issue 9's run). Here the frame has the maze's aspect (48 x 32, V3's are square) and the
+# robot is drawn 6 px across (twice its true size) in red.
+FRAME = dict(frame="fit", robot_colour="red", robot_min_pixels=6.0)
 
 
 def add_arguments(parser):
     parser.add_argument("--updates", type=int, default=None, help="world-model updates (default 3000)")
     parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+    parser.add_argument("--frame", default=FRAME["frame"], choices=("square", "fit"),
+                        help="the pixel frame (DreamerConfig.frame; default fit)")
+    parser.add_argument("--robot-colour", default=FRAME["robot_colour"], choices=("blue", "red"),
+                        help="the robot's colour (default red)")
+    parser.add_argument("--robot-pixels", type=float, default=FRAME["robot_min_pixels"],
+                        help="the robot is drawn at least this many pixels across (default 6)")
 
 
 def held_out_sequences(replay, length: int, limit: int):
@@ -126,11 +143,23 @@ def imagination_errors(model, generator, config, train, held, device) -> dict:
 
         robot_error = {"model": on_robot(predicted), "copy": on_robot(last.expand_as(future)),
                        "mean frame": on_robot(mean_frame.expand_as(future))}
+        # the window drawn in the frames figure: the one whose real robot travels farthest
+        # from the last context frame on (the centroid of its pixels), chosen on real frames
+        shown = image_target(held["obs"][:, CONTEXT - 1:])
+        mask = ((shown - empty).abs().amax(-1) > 0.04).float()  # (windows, 1 + k, H, W)
+        rows = torch.arange(mask.shape[-2], device=device, dtype=torch.float32)[:, None]
+        cols = torch.arange(mask.shape[-1], device=device, dtype=torch.float32)[None, :]
+        area = mask.sum((-2, -1)).clamp(min=1)
+        centre = torch.stack([(mask * rows).sum((-2, -1)) / area,
+                              (mask * cols).sum((-2, -1)) / area], -1)
+        travel = (centre[:, 1:] - centre[:, :-1]).norm(dim=-1).sum(1)
+        example = int(travel.argmax())
         features, _, _ = model.observe(held, generator)
         filtered_reward = model.reward(features)[:, 1:]  # index 0 starts the filter: no reward
     true_reward = held["reward"][:, 1:]
     mean_reward = float(train.reward[:len(train)][~train.is_first[:len(train)]].mean())
-    return {"predicted": predicted, "model_error": model_error, "copy_error": copy_error,
+    return {"predicted": predicted, "example": example, "travel": float(travel[example]),
+            "model_error": model_error, "copy_error": copy_error,
             "mean_error": mean_error, "robot_error": robot_error,
             "reward_mse": float(((filtered_reward - true_reward) ** 2).mean()),
             "mean_reward": mean_reward,
@@ -159,36 +188,42 @@ def imagination_beats_copying(e, n_windows, updates) -> dict:
         f"windows, {CONTEXT} context frames, {updates} updates")
 
 
-def _below_the_mean_frame(m, k) -> bool:
-    """At k, the model is below the mean frame on the robot's pixels and over the whole frame."""
-    return bool(m["model, robot"][k] < m["mean frame, robot"][k]
+def _moves_the_robot(m, k) -> bool:
+    """At k, the model is below copy-last and the mean frame on the robot's pixels, and
+    below the mean frame over the whole frame."""
+    return bool(m["model, robot"][k] < m["copy, robot"][k]
+                and m["model, robot"][k] < m["mean frame, robot"][k]
                 and m["model"][k] < m["mean frame"][k])
 
 
-BEATS_MEAN_FRAME = Rule(
-    reproduced=Test("the model is below the mean frame on both measures at both k",
-                    lambda m: all(_below_the_mean_frame(m, k) for k in m["model"])),
-    partly=Test("at one k", lambda m: any(_below_the_mean_frame(m, k) for k in m["model"])))
+MOVES_THE_ROBOT = Rule(
+    reproduced=Test("at both k, on the robot's pixels the model is below the copy and the "
+                    "mean frame, and over the whole frame below the mean frame",
+                    lambda m: all(_moves_the_robot(m, k) for k in m["model"])),
+    partly=Test("all three at one k", lambda m: any(_moves_the_robot(m, k) for k in m["model"])))
 
 
-def imagination_beats_the_mean_frame(e) -> dict:
-    """2. (ours) The open-loop prediction beats the mean frame, on the robot's pixels too."""
+def imagination_moves_the_robot(e) -> dict:
+    """2. (ours; issue 21) On the robot's pixels the open loop beats copying and the mean
+    frame; over the whole frame it beats the mean frame."""
     model_error, mean_error, robot_error = e["model_error"], e["mean_error"], e["robot_error"]
     return claim_by_rule(
-        "(ours) The open-loop prediction also beats the training data's mean frame at "
-        "k = 5 and k = 15, over the whole frame and on the robot's pixels: the latent "
-        "dynamics move the robot.", BEATS_MEAN_FRAME,
+        "(ours) On the robot's pixels the open-loop prediction beats both copying the last "
+        "context frame and the training data's mean frame at k = 5 and k = 15, and over the "
+        "whole frame it beats the mean frame: the latent dynamics move the robot.",
+        MOVES_THE_ROBOT,
         {name: {k: values[k - 1] for k in CHECK_K}
          for name, values in (("model, robot", robot_error["model"]),
+                              ("copy, robot", robot_error["copy"]),
                               ("mean frame, robot", robot_error["mean frame"]),
                               ("model", model_error), ("mean frame", mean_error))},
         "mean squared error on the pixels where the robot is (0-1 units), k = 5: model "
-        f"{robot_error['model'][4]:.4f}, mean frame {robot_error['mean frame'][4]:.4f}, copy "
-        f"{robot_error['copy'][4]:.4f}; k = 15: model {robot_error['model'][14]:.4f}, mean frame "
-        f"{robot_error['mean frame'][14]:.4f}, copy {robot_error['copy'][14]:.4f}; over the "
-        f"whole frame the mean frame's error is {mean_error[4]:.5f} (k = 5) and "
-        f"{mean_error[14]:.5f} (k = 15), the model's {model_error[4]:.5f} and "
-        f"{model_error[14]:.5f}")
+        f"{robot_error['model'][4]:.4f}, copy {robot_error['copy'][4]:.4f}, mean frame "
+        f"{robot_error['mean frame'][4]:.4f}; k = 15: model {robot_error['model'][14]:.4f}, copy "
+        f"{robot_error['copy'][14]:.4f}, mean frame {robot_error['mean frame'][14]:.4f}; over the "
+        f"whole frame the model's error is {model_error[4]:.5f} (k = 5) and "
+        f"{model_error[14]:.5f} (k = 15), the mean frame's {mean_error[4]:.5f} and "
+        f"{mean_error[14]:.5f}")
 
 
 REWARD_HEAD = Rule(Test("below the mean's", lambda m: m["model"] < m["mean"]))
@@ -206,7 +241,9 @@ def the_reward_head_beats_the_mean(e) -> dict:
 
 def run(args) -> dict:
     base = {**sized(args, quick=dict(QUICK), full={}), "device": args.device}
-    config = DreamerConfig(**{**base, "observation": "pixels"})
+    config = DreamerConfig(**{**base, "observation": "pixels", "frame": args.frame,
+                              "robot_colour": args.robot_colour,
+                              "robot_min_pixels": args.robot_pixels})
     train_steps, test_steps = sized(args, quick=(400, 200), full=(6000, 1500))
     updates = args.updates if args.updates is not None else sized(args, quick=20, full=3000)
     torch.set_num_threads(1)
@@ -219,14 +256,15 @@ def run(args) -> dict:
     model, generator, training = train_world_model(config, train, held, updates, streams, device)
     e = imagination_errors(model, generator, config, train, held, device)
     claims = [imagination_beats_copying(e, len(held["obs"]), updates),
-              imagination_beats_the_mean_frame(e),
+              imagination_moves_the_robot(e),
               the_reward_head_beats_the_mean(e)]
-    example = 0
+    example = e["example"]
     return {
         "series": {"k": list(range(1, FUTURE + 1)), "model_error": e["model_error"],
                    "copy_error": e["copy_error"], "mean_error": e["mean_error"],
                    "robot_error": e["robot_error"],
                    "losses": np.array(training["losses"]), "snapshot_updates": training["snapshot_at"],
+                   "example_window": example, "example_travel_pixels": e["travel"],
                    "real_frames": encode_frames(held["obs"][example].cpu().numpy()),
                    "predicted_frames": encode_frames(to_image(e["predicted"][example])),
                    "reconstructions": encode_frames(np.stack(training["recon_frames"])),
@@ -258,7 +296,9 @@ def plot(record, path):
     axes[0, 0].set_ylabel("real", fontsize=8)
     axes[1, 0].set_ylabel("imagined", fontsize=8)
     axes[2, 0].set_ylabel("copy last", fontsize=8)
-    fig.suptitle(f"Open loop after {context} real frames (one held-out window)", fontsize=9)
+    fig.suptitle(f"Open loop after {context} real frames (the held-out window whose robot "
+                 f"travels farthest, {s.get('example_travel_pixels', float('nan')):.0f} px)",
+                 fontsize=9)
     save(fig, path.with_name(path.stem + "_frames.png"))
 
     fig, axes = subplots(1, 3, width=15.0, height=4.0)

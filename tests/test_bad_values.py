@@ -62,7 +62,7 @@ WORLD_NUMBERS = [  # (world, argument, message name): every numeric constructor 
     (RobotMaze, "bump_reward", "bump_reward"), (RobotMaze, "gamma", "gamma"),
     (RobotMaze, "substeps", "substeps"), (RobotMaze, "seed", "seed"),
     (RobotMazeEnv, "size", "size"), (RobotMazeEnv, "render_size", "render_size"),
-    (RobotMazeEnv, "min_robot_pixels", "min_robot_pixels"),
+    (RobotMazeEnv, "min_robot_pixels", "min_robot_pixels"), (RobotMazeEnv, "width", "width"),
     (RobotMazeEnv, "action_noise", "action_noise"), (RobotMazeEnv, "gamma", "gamma"),
     (RobotGridWorld, "n_lanes", "n_lanes"), (RobotGridWorld, "seed", "seed"),
     (RobotGridWorld, "goal_reward", "goal_reward"), (RobotGridWorld, "bump_reward", "bump_reward"),
@@ -101,6 +101,8 @@ def test_every_numeric_world_argument_refuses_non_finite_values(world, argument,
     (RobotMazeEnv, dict(render_size=7), ("render_size", "7", ">= 8")),
     (RobotMazeEnv, dict(min_robot_pixels=-1.0), ("min_robot_pixels", ">= 0")),
     (RobotMazeEnv, dict(observation="rgb"), ("observation", "'rgb'", "'state'", "'pixels'")),
+    (RobotMazeEnv, dict(width=7), ("width", "7", ">= 8")),
+    (RobotMazeEnv, dict(robot_colour="green"), ("robot_colour", "'green'", "'blue'", "'red'")),
     (RobotGridWorld, dict(n_lanes=0), ("n_lanes", "0", ">= 1")),
     (RobotGridWorld, dict(n_lanes=2.0), ("n_lanes", "2.0", "integer")),
 ])
@@ -256,6 +258,10 @@ def test_learning_rates_must_be_finite_and_positive(cls, value):
     (DreamerConfig, dict(reward_bins=1), ("reward_bins", ">= 2")),
     (DreamerConfig, dict(min_std=0.5, max_std=0.2), ("min_std", "max_std")),
     (DreamerConfig, dict(observation="pixels", image_size=24), ("image_size", "power of 2")),
+    (DreamerConfig, dict(frame="round"), ("frame", "'round'", "'square'", "'fit'")),
+    (DreamerConfig, dict(robot_colour="green"), ("robot_colour", "'green'", "'red'")),
+    (DreamerConfig, dict(observation="pixels", frame="fit", maze_map="S.\n..\n.G\n"),
+     ("frame='fit'", "32 * 2 / 3", "multiple of 8")),
 ])
 def test_bad_config_values_are_refused_when_the_config_is_made(cls, kwargs, words):
     """MBPOConfig(shaping="smoth") and friends used to pass until training started."""

@@ -709,6 +709,44 @@ def test_config_checks_names_sizes_and_round_trips():
         DreamerConfig.from_dict({**config.to_dict(), "no_such_setting": 1})
 
 
+def test_a_frame_of_the_mazes_aspect_is_read_by_a_cnn_of_its_shape():
+    """frame="fit": 32 x 48 for the 6 x 9 maze (16 x 24 at image_size 16); the encoder halves
+    both sides three times (to 4 x 6: 16 channels x 24 cells), reads the right-most column,
+    and the decoder draws the whole 32 x 48 frame; widths that do not halve refuse."""
+    from dyna_robot.dreamer.networks import ConvDecoder, ConvEncoder
+    config = DreamerConfig(observation="pixels", frame="fit", robot_colour="red", robot_min_pixels=6.0)
+    assert config.obs_shape == (32, 48, 3) == config.make_env().observation_space.shape
+    assert DreamerConfig(observation="pixels", frame="fit", image_size=16).obs_shape == (16, 24, 3)
+    assert DreamerConfig(observation="pixels", frame="fit", maze_map="S.G\n").obs_shape == (32, 96, 3)
+    torch.manual_seed(0)
+    encoder, decoder = ConvEncoder((32, 48), 4), ConvDecoder(10, (32, 48), 4)
+    assert encoder.embed_dim == 16 * 4 * 6
+    image = torch.randint(0, 256, (2, 3, 32, 48, 3), dtype=torch.uint8)
+    assert encoder(image).shape == (2, 3, 16 * 4 * 6)
+    edited = image.clone()
+    edited[..., :, 47, :] = 255 - edited[..., :, 47, :]
+    assert not torch.allclose(encoder(image), encoder(edited))  # the last column is read
+    out = decoder(torch.randn(2, 3, 10))
+    assert out.shape == (2, 3, 32, 48, 3)
+    out.pow(2).mean((0, 1, 2, 4))[-1].backward()  # the last column comes from the projection
+    assert decoder.project.weight.grad.abs().sum() > 0
+    assert ConvEncoder(32, 4).embed_dim == 16 * 4 * 4  # the square frame as before
+    for bad in ((32, 44), (24, 24), (32, 4)):
+        with pytest.raises(ValueError):
+            ConvEncoder(bad, 4)
+    model = WorldModel(DreamerConfig(**TINY, observation="pixels", frame="fit"), ACT_DIM,
+                       torch.Generator().manual_seed(0))
+    batch = {"obs": torch.randint(0, 256, (2, 4, 16, 24, 3), dtype=torch.uint8),
+             "action": torch.zeros(2, 4, ACT_DIM), "reward": torch.zeros(2, 4),
+             "is_first": torch.zeros(2, 4), "is_terminal": torch.zeros(2, 4)}
+    loss, _, features = model.loss(batch, torch.Generator().manual_seed(0))
+    assert torch.isfinite(loss) and model.decode(features).shape == (2, 4, 16, 24, 3)
+    for bad in (dict(frame="round"), dict(robot_colour="green"),
+                dict(frame="fit", maze_map="S......\n.......\n.......\n.......\n.......\n......G\n")):
+        with pytest.raises(ValueError):
+            DreamerConfig(observation="pixels", **bad)
+
+
 # -- 11. the sequence replay --------------------------------------------------------------------
 
 def test_replay_chunks_are_consecutive_and_never_cross_the_write_point():

@@ -248,3 +248,54 @@ def test_a_small_image_draws_the_robot_at_least_min_robot_pixels_wide():
     assert np.array_equal(true_size.world.state(), widened.world.state())  # physics untouched
     with pytest.raises(ValueError):
         RobotMazeEnv(observation="state").background_image()
+
+
+def test_a_frame_of_the_mazes_aspect_has_no_border_bands():
+    """48 x 32 for the 6 x 9 maze: the maze fills the frame (scale 32/6 both ways, no
+    offset); the frame's edge pixels are wall-dark only where an obstacle touches the
+    edge, while the square frame's top and bottom rows are all wall (the bands)."""
+    from dyna_robot.worlds.robot_env import FREE, GOAL, OBSTACLE, Rasterizer
+    fit = Rasterizer(MAZE, 32, width=48)
+    assert fit.background.shape == (32, 48, 3) and fit.draw(4.5, 3.5).shape == (32, 48, 3)
+    assert fit.scale == pytest.approx(32 / 6) and fit.offset == (0.0, 0.0)
+    n_rows, n_cols = MAZE.shape
+    edges = [(0, j) for j in range(48)] + [(31, j) for j in range(48)] + \
+            [(i, 0) for i in range(32)] + [(i, 47) for i in range(32)]
+    for i, j in edges:
+        row, col = int((i + 0.5) / fit.scale), int((j + 0.5) / fit.scale)
+        pixel = fit.background[i, j]
+        if MAZE.obstacles[row, col]:
+            assert pixel[0] < (FREE[0] + OBSTACLE[0]) / 2, (i, j)  # mostly wall
+        else:  # free or goal, whatever wall the neighbouring cell blends in
+            assert pixel[1] > (FREE[1] + OBSTACLE[1]) / 2, (i, j)
+    assert np.allclose(fit.background[0, 0], FREE) and np.allclose(fit.background[0, 47], GOAL)
+    assert not MAZE.obstacles[:, 0].any() and np.allclose(fit.background[:, 0], FREE)
+    square = Rasterizer(MAZE, 32)
+    assert np.allclose(square.background[[0, 31]], OBSTACLE)  # 5.3 px bands above and below
+
+
+def test_a_large_red_robot_is_drawn_at_its_position_in_the_fitted_frame():
+    """min_robot_pixels=6 in red at cell (3, 4) of the 48 x 32 frame: a disc of radius 3 px
+    centred at pixel (24, 18.7), between pi 2.5^2 and pi 3.5^2 pixels changed, its core
+    exactly (230, 20, 20); the physics does not change."""
+    from dyna_robot.worlds.robot_env import ROBOT_COLOURS
+    env = RobotMazeEnv(observation="pixels", size=32, width=48, min_robot_pixels=6.0,
+                       robot_colour="red")
+    true_size = RobotMazeEnv(observation="pixels", size=32, width=48)
+    frame, _ = env.reset(seed=0, options={"cell": (3, 4)})
+    small, _ = true_size.reset(seed=0, options={"cell": (3, 4)})
+    assert frame.shape == env.observation_space.shape == (32, 48, 3)
+    changed = np.abs(frame.astype(int) - env.background_image().astype(int)).max(-1) > 10
+    assert np.pi * 2.5 ** 2 <= changed.sum() <= np.pi * 3.5 ** 2
+    rows, cols = np.nonzero(changed)
+    assert rows.mean() == pytest.approx(3.5 * 32 / 6, abs=0.5)
+    assert cols.mean() == pytest.approx(4.5 * 32 / 6, abs=0.5)
+    red = (frame == np.array(ROBOT_COLOURS["red"])).all(-1)
+    assert red.sum() >= 15 and not (small == np.array(ROBOT_COLOURS["red"])).all(-1).any()
+    small_changed = np.abs(small.astype(int) - true_size.background_image().astype(int)).max(-1) > 10
+    assert small_changed.sum() < changed.sum() / 2  # the true 3.2 px disc
+    assert np.array_equal(env.world.state(), true_size.world.state())  # physics untouched
+    with pytest.raises(ValueError):
+        RobotMazeEnv(observation="pixels", robot_colour="green")
+    with pytest.raises(ValueError):
+        RobotMazeEnv(observation="pixels", width=4)

@@ -16,10 +16,13 @@ from typing import ClassVar
 import numpy as np
 
 from ..robot.config import RobotRunConfig, count, fraction, learning_rate, one_of, real
+from ..worlds.maze import dyna_maze, parse_maze
+from ..worlds.robot_env import ROBOT_COLOURS
 
 OBSERVATIONS = ("state", "pixels")
 LATENTS = ("categorical", "gaussian")
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
+FRAMES = ("square", "fit")
 
 
 @dataclass
@@ -46,12 +49,25 @@ class DreamerConfig(RobotRunConfig):
 
     # -- the pixel observation -------------------------------------------------------------
     image_size: int = 32
-    """Side of the pixel observation. V3: 64. DEVIATION: 32 on the CPU (an update costs
-    about a quarter); ``paper_like`` uses 64."""
+    """Side of the pixel observation (its height when ``frame="fit"``). V3: 64.
+    DEVIATION: 32 on the CPU (an update costs about a quarter); ``paper_like`` uses 64."""
+    frame: str = "square"
+    """The pixel observation's shape. "square": ``image_size`` x ``image_size``, the maze
+    centred with wall-coloured bands beside it (a third of the frame for the 6 x 9 maze).
+    "fit" (issue 21): ``image_size`` high and ``image_size * n_cols / n_rows`` wide (48 x 32
+    for the 6 x 9 maze), the maze fills it. V3's frames are square (64 x 64).
+    DEVIATION ("fit"): the maze's aspect, so that no pixel is spent on bands and the cells
+    are 1.5 times as many pixels across at the same height."""
     robot_min_pixels: float = 3.0
     """The robot is drawn at least this many pixels across (issue 9). At 32 px the maze's
-    cells are 3.6 px and the robot's true 0.6-cell disc would be 2.1 px. DEVIATION: drawn
-    larger than it is physically; collisions use the physical size."""
+    cells are 3.6 px and the robot's true 0.6-cell disc would be 2.1 px (square frame;
+    5.3 px and 3.2 px in the "fit" frame). DEVIATION: drawn larger than it is physically;
+    collisions use the physical size."""
+    robot_colour: str = "blue"
+    """The robot's colour in the pixel observation: "blue" (30, 90, 200) or "red"
+    (230, 20, 20) (issue 21: saturated, far from the maze's greys and green, so it costs
+    the decoder more squared error to leave it out). Not a setting of V3 (its tasks draw
+    their own scenes)."""
 
     # -- the world model (RSSM) ---------------------------------------------------------------
     latent: str = "categorical"
@@ -128,7 +144,8 @@ class DreamerConfig(RobotRunConfig):
 
     RULES: ClassVar[dict] = {
         **RobotRunConfig.RULES, "observation": one_of(OBSERVATIONS), "train_every": count(1),
-        "image_size": count(8), "robot_min_pixels": real(low=0.0),
+        "image_size": count(8), "frame": one_of(FRAMES), "robot_min_pixels": real(low=0.0),
+        "robot_colour": one_of(tuple(ROBOT_COLOURS)),
         "latent": one_of(LATENTS), "deter": count(1), "stoch": count(1), "classes": count(1),
         "unimix": fraction, "hidden": count(1), "layers": count(1), "cnn_depth": count(1),
         "model_lr": learning_rate, "batch_size": count(1), "seq_len": count(2),
@@ -146,6 +163,14 @@ class DreamerConfig(RobotRunConfig):
         size = self.image_size
         if self.observation == "pixels" and (size < 16 or size & (size - 1)):
             raise ValueError(f"image_size must be a power of 2, at least 16, got {size}")
+        if self.observation == "pixels" and self.frame == "fit" and self.env_id is None:
+            n_rows, n_cols = self._maze_shape()
+            width, halvings = size * n_cols / n_rows, size // 4  # the CNN halves to 4 high
+            if width != int(width) or int(width) % halvings:
+                raise ValueError(f"frame='fit' makes the frame image_size * n_cols / n_rows = "
+                                 f"{size} * {n_cols} / {n_rows} pixels wide, which must be a "
+                                 f"whole multiple of {halvings} (the CNN halves it as often as "
+                                 "the height); use frame='square' or another image_size")
         if self.min_std > self.max_std:
             raise ValueError(f"min_std ({self.min_std}) cannot exceed max_std ({self.max_std})")
         if self.env_id is not None and self.observation == "pixels":
@@ -162,12 +187,24 @@ class DreamerConfig(RobotRunConfig):
         values.update(overrides)
         return cls(**values)
 
+    def _maze_shape(self) -> tuple[int, int]:
+        maze = parse_maze(self.maze_map) if self.maze_map is not None else dyna_maze()
+        return maze.shape
+
+    @property
+    def image_shape(self) -> tuple[int, int]:
+        """(height, width) of the pixel observation (see ``frame``)."""
+        if self.frame == "square":
+            return (self.image_size, self.image_size)
+        n_rows, n_cols = self._maze_shape()
+        return (self.image_size, self.image_size * n_cols // n_rows)
+
     @property
     def obs_shape(self) -> tuple:
         """The stored observation: the image, or the state vector of the task (the maze's
         4 numbers, or ``env_id``'s, read from its observation space)."""
         if self.observation == "pixels":
-            return (self.image_size, self.image_size, 3)
+            return self.image_shape + (3,)
         return (4,) if self.env_id is None else (self.dimensions()[0],)
 
     @property
@@ -179,4 +216,5 @@ class DreamerConfig(RobotRunConfig):
     def env_settings(self) -> dict:
         """The robot world of these settings, with this run's observation."""
         return {**super().env_settings(), "observation": self.observation,
-                "size": self.image_size, "min_robot_pixels": self.robot_min_pixels}
+                "size": self.image_size, "width": self.image_shape[1],
+                "min_robot_pixels": self.robot_min_pixels, "robot_colour": self.robot_colour}

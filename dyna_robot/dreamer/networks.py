@@ -1,9 +1,11 @@
 """The networks Dreamer is built of: MLPs, and the CNN encoder and decoder of the image.
 
 V3's conventions: LayerNorm and SiLU after every hidden layer; convolutions of kernel 4
-and stride 2 that halve the image down to 4 x 4 (32 x 32: three stages; 64 x 64: four),
-channels doubling per stage; the decoder mirrors the encoder with transposed
-convolutions. Weights are drawn from an explicit generator (``init_weights``), so a
+and stride 2 that halve the image until it is 4 pixels high (32 x 32: three stages, down
+to 4 x 4; 64 x 64: four), channels doubling per stage; the decoder mirrors the encoder
+with transposed convolutions. A frame may be wider than high (issue 21: 32 high and 48
+wide, the maze's aspect, ends at 4 x 6): its width must then be a multiple of 2 to the
+number of stages. Weights are drawn from an explicit generator (``init_weights``), so a
 seed fixes every network.
 """
 
@@ -41,17 +43,38 @@ def mlp(inputs: int, outputs: int, hidden: int, layers: int) -> nn.Sequential:
     return nn.Sequential(*parts)
 
 
-def _stages(size: int) -> int:
-    stages = int(round(math.log2(size / 4)))
-    if 4 * 2 ** stages != size:
-        raise ValueError(f"image size must be 4 times a power of 2, got {size}")
+def image_shape(size) -> tuple[int, int]:
+    """An image size as (height, width): an int is a square's side."""
+    if isinstance(size, (tuple, list)):
+        height, width = size
+        return int(height), int(width)
+    return int(size), int(size)
+
+
+def _stages(size) -> int:
+    """Stride-2 stages that take the image's height down to 4 (its width must halve as often)."""
+    height, width = image_shape(size)
+    stages = int(round(math.log2(height / 4))) if height >= 4 else -1
+    if stages < 1 or 4 * 2 ** stages != height:
+        raise ValueError(f"image height must be 4 times a power of 2 (at least 8), got {height}")
+    if width < 2 ** stages or width % 2 ** stages:
+        raise ValueError(f"image width must be a multiple of {2 ** stages} (height {height}), "
+                         f"got {width}")
     return stages
 
 
-class ConvEncoder(nn.Module):
-    """(..., size, size, 3) uint8 image -> (..., embed) vector."""
+def bottom_shape(size) -> tuple[int, int]:
+    """(height, width) of the encoder's last feature map (the decoder's first): 4 high."""
+    height, width = image_shape(size)
+    stages = _stages(size)
+    return height // 2 ** stages, width // 2 ** stages
 
-    def __init__(self, size: int, depth: int):
+
+class ConvEncoder(nn.Module):
+    """(..., height, width, 3) uint8 image -> (..., embed) vector. ``size``: the side of a
+    square image, or (height, width)."""
+
+    def __init__(self, size, depth: int):
         super().__init__()
         layers, channels = [], 3
         for i in range(_stages(size)):
@@ -59,7 +82,8 @@ class ConvEncoder(nn.Module):
             layers += [nn.Conv2d(channels, out, 4, 2, 1), nn.GroupNorm(1, out), nn.SiLU()]
             channels = out
         self.net = nn.Sequential(*layers, nn.Flatten())
-        self.embed_dim = channels * 16
+        h, w = bottom_shape(size)
+        self.embed_dim = channels * h * w
 
     def forward(self, image: torch.Tensor) -> torch.Tensor:
         batch = image.shape[:-3]
@@ -68,13 +92,16 @@ class ConvEncoder(nn.Module):
 
 
 class ConvDecoder(nn.Module):
-    """(..., feature) -> (..., size, size, 3) the image's mean, in [-0.5, 0.5] units."""
+    """(..., feature) -> (..., height, width, 3) the image's mean, in [-0.5, 0.5] units.
+    ``size``: the side of a square image, or (height, width)."""
 
-    def __init__(self, features: int, size: int, depth: int):
+    def __init__(self, features: int, size, depth: int):
         super().__init__()
         stages = _stages(size)
+        self.shape = image_shape(size) + (3,)
+        self.bottom = bottom_shape(size)
         self.channels = depth * 2 ** (stages - 1)
-        self.project = nn.Linear(features, self.channels * 16)
+        self.project = nn.Linear(features, self.channels * self.bottom[0] * self.bottom[1])
         layers, channels = [], self.channels
         for i in reversed(range(stages)):
             out = 3 if i == 0 else depth * 2 ** (i - 1)
@@ -86,12 +113,9 @@ class ConvDecoder(nn.Module):
 
     def forward(self, feature: torch.Tensor) -> torch.Tensor:
         batch = feature.shape[:-1]
-        x = self.project(feature.reshape(-1, feature.shape[-1])).reshape(-1, self.channels, 4, 4)
-        return self.net(x).permute(0, 2, 3, 1).reshape(batch + self.net_shape(x))
-
-    def net_shape(self, x) -> tuple:
-        size = 4 * 2 ** (len([m for m in self.net if isinstance(m, nn.ConvTranspose2d)]))
-        return (size, size, 3)
+        x = self.project(feature.reshape(-1, feature.shape[-1])).reshape(
+            (-1, self.channels) + self.bottom)
+        return self.net(x).permute(0, 2, 3, 1).reshape(batch + self.shape)
 
 
 def image_target(image: torch.Tensor) -> torch.Tensor:

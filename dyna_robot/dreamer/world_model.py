@@ -30,7 +30,7 @@ class WorldModel(nn.Module):
         self.config = config
         self.pixels = config.observation == "pixels"
         if self.pixels:
-            self.encoder = ConvEncoder(config.image_size, config.cnn_depth)
+            self.encoder = ConvEncoder(config.image_shape, config.cnn_depth)
             embed = self.encoder.embed_dim
         else:
             obs_dim = config.obs_shape[0]
@@ -41,7 +41,7 @@ class WorldModel(nn.Module):
                          unimix=config.unimix)
         features = self.rssm.feature_dim
         if self.pixels:
-            self.decoder = ConvDecoder(features, config.image_size, config.cnn_depth)
+            self.decoder = ConvDecoder(features, config.image_shape, config.cnn_depth)
         else:
             self.decoder = mlp(features, config.obs_shape[0], config.hidden, config.layers)
         self.twohot = TwoHot(config.reward_bins)

@@ -2,9 +2,10 @@
 
 * ``observation="state"``: position (x / n_cols, y / n_rows, in [0, 1]) and velocity (in
   units of the top speed, clipped to [-2, 2]), float32.
-* ``observation="pixels"``: a top-down RGB image, ``size`` x ``size`` (64 by default),
-  uint8, drawn by a small numpy rasterizer with anti-aliased edges, so that sub-pixel
-  motion changes the image; no display and no pygame are needed.
+* ``observation="pixels"``: a top-down RGB image, ``size`` high and ``width`` wide (square,
+  64 x 64, by default), uint8, drawn by a small numpy rasterizer with anti-aliased edges,
+  so that sub-pixel motion changes the image; no display and no pygame are needed. A
+  frame whose aspect is the maze's (48 x 32 for the 6 x 9 maze) has no border bands.
 
 ``render_mode="rgb_array"`` returns a larger picture for people. Registered ids:
 ``DynaRobot/Robot-v0`` (state), ``DynaRobot/RobotPixels-v0`` (pixels), and their random
@@ -32,22 +33,30 @@ from .robot import RADIUS, RobotMaze
 OBSERVATIONS = ("state", "pixels")
 STARTS = ("fixed", "random")
 FREE, OBSTACLE, GOAL, ROBOT = (235, 235, 235), (60, 60, 60), (120, 200, 120), (30, 90, 200)
+# the robot's colours: "blue" (ROBOT, the default) or "red", saturated and far from the
+# maze's greys and green in every channel but one (issue 21)
+ROBOT_COLOURS = {"blue": ROBOT, "red": (230, 20, 20)}
 
 
 class Rasterizer:
-    """Draws the maze and the robot into an ``size`` x ``size`` RGB image (uint8).
+    """Draws the maze and the robot into an RGB image (uint8) ``size`` pixels high and
+    ``width`` wide (None: ``size``, a square).
 
-    The maze is scaled to fit and centred; the background (walls, obstacles, goal) is
-    drawn once with exact area coverage per pixel, the robot each frame as a disc whose
-    edge pixels are blended by their covered fraction.
+    The maze is scaled to fit (square pixels) and centred; where the frame's aspect is not
+    the maze's, the bands beside it are drawn as wall. The background (walls, obstacles,
+    goal) is drawn once with exact area coverage per pixel, the robot each frame as a disc
+    of ``robot_colour`` whose edge pixels are blended by their covered fraction.
     """
 
-    def __init__(self, maze: Maze, size: int, min_robot_pixels: float = 0.0):
-        self.size = int(size)
+    def __init__(self, maze: Maze, size: int, min_robot_pixels: float = 0.0,
+                 width: int | None = None, robot_colour: tuple = ROBOT):
+        self.size = self.height = int(size)
+        self.width = self.height if width is None else int(width)
         self.min_robot_pixels = float(min_robot_pixels)
+        self.robot_colour = np.asarray(robot_colour, dtype=float)
         n_rows, n_cols = maze.shape
-        self.scale = self.size / max(n_rows, n_cols)
-        self.offset = ((self.size - n_cols * self.scale) / 2, (self.size - n_rows * self.scale) / 2)
+        self.scale = min(self.width / n_cols, self.height / n_rows)
+        self.offset = ((self.width - n_cols * self.scale) / 2, (self.height - n_rows * self.scale) / 2)
         # the share of each pixel that is wall or obstacle, and goal: the boxes do not
         # overlap, so their coverages add up exactly (blending box by box would leave
         # light seams between neighbouring obstacle cells)
@@ -61,18 +70,18 @@ class Rasterizer:
         self.background = (free[:, :, None] * np.asarray(FREE, dtype=float)
                            + blocked[:, :, None] * np.asarray(OBSTACLE, dtype=float)
                            + goal[:, :, None] * np.asarray(GOAL, dtype=float))
-        self._centres = np.arange(self.size) + 0.5
+        self._centres_x, self._centres_y = np.arange(self.width) + 0.5, np.arange(self.height) + 0.5
 
     def _to_pixels(self, x, y):
         return self.offset[0] + x * self.scale, self.offset[1] + y * self.scale
 
     def _coverage(self, box) -> np.ndarray:
-        """The share of each pixel that a box (in cells) covers: (size, size)."""
+        """The share of each pixel that a box (in cells) covers: (height, width)."""
         x0, y0 = self._to_pixels(box[0], box[1])
         x1, y1 = self._to_pixels(box[2], box[3])
-        edges = np.arange(self.size)
-        cover_x = np.clip(np.minimum(edges + 1, x1) - np.maximum(edges, x0), 0, 1)
-        cover_y = np.clip(np.minimum(edges + 1, y1) - np.maximum(edges, y0), 0, 1)
+        edges_x, edges_y = np.arange(self.width), np.arange(self.height)
+        cover_x = np.clip(np.minimum(edges_x + 1, x1) - np.maximum(edges_x, x0), 0, 1)
+        cover_y = np.clip(np.minimum(edges_y + 1, y1) - np.maximum(edges_y, y0), 0, 1)
         return cover_y[:, None] * cover_x[None, :]
 
     def draw(self, x: float, y: float) -> np.ndarray:
@@ -82,21 +91,23 @@ class Rasterizer:
         # DEVIATION (issue 9): a small image may draw the robot larger than it is (at least
         # ``min_robot_pixels`` across), so that it covers whole pixels; collisions do not change
         r = max(RADIUS * self.scale, self.min_robot_pixels / 2)
-        lo_x, hi_x = max(int(cx - r - 1), 0), min(int(cx + r + 2), self.size)
-        lo_y, hi_y = max(int(cy - r - 1), 0), min(int(cy + r + 2), self.size)
-        px, py = self._centres[lo_x:hi_x], self._centres[lo_y:hi_y]
+        lo_x, hi_x = max(int(cx - r - 1), 0), min(int(cx + r + 2), self.width)
+        lo_y, hi_y = max(int(cy - r - 1), 0), min(int(cy + r + 2), self.height)
+        px, py = self._centres_x[lo_x:hi_x], self._centres_y[lo_y:hi_y]
         distance = np.hypot(px[None, :] - cx, py[:, None] - cy)
         alpha = np.clip(r + 0.5 - distance, 0.0, 1.0)[:, :, None]  # edge pixels partly covered
         patch = image[lo_y:hi_y, lo_x:hi_x]
-        image[lo_y:hi_y, lo_x:hi_x] = (1 - alpha) * patch + alpha * np.asarray(ROBOT, dtype=float)
+        image[lo_y:hi_y, lo_x:hi_x] = (1 - alpha) * patch + alpha * self.robot_colour
         return np.rint(image).astype(np.uint8)
 
 
 class RobotMazeEnv(gym.Env):
     """The continuous maze (``robot.RobotMaze``) as a Gymnasium environment.
 
-    Parameters: ``observation`` ("state" or "pixels"), ``size`` (pixel observation side),
-    ``min_robot_pixels`` (the robot is drawn at least this wide; 0: its true size),
+    Parameters: ``observation`` ("state" or "pixels"), ``size`` (pixel observation's
+    height), ``width`` (its width; None: ``size``, a square), ``min_robot_pixels`` (the
+    robot is drawn at least this wide; 0: its true size), ``robot_colour`` ("blue" or
+    "red", ``ROBOT_COLOURS``),
     ``render_mode`` (None or "rgb_array"), ``maze_map`` (a text map; the report's Fig. 2
     maze by default), ``start`` ("fixed": S; "random": a uniformly drawn cell that is
     neither an obstacle nor G, at each reset), and the world's ``p``, ``action_noise``,
@@ -107,10 +118,13 @@ class RobotMazeEnv(gym.Env):
 
     def __init__(self, observation: str = "state", size: int = 64, render_mode: str | None = None,
                  maze_map: str | None = None, render_size: int = 256,
-                 min_robot_pixels: float = 0.0, start: str = "fixed", **world_kwargs):
+                 min_robot_pixels: float = 0.0, start: str = "fixed", width: int | None = None,
+                 robot_colour: str = "blue", **world_kwargs):
         observation = choice("observation", observation, OBSERVATIONS)
         self.start = choice("start", start, STARTS)
         size = integer("size", size, minimum=8)  # pixels
+        width = size if width is None else integer("width", width, minimum=8)
+        robot_colour = choice("robot_colour", robot_colour, tuple(ROBOT_COLOURS))
         render_size = integer("render_size", render_size, minimum=8)
         render_mode = choice("render_mode", render_mode, (None, "rgb_array"))
         min_robot_pixels = number("min_robot_pixels", min_robot_pixels, low=0.0)
@@ -123,8 +137,9 @@ class RobotMazeEnv(gym.Env):
             self.observation_space = spaces.Box(
                 np.array([0, 0, -2, -2], dtype=np.float32), np.array([1, 1, 2, 2], dtype=np.float32))
         else:
-            self.observation_space = spaces.Box(0, 255, shape=(int(size), int(size), 3), dtype=np.uint8)
-        self._raster = Rasterizer(maze, size, min_robot_pixels) if observation == "pixels" else None
+            self.observation_space = spaces.Box(0, 255, shape=(size, width, 3), dtype=np.uint8)
+        self._raster = (Rasterizer(maze, size, min_robot_pixels, width, ROBOT_COLOURS[robot_colour])
+                        if observation == "pixels" else None)
         self._render_raster = Rasterizer(maze, render_size) if render_mode else None
         self.bumps = 0
 
