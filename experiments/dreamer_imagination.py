@@ -6,7 +6,7 @@ no border bands) with the robot drawn 6 px across in red (issue 21; ``--frame sq
 --robot-colour blue --robot-pixels 3`` gives issue 9's 32 x 32 frames), under a random
 policy that holds each random action for 8 steps (training: 6000 steps; held out: 1500 steps; each replay from a
 stream of its own of the run's seed). The world model of ``dreamer_robot`` (CPU configuration) is trained alone on the
-training replay, 16 sequences of 32 steps per update. Then, on held-out sequences that
+training replay, 16 sequences of 32 steps per update, 4500 updates. Then, on held-out sequences that
 stay inside one episode: the model filters 5 real context frames, and imagines the next
 15 from their actions alone, never seeing those frames.
 
@@ -56,7 +56,7 @@ FRAME = dict(frame="fit", robot_colour="red", robot_min_pixels=6.0)
 
 
 def add_arguments(parser):
-    parser.add_argument("--updates", type=int, default=None, help="world-model updates (default 3000)")
+    parser.add_argument("--updates", type=int, default=None, help="world-model updates (default 4500)")
     parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
     parser.add_argument("--frame", default=FRAME["frame"], choices=("square", "fit"),
                         help="the pixel frame (DreamerConfig.frame; default fit)")
@@ -96,18 +96,29 @@ def to_image(prediction: torch.Tensor) -> np.ndarray:
 
 def train_world_model(config, train, held, updates: int, streams, device):
     """The world model trained alone on the training replay; reconstructions of one held-out
-    window at 5 points of training, the losses per update and the CPU seconds per update."""
+    window at 5 points of training, the open loop's errors at k = 5 and 15 at 11 points, the
+    losses per update and the CPU seconds per update (the evaluations' included)."""
     model = WorldModel(config, 2, torch_generator(streams["model_init"])).to(device)
     generator = torch_generator(streams["model_sample"], device)
     rng = numpy_generator(streams["batches"])
     snapshot_at = sorted({int(u) for u in np.linspace(0, updates, 5)})
+    evaluate_at = sorted({int(u) for u in np.linspace(0, updates, 11)})
     recon_frames, losses, started = [], [], time.process_time()
+    during = {"updates": [], "whole": {k: [] for k in CHECK_K}, "robot": {k: [] for k in CHECK_K}}
     progress = Progress("dreamer_imagination: world-model updates")
     for u in range(updates + 1):
         if u in snapshot_at:  # reconstructions of held-out frames as training goes on
             with torch.no_grad():
                 features, _, _ = model.observe({k: v[:1, :8] for k, v in held.items()}, generator)
                 recon_frames.append(to_image(model.decode(features)[0]))
+        if u in evaluate_at:  # the open loop's errors as training goes on: would more updates
+            # help? (a generator of their own, so that they change no draw of the training)
+            o = open_loop_errors(model, torch_generator(streams["during_training"], device),
+                                 config, held, device)
+            during["updates"].append(u)
+            for k in CHECK_K:
+                during["whole"][k].append(float(o["whole"][k - 1]))
+                during["robot"][k].append(float(o["robot"][k - 1]))
         if u == updates:
             break
         raw = train.sample(config.batch_size, config.seq_len, rng)
@@ -116,37 +127,56 @@ def train_world_model(config, train, held, updates: int, streams, device):
         losses.append([metrics["recon_loss"], metrics["reward_loss"], metrics["kl"]])
         progress(u + 1, updates)
     seconds_per_update = (time.process_time() - started) / max(updates, 1)
-    return model, generator, {"recon_frames": recon_frames, "losses": losses,
+    return model, generator, {"recon_frames": recon_frames, "losses": losses, "during": during,
                               "snapshot_at": snapshot_at, "seconds_per_update": seconds_per_update}
+
+
+def robot_pixels(frames: torch.Tensor, empty: torch.Tensor) -> torch.Tensor:
+    """1 where a frame (decoder units) is not the empty maze: the robot's pixels (..., H, W)."""
+    return ((frames - empty).abs().amax(-1) > 0.04).float()
+
+
+def on_robot(prediction, future, robot) -> np.ndarray:
+    """Mean squared error per k over the robot's pixels (and channels) of every window."""
+    squared = ((prediction - future) ** 2).mean(-1)
+    return ((squared * robot).sum((0, 2, 3)) / robot.sum((0, 2, 3)).clamp(min=1)).cpu().numpy()
+
+
+def open_loop_errors(model, generator, config, held, device) -> dict:
+    """The open-loop prediction of the held-out windows and its squared pixel error per k,
+    over the whole frame and on the robot's pixels (unweighted)."""
+    was_training = model.training
+    model.eval()
+    with torch.no_grad():
+        predicted, predicted_reward = model.open_loop(held, CONTEXT, generator)
+        future = image_target(held["obs"][:, CONTEXT:])
+        empty = image_target(torch.as_tensor(config.make_env().background_image(), device=device))
+        robot = robot_pixels(future, empty)  # (windows, k, H, W)
+        whole = ((predicted - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
+    model.train(was_training)
+    return {"predicted": predicted, "predicted_reward": predicted_reward, "whole": whole,
+            "robot": on_robot(predicted, future, robot), "future": future, "empty": empty,
+            "robot_mask": robot}
 
 
 def imagination_errors(model, generator, config, train, held, device) -> dict:
     """On the held-out windows: the open-loop prediction's squared pixel error per k, the
     copy-last-frame and mean-frame predictors', the same on the robot's pixels only, and the
     reward head's errors."""
+    o = open_loop_errors(model, generator, config, held, device)
     model.eval()
     with torch.no_grad():
-        predicted, predicted_reward = model.open_loop(held, CONTEXT, generator)
-        future = image_target(held["obs"][:, CONTEXT:])
+        predicted, predicted_reward, future, empty, robot = (
+            o["predicted"], o["predicted_reward"], o["future"], o["empty"], o["robot_mask"])
         last = image_target(held["obs"][:, CONTEXT - 1:CONTEXT])
-        model_error = ((predicted - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
         copy_error = ((last - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
         mean_frame = image_target(torch.as_tensor(train.obs[:len(train)], device=device)).mean(0)
         mean_error = ((mean_frame - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
-        # the robot's pixels: where the real future frame is not the empty maze
-        empty = image_target(torch.as_tensor(config.make_env().background_image(), device=device))
-        robot = ((future - empty).abs().amax(-1) > 0.04).float()  # (windows, k, H, W)
-
-        def on_robot(prediction):
-            squared = ((prediction - future) ** 2).mean(-1)
-            return ((squared * robot).sum((0, 2, 3)) / robot.sum((0, 2, 3)).clamp(min=1)).cpu().numpy()
-
-        robot_error = {"model": on_robot(predicted), "copy": on_robot(last.expand_as(future)),
-                       "mean frame": on_robot(mean_frame.expand_as(future))}
+        robot_error = {"model": o["robot"], "copy": on_robot(last.expand_as(future), future, robot),
+                       "mean frame": on_robot(mean_frame.expand_as(future), future, robot)}
         # the window drawn in the frames figure: the one whose real robot travels farthest
         # from the last context frame on (the centroid of its pixels), chosen on real frames
-        shown = image_target(held["obs"][:, CONTEXT - 1:])
-        mask = ((shown - empty).abs().amax(-1) > 0.04).float()  # (windows, 1 + k, H, W)
+        mask = robot_pixels(image_target(held["obs"][:, CONTEXT - 1:]), empty)  # (windows, 1 + k, H, W)
         rows = torch.arange(mask.shape[-2], device=device, dtype=torch.float32)[:, None]
         cols = torch.arange(mask.shape[-1], device=device, dtype=torch.float32)[None, :]
         area = mask.sum((-2, -1)).clamp(min=1)
@@ -159,7 +189,7 @@ def imagination_errors(model, generator, config, train, held, device) -> dict:
     true_reward = held["reward"][:, 1:]
     mean_reward = float(train.reward[:len(train)][~train.is_first[:len(train)]].mean())
     return {"predicted": predicted, "example": example, "travel": float(travel[example]),
-            "model_error": model_error, "copy_error": copy_error,
+            "model_error": o["whole"], "copy_error": copy_error,
             "mean_error": mean_error, "robot_error": robot_error,
             "reward_mse": float(((filtered_reward - true_reward) ** 2).mean()),
             "mean_reward": mean_reward,
@@ -245,10 +275,13 @@ def run(args) -> dict:
                               "robot_colour": args.robot_colour,
                               "robot_min_pixels": args.robot_pixels})
     train_steps, test_steps = sized(args, quick=(400, 200), full=(6000, 1500))
-    updates = args.updates if args.updates is not None else sized(args, quick=20, full=3000)
+    # issue 21: 4500 updates (issue 9's run: 3000), about 26 CPU-minutes; at 600 the decoder
+    # drew no robot yet, at 1500 a blurred one that lagged the real robot
+    updates = args.updates if args.updates is not None else sized(args, quick=20, full=4500)
     torch.set_num_threads(1)
+    # (a stream added at the end leaves the others' draws as they were)
     streams = spawn_streams(args.seed, ("train_replay", "test_replay", "model_init", "model_sample",
-                                        "batches"))
+                                        "batches", "during_training"))
     train = random_replay(config, train_steps, streams["train_replay"])
     test = random_replay(config, test_steps, streams["test_replay"])
     device = torch.device(config.device)
@@ -264,6 +297,7 @@ def run(args) -> dict:
                    "copy_error": e["copy_error"], "mean_error": e["mean_error"],
                    "robot_error": e["robot_error"],
                    "losses": np.array(training["losses"]), "snapshot_updates": training["snapshot_at"],
+                   "during_training": training["during"],
                    "example_window": example, "example_travel_pixels": e["travel"],
                    "real_frames": encode_frames(held["obs"][example].cpu().numpy()),
                    "predicted_frames": encode_frames(to_image(e["predicted"][example])),
@@ -301,7 +335,7 @@ def plot(record, path):
                  fontsize=9)
     save(fig, path.with_name(path.stem + "_frames.png"))
 
-    fig, axes = subplots(1, 3, width=15.0, height=4.0)
+    fig, axes = subplots(1, 4, width=20.0, height=4.0)
     for ax, errors, title in ((axes[0, 0], {"model": s["model_error"], "copy": s["copy_error"],
                                              "mean frame": s["mean_error"]}, "the whole frame"),
                               (axes[0, 1], s["robot_error"], "the robot's pixels only")):
@@ -322,6 +356,22 @@ def plot(record, path):
     ax.legend(fontsize=8)
     ax.set_title(f"held-out reward MSE {s['reward_mse']:.4f} (mean predictor "
                  f"{s['mean_reward_mse']:.4f})", fontsize=9)
+    ax = axes[0, 3]
+    during = s.get("during_training")
+    if during:
+        for measure, errors, baseline, colour, marker in (
+                ("robot's pixels", during["robot"], s["robot_error"]["mean frame"], PALETTE[0], "o"),
+                ("whole frame", during["whole"], s["mean_error"], PALETTE[3], "s")):
+            for k, style in zip(CHECK_K, ("-", "--")):
+                values = np.asarray(errors[str(k)] if str(k) in errors else errors[k], dtype=float)
+                ax.plot(during["updates"], values, style, marker=marker, color=colour, ms=3,
+                        label=f"{measure}, k = {k}")
+                ax.axhline(float(baseline[k - 1]), color=colour, ls=style, lw=0.7, alpha=0.6)
+        ax.set_yscale("log")
+        ax.set_xlabel("world-model update")
+        ax.set_ylabel("open-loop error (held out)")
+        ax.set_title("as training goes on (thin lines: the mean frame)", fontsize=9)
+        ax.legend(fontsize=7)
     save(fig, path)
 
     recon = decode_frames(s["reconstructions"])
@@ -344,7 +394,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="dreamer_imagination", report_figure="— (Dreamer)", group="robot",
     title="Dreamer's world model: 15 imagined frames against copying the last one",
-    run=run, plot=plot, add_arguments=add_arguments, minutes=15, doc=__doc__)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=30, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))
