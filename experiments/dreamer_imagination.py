@@ -94,10 +94,11 @@ def to_image(prediction: torch.Tensor) -> np.ndarray:
     return np.clip(np.rint((prediction.cpu().numpy() + 0.5) * 255), 0, 255).astype(np.uint8)
 
 
-def train_world_model(config, train, held, updates: int, streams, device):
-    """The world model trained alone on the training replay; reconstructions of one held-out
-    window at 5 points of training, the open loop's errors at k = 5 and 15 at 11 points, the
-    losses per update and the CPU seconds per update (the evaluations' included)."""
+def train_world_model(config, train, held, updates: int, streams, device, example: int = 0):
+    """The world model trained alone on the training replay; reconstructions of the first 8
+    frames of held-out window ``example`` at 5 points of training, the open loop's errors
+    at k = 5 and 15 at 11 points, the losses per update and the CPU seconds per update (the
+    evaluations' included)."""
     model = WorldModel(config, 2, torch_generator(streams["model_init"])).to(device)
     generator = torch_generator(streams["model_sample"], device)
     rng = numpy_generator(streams["batches"])
@@ -109,7 +110,8 @@ def train_world_model(config, train, held, updates: int, streams, device):
     for u in range(updates + 1):
         if u in snapshot_at:  # reconstructions of held-out frames as training goes on
             with torch.no_grad():
-                features, _, _ = model.observe({k: v[:1, :8] for k, v in held.items()}, generator)
+                features, _, _ = model.observe({k: v[example:example + 1, :8] for k, v in held.items()},
+                                               generator)
                 recon_frames.append(to_image(model.decode(features)[0]))
         if u in evaluate_at:  # the open loop's errors as training goes on: would more updates
             # help? (a generator of their own, so that they change no draw of the training)
@@ -159,6 +161,22 @@ def open_loop_errors(model, generator, config, held, device) -> dict:
             "robot_mask": robot}
 
 
+def example_window(held, config, device) -> tuple[int, float]:
+    """The window drawn in the figures (frames and reconstructions): the held-out window
+    whose real robot travels farthest (the centroid of its pixels, summed over the steps
+    from the last context frame on), chosen on the real frames before training. Returns
+    (its index, pixels travelled)."""
+    empty = image_target(torch.as_tensor(config.make_env().background_image(), device=device))
+    mask = robot_pixels(image_target(held["obs"][:, CONTEXT - 1:]), empty)  # (windows, 1 + k, H, W)
+    rows = torch.arange(mask.shape[-2], device=device, dtype=torch.float32)[:, None]
+    cols = torch.arange(mask.shape[-1], device=device, dtype=torch.float32)[None, :]
+    area = mask.sum((-2, -1)).clamp(min=1)
+    centre = torch.stack([(mask * rows).sum((-2, -1)) / area, (mask * cols).sum((-2, -1)) / area], -1)
+    travel = (centre[:, 1:] - centre[:, :-1]).norm(dim=-1).sum(1)
+    example = int(travel.argmax())
+    return example, float(travel[example])
+
+
 def imagination_errors(model, generator, config, train, held, device) -> dict:
     """On the held-out windows: the open-loop prediction's squared pixel error per k, the
     copy-last-frame and mean-frame predictors', the same on the robot's pixels only, and the
@@ -174,22 +192,11 @@ def imagination_errors(model, generator, config, train, held, device) -> dict:
         mean_error = ((mean_frame - future) ** 2).mean((0, 2, 3, 4)).cpu().numpy()
         robot_error = {"model": o["robot"], "copy": on_robot(last.expand_as(future), future, robot),
                        "mean frame": on_robot(mean_frame.expand_as(future), future, robot)}
-        # the window drawn in the frames figure: the one whose real robot travels farthest
-        # from the last context frame on (the centroid of its pixels), chosen on real frames
-        mask = robot_pixels(image_target(held["obs"][:, CONTEXT - 1:]), empty)  # (windows, 1 + k, H, W)
-        rows = torch.arange(mask.shape[-2], device=device, dtype=torch.float32)[:, None]
-        cols = torch.arange(mask.shape[-1], device=device, dtype=torch.float32)[None, :]
-        area = mask.sum((-2, -1)).clamp(min=1)
-        centre = torch.stack([(mask * rows).sum((-2, -1)) / area,
-                              (mask * cols).sum((-2, -1)) / area], -1)
-        travel = (centre[:, 1:] - centre[:, :-1]).norm(dim=-1).sum(1)
-        example = int(travel.argmax())
         features, _, _ = model.observe(held, generator)
         filtered_reward = model.reward(features)[:, 1:]  # index 0 starts the filter: no reward
     true_reward = held["reward"][:, 1:]
     mean_reward = float(train.reward[:len(train)][~train.is_first[:len(train)]].mean())
-    return {"predicted": predicted, "example": example, "travel": float(travel[example]),
-            "model_error": o["whole"], "copy_error": copy_error,
+    return {"predicted": predicted, "model_error": o["whole"], "copy_error": copy_error,
             "mean_error": mean_error, "robot_error": robot_error,
             "reward_mse": float(((filtered_reward - true_reward) ** 2).mean()),
             "mean_reward": mean_reward,
@@ -286,19 +293,20 @@ def run(args) -> dict:
     test = random_replay(config, test_steps, streams["test_replay"])
     device = torch.device(config.device)
     held = held_out_batch(held_out_sequences(test, CONTEXT + FUTURE, 64), device)
-    model, generator, training = train_world_model(config, train, held, updates, streams, device)
+    example, travel = example_window(held, config, device)
+    model, generator, training = train_world_model(config, train, held, updates, streams, device,
+                                                   example)
     e = imagination_errors(model, generator, config, train, held, device)
     claims = [imagination_beats_copying(e, len(held["obs"]), updates),
               imagination_moves_the_robot(e),
               the_reward_head_beats_the_mean(e)]
-    example = e["example"]
     return {
         "series": {"k": list(range(1, FUTURE + 1)), "model_error": e["model_error"],
                    "copy_error": e["copy_error"], "mean_error": e["mean_error"],
                    "robot_error": e["robot_error"],
                    "losses": np.array(training["losses"]), "snapshot_updates": training["snapshot_at"],
                    "during_training": training["during"],
-                   "example_window": example, "example_travel_pixels": e["travel"],
+                   "example_window": example, "example_travel_pixels": travel,
                    "real_frames": encode_frames(held["obs"][example].cpu().numpy()),
                    "predicted_frames": encode_frames(to_image(e["predicted"][example])),
                    "reconstructions": encode_frames(np.stack(training["recon_frames"])),
