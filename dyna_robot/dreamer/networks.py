@@ -65,6 +65,8 @@ def _stages(size) -> int:
 
 def bottom_shape(size) -> tuple[int, int]:
     """(height, width) of the encoder's last feature map (the decoder's first): 4 high."""
+    # DEVIATION (issue 21): V3's frames are square and end at 4 x 4; a frame of the maze's
+    # aspect (32 x 48) ends at 4 x 6, so the embedding and the decoder's projection are 1.5x
     height, width = image_shape(size)
     stages = _stages(size)
     return height // 2 ** stages, width // 2 ** stages
