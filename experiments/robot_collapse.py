@@ -157,8 +157,10 @@ def run(args) -> dict:
     return {"series": {"runs": [{"seed": s, "step": [x["step"] for x in r],
                                  "eval_success": [x["eval_success"] for x in r],
                                  "train_success": [x["train_success"] for x in r]} for s, r in zip(seeds, rows)],
-                       "falls": falls},
-            "claims": claims, "same_as_mbpo_robot": same_as_mbpo_robot(args, config, seeds, rows),
+                       "falls": falls,
+                       # the logging changes no number: the runs against mbpo_robot's of the same seeds
+                       "same_as_mbpo_robot": same_as_mbpo_robot(args, config, seeds, rows)},
+            "claims": claims,
             "config": {"agent": AGENT, "seeds": seeds, "eval_episodes": config.eval_episodes,
                        "start": config.start, "eval_starts": config.eval_starts, "threshold": THRESHOLD,
                        "below": COLLAPSE_BELOW, "one_place": ONE_PLACE, "agents": {AGENT: config.to_dict()}}}
