@@ -134,9 +134,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="mbpo_rollout_length", report_figure="— (MBPO)", group="robot",
     title="MBPO's rollout length: k = 1, 5, 20, 50", run=run, plot=plot,
-    add_arguments=add_arguments, minutes=30,
-    full_run_pending=True,  # the committed JSON is the old protocol's (issue 20)
-    doc=__doc__)
+    add_arguments=add_arguments, minutes=35, doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))
