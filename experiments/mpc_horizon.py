@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, main
+from dyna_robot.infra.paired import describe, paired_difference
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc import MPCConfig
 from dyna_robot.mpc.run import QUICK
@@ -42,26 +43,54 @@ def add_arguments(parser):
 
 # -- the claim, with its rule ---------------------------------------------------------------
 
+# "Reproduced" needs effects beyond seed noise (the project's rule, issue 17): the
+# settings share their seeds, so each comparison is a paired difference of the areas
+# under the success curves, with a paired-seed majority and a bootstrap interval that
+# excludes 0 (``infra.paired``). Made paired before the protocol run (the old rule
+# compared the IQMs alone). "At least as good as every plain horizon": not worse than the
+# best plain one beyond noise.
 LONG_WORSE_SHORT_BOOTSTRAP_BETTER = Rule(
-    reproduced=Test("the longest horizon is worse than the best plain one and the shortest horizon "
-                    "above 1 with V is at least as good as every plain horizon",
-                    lambda m: m["longest"] < m["best_plain"] and m["short_with_v"] >= m["best_plain"]),
-    partly=Test("one of the two",
-                lambda m: m["longest"] < m["best_plain"] or m["short_with_v"] >= m["best_plain"]))
+    reproduced=Test("the longest horizon is worse than the best plain one beyond seed noise, and the "
+                    "shortest horizon above 1 with V beats the longest beyond noise and is not worse "
+                    "than the best plain one beyond noise",
+                    lambda m: m["long_worse"] and m["short_v_good"]),
+    partly=Test("one of the two", lambda m: m["long_worse"] or m["short_v_good"]),
+    untestable=Test("a single seed (no paired interval)", lambda m: m["single"]))
 
 
-def a_short_bootstrapped_horizon_does_better(score, horizons) -> dict:
-    """Long horizons plan on compounding error; a short one with a bootstrap does better."""
+def _below(diff) -> bool:
+    """a < b beyond noise, for diff = a - b."""
+    return diff["lower"] > 0.5 and diff["ci"][1] < 0
+
+
+def _above(diff) -> bool:
+    return diff["higher"] > 0.5 and diff["ci"][0] > 0
+
+
+def a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, seed) -> dict:
+    """Long horizons plan on compounding error; a short one with a bootstrap does better.
+    ``mean_success``: each setting's area under the success curve per seed (the seeds in
+    the same order); ``score``: their IQMs."""
     plain = {k: score[f"k = {k}"] for k in horizons}
-    boot = {k: score[f"k = {k}, V"] for k in horizons}
     best_plain = max(plain, key=plain.get)
     short = min(horizons[1:], key=lambda k: k)  # the shortest non-trivial horizon
+    longest, short_v, best = (mean_success[f"k = {horizons[-1]}"], mean_success[f"k = {short}, V"],
+                              mean_success[f"k = {best_plain}"])
     evidence = "; ".join(f"{label}: mean success over the run (IQM over seeds) {value:.2f}"
                          for label, value in score.items())
+    single = len(longest) < 2
+    measured = {"single": single, "long_worse": False, "short_v_good": False}
+    if not single:
+        long_vs_best = paired_difference(longest, best, seed)
+        v_vs_long, v_vs_best = paired_difference(short_v, longest, seed), paired_difference(short_v, best, seed)
+        measured.update(long_worse=horizons[-1] != best_plain and _below(long_vs_best),
+                        short_v_good=_above(v_vs_long) and not _below(v_vs_best))
+        evidence += (f"; k = {horizons[-1]} against the best plain k = {best_plain}: {describe(long_vs_best)}; "
+                     f"k = {short} with V against k = {horizons[-1]}: {describe(v_vs_long)}; against "
+                     f"k = {best_plain}: {describe(v_vs_best)}")
     return claim_by_rule(
         "Long horizons plan on compounding model error; a short horizon with a value "
-        "bootstrap does better.", LONG_WORSE_SHORT_BOOTSTRAP_BETTER,
-        {"longest": plain[horizons[-1]], "best_plain": plain[best_plain], "short_with_v": boot[short]},
+        "bootstrap does better.", LONG_WORSE_SHORT_BOOTSTRAP_BETTER, measured,
         f"{evidence}; best plain horizon k = {best_plain}; the shortest horizon above 1: k = {short}")
 
 
@@ -79,7 +108,7 @@ def run(args) -> dict:
                     for label, v in rows.items()}
     # over seeds, the IQM (issue 20: "the median or interquartile mean"), not the mean
     score = {label: iqm(v) for label, v in mean_success.items()}
-    claims = [a_short_bootstrapped_horizon_does_better(score, horizons)]
+    claims = [a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, args.seed)]
     series = {label: {"runs": columns(v, ("step", "eval_success")), "mean_success": mean_success[label],
                       "summary": summary(v, base["total_steps"], args.seed)}
               for label, v in rows.items()}

@@ -85,3 +85,29 @@ def test_rollout_lengths_rule_needs_k5_beyond_noise_against_the_longest():
                                                 module_lengths, 100, seed=0)["verdict"] == "partly"
     # below k = 50 on every seed: not reproduced
     assert verdict({**clear, "k = 5": [0.29, 0.34, 0.19, 0.39, 0.29]}) == "not reproduced"
+
+
+def test_mpc_horizon_rule_is_paired_over_seeds():
+    import numpy as np
+
+    from dyna_robot.infra.registry import experiment_module
+
+    module = experiment_module("mpc_horizon")
+    horizons = (1, 5, 50)
+
+    def verdict(auc):
+        auc = {label: np.asarray(v, dtype=float) for label, v in auc.items()}
+        score = {label: float(np.mean(v)) for label, v in auc.items()}
+        return module.a_short_bootstrapped_horizon_does_better(auc, score, horizons, seed=0)["verdict"]
+
+    good = [0.6, 0.7, 0.65, 0.62, 0.68]
+    bad = [0.1, 0.15, 0.05, 0.2, 0.1]
+    base = {"k = 1": good, "k = 1, V": good, "k = 5": good, "k = 50": bad, "k = 50, V": bad}
+    assert verdict({**base, "k = 5, V": [0.61, 0.72, 0.66, 0.6, 0.7]}) == "reproduced"
+    # the bootstrap run far below the best plain one on every seed: only the first half
+    assert verdict({**base, "k = 5, V": [0.3, 0.35, 0.3, 0.32, 0.3]}) == "partly"
+    # every horizon alike: nothing beyond noise
+    flat = {label: [0.4, 0.5, 0.45, 0.42, 0.48] for label in base} | {"k = 5, V": [0.41, 0.49, 0.46, 0.42, 0.47]}
+    assert verdict(flat) == "not reproduced"
+    one = {label: [0.5] for label in flat}
+    assert verdict(one) == "untestable"
