@@ -123,7 +123,17 @@ SAVES_EXPERIENCE = Rule(
     partly=Test("every MBPO seed sustains it, the ratio is below {bound} and its interval lies "
                 "below {bound}",
                 lambda m, bound: m["mbpo_hit"] and m["ratio"] < bound and m["below_1"], bound=1),
-    untestable=Test("either agent has a single run (no interval)", lambda m: m["no_interval"]))
+    untestable=Test("either agent has a single run (no interval), or no run of either sustains "
+                    "it (every number a budget: no ratio is measured)",
+                    lambda m: m["no_interval"] or m["none_hit"]))
+
+# (the second clause of ``untestable``, added when mbpo_robot_sparse's runs all ended at
+# their budgets: a ratio of two budgets says nothing about the agents)
+
+
+def neither_hit(reach, a: str, b: str) -> bool:
+    """No run of ``a`` nor of ``b`` sustains the threshold."""
+    return not (reach[a][1].any() or reach[b][1].any())
 
 
 def the_model_saves_real_experience(reach, ratio, mbpo, sac_1) -> dict:
@@ -133,7 +143,8 @@ def the_model_saves_real_experience(reach, ratio, mbpo, sac_1) -> dict:
         "The model saves real experience: MBPO sustains a success rate of 0.9 with at "
         "most a third of the real steps that SAC at one update per step needs.",
         SAVES_EXPERIENCE, {"mbpo_hit": mbpo_hit, "ratio": ratio["ratio"],
-                           "below_1": below(ratio, 1.0), "no_interval": ratio["ci"] is None},
+                           "below_1": below(ratio, 1.0), "no_interval": ratio["ci"] is None,
+                           "none_hit": neither_hit(reach, mbpo, sac_1)},
         f"{SUSTAINED} per seed: {describe(reach, mbpo)}; {describe(reach, sac_1)}; "
         f"{ratio_text(ratio, 'MBPO', 'SAC (G = 1)')}; {LOWER_BOUND}")
 
@@ -145,7 +156,9 @@ NOT_THE_UPDATE_RATIO = Rule(
                     lambda m, bound: m["mbpo_hit"] and m["ratio"] < bound and m["below_1"], bound=1),
     partly=Test("every MBPO seed sustains it and the ratio is below {bound} (its interval reaching it)",
                 lambda m, bound: m["mbpo_hit"] and m["ratio"] < bound, bound=1),
-    untestable=Test("either agent has a single run (no interval)", lambda m: m["no_interval"]))
+    untestable=Test("either agent has a single run (no interval), or no run of either sustains "
+                    "it (every number a budget: no ratio is measured)",
+                    lambda m: m["no_interval"] or m["none_hit"]))
 
 
 def the_gain_is_not_the_update_ratio(reach, ratio_g, mbpo, sac_g) -> dict:
@@ -154,7 +167,8 @@ def the_gain_is_not_the_update_ratio(reach, ratio_g, mbpo, sac_g) -> dict:
         "The gain is not the update ratio alone: MBPO needs fewer real steps than SAC "
         "with as many updates per real step.",
         NOT_THE_UPDATE_RATIO, {"mbpo_hit": reach[mbpo][1].all(), "ratio": ratio_g["ratio"],
-                               "below_1": below(ratio_g, 1.0), "no_interval": ratio_g["ci"] is None},
+                               "below_1": below(ratio_g, 1.0), "no_interval": ratio_g["ci"] is None,
+                               "none_hit": neither_hit(reach, mbpo, sac_g)},
         f"{describe(reach, sac_g)}; {ratio_text(ratio_g, 'MBPO', 'SAC at G')}")
 
 
@@ -162,7 +176,9 @@ MORE_COMPUTE = Rule(
     reproduced=Test("every MBPO seed gets there and MBPO takes more gradient updates",
                     lambda m: m["mbpo_hit"] and m["mbpo_updates"] > m["sac_updates"]),
     partly=Test("MBPO or SAC did not get there in every run",
-                lambda m: not (m["mbpo_hit"] and m["sac_hit"])))
+                lambda m: not (m["mbpo_hit"] and m["sac_hit"])),
+    untestable=Test("no run of either gets there (no update count is measured)",
+                    lambda m: m["none_hit"]))
 
 
 def samples_not_compute(reach, updates, mbpo, sac_1) -> dict:
@@ -175,7 +191,8 @@ def samples_not_compute(reach, updates, mbpo, sac_1) -> dict:
         "The model saves samples, not compute: MBPO spends more compute than SAC (one update "
         "per step) to reach a success rate of 0.9.",
         MORE_COMPUTE, {"mbpo_hit": reach[mbpo][1].all(), "sac_hit": sac_hit,
-                       "mbpo_updates": mbpo_u, "sac_updates": sac_u},
+                       "mbpo_updates": mbpo_u, "sac_updates": sac_u,
+                       "none_hit": neither_hit(reach, mbpo, sac_1)},
         f"median SAC gradient updates to a sustained {THRESHOLD}: MBPO {mbpo_u:.0f} (and its world "
         f"model's training besides), SAC (G = 1) {sac_u:.0f}"
         f"{'' if sac_hit else ' (SAC did not get there in every run: a lower bound)'}; the CPU "

@@ -41,7 +41,6 @@ EXPERIMENT = Experiment(
     name="mbpo_robot_sparse", report_figure="— (MBPO)", group="robot",
     title="MBPO against model-free SAC on the robot with the reward only at G",
     run=run, plot=BASE.plot, add_arguments=BASE.add_arguments, minutes=90,
-    full_run_pending=True,  # issue 20's variant: its full run is under way, not committed
     doc=__doc__)
 
 if __name__ == "__main__":

@@ -111,3 +111,29 @@ def test_mpc_horizon_rule_is_paired_over_seeds():
     assert verdict(flat) == "not reproduced"
     one = {label: [0.5] for label in flat}
     assert verdict(one) == "untestable"
+
+
+def test_mbpo_robot_rules_are_untestable_when_every_run_ends_at_its_budget():
+    import numpy as np
+
+    from dyna_robot.infra.registry import experiment_module
+    from dyna_robot.robot.protocol import ratio_of_medians
+
+    module = experiment_module("mbpo_robot")
+
+    def verdicts(mbpo_steps, mbpo_hit, sac_steps, sac_hit):
+        reach = {"MBPO": (np.asarray(mbpo_steps, float), np.asarray(mbpo_hit)),
+                 "SAC": (np.asarray(sac_steps, float), np.asarray(sac_hit))}
+        ratio = ratio_of_medians(reach["MBPO"][0], reach["SAC"][0], seed=0)
+        return (module.the_model_saves_real_experience(reach, ratio, "MBPO", "SAC")["verdict"],
+                module.the_gain_is_not_the_update_ratio(reach, ratio, "MBPO", "SAC")["verdict"],
+                module.samples_not_compute(reach, reach, "MBPO", "SAC")["verdict"])
+
+    # every run censored at its budget: a ratio of budgets (0.38 here) measures nothing
+    assert verdicts([6000] * 5, [False] * 5, [16000] * 5, [False] * 5) == ("untestable",) * 3
+    # one SAC run sustains it and no MBPO run does: MBPO did not get there, not untestable
+    assert verdicts([6000] * 5, [False] * 5, [2000] + [16000] * 4, [True] + [False] * 4) == (
+        "not reproduced", "not reproduced", "partly")
+    # MBPO 4x fewer on every seed: the first claim holds
+    assert verdicts([1000, 1100, 900, 1050, 950], [True] * 5, [4000, 4400, 3900, 4200, 4100],
+                    [True] * 5)[0] == "reproduced"
