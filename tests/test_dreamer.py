@@ -557,6 +557,40 @@ def test_reinforce_weights_the_score_function_of_the_taken_action():
         torch.testing.assert_close(a, b, rtol=1e-3, atol=1e-5)
 
 
+@pytest.mark.parametrize("critic_target", ["slow", "v3"])
+def test_the_critic_target_decides_where_the_bootstrap_comes_from(critic_target):
+    """"slow": the slow critic's values bootstrap the returns; "v3": the critic's own, and
+    the slow critic only pulls the critic towards itself. In neither does the actor's loss
+    train the critic: with zero rewards and the regulariser off, a critic at 0 stays at 0."""
+    def agent(reg):
+        config = DreamerConfig(hidden=16, layers=1, reward_bins=41, critic_lr=1e-2,
+                               critic_target=critic_target, slow_critic_reg=reg)
+        ac = ActorCritic(5, 1, config, torch.Generator().manual_seed(0))
+        with torch.no_grad():  # the slow critic says 5 everywhere, the critic 0
+            ac.slow_critic[-1].weight.zero_()
+            ac.slow_critic[-1].bias.copy_(torch.log(ac.twohot.encode(torch.tensor(5.0)) + 1e-9))
+        return ac
+
+    g = torch.Generator().manual_seed(1)
+    features = torch.randn(6, 32, 5, generator=g).requires_grad_(True)  # as in "dynamics" mode
+    log_probs, rewards, continues = torch.zeros(5, 32), torch.zeros(5, 32), torch.ones(5, 32)
+    ac = agent(reg=1.0)
+    bootstrap = ac.update(features, log_probs, rewards, continues)["imagined_value"]
+    assert bootstrap == pytest.approx(5.0 if critic_target == "slow" else 0.0, abs=0.2)
+    ac = agent(reg=0.0)
+    for _ in range(30):
+        ac.update(features, log_probs, rewards, continues)
+    value = float(ac.value(features[0].detach()).mean().detach())
+    if critic_target == "v3":  # its own zeros bootstrap zero returns: nothing moves it
+        assert abs(value) < 0.05, value
+    else:  # the slow critic's 5 does
+        assert value > 1.0, value
+    ac = agent(reg=1.0)
+    for _ in range(30):
+        ac.update(features, log_probs, rewards, continues)
+    assert float(ac.value(features[0].detach()).mean().detach()) > 1.0  # towards the slow critic
+
+
 # -- seeds fix the networks -------------------------------------------------------------------
 
 def test_the_init_generator_fixes_every_weight():

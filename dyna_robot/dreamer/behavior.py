@@ -107,9 +107,19 @@ class ActorCritic(nn.Module):
         s_0 .. s_H (carrying the dynamics' gradient in "dynamics" mode), the log-densities
         of the chosen actions (H, N), predicted rewards and continuations (H, N)."""
         c = self.config
-        # DEVIATION (v2's target network, not V3's regulariser): the slow critic's
-        # V(s_0) .. V(s_H) bootstrap the returns
-        values = self.value(features, slow=True)
+        # critic_target "slow" (DEVIATION, v2's target network): the slow critic's
+        # V(s_0) .. V(s_H) bootstrap the returns; "v3": the critic's own (V3)
+        # (the values keep the gradient of the imagined states for the "dynamics" actor;
+        # the critic's own weights are frozen for it, so the actor's loss never trains it)
+        v3 = c.critic_target == "v3"
+        self.critic.requires_grad_(False)
+        try:
+            values = self.value(features, slow=not v3)
+        finally:
+            self.critic.requires_grad_(True)
+        if v3:
+            with torch.no_grad():
+                slow_values = self.value(features[:-1].detach(), slow=True)
         returns = lambda_returns(rewards, continues, values, c.gamma, c.lam)
         if not torch.isfinite(returns).all():  # say which input, before the two-hot does
             parts = {"imagined states": features, "predicted rewards": rewards,
@@ -128,11 +138,14 @@ class ActorCritic(nn.Module):
         if c.actor_gradient == "dynamics":
             objective = returns / scale
         else:
-            advantage = ((returns - self.value(features[:-1], slow=True)) / scale).detach()
+            advantage = ((returns - values[:-1]) / scale).detach()  # V3: the same critic as the returns
             objective = actions_log_prob * advantage
         actor_loss = -(alive * (objective + c.entropy * entropy)).mean()
         critic_logits = self.critic(features[:-1].detach())
-        critic_loss = (alive * self.twohot.loss(critic_logits, returns.detach())).mean()
+        critic_terms = self.twohot.loss(critic_logits, returns.detach())
+        if v3:  # V3: the critic also learns the slow critic's value (a regulariser)
+            critic_terms = critic_terms + c.slow_critic_reg * self.twohot.loss(critic_logits, slow_values)
+        critic_loss = (alive * critic_terms).mean()
         if not (torch.isfinite(actor_loss) and torch.isfinite(critic_loss)):
             raise NonFiniteError(f"actor loss {actor_loss.item()}, critic loss {critic_loss.item()}")
         self.actor_optimizer.zero_grad(set_to_none=True)

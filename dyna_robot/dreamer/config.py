@@ -22,6 +22,7 @@ from ..worlds.robot_env import ROBOT_COLOURS
 OBSERVATIONS = ("state", "pixels")
 LATENTS = ("categorical", "gaussian")
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
+CRITIC_TARGETS = ("slow", "v3")
 FRAMES = ("square", "fit")
 
 
@@ -129,9 +130,15 @@ class DreamerConfig(RobotRunConfig):
     critic_lr: float = 1e-4
     """Adam step size of the critic. V3: 3e-5. DEVIATION: 1e-4 (fewer updates here)."""
     slow_critic_mix: float = 0.02
-    """The slow critic moves this share towards the critic every update. V3: 0.02.
-    OUR CHOICE: the slow critic gives the bootstrap values of the lambda-returns (v2's
-    target network); V3 uses it only as a regulariser of the critic."""
+    """The slow critic moves this share towards the critic every update. V3: 0.02."""
+    critic_target: str = "slow"
+    """Where the lambda-returns' bootstrap values come from. "slow": the slow critic (v2's
+    target network). "v3": the critic itself, and the slow critic only regularises it
+    (V3: the critic also learns the slow critic's value, with weight ``slow_critic_reg``).
+    OUR CHOICE ("slow", the default until issue 21's ablation decides): a target network."""
+    slow_critic_reg: float = 1.0
+    """Weight of the critic's regulariser towards the slow critic with
+    ``critic_target="v3"``. V3: 1."""
     return_decay: float = 0.99
     """Decay of the moving 5th-95th percentile range S of the returns; the actor's
     objective is divided by max(1, S). V3: 0.99 (percentiles 5 and 95)."""
@@ -154,7 +161,8 @@ class DreamerConfig(RobotRunConfig):
         "replay_size": count(2), "horizon": count(1), "lam": fraction,
         "imagine_starts": count(1), "actor_gradient": one_of(ACTOR_GRADIENTS),
         "entropy": real(low=0.0), "actor_lr": learning_rate, "critic_lr": learning_rate,
-        "slow_critic_mix": fraction, "return_decay": fraction,
+        "slow_critic_mix": fraction, "critic_target": one_of(CRITIC_TARGETS),
+        "slow_critic_reg": real(low=0.0), "return_decay": fraction,
         "actor_grad_clip": real(low=0.0, low_open=True),
         "min_std": real(low=0.0, low_open=True), "max_std": real(low=0.0, low_open=True)}
 
