@@ -130,3 +130,41 @@ def test_the_best_return_is_the_goal_plus_the_shaping_still_to_come():
     assert 1.5 < below_g < 2.5 and far > below_g + 8  # one cell from G, and 14 moves away
     assert at((1, 8), shaping=False) == 1.0  # the goal's reward alone
     assert np.isnan(at((1, 8), shaping="smooth", gamma=0.99))  # discounted shaping: no such bound
+
+
+class WithStateValue(AlwaysUp):
+    """A learner with Dreamer's ``state_value``: it answers the number of trials begun."""
+
+    def __init__(self):
+        self.trials, self.asked = 0, []
+
+    def new_trial(self):
+        self.trials += 1
+
+    def state_value(self):
+        self.asked.append(self.trials)
+        return float(self.trials)
+
+
+def test_each_trial_keeps_its_discounted_return_and_the_critics_value_of_its_start():
+    from dyna_robot.robot.trials import play_one_by_one
+
+    cfg = config(gamma=0.9)
+    seeds, starts = [11, 12, 13], [{"cell": (5, 0)}, {"cell": (1, 8)}, {"cell": (3, 3)}]
+    learner = WithStateValue()
+    trials = play_one_by_one(learner, cfg, seeds, starts, details=True)
+    assert learner.asked == [1, 2, 3]  # once per trial, after its first action
+    assert [t["start_value"] for t in trials] == [1.0, 2.0, 3.0]
+    # the discounted return: the trial's rewards weighted by gamma^t, replayed here by
+    # hand (the policy has no memory, so the same seed and start give the same trial)
+    for seed, start, trial in zip(seeds, starts, trials):
+        env = cfg.make_env()
+        env.reset(seed=seed, options=start)
+        rewards, ended = [], False
+        while not ended and len(rewards) < cfg.max_episode_steps:
+            _, reward, terminated, truncated, _ = env.step(np.array([0.0, -1.0]))
+            rewards.append(reward)
+            ended = terminated or truncated
+        assert trial["steps"] == len(rewards) and trial["return"] == pytest.approx(sum(rewards))
+        assert trial["discounted_return"] == pytest.approx(sum(0.9 ** t * r for t, r in enumerate(rewards)))
+    assert play_one_by_one(AlwaysUp(), cfg, seeds, starts, details=True)[0]["start_value"] is None

@@ -24,6 +24,10 @@ LATENTS = ("categorical", "gaussian")
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
 CRITIC_TARGETS = ("slow", "v3")
 FRAMES = ("square", "fit")
+# DreamerV3's behaviour learning where our defaults differ (issue 21): its actor and critic
+# step sizes and its critic, which bootstraps its own returns with the slow critic as a
+# regulariser. The return normalisation (``return_decay``, percentiles 5-95) is V3's in both.
+V3_BEHAVIOUR = {"actor_lr": 3e-5, "critic_lr": 3e-5, "critic_target": "v3"}
 
 
 @dataclass

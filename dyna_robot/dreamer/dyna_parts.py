@@ -204,6 +204,12 @@ class DreamerLearner(Learner):
         self._prev_action = self.behavior.actor.mode(feature)
         return self._prev_action.cpu().numpy().astype(np.float64)
 
+    @torch.no_grad()
+    def state_value(self) -> float:
+        """The critic's V of the latest filtered state: the value its imagination learned for
+        where the robot really is (``robot.trials`` sets it beside the real return)."""
+        return float(self.behavior.value(self._state)[0])
+
     # -- the loop's interface ----------------------------------------------------------------
     def act(self, lanes, x, hypothetical: bool = False):
         """Step 3. Real: a numpy observation, filtered into the latent state first.

@@ -16,7 +16,11 @@ only, whose world has cells and counts bumps):
   where the trial started (with the mean action) and where it ended, and
   ``staying_return``: what staying at the end is worth (its last reward, forever);
 * ``end_best_return``: the most any trial from the end can still return (``best_return``),
-  the bound a critic's Q there should not exceed.
+  the bound a critic's Q there should not exceed;
+* ``discounted_return``: the trial's return discounted by ``config.gamma`` (what a critic
+  at its start estimates, up to the tail a trial cut at ``max_episode_steps`` leaves out),
+  and for a learner with a state-value critic (Dreamer's ``state_value``) ``start_value``,
+  its V of the trial's first state: the critic's error on real experience (issue 21).
 
 Trials are played one by one, or, for a learner with ``new_trials(n)`` (MPC, whose every
 action is a search), side by side: one batched call for every unfinished trial per step.
@@ -71,11 +75,15 @@ def play_one_by_one(learner, config, episode_seeds, starts, *, sampled: bool = F
                    if details and getattr(learner, "sac", None) is not None else None)
         total, ended, t, success = 0.0, False, 0, float("nan")
         bumps, so_far, action, reward = [], 0, np.zeros(2), 0.0
+        discounted, start_value = 0.0, None
         while not ended and t < config.max_episode_steps:
             action = (learner.act(np.arange(1), obs[None])[0] if sampled
                       else learner.mean_action(obs[None])[0])
+            if details and t == 0 and hasattr(learner, "state_value"):
+                start_value = learner.state_value()  # of the state the first action came from
             obs, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
+            discounted += config.gamma ** t * float(reward)
             t += 1
             ended = terminated or truncated
             if "is_success" in info:
@@ -94,6 +102,7 @@ def play_one_by_one(learner, config, episode_seeds, starts, *, sampled: bool = F
                 bumped_at_end=float(np.mean(bumps[-LAST_STEPS:])) if bumps else 0.0,
                 start_q=start_q, end_q=critic_value(learner, obs, action),
                 staying_return=float(reward) / (1.0 - config.gamma),
+                start_value=start_value, discounted_return=discounted,
                 end_best_return=best_return(world))
         trials.append(trial)
     env.close()
