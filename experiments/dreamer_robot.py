@@ -1,22 +1,32 @@
-"""Dreamer on the pymunk robot, from state and from pixels, beside MBPO and SAC (issue 9;
-Hafner et al. 2020, DreamerV3 2023).
+"""Dreamer on the pymunk robot, from state and from pixels, beside MBPO and SAC (issues 9,
+21; Hafner et al. 2020, DreamerV3 2023).
 
 The report's Dyna loop once more, with Dreamer's parts (``dyna_robot/dreamer``): real
 steps fill a replay of sequences; after every real step the RSSM world model takes one
 update on 16 replayed sequences of 32 steps, and from 256 of that batch's posterior
 states the actor imagines 15 steps in latent space; actor and critic learn from the
 imagined trajectories only (lambda-returns, the actor by backpropagation through the
-learned dynamics). The world is the shared robot world (``dyna_robot/robot``), as MBPO's (issue 7): the report's Fig. 2 maze as the
-continuous robot, smooth distance shaping, action noise 0.1; success = reaching G within
-200 steps, 10 evaluation trials with the mean action every 500 real steps. From state:
-2 seeds of 6000 real steps (as MBPO's runs); from pixels: 1 seed of 3000 (an update from
-pixels costs twice one from state, and the budget of this 2-core machine is hours).
+learned dynamics), with DreamerV3's behaviour settings (``dreamer.config.V3_BEHAVIOUR``:
+actor and critic step sizes 3e-5, the critic bootstrapping itself with the slow critic
+as its regulariser; V3's return normalisation). The world is the shared robot world
+(``dyna_robot/robot``), as MBPO's: the report's Fig. 2 maze as the continuous robot,
+smooth distance shaping, action noise 0.1, under issue 20's protocol (random training
+starts; every 500 real steps the mean action from 20 fixed start cells spread over the
+maze). The pixels are issue 21's frame: 32 x 48, the maze's aspect, the robot drawn red
+and 6 px across (``dreamer_imagination``'s, where the model was shown to draw and move
+it). 3 seeds per observation, 6000 real steps each; every evaluation's trials are kept
+(``log_trials``), so the critic's value of each trial's start can be set beside the
+return the trial really got.
 
-Targets tested (the issue's):
-1. from state, an evaluation success rate of at least 0.9, within a stated CPU budget
-   (aim: at most 3 CPU-hours per seed);
-2. from pixels (32 x 32), at least 0.8, within the budget.
-MBPO and SAC come from ``mbpo_robot``'s committed results (the same world and seeds).
+Targets tested (issue 21's): a sustained success (the mean of the last three
+evaluations) of at least 0.9 from state and 0.8 from pixels, in 3 of 3 seeds, each
+within 3 CPU-hours per seed on this machine. MBPO and SAC come from ``mbpo_robot``'s
+committed results (the same world, protocol and seeds).
+
+The collapse after success (issue 21: "diagnose ... from the logged quantities"):
+``series.<agent>.collapse`` sets the actor's entropy, V3's return scale, the critic's
+loss, the imagined return and the critic's error on real trials before a fall beside at
+it (``robot.collapse``).
 """
 
 from __future__ import annotations
@@ -26,29 +36,35 @@ import json
 import numpy as np
 
 from dyna_robot.dreamer import DreamerConfig
+from dyna_robot.dreamer.config import V3_BEHAVIOUR
 from dyna_robot.dreamer.run import QUICK
 from dyna_robot.infra.experiment import FIGURES_DIR, Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
-from dyna_robot.robot.multi_seed import (TIMING_KEYS, columns, curve, run_agents, rows_of, seeds_of,
-                                         steps_to, timing_of)
+from dyna_robot.robot.collapse import collapse_summary
+from dyna_robot.robot.multi_seed import columns, curve, run_agents, run_dir_of, rows_of, seeds_of, timing_of
+from dyna_robot.robot.protocol import protocol_settings
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
 TARGETS = {"state": 0.9, "pixels": 0.8}
-BUDGET_CPU_HOURS = 3.0  # per seed, the issue's aim
+BUDGET_CPU_HOURS = 3.0  # per seed, the issue's
+SEEDS = 3
+LAST = 3  # "sustained": the mean of the last three evaluations (issue 21)
+# issue 21's frame, dreamer_imagination's: the maze's aspect, a large red robot
+PIXELS = dict(frame="fit", robot_colour="red", robot_min_pixels=6.0)
 KEYS = ("step", "updates", "eval_success", "eval_return", "train_success",
         "train_return", "model_loss", "recon_loss", "reward_loss", "kl", "critic_loss",
-        "imagined_return", "entropy")
+        "imagined_return", "return_scale", "entropy", "critic_error", "start_value",
+        "start_discounted_return")
+# what is set before a fall beside at it (robot.collapse): Dreamer's own logged quantities
+DREAMER_QUANTITIES = ("entropy", "return_scale", "critic_loss", "imagined_return", "critic_error",
+                      "train_return", "train_success", "model_loss")
 
 
 def add_arguments(parser):
-    parser.add_argument("--seeds", type=int, default=None, help="seeds from state (default 2; 1 with --quick)")
-    parser.add_argument("--pixel-seeds", type=int, default=1,
-                        help="seeds from pixels (default 1: a pixel run costs about an hour here)")
-    parser.add_argument("--steps", type=int, default=None, help="real steps per run from state (default 6000)")
-    parser.add_argument("--pixel-steps", type=int, default=None,
-                        help="real steps per run from pixels (default 3000: an update from pixels "
-                             "costs twice one from state)")
+    parser.add_argument("--seeds", type=int, default=None,
+                        help=f"seeds per observation (default {SEEDS}; 1 with --quick)")
+    parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 6000)")
     parser.add_argument("--observations", default="state,pixels",
                         help="comma-separated: state, pixels (default both)")
     parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
@@ -56,83 +72,116 @@ def add_arguments(parser):
 
 
 def agents(args) -> dict[str, DreamerConfig]:
-    base = {**sized(args, quick=dict(QUICK), full={}), "device": args.device}
+    base = {**protocol_settings(args.quick), **V3_BEHAVIOUR, "log_trials": True,
+            **sized(args, quick=dict(QUICK), full={}), "device": args.device}
+    if args.quick:  # the protocol's starts, a quick run's few trials
+        base.update(eval_episodes=QUICK["eval_episodes"])
     if args.steps is not None:
         base["total_steps"] = args.steps
     kinds = [k.strip() for k in args.observations.split(",") if k.strip()]
     bad = set(kinds) - set(TARGETS)
     if bad or not kinds:
         raise ValueError(f"--observations takes state and/or pixels, got {args.observations!r}")
-    steps = {"state": base.get("total_steps", 6000),
-             "pixels": args.pixel_steps if args.pixel_steps is not None else base.get("total_steps", 3000)}
-    return {f"Dreamer, {kind}": DreamerConfig(**{**base, "total_steps": steps[kind]}, observation=kind)
-            for kind in kinds}
+    out = {}
+    for kind in kinds:
+        pixels = PIXELS if kind == "pixels" else {}
+        if kind == "pixels" and args.quick:  # the quick frame: 16 high, 24 wide
+            pixels = {**pixels, "robot_min_pixels": 3.0}
+        out[f"Dreamer, {kind}"] = DreamerConfig(**base, **pixels, observation=kind)
+    return out
 
 
 def mbpo_reference() -> dict:
     """MBPO and SAC's curves from ``mbpo_robot``'s committed JSON (empty if not run): the
-    same world, evaluation and seeds 0-2 (their runs are not repeated here)."""
+    same world, protocol and seeds (their runs are not repeated here)."""
     path = FIGURES_DIR / "mbpo_robot.json"
     if not path.exists():
         return {}
     series = json.loads(path.read_text())["series"]
-    # without measured times (a record written before they moved to runtime holds them)
-    return {label: {**s, "runs": [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in s["runs"]]}
+    keep = ("step", "updates", "eval_success", "eval_return", "train_success", "train_return")
+    return {label: {"seeds": s["seeds"], "runs": [{k: r[k] for k in keep if k in r} for r in s["runs"]]}
             for label, s in series.items() if label in ("MBPO", "SAC, G = 10", "SAC, G = 1")}
+
+
+def critic_on_real_trials(path) -> dict[int, dict]:
+    """Per evaluation step (a run's ``trials.jsonl``): the critic's V of each trial's start
+    against the trial's discounted return, medians over the trials: ``start_value``,
+    ``start_discounted_return`` and ``critic_error`` (V minus the return; a trial cut at
+    200 steps leaves out its tail, so failures' returns are a little too high)."""
+    out = {}
+    if not path.exists():
+        return out
+    for line in path.read_text().splitlines():
+        evaluation = json.loads(line)
+        values = np.array([t["start_value"] for t in evaluation["trials"]], dtype=float)
+        returns = np.array([t["discounted_return"] for t in evaluation["trials"]], dtype=float)
+        out[int(evaluation["step"])] = {"start_value": float(np.median(values)),
+                                        "start_discounted_return": float(np.median(returns)),
+                                        "critic_error": float(np.median(values - returns))}
+    return out
+
+
+def with_critic_error(args, label, seeds, rows_per_seed) -> list[list[dict]]:
+    """Each evaluation row with the critic's error on that evaluation's real trials."""
+    out = []
+    for seed, rows in zip(seeds, rows_per_seed):
+        measured = critic_on_real_trials(run_dir_of(args, "dreamer_robot", label, seed) / "trials.jsonl")
+        empty = dict.fromkeys(("start_value", "start_discounted_return", "critic_error"))
+        out.append([{**r, **measured.get(int(r["step"]), empty)} for r in rows])
+    return out
 
 
 # -- the claims (one per observation), with their rule -------------------------------------
 
-def _within_budget(m, budget_cpu_hours):
-    """Per seed: it got to the target and its whole run took at most the budget."""
-    return np.asarray(m["hit"]) & np.array([c <= budget_cpu_hours * 3600 for c in m["cpu_s"]])
+def sustained(rows) -> float:
+    """The mean success of a run's last ``LAST`` evaluations (issue 21's "sustained")."""
+    return float(np.mean([r["eval_success"] for r in rows[-LAST:]]))
 
 
 WITHIN_BUDGET = Rule(
-    reproduced=Test("every seed gets there within the budget ({budget_cpu_hours:g} CPU-hours)",
-                    lambda m, budget_cpu_hours: _within_budget(m, budget_cpu_hours).all(),
+    reproduced=Test("every seed's mean of its last {last} evaluations reaches the target and "
+                    "its run took at most {budget_cpu_hours:g} CPU-hours",
+                    lambda m, last, budget_cpu_hours: all(m["good"]), last=LAST,
                     budget_cpu_hours=BUDGET_CPU_HOURS),
-    partly=Test("some", lambda m, budget_cpu_hours: _within_budget(m, budget_cpu_hours).any(),
-                budget_cpu_hours=BUDGET_CPU_HOURS))
+    partly=Test("some seed's", lambda m: any(m["good"])))
 
 
-def dreamer_reaches_the_target(label, config, rows) -> dict:
-    """1, 2. Dreamer reaches the target success rate within the CPU budget."""
+def dreamer_keeps_the_target(label, config, rows) -> dict:
+    """1, 2. Dreamer's sustained success reaches the target within the CPU budget."""
     kind = config.observation
     target = TARGETS[kind]
-    reach, hit = steps_to(rows, target)
+    kept = [sustained(r) for r in rows]
     cpu = [r[-1]["cpu_s"] for r in rows]
-    best = [max(r["eval_success"] for r in run_rows) for run_rows in rows]
-    final = [run_rows[-1]["eval_success"] for run_rows in rows]
+    good = [k >= target and c <= BUDGET_CPU_HOURS * 3600 for k, c in zip(kept, cpu)]
+    best = [max(x["eval_success"] for x in r) for r in rows]
     return claim_by_rule(
-        f"From {kind}, Dreamer reaches an evaluation success rate of at least {target} on "
-        f"the shaped robot maze within {BUDGET_CPU_HOURS:.0f} CPU-hours per seed.",
-        WITHIN_BUDGET, {"hit": hit, "cpu_s": cpu},
-        f"real steps to {target} per seed: "
-        + ", ".join(f"{s:.0f}" + ("" if h else "+ (never)") for s, h in zip(reach, hit))
-        + f"; best evaluation {', '.join(f'{b:.1f}' for b in best)}; final "
-        f"{', '.join(f'{f:.1f}' for f in final)}; {config.total_steps} real steps and "
-        f"{', '.join(str(r[-1]['updates']) for r in rows)} updates per run; the budget is "
+        f"From {kind}, Dreamer keeps an evaluation success rate of at least {target} (the mean "
+        f"of its last {LAST} evaluations) on the shaped robot maze in every seed, within "
+        f"{BUDGET_CPU_HOURS:.0f} CPU-hours per seed.",
+        WITHIN_BUDGET, {"good": good},
+        f"mean success of the last {LAST} evaluations per seed: {', '.join(f'{k:.2f}' for k in kept)}; "
+        f"best evaluation {', '.join(f'{b:.2f}' for b in best)}; {config.total_steps} real steps "
+        f"and {', '.join(str(r[-1]['updates']) for r in rows)} updates per run; the budget is "
         f"checked on this machine's CPU-hours per run (machine-dependent, in runtime.measured: "
         f"{'every run within it' if all(c <= BUDGET_CPU_HOURS * 3600 for c in cpu) else 'not every run within it'})")
 
 
 def run(args) -> dict:
-    if args.pixel_seeds < 1:
-        raise ValueError("--pixel-seeds must be >= 1")
     configs = agents(args)
-    seeds = {"state": seeds_of(args, full=2), "pixels": [args.seed + i for i in range(args.pixel_seeds)]}
-    rows = {}
-    for label, config in configs.items():  # each observation with its own seeds, one sweep each
-        rows.update(run_agents("dreamer_robot", {label: config}, seeds[config.observation],
-                                       args, args.quick))
-    claims = [dreamer_reaches_the_target(label, config, rows[label]) for label, config in configs.items()]
-    series = {label: {"seeds": seeds[configs[label].observation], "runs": columns(v, KEYS)}
+    seeds = seeds_of(args, full=SEEDS)
+    rows = run_agents("dreamer_robot", configs, seeds, args, args.quick)
+    rows = {label: with_critic_error(args, label, seeds, v) for label, v in rows.items()}
+    claims = [dreamer_keeps_the_target(label, config, rows[label]) for label, config in configs.items()]
+    series = {label: {"seeds": seeds, "runs": columns(v, KEYS),
+                      # issue 21: the collapse after success, from Dreamer's logged quantities
+                      "collapse": collapse_summary(v, quantities=DREAMER_QUANTITIES)}
               for label, v in rows.items()}
     return {"series": {"dreamer": series, "reference": mbpo_reference()}, "claims": claims,
             "timing": timing_of(rows),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
-                       "targets": TARGETS, "budget_cpu_hours": BUDGET_CPU_HOURS,
+                       "eval_episodes": next(iter(configs.values())).eval_episodes,
+                       "targets": TARGETS, "sustained_over_last": LAST,
+                       "budget_cpu_hours": BUDGET_CPU_HOURS, "v3_behaviour": dict(V3_BEHAVIOUR),
                        "runs_dir": "runs/dreamer_robot"}}
 
 
@@ -151,7 +200,7 @@ def plot(record, path):
     for label, s in {**dreamer, **reference}.items():
         _plot_runs(axes[0, 0], s["runs"], "eval_success", "step", label, colors[label])
     for label, s in dreamer.items():
-        _plot_runs(axes[0, 1], s["runs"], "eval_success", "updates", label, colors[label])
+        _plot_runs(axes[0, 1], s["runs"], "critic_error", "step", label, colors[label])
         _plot_runs(axes[1, 0], s["runs"], "eval_return", "step", f"{label}, evaluation", colors[label])
         grid, values = curve([rows_of(r) for r in s["runs"]], "train_return")
         measured = np.isfinite(values).any(axis=0)  # no finished training trial at step 0
@@ -159,17 +208,18 @@ def plot(record, path):
         axes[1, 0].plot(grid, np.nanmean(values, axis=0), color=colors[label], ls="--", lw=1,
                         label=f"{label}, training (mean of last 10 trials)")
         _plot_runs(axes[1, 1], s["runs"], "recon_loss", "step", label, colors[label])
-    for ax in (axes[0, 0], axes[0, 1]):
-        ax.set_ylabel("evaluation success rate")
-        ax.set_ylim(-0.03, 1.03)
-        for target in record["config"]["targets"].values():
-            ax.axhline(target, color="0.3", ls=":", lw=1)
+    axes[0, 0].set_ylabel("evaluation success rate")
+    axes[0, 0].set_ylim(-0.03, 1.03)
+    for target in record["config"]["targets"].values():
+        axes[0, 0].axhline(target, color="0.3", ls=":", lw=1)
+    axes[0, 1].axhline(0.0, color="0.3", ls=":", lw=1)
+    axes[0, 1].set_ylabel("critic's V(start) - discounted return")
     longest = max(max(r["step"]) for s in dreamer.values() for r in s["runs"])
     axes[0, 0].set_xlim(0, longest)  # SAC at G = 1 ran longer; the comparison is over Dreamer's steps
     axes[0, 0].set_xlabel("real environment steps")
     axes[0, 0].set_title("Against real experience (band: min-max over seeds)", fontsize=9)
-    axes[0, 1].set_xlabel("updates (world model + actor-critic)")
-    axes[0, 1].set_title("Against updates", fontsize=9)
+    axes[0, 1].set_xlabel("real environment steps")
+    axes[0, 1].set_title("The critic on the evaluation's real trials (median over the 20)", fontsize=9)
     axes[1, 0].set_xlabel("real environment steps")
     axes[1, 0].set_ylabel("return per trial")
     axes[1, 1].set_xlabel("real environment steps")
@@ -183,7 +233,9 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="dreamer_robot", report_figure="— (Dreamer)", group="robot",
     title="Dreamer from state and from pixels on the pymunk robot, beside MBPO and SAC",
-    run=run, plot=plot, add_arguments=add_arguments, minutes=90, doc=__doc__)
+    run=run, plot=plot, add_arguments=add_arguments, minutes=240,
+    full_run_pending=True,  # issue 21's protocol run is not yet made; the committed JSON is issue 9's
+    doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))

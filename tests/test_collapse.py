@@ -85,3 +85,12 @@ def test_robot_collapse_compares_the_fall_with_the_last_evaluation_at_the_thresh
     # a run that never fell, or never reached the threshold, has no fall
     assert module.at_the_fall(args, 7, [{"step": s, "eval_success": 0.95} for s in steps]) is None
     assert module.at_the_fall(args, 7, [{"step": s, "eval_success": 0.1} for s in steps]) is None
+
+
+def test_an_agent_names_its_own_quantities():
+    rows = [{**r, "critic_error": e} for r, e in zip(rows_of([1.0, 0.9, 0.0]), [0.1, 0.3, 2.0])]
+    out = collapse_summary([rows], quantities=("critic_error",))
+    assert set(out["changes"]) == {"critic_error"}  # alpha is not asked for
+    assert out["per_run"][0]["before"]["critic_error"] == pytest.approx(0.2)
+    assert out["changes"]["critic_error"]["median_at"] == pytest.approx(2.0)
+    assert "critic_error" not in collapse_summary([rows])["changes"]  # not among the defaults

@@ -41,7 +41,7 @@ def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
              if k in ("cpu_s", "wall_s", "wall") or "per_update" in k or "ms_per" in k]
     assert not timed, f"machine-dependent times outside runtime: {timed}"
     if name in ("mbpo_robot", "mbpo_robot_sparse", "robot_collapse", "mbpo_rollout_length", "mpc_robot",
-                "mpc_horizon", "dreamer_robot"):
+                "mpc_horizon", "dreamer_robot", "dreamer_pendulum"):
         assert (tmp_path / "runs" / name).is_dir()  # run folders go under --out
     if name == "mbpo_benchmarks":  # the model check of every MBPO run, from its checkpoint
         checks = record["ablations"]["Pendulum-v1"]["model_errors"]["per_seed"]

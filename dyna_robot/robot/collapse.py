@@ -39,14 +39,15 @@ def _mean(values: np.ndarray) -> float | None:
 
 
 def collapse_of(rows: list[dict], threshold: float = THRESHOLD, below: float = COLLAPSE_BELOW,
-                key: str = "eval_success") -> dict | None:
+                key: str = "eval_success", quantities=QUANTITIES) -> dict | None:
     """One run's first fall after success; None if the run never reached ``threshold``.
 
     Returns ``peak_step`` (the first evaluation at the threshold), ``collapse_step`` (the
     first later evaluation at ``below`` or under; None if it never fell), ``recovered``
     (success back at the threshold after the fall), and ``before`` / ``at``: each logged
     quantity's mean over the evaluations from the peak to just before the fall, and over
-    the fall and the evaluation after it."""
+    the fall and the evaluation after it (``quantities``: which; an agent's own, e.g.
+    Dreamer's)."""
     if not 0.0 <= below < threshold <= 1.0:
         raise ValueError(f"need 0 <= below < threshold <= 1, got below={below}, threshold={threshold}")
     success = _column(rows, key)
@@ -62,7 +63,7 @@ def collapse_of(rows: list[dict], threshold: float = THRESHOLD, below: float = C
     fall = peak + int(fell[0])
     out["collapse_step"] = int(rows[fall]["step"])
     out["recovered"] = bool((success[fall:] >= threshold).any())
-    for name in QUANTITIES:
+    for name in quantities:
         if not rows or name not in rows[0]:
             continue
         values = _column(rows, name)
@@ -72,15 +73,15 @@ def collapse_of(rows: list[dict], threshold: float = THRESHOLD, below: float = C
 
 
 def collapse_summary(rows_per_seed: list[list[dict]], threshold: float = THRESHOLD,
-                     below: float = COLLAPSE_BELOW) -> dict:
+                     below: float = COLLAPSE_BELOW, quantities=QUANTITIES) -> dict:
     """Over seeds: runs that reached the threshold, fell, came back; the median steps from
     the peak to the fall; and per logged quantity the medians before and at the fall and in
     how many falls it rose."""
-    runs = [collapse_of(rows, threshold, below) for rows in rows_per_seed]
+    runs = [collapse_of(rows, threshold, below, quantities=quantities) for rows in rows_per_seed]
     reached = [r for r in runs if r is not None]
     fell = [r for r in reached if r["collapse_step"] is not None]
     changes = {}
-    for name in QUANTITIES:
+    for name in quantities:
         pairs = [(r["before"].get(name), r["at"].get(name)) for r in fell]
         pairs = [(b, a) for b, a in pairs if b is not None and a is not None]
         if pairs:
