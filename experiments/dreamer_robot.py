@@ -26,7 +26,9 @@ committed results (the same world, protocol and seeds).
 The collapse after success (issue 21: "diagnose ... from the logged quantities"):
 ``series.<agent>.collapse`` sets the actor's entropy, V3's return scale, the critic's
 loss, the imagined return and the critic's error on real trials before a fall beside at
-it (``robot.collapse``).
+it (``robot.collapse``). The contrast is a third agent from state with issue 9's
+behaviour settings (step sizes 1e-4, the slow critic as the returns' target), on the
+same seeds; claim 3 (ours) says which falls and why.
 """
 
 from __future__ import annotations
@@ -56,6 +58,9 @@ KEYS = ("step", "updates", "eval_success", "eval_return", "train_success",
         "train_return", "model_loss", "recon_loss", "reward_loss", "kl", "critic_loss",
         "imagined_return", "return_scale", "entropy", "critic_error", "start_value",
         "start_discounted_return")
+# issue 21's contrast: issue 9's behaviour settings (actor and critic step sizes 1e-4, the
+# slow critic as the returns' target), from state, the rest as "Dreamer, state"
+FORMER = "Dreamer, state, issue 9's behaviour"
 # what is set before a fall beside at it (robot.collapse): Dreamer's own logged quantities
 DREAMER_QUANTITIES = ("entropy", "return_scale", "critic_loss", "imagined_return", "critic_error",
                       "train_return", "train_success", "model_loss")
@@ -65,8 +70,9 @@ def add_arguments(parser):
     parser.add_argument("--seeds", type=int, default=None,
                         help=f"seeds per observation (default {SEEDS}; 1 with --quick)")
     parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 6000)")
-    parser.add_argument("--observations", default="state,pixels",
-                        help="comma-separated: state, pixels (default both)")
+    parser.add_argument("--observations", default="state,pixels,issue9",
+                        help="comma-separated: state, pixels, issue9 (from state with issue 9's "
+                             "behaviour settings, the collapse's contrast); default all three")
     parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
     add_sweep_arguments(parser)
 
@@ -79,11 +85,15 @@ def agents(args) -> dict[str, DreamerConfig]:
     if args.steps is not None:
         base["total_steps"] = args.steps
     kinds = [k.strip() for k in args.observations.split(",") if k.strip()]
-    bad = set(kinds) - set(TARGETS)
+    bad = set(kinds) - {*TARGETS, "issue9"}
     if bad or not kinds:
-        raise ValueError(f"--observations takes state and/or pixels, got {args.observations!r}")
+        raise ValueError(f"--observations takes state, pixels and/or issue9, got {args.observations!r}")
     out = {}
     for kind in kinds:
+        if kind == "issue9":  # the contrast: the config's defaults, issue 9's behaviour settings
+            former = {k: v for k, v in base.items() if k not in V3_BEHAVIOUR}
+            out[FORMER] = DreamerConfig(**former, observation="state")
+            continue
         pixels = PIXELS if kind == "pixels" else {}
         if kind == "pixels" and args.quick:  # the quick frame: 16 high, 24 wide
             pixels = {**pixels, "robot_min_pixels": 3.0}
@@ -166,16 +176,56 @@ def dreamer_keeps_the_target(label, config, rows) -> dict:
         f"{'every run within it' if all(c <= BUDGET_CPU_HOURS * 3600 for c in cpu) else 'not every run within it'})")
 
 
+# (ours) the collapse's cause, written after one exploratory run of each setting on seed 0
+# (issue 9's fell at step 3856 with the critic's value of the trials' starts 11.5 above
+# their real discounted return; V3's kept 1.0 to the end), before the protocol run:
+# seeds 1 and 2 are the test, seed 0 repeats the exploration
+FALLS_WITH_AN_OVERVALUING_CRITIC = Rule(
+    reproduced=Test("issue 9's settings fall in most of their runs that reach {threshold}, V3's in "
+                    "none, and at every fall the critic's error on the real trials rises",
+                    lambda m, threshold: m["former_falls"] > m["former_reached"] / 2
+                    and m["v3_falls"] == 0 and m["error_rose_in"] == m["former_falls"], threshold=0.9),
+    partly=Test("the falls differ so (the critic's error not rising at every fall)",
+                lambda m: m["former_falls"] > m["former_reached"] / 2 and m["v3_falls"] == 0),
+    untestable=Test("issue 9's settings never reach the threshold (nothing to fall from)",
+                    lambda m: m["former_reached"] == 0))
+
+
+def v3_keeps_what_issue_9s_settings_lose(series) -> dict:
+    """3. (ours) Issue 9's settings fall after success, with a critic that over-values
+    the states the policy then goes to; V3's do not fall."""
+    former, v3 = series[FORMER]["collapse"], series["Dreamer, state"]["collapse"]
+    error = former["changes"].get("critic_error", {"rose_in": 0, "of": 0, "median_before": None,
+                                                   "median_at": None})
+    fmt = lambda v: "n/a" if v is None else f"{v:+.2f}"  # noqa: E731
+    return claim_by_rule(
+        "(ours) Dreamer's fall after success is its critic's: with issue 9's behaviour settings "
+        "(step sizes 1e-4, the slow critic as target) it falls and its critic over-values the "
+        "real trials' starts as it does; with DreamerV3's it does not fall.",
+        FALLS_WITH_AN_OVERVALUING_CRITIC,
+        {"former_reached": former["reached"], "former_falls": former["collapsed"],
+         "v3_falls": v3["collapsed"], "error_rose_in": error["rose_in"]},
+        f"issue 9's settings: {former['collapsed']} of the {former['reached']} runs that reached "
+        f"0.9 fell ({former['recovered']} came back); the critic's error on the real trials "
+        f"(its V of each start minus the trial's discounted return, median) "
+        f"{fmt(error['median_before'])} before the fall and {fmt(error['median_at'])} at it, higher "
+        f"in {error['rose_in']} of {error['of']} falls; V3's settings: {v3['collapsed']} of the "
+        f"{v3['reached']} that reached 0.9 fell")
+
+
 def run(args) -> dict:
     configs = agents(args)
     seeds = seeds_of(args, full=SEEDS)
     rows = run_agents("dreamer_robot", configs, seeds, args, args.quick)
     rows = {label: with_critic_error(args, label, seeds, v) for label, v in rows.items()}
-    claims = [dreamer_keeps_the_target(label, config, rows[label]) for label, config in configs.items()]
+    claims = [dreamer_keeps_the_target(label, config, rows[label])
+              for label, config in configs.items() if label != FORMER]
     series = {label: {"seeds": seeds, "runs": columns(v, KEYS),
                       # issue 21: the collapse after success, from Dreamer's logged quantities
                       "collapse": collapse_summary(v, quantities=DREAMER_QUANTITIES)}
               for label, v in rows.items()}
+    if FORMER in series and "Dreamer, state" in series:
+        claims.append(v3_keeps_what_issue_9s_settings_lose(series))
     return {"series": {"dreamer": series, "reference": mbpo_reference()}, "claims": claims,
             "timing": timing_of(rows),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
