@@ -46,7 +46,12 @@ BASE_COLUMNS = ("step", "trials", "updates", "wall_s", "cpu_s", "eval_success", 
 
 
 class RobotLearner(Learner, Protocol):
-    """What the driver needs of a robot agent's learner, beyond the loop's ``Learner``."""
+    """What the driver needs of a robot agent's learner, beyond the loop's ``Learner``.
+
+    Optional, read by ``robot.trials`` where a learner has them: ``new_trials(n)`` (start
+    n trials to be played side by side, MPC's), ``sac`` (a SAC whose critic gives Q(s, a)
+    at a trial's start and end) and ``state_value()`` (a state-value critic's V of the
+    latest filtered state, Dreamer's)."""
 
     real_steps: int  # real steps learned from so far
     updates: int  # gradient updates of its behaviour so far
