@@ -154,7 +154,7 @@ def plot(record, path):
     axes[0].set_ylabel("evaluation return (mean of 5 episodes)")
     axes[0].set_title(f"{record['config']['task']} (band: min-max over seeds)", fontsize=9)
     for label, s in dreamer.items():
-        _plot(axes[1], s["runs"], "imagined_return", f"{label}, imagined return (per step)", colors[label])
+        _plot(axes[1], s["runs"], "imagined_return", f"{label}, imagined lambda-return at s_0", colors[label])
         _plot(axes[1], s["runs"], "return_scale", f"{label}, return scale S", PALETTE[-1])
     axes[1].set_xlabel("real environment steps")
     axes[1].set_title("Imagination: the lambda-return at s_0 and V3's scale S", fontsize=9)
@@ -167,7 +167,6 @@ EXPERIMENT = Experiment(
     name="dreamer_pendulum", report_figure="— (Dreamer)", group="robot",
     title="Dreamer from state on Pendulum-v1 beside SAC: a task with a known answer",
     run=run, plot=plot, add_arguments=add_arguments, minutes=90,
-    full_run_pending=True,  # issue 21: its full run is under way, not committed
     doc=__doc__)
 
 if __name__ == "__main__":
