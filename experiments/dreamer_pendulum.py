@@ -28,17 +28,19 @@ from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.config import V3_BEHAVIOUR
 from dyna_robot.dreamer.run import QUICK
 from dyna_robot.infra.experiment import FIGURES_DIR, Experiment, main
-from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.plotting import PALETTE, save, subplots
+from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.infra.sweep import add_sweep_arguments
-from dyna_robot.robot.multi_seed import TIMING_KEYS, columns, curve, rows_of, run_agents, seeds_of, timing_of
+from dyna_robot.robot.multi_seed import (TIMING_KEYS, band_over_seeds, columns, rows_of, run_agents, seeds_of,
+                                         timing_of)
 
 TASK = "Pendulum-v1"
-THRESHOLD = -200.0
-# mbpo_benchmarks' task settings (its TASKS["Pendulum-v1"] and EVAL_EPISODES), so that the
-# curves compare step for step
-TASK_SETTINGS = dict(env_id=TASK, termination="none", total_steps=6000, max_episode_steps=200,
-                     eval_every=500, eval_episodes=5)
+BENCHMARKS = experiment_module("mbpo_benchmarks")
+THRESHOLD = BENCHMARKS.TASKS[TASK]["threshold"]
+# mbpo_benchmarks' own task settings and evaluation, so that the curves compare step for step
+TASK_SETTINGS = {"env_id": TASK, "eval_episodes": BENCHMARKS.EVAL_EPISODES,
+                 **{k: v for k, v in BENCHMARKS.TASKS[TASK].items() if k != "threshold"}}
 SEEDS = 3
 LABEL = "Dreamer (V3 behaviour), state"
 REFERENCE = ("SAC, G = 1", "SB3 SAC, G = 1", "MBPO")
@@ -77,16 +79,9 @@ def sac_reference() -> dict:
 
 
 def steps_to_threshold(runs: list[dict]) -> tuple[np.ndarray, np.ndarray]:
-    """Per run (a columns dict): real steps at the first evaluation with mean return >=
-    THRESHOLD, and whether it got there (if not: its last step, a lower bound); the
-    measure of ``mbpo_benchmarks``."""
-    steps, hit = [], []
-    for run in runs:
-        at = next((s for s, v in zip(run["step"], run["eval_return"])
-                   if v is not None and v >= THRESHOLD), None)
-        steps.append(run["step"][-1] if at is None else at)
-        hit.append(at is not None)
-    return np.array(steps, dtype=float), np.array(hit)
+    """Per run (a ``columns`` dict): ``mbpo_benchmarks``'s measure, the real steps at the
+    first evaluation with mean return >= THRESHOLD and whether it got there."""
+    return BENCHMARKS.steps_to_threshold([rows_of(r) for r in runs], THRESHOLD)
 
 
 # DEVIATION (our rule, the issue's "a budget where SAC solves it"): SAC (G = 1) solves it in
@@ -134,28 +129,20 @@ def run(args) -> dict:
                        "runs_dir": "runs/dreamer_pendulum"}}
 
 
-def _plot(ax, runs, key, label, color):
-    grid, values = curve([rows_of(r) for r in runs], key)
-    measured = np.isfinite(values).any(axis=0)
-    grid, values = grid[measured], values[:, measured]
-    band(ax, grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0), np.nanmax(values, axis=0),
-         f"{label} ({len(runs)} seeds)", color)
-
-
 def plot(record, path):
     fig, axes = subplots(1, 2, width=11.0, height=4.0)
     axes = axes[0]
     dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
     colors = dict(zip(list(dreamer) + list(reference), PALETTE))
     for label, s in {**dreamer, **reference}.items():
-        _plot(axes[0], s["runs"], "eval_return", label, colors[label])
+        band_over_seeds(axes[0], s["runs"], "eval_return", label, colors[label])
     axes[0].axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
     axes[0].set_xlabel("real environment steps")
     axes[0].set_ylabel("evaluation return (mean of 5 episodes)")
     axes[0].set_title(f"{record['config']['task']} (band: min-max over seeds)", fontsize=9)
     for label, s in dreamer.items():
-        _plot(axes[1], s["runs"], "imagined_return", f"{label}, imagined lambda-return at s_0", colors[label])
-        _plot(axes[1], s["runs"], "return_scale", f"{label}, return scale S", PALETTE[-1])
+        band_over_seeds(axes[1], s["runs"], "imagined_return", f"{label}, imagined lambda-return at s_0", colors[label])
+        band_over_seeds(axes[1], s["runs"], "return_scale", f"{label}, return scale S", PALETTE[-1])
     axes[1].set_xlabel("real environment steps")
     axes[1].set_title("Imagination: the lambda-return at s_0 and V3's scale S", fontsize=9)
     for ax in axes:

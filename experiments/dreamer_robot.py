@@ -43,9 +43,10 @@ from dyna_robot.dreamer.run import QUICK
 from dyna_robot.infra.experiment import FIGURES_DIR, Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.robot.collapse import collapse_summary
-from dyna_robot.robot.multi_seed import columns, curve, run_agents, run_dir_of, rows_of, seeds_of, timing_of
+from dyna_robot.robot.multi_seed import (band_over_seeds, columns, curve, run_agents, run_dir_of, rows_of,
+                                         seeds_of, timing_of)
 from dyna_robot.robot.protocol import protocol_settings
-from dyna_robot.infra.plotting import PALETTE, band, save, subplots
+from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
 TARGETS = {"state": 0.9, "pixels": 0.8}
@@ -235,29 +236,21 @@ def run(args) -> dict:
                        "runs_dir": "runs/dreamer_robot"}}
 
 
-def _plot_runs(ax, runs, key, x, label, color):
-    grid, values = curve([rows_of(r) for r in runs], key, x=x)
-    measured = np.isfinite(values).any(axis=0)  # e.g. no loss before the first update
-    grid, values = grid[measured], values[:, measured]
-    band(ax, grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0), np.nanmax(values, axis=0),
-         f"{label} ({len(runs)} seeds)", color)
-
-
 def plot(record, path):
     fig, axes = subplots(2, 2, width=11.0, height=7.5)
     dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
     colors = dict(zip(list(dreamer) + list(reference), PALETTE * 2))
     for label, s in {**dreamer, **reference}.items():
-        _plot_runs(axes[0, 0], s["runs"], "eval_success", "step", label, colors[label])
+        band_over_seeds(axes[0, 0], s["runs"], "eval_success", label, colors[label])
     for label, s in dreamer.items():
-        _plot_runs(axes[0, 1], s["runs"], "critic_error", "step", label, colors[label])
-        _plot_runs(axes[1, 0], s["runs"], "eval_return", "step", f"{label}, evaluation", colors[label])
+        band_over_seeds(axes[0, 1], s["runs"], "critic_error", label, colors[label])
+        band_over_seeds(axes[1, 0], s["runs"], "eval_return", f"{label}, evaluation", colors[label])
         grid, values = curve([rows_of(r) for r in s["runs"]], "train_return")
         measured = np.isfinite(values).any(axis=0)  # no finished training trial at step 0
         grid, values = grid[measured], values[:, measured]
         axes[1, 0].plot(grid, np.nanmean(values, axis=0), color=colors[label], ls="--", lw=1,
                         label=f"{label}, training (mean of last 10 trials)")
-        _plot_runs(axes[1, 1], s["runs"], "recon_loss", "step", label, colors[label])
+        band_over_seeds(axes[1, 1], s["runs"], "recon_loss", label, colors[label])
     axes[0, 0].set_ylabel("evaluation success rate")
     axes[0, 0].set_ylim(-0.03, 1.03)
     for target in record["config"]["targets"].values():

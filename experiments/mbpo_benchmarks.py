@@ -43,7 +43,7 @@ from dyna_robot.mbpo.sb3_reference import SB3SACConfig
 from dyna_robot.robot.driver import read_metrics
 from dyna_robot.robot.protocol import ratio_interval
 from dyna_robot.robot.multi_seed import (RUNS_DIR, columns, curve, rows_of, run_agents, run_dir_of,
-                                         seeds_of, timing_of)
+                                         seeds_of, steps_to, timing_of)
 from dyna_robot.seeding import integer_seeds, spawn_streams
 
 # DEVIATION (the paper gives no Pendulum budget): 6000 real steps for Pendulum, 15 000
@@ -120,12 +120,7 @@ def agents_for(task: str, args) -> dict:
 def steps_to_threshold(rows_per_seed, threshold: float):
     """Per seed: real steps at the first evaluation with mean return >= threshold, and
     whether it got there (if not: the run's last step, a lower bound)."""
-    steps, reached = [], []
-    for rows in rows_per_seed:
-        hit = next((r for r in rows if r["eval_return"] is not None and r["eval_return"] >= threshold), None)
-        steps.append(hit["step"] if hit else rows[-1]["step"])
-        reached.append(hit is not None)
-    return np.array(steps, dtype=float), np.array(reached)
+    return steps_to(rows_per_seed, threshold, key="eval_return")
 
 
 def _interval(a, b) -> str:

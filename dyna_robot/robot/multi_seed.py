@@ -137,15 +137,28 @@ def first_reaching(rows: list[dict], threshold: float = 0.9, key: str = "eval_su
     return next((r for r in rows if r[key] is not None and r[key] >= threshold), None)
 
 
-def steps_to(rows_per_seed, threshold: float = 0.9, x: str = "step"):
-    """Per seed: ``x`` at the first evaluation reaching the threshold, and whether it was
-    reached (if not, the run's last ``x``: a lower bound)."""
+def steps_to(rows_per_seed, threshold: float = 0.9, x: str = "step", key: str = "eval_success"):
+    """Per seed: ``x`` at the first evaluation whose ``key`` reaches the threshold, and
+    whether it was reached (if not, the run's last ``x``: a lower bound)."""
     values, reached = [], []
     for rows in rows_per_seed:
-        hit = first_reaching(rows, threshold)
+        hit = first_reaching(rows, threshold, key)
         values.append(float(hit[x]) if hit else float(rows[-1][x]))
         reached.append(hit is not None)
     return np.array(values), np.array(reached)
+
+
+def band_over_seeds(ax, runs: list[dict], key: str, label: str, color: str, x: str = "step") -> None:
+    """The runs' ``key`` (each a ``columns`` dict) against ``x``: the mean over seeds as a
+    line, their min-max as a band, where any seed measured it (no loss before the first
+    update, no finished training trial at step 0)."""
+    from ..infra.plotting import band  # plotting only where a figure is drawn
+
+    grid, values = curve([rows_of(r) for r in runs], key, x=x)
+    measured = np.isfinite(values).any(axis=0)
+    grid, values = grid[measured], values[:, measured]
+    band(ax, grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0), np.nanmax(values, axis=0),
+         f"{label} ({len(runs)} seeds)", color)
 
 
 def wall_distance(maze, x: np.ndarray, y: np.ndarray) -> np.ndarray:
