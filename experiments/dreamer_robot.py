@@ -277,7 +277,6 @@ EXPERIMENT = Experiment(
     name="dreamer_robot", report_figure="— (Dreamer)", group="robot",
     title="Dreamer from state and from pixels on the pymunk robot, beside MBPO and SAC",
     run=run, plot=plot, add_arguments=add_arguments, minutes=240,
-    full_run_pending=True,  # issue 21's protocol run is not yet made; the committed JSON is issue 9's
     doc=__doc__)
 
 if __name__ == "__main__":
