@@ -57,6 +57,9 @@ class DynaResult:
     truncated: np.ndarray  # bool, (n_lanes, n_trials): trial stopped at max_steps_per_trial
     real_updates: int  # eq. (1) updates from real experience, all lanes together
     hypothetical_updates: int  # eq. (1) updates from hypothetical experience
+    # bool, (n_lanes, n_trials): trial not run, the lane's Q-hat had diverged
+    # (``Learner.has_diverged``); its steps are 0 and it is not truncated
+    stopped: np.ndarray | None = None
 
 
 def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,
@@ -114,10 +117,24 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
     steps_per_trial = np.zeros((n_lanes, n_trials), dtype=np.intp)
     truncated = np.zeros((n_lanes, n_trials), dtype=bool)
     owes_planning = np.zeros(n_lanes, dtype=bool)  # a real step's N hypothetical ones are due
+    stopped = np.zeros((n_lanes, n_trials), dtype=bool)
+
+    def stop_diverged(lanes):
+        """Lanes whose Q-hat is no longer finite run no more trials: NaN never becomes a
+        number again, so their trials would be random walks to the step limit, and a
+        batch waits for its slowest lane. Checked when a trial ends (and at the start)."""
+        gone = lanes[learner.has_diverged(lanes)]
+        if len(gone):
+            stopped[gone] = np.arange(n_trials)[None, :] >= trial[gone, None]
+            trial[gone] = n_trials
+            owes_planning[gone] = False
+            between_trials[gone] = False
+
     idle = (learner.is_zero(all_lanes) & model.rewards_all_zero(all_lanes)
             if skip_idle_planning else np.zeros(n_lanes, dtype=bool))
     counts = {"real": 0, "hypothetical": 0}
     between_trials = np.zeros(n_lanes, dtype=bool)  # "after_trial": a trial's aftermath is due
+    stop_diverged(all_lanes)
 
     def hypothetical_experiences(lanes):
         """Steps 2-5 with the world model, N[lane] times for each lane in ``lanes``."""
@@ -163,6 +180,7 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
         model.observe(lanes, x, a, r, x_next, terminated)  # the world model LEARNS
         counts["real"] += len(lanes)
         steps[lanes] += 1
+        owes_planning[lanes] = planning == "every_step"
         ended = terminated | (steps[lanes] >= max_steps)
         if ended.any():  # the trial ends at the goal: record it, start the next from S
             done = lanes[ended]
@@ -176,10 +194,10 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
                 between_trials[done] = True  # learning and planning once all have arrived
             else:
                 model.end_trial(done)  # the world model LEARNS from the trial (§4)
+                stop_diverged(done)
             if progress is not None:
                 progress(int(trial.sum()), n_lanes * n_trials)
         state[lanes] = x_next
-        owes_planning[lanes] = planning == "every_step"
 
     while True:
         lanes = order[(trial[order] < n_trials) & ~between_trials[order]]
@@ -193,6 +211,7 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
             model.end_trial(due)  # the world model LEARNS from the trial (§4)
             hypothetical_experiences(due)
             between_trials[due] = False
+            stop_diverged(due)
             continue
         if idle.any():
             still = lanes[idle[lanes]]
@@ -207,4 +226,4 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
         real_experience(moving)
     # the hypothetical experiences owed by each lane's very last real step
     hypothetical_experiences(order[owes_planning[order] & ~idle[order]])
-    return DynaResult(steps_per_trial, truncated, counts["real"], counts["hypothetical"])
+    return DynaResult(steps_per_trial, truncated, counts["real"], counts["hypothetical"], stopped)

@@ -23,6 +23,7 @@ capability                meaning                                               
 ``Learner.update_rollout``  learn from a whole hypothetical rollout at once       eq. (1) per step, in order
 ``Learner.update_sequence``  apply N one-step updates whose answers came at once  ``update`` N times
 ``Learner.is_zero``       Q-hat is still all 0 (skip-idle planning)               "cannot tell": False
+``Learner.has_diverged``  Q-hat is no longer finite: the lane's run stops         never diverges
 ========================  =====================================================  =========================
 """
 
@@ -139,4 +140,11 @@ class Learner(Protocol):
 
     def is_zero(self, lanes: np.ndarray) -> np.ndarray:
         """Per lane: True while Q-hat is all 0 (skip-idle planning). Default: False."""
+        return np.zeros(len(lanes), dtype=bool)
+
+    def has_diverged(self, lanes: np.ndarray) -> np.ndarray:
+        """Per lane: True once Q-hat holds a value that is not finite (NaN or infinite),
+        which no later update can undo; the loop then stops the lane's run at the end of
+        its trial (``DynaResult.stopped``). Default: False (a lookup table's values stay
+        bounded by the rewards)."""
         return np.zeros(len(lanes), dtype=bool)

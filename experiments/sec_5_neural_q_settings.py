@@ -22,7 +22,8 @@ greedy action of a state changes from one trial to the next, over the second hal
 trials -- split by the state's distance to G (near: at most 2 steps, free space: at least
 5); whether the greedy action near G is a right one (optimal by Q*); |Q-hat - Q*|. A run
 whose Q-hat overflows to NaN has diverged: it is counted (``diverged_runs``) and left out
-of the measures.
+of the measures, and the loop stops it when the trial it diverged in ends (NaN never
+becomes a number again; its later trials are not run, their steps null in the JSON).
 
 Claims tested:
 1. "small eta (= 0.05) ... prevent[s] oscillations in the convergence to Q-hat": less
@@ -38,7 +39,8 @@ report states no result for them.
 
 DEVIATION (the report is silent): 60 trials per run (the report's screen is after 161;
 the settings are compared, not the final path), 10 runs per setting; the rest as in
-``sec_5_neural_q.py``.
+``sec_5_neural_q.py``. DEVIATION (ours): a run whose Q-hat diverged stops at the end of
+that trial instead of walking at random to the 4000-step limit in every later trial.
 """
 
 from __future__ import annotations
@@ -112,7 +114,9 @@ def run_batch(world, settings, runs, n_trials, rng, progress) -> dict:
         lanes = slice(i * runs, (i + 1) * runs)
         out[s.label] = {"greedy_actions": result["measures"]["greedy_actions"][:, lanes],
                         "greedy_path": result["measures"]["greedy_path"][:, lanes],
-                        "steps": result["steps"][lanes], "q": q[lanes]}
+                        # a trial not run (the lane had diverged) has no step count
+                        "steps": np.where(result["stopped"][lanes], np.nan, result["steps"][lanes]),
+                        "q": q[lanes]}
     return out
 
 

@@ -141,3 +141,54 @@ def test_the_compiled_q_hat_is_the_networks_bit_for_bit(inputs, hidden):
         assert np.array_equal(mine, theirs, equal_nan=True)
     if inputs == "binary":  # a large-eta lane diverged (|Q-hat| huge, or NaN)
         assert not (np.abs(fast.q) < 1e6).all()
+
+
+def test_a_diverged_q_hat_is_seen_and_stays_diverged():
+    """``has_diverged`` per lane: a lane with eta 5 overflows to NaN within a few dozen
+    updates and no later update brings it back; the eta 0.05 lane stays finite."""
+    q = NeuralQ(WORLD, 2, np.random.default_rng(7), policy=POLICY, eta=[0.05, 5.0], momentum=0.9)
+    assert not q.has_diverged(np.arange(2)).any()
+    rng = np.random.default_rng(8)
+    seen = []
+    for _ in range(300):
+        s = rng.choice(WORLD.nonterminal_states, 2)
+        a = rng.integers(0, 4, 2)
+        s2, _, _ = WORLD.step(np.arange(2), s, a, rng)
+        q.update(np.arange(2), s, a, np.full(2, 10.0), s2)
+        seen.append(q.has_diverged(np.arange(2)))
+    seen = np.array(seen)
+    first = seen[:, 1].argmax()
+    assert seen[:, 1].any() and seen[first:, 1].all() and not seen[:, 0].any()
+    assert q.has_diverged(np.array([1])).tolist() == [True]
+    assert not np.isfinite(q.q[1]).all() and np.isfinite(q.q[0]).all()
+
+
+def test_the_loop_stops_a_diverged_lane_and_runs_the_others():
+    """A lane whose Q-hat diverged runs no more trials (``stopped``, 0 steps, not
+    truncated); the other lanes run every trial, and a diverged lane stopped from the
+    start of a call runs none. Without the stop its trials would walk to the limit."""
+    rng = np.random.default_rng(9)
+    model, learner = table_model_neural_q(WORLD, 2, policy=POLICY, gamma=0.9, rng=rng,
+                                          eta=np.array([0.05, 0.05]))
+    for arr in learner.net.weights:
+        arr[1] = np.nan  # lane 1 has diverged
+    result = run_trials(WORLD, model, learner, n_trials=3, n_hypothetical=5, rng=rng,
+                        max_steps_per_trial=400)
+    assert result["stopped"][1].all() and (result["steps"][1] == 0).all()
+    assert not result["truncated"][1].any()
+    assert not result["stopped"][0].any() and (result["steps"][0] > 0).all()
+
+
+def test_a_lane_that_diverges_mid_run_stops_when_its_trial_ends():
+    from dyna_robot.dyna import run_dyna
+    rng = np.random.default_rng(10)
+    model, learner = table_model_neural_q(WORLD, 2, policy=POLICY, gamma=0.9, rng=rng,
+                                          eta=np.array([0.05, 8.0]), momentum=np.array([0.5, 0.9]))
+    result = run_dyna(WORLD, model, learner, n_trials=6, n_hypothetical=5, rng=rng,
+                      max_steps_per_trial=300)
+    stopped = result.stopped
+    assert learner.has_diverged(np.arange(2)).tolist() == [False, True]
+    assert stopped[1].any() and not stopped[1, 0]  # it ran its first trial, then stopped
+    first = stopped[1].argmax()
+    assert stopped[1, first:].all() and (result.steps_per_trial[1, first:] == 0).all()
+    assert not stopped[0].any() and (result.steps_per_trial[0] > 0).all()

@@ -168,6 +168,16 @@ class NeuralQ(Learner):
                                self.gamma, lanes, states, actions, rewards, next_states, valid,
                                self.updates_per_action)
 
+    def has_diverged(self, lanes) -> np.ndarray:
+        """Per lane: a weight or bias is no longer finite (a large eta or momentum made
+        Q-hat overflow). Every later output and update of the lane is then NaN, so the
+        loop stops its run (``Learner.has_diverged``)."""
+        lanes = np.asarray(lanes, dtype=np.intp)
+        finite = np.ones(len(lanes), dtype=bool)
+        for arr in (*self.net.weights, *self.net.biases):
+            finite &= np.isfinite(arr[lanes]).all(axis=(1, 2))
+        return ~finite
+
     def copy_of_lanes(self, lanes, net=None) -> "NeuralQ":
         """An independent NeuralQ holding only ``lanes`` (or the given network), for
         experiments on a copy (the §5 probes); it shares the coding and the policy."""

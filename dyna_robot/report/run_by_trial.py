@@ -25,7 +25,8 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
                measure: Callable[[int], dict] | None = None,
                checkpoint: str | Path | None = None, fingerprint: dict | None = None,
                progress: Callable[[int, int], None] | None = None) -> dict:
-    """Run ``n_trials`` trials; return steps, truncation flags and the measurements.
+    """Run ``n_trials`` trials; return steps, truncation flags, the trials not run (a
+    lane whose Q-hat diverged stops, ``DynaResult.stopped``) and the measurements.
 
     ``measure(trial)`` is called after each trial (0-based) and returns a dict of arrays;
     each entry comes back stacked over trials, shape (n_trials, ...). ``checkpoint``: a
@@ -43,6 +44,7 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
     n_lanes = learner.n_lanes
     steps = np.zeros((n_lanes, n_trials), dtype=np.intp)
     truncated = np.zeros((n_lanes, n_trials), dtype=bool)
+    stopped = np.zeros((n_lanes, n_trials), dtype=bool)  # not run: Q-hat had diverged
     measures: dict[str, list] = {}
     first = 0
     saved_to = None if checkpoint is None else Checkpoint(checkpoint, identity)
@@ -54,6 +56,8 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
                              f"lanes; this run asks for {n_trials} trials of {n_lanes} lanes")
         steps[:, :first] = saved["steps"][:, :first]
         truncated[:, :first] = saved["truncated"][:, :first]
+        if "stopped" in saved:  # a checkpoint from before the loop stopped diverged lanes
+            stopped[:, :first] = saved["stopped"][:, :first]
         rng.bit_generator.state = saved["rng"]
         learner.load_state_dict(saved["learner"])
         model.load_state_dict(saved["model"])
@@ -63,15 +67,17 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
                           rng=rng, planning=planning, max_steps_per_trial=max_steps_per_trial)
         steps[:, t] = result.steps_per_trial[:, 0]
         truncated[:, t] = result.truncated[:, 0]
+        stopped[:, t] = result.stopped[:, 0]
         if measure is not None:
             for k, v in measure(t).items():
                 measures.setdefault(k, []).append(np.asarray(v))
         if saved_to is not None:
             saved_to.save({"trials_done": t + 1, "steps": steps, "truncated": truncated,
+                           "stopped": stopped,
                            "rng": rng.bit_generator.state, "learner": learner.state_dict(),
                            "model": model.state_dict(),
                            "measures": {k: np.stack(v) for k, v in measures.items()}})
         if progress is not None:
             progress(t + 1, n_trials)
-    return {"steps": steps, "truncated": truncated,
+    return {"steps": steps, "truncated": truncated, "stopped": stopped,
             "measures": {k: np.stack(v) for k, v in measures.items()}}
