@@ -237,19 +237,19 @@ def run(args) -> dict:
 
 
 def plot(record, path):
-    fig, axes = subplots(2, 2, width=11.0, height=7.5)
+    # a third, empty row holds the legends: inside, six curves leave no free corner
+    fig, axes = subplots(3, 2, width=11.0, height=8.6, gridspec_kw={"height_ratios": [1, 1, 0.16]})
     dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
     colors = dict(zip(list(dreamer) + list(reference), PALETTE * 2))
     for label, s in {**dreamer, **reference}.items():
         band_over_seeds(axes[0, 0], s["runs"], "eval_success", label, colors[label])
     for label, s in dreamer.items():
         band_over_seeds(axes[0, 1], s["runs"], "critic_error", label, colors[label])
-        band_over_seeds(axes[1, 0], s["runs"], "eval_return", f"{label}, evaluation", colors[label])
+        band_over_seeds(axes[1, 0], s["runs"], "eval_return", label, colors[label])
         grid, values = curve([rows_of(r) for r in s["runs"]], "train_return")
         measured = np.isfinite(values).any(axis=0)  # no finished training trial at step 0
         grid, values = grid[measured], values[:, measured]
-        axes[1, 0].plot(grid, np.nanmean(values, axis=0), color=colors[label], ls="--", lw=1,
-                        label=f"{label}, training (mean of last 10 trials)")
+        axes[1, 0].plot(grid, np.nanmean(values, axis=0), color=colors[label], ls="--", lw=1)
         band_over_seeds(axes[1, 1], s["runs"], "recon_loss", label, colors[label])
     axes[0, 0].set_ylabel("evaluation success rate")
     axes[0, 0].set_ylim(-0.03, 1.03)
@@ -268,8 +268,14 @@ def plot(record, path):
     axes[1, 1].set_xlabel("real environment steps")
     axes[1, 1].set_ylabel("reconstruction loss")
     axes[1, 1].set_yscale("log")
-    for ax in axes.flat:
-        ax.legend(fontsize=7)
+    axes[1, 0].set_title("solid: evaluation (band: min-max); dashed: training (last 10 trials)",
+                         fontsize=9)
+    handles, labels = axes[0, 0].get_legend_handles_labels()  # every agent, one colour each
+    for ax in axes[2]:
+        ax.remove()
+    legend = fig.add_subplot(axes[0, 0].get_gridspec()[2, :])
+    legend.axis("off")
+    legend.legend(handles, labels, loc="center", ncol=3, fontsize=8, frameon=False)
     save(fig, path)
 
 

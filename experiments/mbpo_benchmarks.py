@@ -381,7 +381,11 @@ def plot(record, path):
         ax.set_xlabel("real environment steps")
         ax.set_ylabel("evaluation return")
         ax.set_title(task, fontsize=9)
-        ax.legend(fontsize=7, loc="lower right")
+        # Pendulum's returns rise from below; InvertedPendulum's curves hug 100 and 1000
+        if task.startswith("Pendulum"):
+            ax.legend(fontsize=7, loc="lower right")
+        else:
+            ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(0.42, 0.5))
     fig.suptitle("MBPO and SAC against SB3's SAC (median, band: min-max over seeds)", fontsize=10)
     save(fig, path)
 
