@@ -102,12 +102,15 @@ def dreamer_solves_pendulum(runs, reference, budget) -> dict:
     sac_share, sac_text = None, "SAC (G = 1): no reference"
     if sac:
         sac_steps, sac_hit = steps_to_threshold(sac["runs"])
+        # SAC's runs are mbpo_benchmarks' (6000 steps): with another --steps, SAC counts
+        # only what it reached within the same budget
+        sac_hit = sac_hit & (sac_steps <= budget)
         sac_share = float(sac_hit.mean())
-        sac_text = (f"SAC (G = 1, mbpo_benchmarks): {int(sac_hit.sum())} of {len(sac_hit)} seeds, "
-                    f"median {np.median(sac_steps):.0f} steps")
+        sac_text = (f"SAC (G = 1, mbpo_benchmarks): {int(sac_hit.sum())} of {len(sac_hit)} seeds "
+                    f"within {budget} steps, median {np.median(sac_steps):.0f} steps")
     return claim_by_rule(
         f"Dreamer from state reaches an evaluation return of {THRESHOLD:g} on {TASK} within "
-        f"the {budget} real steps in which SAC (G = 1) does, in as large a share of seeds.",
+        f"{budget} real steps in as large a share of seeds as SAC (G = 1) within the same.",
         SOLVES_AS_SAC, {"share": float(hit.mean()), "sac_share": sac_share},
         f"real steps to {THRESHOLD:g} per seed: "
         + ", ".join(f"{s:.0f}" + ("" if h else "+ (never)") for s, h in zip(steps, hit))
