@@ -59,7 +59,7 @@ class DynaResult:
     hypothetical_updates: int  # eq. (1) updates from hypothetical experience
     # bool, (n_lanes, n_trials): trial not run, the lane's Q-hat had diverged
     # (``Learner.has_diverged``); its steps are 0 and it is not truncated
-    stopped: np.ndarray | None = None
+    stopped: np.ndarray
 
 
 def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,

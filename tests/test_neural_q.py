@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from dyna_robot.dyna import run_dyna
 from dyna_robot.infra import cli
 from dyna_robot.report.agents import dyna_agent, table_model_neural_q
 from dyna_robot.report.mlp import BackpropNetwork
@@ -180,7 +181,8 @@ def test_the_loop_stops_a_diverged_lane_and_runs_the_others():
 
 
 def test_a_lane_that_diverges_mid_run_stops_when_its_trial_ends():
-    from dyna_robot.dyna import run_dyna
+    """One call of the loop for 6 trials: the eta 8 lane overflows during its first trial,
+    runs it to its end, and runs none of the others; the eta 0.05 lane runs all six."""
     rng = np.random.default_rng(10)
     model, learner = table_model_neural_q(WORLD, 2, policy=POLICY, gamma=0.9, rng=rng,
                                           eta=np.array([0.05, 8.0]), momentum=np.array([0.5, 0.9]))
