@@ -118,6 +118,10 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
     truncated = np.zeros((n_lanes, n_trials), dtype=bool)
     owes_planning = np.zeros(n_lanes, dtype=bool)  # a real step's N hypothetical ones are due
     stopped = np.zeros((n_lanes, n_trials), dtype=bool)
+    idle = (learner.is_zero(all_lanes) & model.rewards_all_zero(all_lanes)
+            if skip_idle_planning else np.zeros(n_lanes, dtype=bool))
+    counts = {"real": 0, "hypothetical": 0}
+    between_trials = np.zeros(n_lanes, dtype=bool)  # "after_trial": a trial's aftermath is due
 
     def stop_diverged(lanes):
         """Lanes whose Q-hat is no longer finite run no more trials: NaN never becomes a
@@ -130,10 +134,6 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
             owes_planning[gone] = False
             between_trials[gone] = False
 
-    idle = (learner.is_zero(all_lanes) & model.rewards_all_zero(all_lanes)
-            if skip_idle_planning else np.zeros(n_lanes, dtype=bool))
-    counts = {"real": 0, "hypothetical": 0}
-    between_trials = np.zeros(n_lanes, dtype=bool)  # "after_trial": a trial's aftermath is due
     stop_diverged(all_lanes)
 
     def hypothetical_experiences(lanes):
@@ -180,6 +180,7 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
         model.observe(lanes, x, a, r, x_next, terminated)  # the world model LEARNS
         counts["real"] += len(lanes)
         steps[lanes] += 1
+        # owed before the trial-end check, so that a lane stopped there owes nothing
         owes_planning[lanes] = planning == "every_step"
         ended = terminated | (steps[lanes] >= max_steps)
         if ended.any():  # the trial ends at the goal: record it, start the next from S
