@@ -23,7 +23,7 @@ from dyna_robot.infra.paired import describe, paired_difference
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc import MPCConfig
 from dyna_robot.mpc.run import QUICK
-from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of
+from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of, timing_of
 from dyna_robot.robot.protocol import SEEDS, iqm, protocol_settings, success_auc, summary
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
@@ -109,10 +109,17 @@ def run(args) -> dict:
     # over seeds, the IQM (issue 20: "the median or interquartile mean"), not the mean
     score = {label: iqm(v) for label, v in mean_success.items()}
     claims = [a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, args.seed)]
+    # what the bootstrap does at each horizon (a measurement beside the claim, not a rule):
+    # V minus plain, paired over the shared seeds
+    bootstrap_effect = ({f"k = {k}": paired_difference(mean_success[f"k = {k}, V"], mean_success[f"k = {k}"],
+                                                        args.seed) for k in horizons}
+                        if len(seeds) > 1 else {})
     series = {label: {"runs": columns(v, ("step", "eval_success")), "mean_success": mean_success[label],
                       "summary": summary(v, base["total_steps"], args.seed)}
               for label, v in rows.items()}
     return {"series": series, "claims": claims,
+            "ablations": {"bootstrap_effect": bootstrap_effect},
+            "timing": timing_of(rows),
             "config": {"horizons": list(horizons), "seeds": seeds, "eval_episodes": base["eval_episodes"],
                        "start": base["start"], "eval_starts": base["eval_starts"],
                        "agents": {k: c.to_dict() for k, c in configs.items()}}}
@@ -123,11 +130,17 @@ def plot(record, path):
     horizons = record["config"]["horizons"]
     for color, v in zip(PALETTE, ("", ", V")):
         means = [iqm(record["series"][f"k = {k}{v}"]["mean_success"]) for k in horizons]  # the claim's
-        axes[0, 0].plot(horizons, means, "o-", color=color,
-                        label="with value bootstrap" if v else "sum of predicted rewards")
+        intervals = [record["series"][f"k = {k}{v}"]["summary"]["success_auc"]["iqm"]["ci"] for k in horizons]
+        below = [m - lo for m, (lo, _) in zip(means, intervals)]
+        above = [hi - m for m, (_, hi) in zip(means, intervals)]
+        shift = 1.04 if v else 1 / 1.04  # side by side on the log axis, so the bars do not overlap
+        axes[0, 0].errorbar([k * shift for k in horizons], means, yerr=[below, above], fmt="o-", color=color,
+                            capsize=3, label="with value bootstrap" if v else "sum of predicted rewards")
     axes[0, 0].set_xscale("log")
+    axes[0, 0].set_xticks(horizons, [str(k) for k in horizons])
+    axes[0, 0].minorticks_off()
     axes[0, 0].set_xlabel("planning horizon k")
-    axes[0, 0].set_ylabel("mean evaluation success over the run (IQM over seeds)")
+    axes[0, 0].set_ylabel("mean evaluation success over the run\n(IQM over seeds, 95% interval)")
     axes[0, 0].legend()
     ax = axes[0, 1]
     for color, (label, s) in zip(PALETTE * 2, record["series"].items()):
@@ -146,7 +159,6 @@ EXPERIMENT = Experiment(
     name="mpc_horizon", report_figure="— (MPC)", group="robot",
     title="CEM-MPC's planning horizon k, with and without a value bootstrap",
     run=run, plot=plot, add_arguments=add_arguments, minutes=120,
-    full_run_pending=True,  # the committed JSON is the old protocol's (issue 20)
     doc=__doc__)
 
 if __name__ == "__main__":
