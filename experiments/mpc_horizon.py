@@ -130,7 +130,9 @@ def plot(record, path):
     horizons = record["config"]["horizons"]
     for color, v in zip(PALETTE, ("", ", V")):
         means = [iqm(record["series"][f"k = {k}{v}"]["mean_success"]) for k in horizons]  # the claim's
-        intervals = [record["series"][f"k = {k}{v}"]["summary"]["success_auc"]["iqm"]["ci"] for k in horizons]
+        # the IQM's bootstrap interval; a single seed has none (a bar of zero length)
+        intervals = [record["series"][f"k = {k}{v}"]["summary"]["success_auc"]["iqm"]["ci"] or (m, m)
+                     for k, m in zip(horizons, means)]
         below = [m - lo for m, (lo, _) in zip(means, intervals)]
         above = [hi - m for m, (_, hi) in zip(means, intervals)]
         shift = 1.04 if v else 1 / 1.04  # side by side on the log axis, so the bars do not overlap
