@@ -94,6 +94,15 @@ def a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, seed
         f"{evidence}; best plain horizon k = {best_plain}; the shortest horizon above 1: k = {short}")
 
 
+def bootstrap_effect(mean_success, horizons, seed) -> dict:
+    """What the value bootstrap does at each horizon, a measurement beside the claim (not
+    a rule): V minus plain, paired over the shared seeds; empty for a single seed."""
+    if len(mean_success[f"k = {horizons[0]}"]) < 2:
+        return {}
+    return {f"k = {k}": paired_difference(mean_success[f"k = {k}, V"], mean_success[f"k = {k}"], seed)
+            for k in horizons}
+
+
 def run(args) -> dict:
     seeds = seeds_of(args, full=SEEDS)
     base = {**MPC, **sized(args, quick=dict(QUICK, total_steps=150), full={}),
@@ -109,16 +118,11 @@ def run(args) -> dict:
     # over seeds, the IQM (issue 20: "the median or interquartile mean"), not the mean
     score = {label: iqm(v) for label, v in mean_success.items()}
     claims = [a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, args.seed)]
-    # what the bootstrap does at each horizon (a measurement beside the claim, not a rule):
-    # V minus plain, paired over the shared seeds
-    bootstrap_effect = ({f"k = {k}": paired_difference(mean_success[f"k = {k}, V"], mean_success[f"k = {k}"],
-                                                        args.seed) for k in horizons}
-                        if len(seeds) > 1 else {})
     series = {label: {"runs": columns(v, ("step", "eval_success")), "mean_success": mean_success[label],
                       "summary": summary(v, base["total_steps"], args.seed)}
               for label, v in rows.items()}
     return {"series": series, "claims": claims,
-            "ablations": {"bootstrap_effect": bootstrap_effect},
+            "ablations": {"bootstrap_effect": bootstrap_effect(mean_success, horizons, args.seed)},
             "timing": timing_of(rows),
             "config": {"horizons": list(horizons), "seeds": seeds, "eval_episodes": base["eval_episodes"],
                        "start": base["start"], "eval_starts": base["eval_starts"],

@@ -157,3 +157,19 @@ def test_dreamer_collapse_rule_needs_falls_with_issue_9s_settings_only():
     assert verdict((3, 2), (3, 1), 2) == "not reproduced"  # V3's fell too
     assert verdict((3, 1), (3, 0), 1) == "not reproduced"  # issue 9's fell in only 1 of 3
     assert verdict((0, 0), (3, 0), 0) == "untestable"
+
+
+def test_mpc_horizon_bootstrap_effect_is_v_minus_plain_per_horizon():
+    import numpy as np
+
+    from dyna_robot.infra.registry import experiment_module
+
+    module = experiment_module("mpc_horizon")
+    auc = {"k = 1": np.array([0.2, 0.3, 0.25]), "k = 1, V": np.array([0.5, 0.6, 0.55]),
+           "k = 5": np.array([0.6, 0.5, 0.7]), "k = 5, V": np.array([0.4, 0.3, 0.5])}
+    effect = module.bootstrap_effect(auc, (1, 5), seed=0)
+    assert effect["k = 1"]["mean"] == pytest.approx(0.3) and effect["k = 1"]["higher"] == 1.0
+    assert effect["k = 5"]["mean"] == pytest.approx(-0.2) and effect["k = 5"]["lower"] == 1.0
+    assert effect["k = 5"]["ci"][1] < 0 < effect["k = 1"]["ci"][0]
+    # one seed has no paired interval
+    assert module.bootstrap_effect({label: v[:1] for label, v in auc.items()}, (1, 5), seed=0) == {}
