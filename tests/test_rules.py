@@ -160,8 +160,6 @@ def test_dreamer_collapse_rule_needs_falls_with_issue_9s_settings_only():
 
 
 def test_mpc_horizon_bootstrap_effect_is_v_minus_plain_per_horizon():
-    import numpy as np
-
     from dyna_robot.infra.registry import experiment_module
 
     module = experiment_module("mpc_horizon")
