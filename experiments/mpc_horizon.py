@@ -103,14 +103,22 @@ def bootstrap_effect(mean_success, horizons, seed) -> dict:
             for k in horizons}
 
 
-def run(args) -> dict:
-    seeds = seeds_of(args, full=SEEDS)
+def horizon_configs(args) -> tuple[dict, dict]:
+    """The run settings shared by every setting, and each setting's ``MPCConfig`` by its
+    label ("k = 5", "k = 5, V"): what the runs are (``mpc_value_error`` reuses them)."""
     base = {**MPC, **sized(args, quick=dict(QUICK, total_steps=150), full={}),
             **protocol_settings(args.quick), "device": args.device}
     horizons = sized(args, quick=(1, 5), full=HORIZONS)
     base["total_steps"] = args.steps if args.steps is not None else (base.get("total_steps") or 2000)
     configs = {f"k = {k}{', V' if v else ''}": MPCConfig(**{**base, "horizon": k, "value_bootstrap": v})
                for k in horizons for v in (False, True)}
+    return base, configs
+
+
+def run(args) -> dict:
+    seeds = seeds_of(args, full=SEEDS)
+    base, configs = horizon_configs(args)
+    horizons = sorted({c.horizon for c in configs.values()})
     rows = run_agents("mpc_horizon", configs, seeds, args, args.quick)
     # the area under the success curve over the budget: the mean evaluation success over the run
     mean_success = {label: np.array([success_auc(run_rows, base["total_steps"]) for run_rows in v])

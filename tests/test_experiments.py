@@ -162,3 +162,23 @@ def test_every_committed_verdict_is_one_of_the_vocabulary():
         assert record["verdict"] in VERDICTS, (path.name, record["verdict"])
         for c in record["claims"]:
             assert c["verdict"] in VERDICTS, (path.name, c["verdict"])
+
+
+def test_bench_robot_group_counts_runs_made_outside_a_sweep(tmp_path, monkeypatch):
+    import importlib.util
+
+    path = EXPERIMENTS_DIR / "bench" / "bench_robot_group.py"
+    spec = importlib.util.spec_from_file_location("bench_robot_group", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    monkeypatch.setattr(bench, "FIGURES_DIR", tmp_path)
+    for run, (wall, cpu) in {"a-seed0": (30.0, 20.0), "a-seed1": (50.0, 40.0)}.items():
+        folder = tmp_path / "runs" / "made_alone" / run
+        folder.mkdir(parents=True)
+        # every row's times are cumulative: the last row is the run's
+        (folder / "metrics.csv").write_text(f"step,wall_s,cpu_s\n0,1.0,1.0\n600,{wall},{cpu}\n")
+    (tmp_path / "no_runs.json").write_text(json.dumps({"runtime": {"wall_s": 7.0, "cpu_s": 6.0}}))
+    alone = bench.experiment_seconds("made_alone")
+    assert (alone["runs"], alone["seconds"], alone["cpu_seconds"]) == (2, 80.0, 60.0)
+    json_only = bench.experiment_seconds("no_runs")
+    assert (json_only["runs"], json_only["seconds"], json_only["from"]) == (0, 7.0, "the JSON's runtime")

@@ -171,3 +171,37 @@ def test_mpc_horizon_bootstrap_effect_is_v_minus_plain_per_horizon():
     assert effect["k = 5"]["ci"][1] < 0 < effect["k = 1"]["ci"][0]
     # one seed has no paired interval
     assert module.bootstrap_effect({label: v[:1] for label, v in auc.items()}, (1, 5), seed=0) == {}
+
+
+def test_mpc_value_error_rule_needs_v_rising_with_distance_at_every_horizon():
+    from dyna_robot.infra.registry import experiment_module
+
+    module = experiment_module("mpc_value_error")
+
+    def verdict(slopes):
+        return module.the_bootstrap_cancels_the_shaping(slopes, gamma=0.99, seed=0)["verdict"]
+
+    rising, flat = [0.8, 0.9, 1.0, 0.7, 0.95], [0.1, -0.2, 0.05, -0.1, 0.15]
+    assert verdict({5: rising, 10: rising}) == "reproduced"
+    assert verdict({5: rising, 10: flat}) == "partly"
+    assert verdict({5: flat, 10: [-x for x in rising]}) == "not reproduced"  # falling is not rising
+    assert verdict({5: [0.9], 10: [0.9]}) == "untestable"
+
+
+def test_mpc_value_error_measures_the_shapings_distance_and_checks_runs():
+    from dyna_robot.infra.registry import experiment_module
+    from dyna_robot.mpc import MPCConfig
+
+    module = experiment_module("mpc_value_error")
+    config = MPCConfig()
+    world = config.make_env().unwrapped.world
+    (g_row, g_col), (s_row, s_col) = world.maze.goal, world.maze.start
+    # observations: the centre of a cell, in the world's units (position over the maze's size)
+    at = lambda row, col: [(col + 0.5) / world.n_cols, (row + 0.5) / world.n_rows, 0.0, 0.0]
+    d_goal, d_start = module.maze_distance(config, np.array([at(g_row, g_col), at(s_row, s_col)]))
+    assert d_goal < 0.6 < 5 < d_start  # G's centre is at G; S lies a long way round the maze
+    rows = [{"step": 0, "eval_success": 0.0}, {"step": 600, "eval_success": 0.5}]
+    theirs = [{"step": [0, 600], "eval_success": [0.0, 0.5]}, {"step": [0, 601], "eval_success": [0.0, 0.5]}]
+    assert module.same_evaluations(rows, theirs, 0) is True
+    assert module.same_evaluations(rows, theirs, 1) is False
+    assert module.same_evaluations(rows, None, 0) is None

@@ -3,12 +3,12 @@ costs on this machine, from what its committed full-scale runs recorded (issue 2
 README gives the wall time of the whole robot group on this machine").
 
 An experiment made of runs (``runs/<name>/**/sweep/*.json``, one record per run with the
-run's wall seconds and its metrics' CPU seconds) counts the sums of its runs'; one
-without runs counts its JSON's ``runtime``. Runs were made one to three at a time
+run's wall seconds and its metrics' CPU seconds) counts the sums of its runs'; one whose
+runs are made outside a sweep (``runs/<name>/*/metrics.csv``) the sums of each run's last
+metrics row; one without runs counts its JSON's ``runtime``. Runs were made one to three at a time
 beside other work, so their wall seconds are inflated; the CPU seconds are not, and the
 group's wall time with ``--jobs 2`` follows from them. Nothing is rerun: the figures are
-the records'. Experiments whose committed runs predate issue 20 (``mpc_horizon``,
-``dreamer_robot``) count those runs.
+the records'.
 
 Usage: ``python experiments/bench/bench_robot_group.py``; writes
 ``figures/bench_robot_group.json``.
@@ -16,6 +16,7 @@ Usage: ``python experiments/bench/bench_robot_group.py``; writes
 
 from __future__ import annotations
 
+import csv
 import json
 
 from dyna_robot.infra.experiment import FIGURES_DIR
@@ -38,6 +39,11 @@ def experiment_seconds(name: str) -> dict:
         return {"name": name, "runs": len(records), "seconds": sum(r["seconds"] for r in records.values()),
                 "cpu_seconds": sum(cpu) if len(cpu) == len(records) and None not in cpu else None,
                 "from": "the runs' records"}
+    tables = sorted(folder.glob("*/metrics.csv")) if folder.is_dir() else []
+    if tables:  # runs made one by one (no sweep): each run's last metrics row
+        last = [rows[-1] for rows in (list(csv.DictReader(open(t))) for t in tables) if rows]
+        return {"name": name, "runs": len(last), "seconds": sum(float(r["wall_s"]) for r in last),
+                "cpu_seconds": sum(float(r["cpu_s"]) for r in last), "from": "the runs' metrics"}
     runtime = record.get("runtime", {})
     wall = runtime.get("wall_s")
     return {"name": name, "runs": 0, "seconds": wall, "cpu_seconds": runtime.get("cpu_s"),
