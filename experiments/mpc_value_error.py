@@ -73,9 +73,8 @@ def maze_distance(config, states: np.ndarray) -> np.ndarray:
 
 
 def train_as_swept(config, seed: int, run_dir, **kwargs) -> dict:
-    """``mpc.run.train`` with --resume, on one torch thread as ``mpc_horizon``'s sweep
-    workers run (``threads_per_run`` = 1): with another thread count the sums of a model
-    fit can round otherwise, and a remade run would drift from the committed one."""
+    """``mpc.run.train`` with --resume, on one torch thread, as ``mpc_horizon``'s sweep
+    workers make its runs (``threads_per_run`` = 1), so a run is made here as it was there."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -158,6 +157,7 @@ def run(args) -> dict:
     horizons = sized(args, quick=(5,), full=HORIZONS)
     series, slopes = {}, {}
     horizon_runs = committed_horizon_runs(args, seeds)
+    top_speed = next(iter(configs.values())).make_env().unwrapped.world.top_speed  # cells per step
     for k in horizons:
         label = f"k = {k}, V"
         config, runs = configs[label], []
@@ -171,11 +171,12 @@ def run(args) -> dict:
                          "same_as_mpc_horizon": same_evaluations(rows, horizon_runs.get(label), seeds.index(seed))})
         slopes[k] = [r["slope"] for r in runs]
         keep = [np.linspace(0, r["states"] - 1, min(SCATTER_POINTS, r["states"])).astype(int) for r in runs]
-        series[label] = {"same_as_mpc_horizon": [r["same_as_mpc_horizon"] for r in runs], "slope": slopes[k], "intercept": [r["intercept"] for r in runs],
+        series[label] = {"same_as_mpc_horizon": [r["same_as_mpc_horizon"] for r in runs],
+                         "slope": slopes[k], "intercept": [r["intercept"] for r in runs],
                          "spearman": [r["spearman"] for r in runs],
                          "residual_std": [r["residual_std"] for r in runs],
                          # the most k steps can gain on the shaping: k moves at top speed
-                         "most_shaping_gain": k * config.make_env().unwrapped.world.top_speed, "states": [r["states"] for r in runs],
+                         "most_shaping_gain": k * top_speed, "states": [r["states"] for r in runs],
                          "pull_left": [1 - config.gamma ** k * b for b in slopes[k]],
                          "scatter": [{"distance": r["distance"][i], "value": r["value"][i]}
                                      for r, i in zip(runs, keep)]}
