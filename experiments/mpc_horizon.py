@@ -172,7 +172,7 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="mpc_horizon", report_figure="— (MPC)", group="robot",
     title="CEM-MPC's planning horizon k, with and without a value bootstrap",
-    run=run, plot=plot, add_arguments=add_arguments, minutes=120,
+    run=run, plot=plot, add_arguments=add_arguments, minutes=240,
     doc=__doc__)
 
 if __name__ == "__main__":
