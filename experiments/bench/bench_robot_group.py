@@ -41,7 +41,7 @@ def experiment_seconds(name: str) -> dict:
                 "from": "the runs' records"}
     tables = sorted(folder.glob("*/metrics.csv")) if folder.is_dir() else []
     if tables:  # runs made one by one (no sweep): each run's last metrics row
-        last = [rows[-1] for rows in (list(csv.DictReader(open(t))) for t in tables) if rows]
+        last = [rows[-1] for rows in (list(csv.DictReader(t.read_text().splitlines())) for t in tables) if rows]
         return {"name": name, "runs": len(last), "seconds": sum(float(r["wall_s"]) for r in last),
                 "cpu_seconds": sum(float(r["cpu_s"]) for r in last), "from": "the runs' metrics"}
     runtime = record.get("runtime", {})
