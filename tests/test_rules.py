@@ -205,3 +205,74 @@ def test_mpc_value_error_measures_the_shapings_distance_and_checks_runs():
     assert module.same_evaluations(rows, theirs, 0) is True
     assert module.same_evaluations(rows, theirs, 1) is False
     assert module.same_evaluations(rows, None, 0) is None
+
+
+# -- verdicts decided on intervals -------------------------------------------------------
+
+from dyna_robot.infra import intervals  # noqa: E402
+from dyna_robot.infra.experiment import INCONCLUSIVE, overall_verdict  # noqa: E402
+from dyna_robot.infra.rules import above, all_of, any_of, below  # noqa: E402
+
+SHARE = Rule(reproduced=above("close", 0.5, "in more than {threshold:.0%} of the runs"),
+             partly=Test("in any run", lambda m: m["close"]["k"] > 0))
+
+
+def test_wilson_matches_the_textbook_values_and_stays_in_0_1():
+    low, high = intervals.wilson(12, 30)  # 40% of 30: about 25% to 58%
+    assert (round(low, 3), round(high, 3)) == (0.246, 0.577)  # (Wilson 1927)
+    assert intervals.wilson(0, 10)[0] == 0.0 and intervals.wilson(10, 10)[1] == 1.0
+    assert 0.27 < intervals.wilson(0, 10)[1] < 0.28  # the "rule of three" is 0.3
+    with pytest.raises(ValueError):
+        intervals.wilson(11, 10)
+
+
+@pytest.mark.parametrize("k, n, verdict", [
+    (12, 30, INCONCLUSIVE),        # 40% [25%, 58%] straddles 50%
+    (140, 300, INCONCLUSIVE),      # 46.7% [41%, 52%]: still straddles
+    (27, 30, REPRODUCED),          # 90% [74%, 97%]
+    (3, 30, PARTLY),               # 10% [3%, 26%]: wholly below 50%, wholly above 0
+    (0, 30, NOT_REPRODUCED)])      # in no run
+def test_a_share_rule_decides_on_the_wilson_interval(k, n, verdict):
+    assert SHARE.judge({"close": intervals.share(k, n)}) == verdict
+
+
+def test_an_inconclusive_claim_says_how_many_runs_would_decide_it():
+    record = claim_by_rule("trial 3 near-optimal", SHARE, {"close": intervals.share(12, 30)},
+                           "12 of 30 runs")
+    assert record["verdict"] == INCONCLUSIVE
+    assert record["value"] == 0.4 and record["n"] == 30 and record["interval"][0] < 0.5
+    needed = record["runs_to_decide"]
+    low, high = intervals.wilson(round(0.4 * needed), needed)
+    assert high < 0.5 and needed > 30  # at 40% that many runs put the interval below 50%
+    assert f"about {needed} runs" in record["evidence"] and "straddles" in record["evidence"]
+
+
+def test_combinators_are_three_valued():
+    yes = Test("yes", lambda m: True)
+    no = Test("no", lambda m: False)
+    maybe = above("x", 0.5, "x above {threshold}")
+    m = {"x": intervals.share(12, 30)}
+    assert all_of(yes, maybe).holds(m) is None and all_of(no, maybe).holds(m) is False
+    assert any_of(yes, maybe).holds(m) is True and any_of(no, maybe).holds(m) is None
+    assert below("x", 0.7, "below {threshold}").holds(m) is True
+    assert below("x", 0.5, "below {threshold}").holds(m) is None
+    assert all_of(yes, maybe).text == "yes and x above 0.5"
+
+
+def test_a_bootstrap_mean_narrows_with_more_runs():
+    rng = np.random.default_rng(1)
+    few, many = intervals.mean(rng.normal(1, 1, 10), seed=0), intervals.mean(rng.normal(1, 1, 1000), seed=0)
+    assert few["interval"][0] < few["value"] < few["interval"][1]
+    width = lambda m: m["interval"][1] - m["interval"][0]  # noqa: E731
+    assert width(many) < width(few) / 5
+    assert intervals.mean([1.0, 2.0, 3.0], seed=0) == intervals.mean([1.0, 2.0, 3.0], seed=0)
+
+
+def test_claims_of_ours_and_structural_checks_do_not_lift_the_report_verdict():
+    from dyna_robot.infra.experiment import claim
+    ours = claim("(ours) the contrast network", REPRODUCED, "", role="ours")
+    report = claim("the report's network", NOT_REPRODUCED, "")
+    assert overall_verdict([ours, report]) == NOT_REPRODUCED
+    assert overall_verdict([claim("x", INCONCLUSIVE, ""), claim("y", INCONCLUSIVE, "")]) == INCONCLUSIVE
+    with pytest.raises(ValueError):
+        claim("x", REPRODUCED, "", role="a whim")

@@ -6,8 +6,10 @@ ends with ``if __name__ == "__main__": main(EXPERIMENT)``. Running and plotting 
 separate, so ``--redraw`` draws a figure again from its JSON without rerunning.
 
 The JSON beside each figure holds ``claim`` (the report's words), ``verdict``
-("reproduced", "partly" or "not reproduced") and ``evidence`` (the measured numbers
-behind the verdict), one entry per tested claim under ``claims``, and the series plotted,
+("reproduced", "partly", "not reproduced", "inconclusive", "untestable" or "future work,
+built") and ``evidence`` (the measured numbers behind the verdict), one entry per tested
+claim under ``claims`` with the measure it stands on (``value``, its 95% ``interval`` and
+``n``, see ``intervals``), and the series plotted,
 the configuration, the seed, the runtime and the package version.
 """
 
@@ -37,8 +39,16 @@ UNTESTABLE = "untestable"
 # what the report names as future work and never ran, built here and measured: a result of
 # ours, not a claim of the report, so no verdict on the report
 FUTURE_WORK = "future work, built"
+# the 95% interval of the measure straddles the threshold the report's words set: another
+# master seed could give either verdict, so none is given (the claim says how many runs
+# would decide it at the observed effect)
+INCONCLUSIVE = "inconclusive"
 TESTED = (REPRODUCED, PARTLY, NOT_REPRODUCED)
-VERDICTS = TESTED + (UNTESTABLE, FUTURE_WORK)
+VERDICTS = TESTED + (INCONCLUSIVE, UNTESTABLE, FUTURE_WORK)
+# a claim's role other than evidence for the report: it holds by construction (a sanity
+# check, a structural check of the code), or it is about a setting of ours the report
+# never ran ("ours": reported beside the report's claim, never lifting its verdict)
+ROLES = ("sanity check", "structural check", "ours")
 
 
 @dataclass
@@ -60,29 +70,41 @@ class Experiment:
     doc: str = field(default="")
 
 
-def claim(text: str, verdict: str, evidence: str, *, sanity_check: bool = False) -> dict:
-    """One tested claim: the report's words, the verdict, the measured evidence.
+def claim(text: str, verdict: str, evidence: str, *, measure: dict | None = None,
+          sanity_check: bool = False, role: str | None = None) -> dict:
+    """One tested claim: the report's words, the verdict, the measured evidence, and the
+    measure it stands on (``intervals``: value, 95% interval, n) beside them.
 
-    ``sanity_check``: the claim holds by construction (the first trial of an agent whose
-    Q-hat is all zero is a random walk whatever else is right): it is checked and shown,
-    but it is no evidence for the report, so the overall verdict leaves it out."""
+    ``sanity_check`` (``role="sanity check"``): the claim holds by construction (the first
+    trial of an agent whose Q-hat is all zero is a random walk whatever else is right): it
+    is checked and shown, but it is no evidence for the report, so the overall verdict
+    leaves it out; so do a ``"structural check"`` and a claim about a setting of ``"ours"``."""
     if verdict not in VERDICTS:
         raise ValueError(f"verdict must be one of {VERDICTS}, got {verdict!r}")
+    role = "sanity check" if sanity_check else role
+    if role is not None and role not in ROLES:
+        raise ValueError(f"role must be one of {ROLES}, got {role!r}")
     record = {"claim": text, "verdict": verdict, "evidence": evidence}
-    if sanity_check:
-        record["role"] = "sanity check"
+    if measure is not None:
+        record.update({k: measure[k] for k in ("value", "interval", "n")},
+                      measure={k: v for k, v in measure.items() if k not in ("value", "interval", "n")})
+    if role is not None:
+        record["role"] = role
     return record
 
 
 def overall_verdict(claims: list[dict]) -> str:
-    """reproduced / not reproduced if every tested claim is; partly if they are mixed.
-    Sanity checks, untestable claims and future work built do not count; a record with no
-    tested claim is untestable (or future work, built, if that is all it holds)."""
+    """reproduced / not reproduced / inconclusive if every tested claim is; partly if they
+    are mixed. Sanity and structural checks, claims about settings of ours, untestable
+    claims and future work built do not count; a record with no tested claim is untestable
+    (or future work, built, if that is all it holds)."""
     tested = {c["verdict"] for c in claims
-              if c["verdict"] in TESTED and c.get("role") != "sanity check"}
+              if c["verdict"] in TESTED + (INCONCLUSIVE,) and c.get("role") is None}
     if not tested:
         verdicts = {c["verdict"] for c in claims}
         return FUTURE_WORK if verdicts == {FUTURE_WORK} else UNTESTABLE
+    if tested == {INCONCLUSIVE}:
+        return INCONCLUSIVE
     if tested == {REPRODUCED}:
         return REPRODUCED
     if tested == {NOT_REPRODUCED}:
