@@ -147,14 +147,63 @@ def test_readme_lists_every_figure_with_the_verdict_its_json_holds():
         cell = rows[0].split("|")[-2].lower()
         if "**" in cell:  # a bold verdict leads the cell; the rest may name claims' verdicts
             cell = cell.split("**")[1]
-        said = next(v for v in ("not reproduced", "partly", "untestable", "future work, built",
-                                "reproduced", "") if v in cell)
+        said = next(v for v in ("not reproduced", "partly", "inconclusive", "untestable",
+                                "future work, built", "reproduced", "") if v in cell)
         assert said == record["verdict"], f"README says {cell!r}, JSON {record['verdict']!r}"
 
 
+def test_every_report_claim_carries_its_measure_with_interval_and_n():
+    """A verdict is decided on an interval: every claim of every committed report record
+    has its value, 95% interval (low <= value <= high) and n beside its verdict, and an
+    inconclusive claim says how many runs would decide it."""
+    for experiment in all_experiments():
+        if experiment.group != "report":
+            continue
+        record = json.loads((EXPERIMENTS_DIR.parent / "figures" / f"{experiment.name}.json").read_text())
+        for i, c in enumerate(record["claims"]):
+            where = f"{experiment.name} claim {i + 1}"
+            if c["verdict"] == "untestable" and "value" not in c:
+                continue  # nothing the source lets us measure
+            assert {"value", "interval", "n"} <= set(c), f"{where} has no measure"
+            low, high = c["interval"]
+            assert c["n"] >= 1 and low <= c["value"] <= high, (where, c["value"], c["interval"])
+            if c["verdict"] == "inconclusive":
+                assert "runs_to_decide" in c, where
+
+
+def test_reproduce_passes_its_master_seed_to_every_experiment(tmp_path, monkeypatch):
+    """`dyna-robot reproduce --seed 7`: each experiment's record is made with seed 7."""
+    only = [e for e in all_experiments() if e.name == "fig_2_world"]
+    monkeypatch.setattr(cli, "all_experiments", lambda: only)
+    assert cli.main(["reproduce", "--seed", "7", "--out", str(tmp_path)]) == 0
+    assert json.loads((tmp_path / "fig_2_world.json").read_text())["seed"] == 7
+    with pytest.raises(SystemExit):
+        cli.main(["reproduce", "--seed", "-1"])
+
+
+def test_verdict_stability_counts_flips_and_excuses_only_inconclusive_ones():
+    import importlib.util
+
+    path = EXPERIMENTS_DIR / "bench" / "verdict_stability.py"
+    spec = importlib.util.spec_from_file_location("verdict_stability", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+
+    def records(*verdicts):
+        return {"x": {"verdict": "partly",
+                      "claims": [{"claim": f"c{i}", "verdict": v} for i, v in enumerate(verdicts)]}}
+    table = bench.stability_table({0: records("reproduced", "partly", "reproduced"),
+                                   1: records("reproduced", "inconclusive", "not reproduced"),
+                                   2: records("reproduced", "partly", "reproduced")})
+    assert table["n_claims"] == 3 and table["n_stable"] == 1
+    assert table["unexcused"] == ["x[2]"] and not table["met"]  # a flip between decisive words
+    same = bench.stability_table({s: records("reproduced", "partly") for s in (0, 1, 2)})
+    assert same["met"] and same["stable_share"] == 1.0
+
+
 def test_every_committed_verdict_is_one_of_the_vocabulary():
-    """reproduced, partly, not reproduced, untestable, or future work, built: for every
-    committed record and every claim in it."""
+    """reproduced, partly, not reproduced, inconclusive, untestable, or future work, built:
+    for every committed record and every claim in it."""
     for path in sorted((EXPERIMENTS_DIR.parent / "figures").glob("*.json")):
         record = json.loads(path.read_text())
         if "claims" not in record:  # a benchmark's numbers, not an experiment's record

@@ -7,7 +7,7 @@ import concurrent.futures as cf
 import sys
 from pathlib import Path
 
-from .experiment import FIGURES_DIR, QUICK_DIR, _one_line, parser_for, run_experiment
+from .experiment import FIGURES_DIR, QUICK_DIR, _one_line, _seed, parser_for, run_experiment
 from .registry import all_experiments, load_experiment
 from .sweep import Run, add_sweep_arguments, run_sweep
 
@@ -42,8 +42,10 @@ def _reproduce(args) -> int:
     cluster (--scheduler); --resume skips the experiments already finished."""
     chosen = [e for e in all_experiments() if args.all or e.group == "report"]
     out = str(Path(args.out).resolve()) if args.out else None
+    # --seed: the master seed every experiment runs with (a reviewer's held-out seed); the
+    # committed figures are seed 0's
     runs = [Run(name=e.name, fn="dyna_robot.infra.cli:reproduce_one",
-                config={"name": e.name, "quick": bool(args.quick), "out": out}, seed=0)
+                config={"name": e.name, "quick": bool(args.quick), "out": out}, seed=args.seed)
             for e in chosen]
     folder = Path(out) if out else (QUICK_DIR if args.quick else FIGURES_DIR)
     options = {"resume": args.resume, "jobs": args.jobs}
@@ -84,6 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     rep.add_argument("--quick", action="store_true", help="small settings, into figures/quick/")
     rep.add_argument("--all", action="store_true", help="also the long robot experiments")
     rep.add_argument("--out", default=None, help="folder for the figures")
+    rep.add_argument("--seed", type=_seed, default=0,
+                     help="master seed of every experiment (default 0, the committed figures'); "
+                          "another seed reruns the verdicts on held-out draws (use --out)")
     add_sweep_arguments(rep)
     rep.set_defaults(func=_reproduce)
     cmp_ = sub.add_parser("compare", help="lookup tables against networks: run the four "
