@@ -14,10 +14,17 @@ Claims tested (report §4.3):
    a negative reward. ... This 'false' teaching, increases the initial walk of the robot.
    The increase in the initial walk, increases the number of training samples shown to
    the network, which improves the world model."
-Convergence is measured by the trials until the greedy path (followed in the
-deterministic maze) first takes at most 17 steps; a run that never gets there counts as
-one trial more than were run. The explanation is tested with the first walk's length and
-the share of the maze's (state, action) pairs the network answers wrongly after trial 1.
+Claim 1 is judged on the figure's own quantity, path length (the steps of the last
+trial): P = 1 against each other P, a difference of means over independent runs with its
+bootstrap 95% interval. Convergence (claim 2) is measured by the trials until the greedy
+path (followed in the deterministic maze) first takes at most 17 steps (our threshold);
+a run that never gets there counts as one trial more than were run. The explanation
+(claim 3) is tested with the first walk's length and the share of the maze's (state,
+action) pairs the network answers wrongly after trial 1. Claims 2 and 3 are rank
+correlations with P over every run, with a bootstrap 95% interval (runs resampled within
+each P). Every verdict is decided on its interval: inconclusive where it straddles the
+threshold. The network trained to criterion is the package's contrast network, which the
+report never ran: its claims are marked "(ours)" and count in no overall verdict.
 """
 
 from __future__ import annotations
@@ -28,7 +35,9 @@ from dyna_robot.report.evaluation import spearman
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import MAX_STEPS, N_PLANNING, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra import intervals
+from dyna_robot.infra.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator, independent_difference
+from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld
 
 P_VALUES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)
@@ -52,93 +61,160 @@ def trials_to_converge(greedy: np.ndarray) -> np.ndarray:
 
 # -- the claims, each with its rule ---------------------------------------------------------
 
-# where no run of any P converges, the measure ties every P at "never" and cannot separate
-# the settings the claim compares: untestable, not "not reproduced"
-NONE_CONVERGED = Test("the median run converges at no P (the measure ties every P at 'never')",
-                      lambda m: bool((m["median_trials"] == m["never"]).all()))
+def is_ours(agent) -> bool:
+    """The network trained to criterion (rep. 3, 30 hidden) is the package's contrast
+    network: the report never ran it, so its claims are ours and lift no report verdict."""
+    return agent.label == TRAINED_NETWORK.label
 
 
-def _p1_needs_the_most(med_conv) -> bool:
-    """P = 1 needs the most trials, tied or not, and some P fewer."""
-    return med_conv[0] == med_conv.max() and not (med_conv == med_conv[0]).all()
+def rank_correlation(groups, values, seed: int, n_bootstrap: int = N_BOOTSTRAP) -> dict:
+    """Spearman's rank correlation of P with a per-run value over all runs, as a measure:
+    its 95% interval by the percentile bootstrap, the runs resampled within each P (each P
+    keeps its number of runs, so P itself keeps its spread). ``groups``: one P a group,
+    ``values``: one array of per-run values a group."""
+    x = np.concatenate([np.full(len(v), g, dtype=float) for g, v in zip(groups, values)])
+    y = np.concatenate([np.asarray(v, dtype=float) for v in values])
+    rng = bootstrap_generator(seed)
+    starts = np.cumsum([0] + [len(v) for v in values])[:-1]
+    picks = np.concatenate([s + rng.integers(0, len(v), size=(n_bootstrap, len(v)))
+                            for s, v in zip(starts, values)], axis=1)  # (bootstrap, runs)
+    rx = _row_ranks(x[None, :])[0]  # P is the same in every resample: its ranks too
+    ry = _row_ranks(y[picks])
+    rx, ry = rx - rx.mean(), ry - ry.mean(axis=1, keepdims=True)
+    denom = np.sqrt((rx ** 2).sum() * (ry ** 2).sum(axis=1))
+    rhos = np.where(denom > 0, (ry * rx).sum(axis=1) / np.where(denom > 0, denom, 1), 0.0)
+    low, high = np.quantile(rhos, [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
+    return {"value": spearman(x, y), "interval": [float(low), float(high)], "n": int(len(y)),
+            "method": "bootstrap", "unit": "rank correlation with P"}
 
 
-WORST = Rule(
-    reproduced=Test("P = 1 needs strictly the most",
-                    lambda m: _p1_needs_the_most(m["median_trials"])
-                    and (m["median_trials"][1:] < m["median_trials"][0]).all()),
-    partly=Test("tied for the most with another P needing fewer",
-                lambda m: _p1_needs_the_most(m["median_trials"])),
-    untestable=NONE_CONVERGED)
+def _row_ranks(values: np.ndarray) -> np.ndarray:
+    """The average ranks (1-based, ties share their mean rank) of each row of ``values``."""
+    unique, index = np.unique(values, return_inverse=True)
+    index = index.reshape(values.shape)
+    rows, k = values.shape[0], unique.size
+    counts = np.bincount((np.arange(rows)[:, None] * k + index).ravel(),
+                         minlength=rows * k).reshape(rows, k).astype(float)
+    below = np.cumsum(counts, axis=1) - counts  # how many values lie below each unique one
+    ranks = below + (counts + 1) / 2
+    return np.take_along_axis(ranks, index, axis=1)
 
 
-def the_deterministic_world_is_the_worst(name, ps, med_conv, last_steps, n_trials, converged,
-                                         none) -> dict:
+def _key(p) -> str:
+    return f"P 1 - P {p:g}"
+
+
+def worst_rule(others) -> Rule:
+    """The rule of claim 1 for the P values ``others`` (every P but 1)."""
+    return Rule(all_of(*(above(_key(p), 0.0, f"P = 1's mean last-trial path is longer than at "
+                               f"P = {p:g} (difference of means above {{threshold}})")
+                         for p in others),
+                       sentence="P = 1's mean last-trial path length is longer than at every "
+                                "other P (each independent difference of means above 0)"))
+
+
+# report §4.3: "Figure 4.10 shows typical behavior of the system with several different
+# values of P. P = 1 is the deterministic case, and it can be seen that this case is
+# actually the worst." -- on the figure's own quantity, path length: the steps of the last
+# trial, P = 1 against each other P (independent runs: a difference of means with its
+# bootstrap interval). Reproduced if P = 1 is longer than every other P beyond noise; not
+# reproduced if some P is as long or longer beyond noise; inconclusive otherwise.
+def the_deterministic_world_is_the_worst(name, ps, last_steps, conv, n_trials, seed,
+                                         ours=False) -> dict:
     """1. The deterministic world (P = 1) is the worst."""
-    table = ", ".join(f"P {p:g}: {c:.1f}" for p, c in zip(ps, med_conv))
+    measured = {_key(p): intervals.difference(
+        independent_difference(last_steps[0], w, seed), unit="steps")
+        for p, w in zip(ps[1:], last_steps[1:])}
+    closest = min(measured, key=lambda k: measured[k]["value"])
+    med_conv = [np.median(c) for c in conv]
     return claim_by_rule(
-        f"{name}: the deterministic world (P = 1) is the worst.",
-        WORST, {"median_trials": med_conv, "never": n_trials + 1},
-        f"median trials until the greedy path takes <= {CLOSE} steps ({n_trials + 1}: never): "
-        f"{table}{none}; median steps in the last trial " + ", ".join(
-            f"P {p:g}: {np.median(w):.0f}" for p, w in zip(ps, last_steps)))
+        f"{'(ours) ' * ours}{name}: the deterministic world (P = 1) is the worst.",
+        worst_rule(ps[1:]), measured,
+        "mean (median) steps in the last trial " + ", ".join(
+            f"P {p:g}: {np.mean(w):.0f} ({np.median(w):.0f})" for p, w in zip(ps, last_steps))
+        + "; P = 1 minus each P: " + ", ".join(
+            f"{p:g}: {measured[_key(p)]['value']:+.0f} [{measured[_key(p)]['interval'][0]:+.0f}, "
+            f"{measured[_key(p)]['interval'][1]:+.0f}]" for p in ps[1:])
+        + f"; median trials until the greedy path takes <= {CLOSE} steps ({n_trials + 1}: "
+          "never): " + ", ".join(f"P {p:g}: {c:.1f}" for p, c in zip(ps, med_conv))
+        + f"; headline: the closest P ({closest})",
+        measure=closest, role="ours" if ours else None)
 
 
+# where the median run converges at no P, the measure ties almost every run at "never"
+# and cannot separate the settings the claim compares: untestable, not "not reproduced"
+NONE_CONVERGED = Test("the median run converges at no P (the measure ties almost every run "
+                      "at 'never')", lambda m: bool((m["median_trials"] == m["never"]).all()))
+
+# report §4.3: "The most surprising effect for us was that the noise actually helps the
+# system to converge." -- the rank correlation of P with the trials until the greedy path
+# is near-optimal (<= 17 steps, our threshold: the report gives none), over every run:
+# positive beyond noise (less P, fewer trials) reproduced; negative beyond noise not.
+# DEVIATION: "converge" as the greedy path within 17 steps is ours.
 NOISE_HELPS = Rule(
-    reproduced=Test("the rank correlation is >= {strong}", lambda m, strong: m["rho"] >= strong,
-                    strong=0.5),
-    partly=Test("> {floor}", lambda m, floor: m["rho"] > floor, floor=0),
+    reproduced=above("rho", 0.0, "the rank correlation of P with the trials to converge is "
+                     "above {threshold} (less P, fewer trials)"),
     untestable=NONE_CONVERGED)
 
 
-def noise_helps_to_converge(name, ps, med_conv, n_trials, none) -> dict:
+def noise_helps_to_converge(name, ps, conv, n_trials, seed, ours=False) -> dict:
     """2. Noise helps the system converge."""
-    rho = spearman(ps, med_conv)
-    return claim_by_rule(
-        f"{name}: noise helps the system converge.",
-        NOISE_HELPS, {"rho": rho, "median_trials": med_conv, "never": n_trials + 1},
-        f"rank correlation of P with the median trials to converge {rho:+.2f} (positive: less "
-        f"P, fewer trials){none}")
-
-
-EXPLANATION = Rule(
-    reproduced=Test("the first walk lengthens (correlation <= {walk}) and the model improves "
-                    "(>= +{model}) as P falls",
-                    lambda m, walk, model: m["rho_walk"] <= walk and m["rho_err"] >= model,
-                    walk=-0.5, model=0.5),
-    partly=Test("one", lambda m, walk, model: m["rho_walk"] <= walk or m["rho_err"] >= model,
-                walk=-0.5, model=0.5))
-
-
-def noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, med_err) -> dict:
-    """3. The explanation: a longer first walk, a better world model."""
-    med_walk = np.array([np.median(w) for w in first_walk])
-    # the first walk never uses the model, so it is compared over every run, not medians
-    rho_walk = spearman(np.repeat(ps, [len(w) for w in first_walk]), np.concatenate(first_walk))
-    rho_err = spearman(ps, med_err)
-    return claim_by_rule(
-        f"{name}: explanation -- noise lengthens the first walk, and the longer walk gives a "
-        "better world model.",
-        EXPLANATION, {"rho_walk": rho_walk, "rho_err": rho_err},
-        "median first walk " + ", ".join(f"P {p:g}: {w:.0f}" for p, w in zip(ps, med_walk))
-        + f" steps (rank correlation with P over all runs {rho_walk:+.2f}); median share of pairs the model "
-          "answers wrongly after trial 1 " + ", ".join(
-              f"P {p:g}: {100 * e:.0f}%" for p, e in zip(ps, med_err))
-        + f" (rank correlation with P {rho_err:+.2f})")
-
-
-def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps,
-                 n_trials: int) -> list[dict]:
-    """The three claims for one network agent."""
     med_conv = np.array([np.median(c) for c in conv])
-    med_err = np.array([np.median(e) for e in model_error])
-    converged = float(np.mean(np.concatenate(conv) <= n_trials))
-    none = (f"; the median run converges at no P in {n_trials} trials ({100 * converged:.0f}% "
-            f"of all runs converge)" if (med_conv > n_trials).all() else "")
-    return [the_deterministic_world_is_the_worst(name, ps, med_conv, last_steps, n_trials,
-                                                 converged, none),
-            noise_helps_to_converge(name, ps, med_conv, n_trials, none),
-            noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, med_err)]
+    converged = [float(np.mean(c <= n_trials)) for c in conv]
+    measured = {"rho": rank_correlation(ps, conv, seed), "median_trials": med_conv,
+                "never": n_trials + 1}
+    return claim_by_rule(
+        f"{'(ours) ' * ours}{name}: noise helps the system converge.",
+        NOISE_HELPS, measured,
+        f"rank correlation of P with the trials until the greedy path takes <= {CLOSE} steps, "
+        f"over all runs (positive: less P, fewer trials); runs converged within {n_trials} "
+        "trials " + ", ".join(f"P {p:g}: {100 * c:.0f}%" for p, c in zip(ps, converged))
+        + "; median trials " + ", ".join(f"P {p:g}: {c:.1f}" for p, c in zip(ps, med_conv)),
+        measure="rho", role="ours" if ours else None)
+
+
+# report §4.3: "When the system is performing its random walk, the robot will sometimes
+# try to go up, and actually go down. ... This 'false' teaching, increases the initial
+# walk of the robot. The increase in the initial walk, increases the number of training
+# samples shown to the network, which improves the world model." -- two parts: the first
+# walk lengthens as P falls (rank correlation of P with its steps below 0 beyond noise),
+# and the model after trial 1 improves as P falls (the correlation of P with its share of
+# wrong answers above 0 beyond noise). Both: reproduced; one: partly.
+EXPLANATION = Rule(
+    reproduced=all_of(below("rho_walk", 0.0, "the first walk lengthens as P falls (rank "
+                            "correlation below {threshold})"),
+                      above("rho_err", 0.0, "the model after trial 1 improves as P falls "
+                            "(rank correlation of P with its wrong share above {threshold})")),
+    partly=any_of(below("rho_walk", 0.0, "the first"), above("rho_err", 0.0, "the second"),
+                  sentence="one of the two"))
+
+
+def noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, model_error, seed,
+                                                   ours=False) -> dict:
+    """3. The explanation: a longer first walk, a better world model."""
+    med_walk = [np.median(w) for w in first_walk]
+    med_err = [np.median(e) for e in model_error]
+    measured = {"rho_walk": rank_correlation(ps, first_walk, seed),
+                "rho_err": rank_correlation(ps, model_error, seed)}
+    return claim_by_rule(
+        f"{'(ours) ' * ours}{name}: explanation -- noise lengthens the first walk, and the "
+        "longer walk gives a better world model.",
+        EXPLANATION, measured,
+        "median first walk " + ", ".join(f"P {p:g}: {w:.0f}" for p, w in zip(ps, med_walk))
+        + f" steps (rank correlation with P over all runs {intervals.describe(measured['rho_walk'])}); "
+          "median share of pairs the model answers wrongly after trial 1 " + ", ".join(
+              f"P {p:g}: {100 * e:.0f}%" for p, e in zip(ps, med_err))
+        + f" (rank correlation with P over all runs {intervals.describe(measured['rho_err'])})",
+        measure="rho_walk", role="ours" if ours else None)
+
+
+def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps, n_trials: int,
+                 seed: int, ours: bool = False) -> list[dict]:
+    """The three claims for one network agent."""
+    return [the_deterministic_world_is_the_worst(name, ps, last_steps, conv, n_trials, seed, ours),
+            noise_helps_to_converge(name, ps, conv, n_trials, seed, ours),
+            noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, model_error,
+                                                           seed, ours)]
 
 
 def run(args) -> dict:
@@ -165,7 +241,8 @@ def run(args) -> dict:
                                    "model_wrong_share_after_trial_1": errors[-1],
                                    "training_stops": result.get("training_stops")}
         series[agent.label] = entry
-        claims += agent_claims(agent.label, ps, conv, walks, errors, last, n_trials)
+        claims += agent_claims(agent.label, ps, conv, walks, errors, last, n_trials, args.seed,
+                               ours=is_ours(agent))
     return {"series": series, "claims": claims,
             "config": {"P": list(ps), "runs": runs, "trials": n_trials, "close": CLOSE,
                        "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,

@@ -10,7 +10,10 @@ Claims tested (read from the report's printouts, Fig. 4.11):
 1. After 1 trial the map shows no preferred action anywhere (every cell "*").
 2. After 5 trials the policy leads from S to G: the report's last map has a route of
    high-probability actions to the goal. Tested as: the greedy path after 5 trials takes
-   at most 17 steps (optimum 14) in more than half of the runs.
+   at most 17 steps (optimum 14; our threshold) in more than half of the runs, decided on
+   the share's Wilson 95% interval (inconclusive where it straddles one half).
+The network trained to criterion is the package's contrast network, which the report
+never ran: its claims are marked "(ours)" and count in no overall verdict.
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ import numpy as np
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
 from dyna_robot.report.neural_dyna import POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import save, subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra import intervals
+from dyna_robot.infra.rules import Rule, above, claim_by_rule, sized
 from dyna_robot.report.policy_map import best_actions, draw_policy_map, policy_map_text
 from dyna_robot.worlds import GridWorld
 
@@ -44,27 +48,42 @@ UNREADABLE = ("the report's 'After 1 trial' printout has 5 rows for the 6-row ma
               "captions are ambiguous (above or below the map), so it cannot be read")
 
 
-def no_preferred_action_after_trial_1(label, decided) -> dict:
+def is_ours(agent) -> bool:
+    """The network trained to criterion (rep. 3, 30 hidden) is the package's contrast
+    network: the report never ran it, so its claims are ours and lift no report verdict."""
+    return agent.label == TRAINED_NETWORK.label
+
+
+def no_preferred_action_after_trial_1(label, decided, seed, ours=False) -> dict:
     """1. After 1 trial no cell has a preferred action (untestable: the printout)."""
+    measure = (intervals.mean(decided, seed, unit="share of free cells") if len(decided) >= 2
+               else intervals.exact(decided[0], unit="share of free cells", why="one run"))
     return claim(
-        f"{label}: after 1 trial no cell has a preferred action.", UNTESTABLE,
-        f"after trial 1 a median {100 * np.median(decided):.0f}% of the free cells have a best "
-        f"action (lowest run {100 * decided.min():.0f}%); untestable: {UNREADABLE}")
+        f"{'(ours) ' * ours}{label}: after 1 trial no cell has a preferred action.", UNTESTABLE,
+        f"after trial 1 a mean {intervals.describe(measure)} of the free cells have a best "
+        f"action (median {100 * np.median(decided):.0f}%, lowest run {100 * decided.min():.0f}%); "
+        f"untestable: {UNREADABLE}", measure=measure, role="ours" if ours else None)
 
 
-LEADS_TO_G = Rule(
-    reproduced=Test("in more than {share:.0%}", lambda m, share: m["good_share"] > share, share=0.5),
-    partly=Test("in any", lambda m: m["good_share"] > 0))
+# report Fig. 4.11, the map "After 5 trials": a route of high-probability actions from S
+# to G. The report prints one map (one run); read as "in more than half of the runs",
+# decided on the share's Wilson 95% interval (wholly above one half: reproduced; wholly
+# below: not reproduced; straddling: inconclusive).
+# DEVIATION: the route as a greedy path of at most 17 steps (optimum 14), and "more than
+# half of the runs", are ours: the report shows one map and gives no number.
+LEADS_TO_G = Rule(above("good", 0.5, "the greedy path after 5 trials takes <= 17 steps in "
+                        "more than {threshold:.0%} of the runs"))
 
 
-def the_policy_leads_to_g_after_5_trials(label, greedy5) -> dict:
+def the_policy_leads_to_g_after_5_trials(label, greedy5, ours=False) -> dict:
     """2. After 5 trials the policy leads from S to G."""
     good = greedy5 <= CLOSE
     return claim_by_rule(
-        f"{label}: after 5 trials the policy leads from S to G.",
-        LEADS_TO_G, {"good_share": good.mean()},
-        f"greedy path after 5 trials <= {CLOSE} steps in {100 * good.mean():.0f}% of {len(greedy5)} "
-        f"runs (reaches G at all in {100 * np.isfinite(greedy5).mean():.0f}%)")
+        f"{'(ours) ' * ours}{label}: after 5 trials the policy leads from S to G.",
+        LEADS_TO_G, {"good": intervals.share(good)},
+        f"greedy path after 5 trials <= {CLOSE} steps in {int(good.sum())} of {len(greedy5)} "
+        f"runs (reaches G at all in {100 * np.isfinite(greedy5).mean():.0f}%)",
+        role="ours" if ours else None)
 
 
 def run(args) -> dict:
@@ -85,8 +104,9 @@ def run(args) -> dict:
             print(f"\n{agent.label}, run 1, {title}:\n{text}")
         decided = np.array([best_actions(q[0, lane], POLICY)[2][free].mean() for lane in range(runs)])
         greedy5 = result["measures"]["greedy_path"][max(SHOWN) - 1]
-        claims += [no_preferred_action_after_trial_1(agent.label, decided),
-                   the_policy_leads_to_g_after_5_trials(agent.label, greedy5)]
+        ours = is_ours(agent)
+        claims += [no_preferred_action_after_trial_1(agent.label, decided, args.seed, ours),
+                   the_policy_leads_to_g_after_5_trials(agent.label, greedy5, ours)]
         series[agent.label] = {"short": agent.short, "maps_run_1": maps, "q_run_1": q[[t - 1 for t in SHOWN], 0],
                                "decided_after_trial_1": decided, "greedy_path_after_5": greedy5}
     return {"series": series, "claims": claims,

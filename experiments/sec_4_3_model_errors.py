@@ -10,8 +10,12 @@ Claim tested (report §4.3): "the world model has been corrected in the very loc
 which are the most critical to the optimal behavior of the system." The critical
 locations are taken to be the states on a shortest path from S to G (17 of the 46 free
 states other than G);
-the claim holds if the model's wrong answers there fall (halve) from trial 1 to trial 5,
-and fall more than elsewhere (the base rates differ: fewer walls border the paths).
+the claim holds if the model's wrong answers there halve from trial 1 to trial 5 and fall
+more than elsewhere (the base rates differ: fewer walls border the paths), partly if they
+fall and by more than elsewhere; each comparison is a paired difference over runs with
+its bootstrap 95% interval (inconclusive where it straddles 0). The network trained to
+criterion is the package's contrast network, which the report never ran: its claim is
+marked "(ours)" and counts in no overall verdict.
 """
 
 from __future__ import annotations
@@ -21,7 +25,9 @@ import numpy as np
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra import intervals
+from dyna_robot.infra.paired import paired_difference
+from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld
 from dyna_robot.worlds.maze import cell_distances
 
@@ -44,24 +50,52 @@ def critical_states(world) -> np.ndarray:
 
 # -- the claim and its rule -----------------------------------------------------------------
 
+def is_ours(agent) -> bool:
+    """The network trained to criterion (rep. 3, 30 hidden) is the package's contrast
+    network: the report never ran it, so its claim is ours and lifts no report verdict."""
+    return agent.label == TRAINED_NETWORK.label
+
+
+# report §4.3: "The next time the robot enters the planning phase, the world model has
+# been corrected in the very locations which are the most critical to the optimal
+# behavior of the system." -- per run, the share of wrong answers on the shortest-path
+# states after trial 1 and after trial 5, and the same elsewhere; every comparison is a
+# paired difference over runs with its bootstrap 95% interval. Two parts: corrected
+# there (the share falls, to half: reproduced) and more than elsewhere (the base rates
+# differ: fewer walls border the paths).
+# DEVIATION: "corrected" as "halved by trial 5" for reproduced is ours (the report gives
+# no number); a fall beyond noise that is larger than elsewhere's is partly.
 CORRECTED = Rule(
-    reproduced=Test("on the shortest paths it falls to <= {half:.0%} of its (non-zero) trial-1 "
-                    "share by trial 5 and falls more than elsewhere",
-                    lambda m, half: m["on"][0] > 0 and m["on"][-1] <= half * m["on"][0]
-                    and m["fall_on"] > m["fall_off"], half=0.5),
-    partly=Test("it falls, and by more than elsewhere",
-                lambda m: m["fall_on"] > max(m["fall_off"], 0)))
+    reproduced=all_of(below("halved", 0.0, "on the shortest paths the trial-5 share is below "
+                            "half the trial-1 share (paired difference below {threshold})"),
+                      above("more", 0.0, "it falls more than elsewhere (paired difference of "
+                            "the falls above {threshold})")),
+    partly=all_of(above("falls", 0.0, "it falls on the shortest paths (paired difference "
+                        "above {threshold})"),
+                  above("more", 0.0, "more than elsewhere")))
 
 
-def the_model_is_corrected_where_it_matters(label, on_path, off_path) -> dict:
-    """The model is corrected where it matters for the optimal path."""
-    med_on, med_off = np.median(on_path, axis=1), np.median(off_path, axis=1)
-    fall_on, fall_off = med_on[0] - med_on[-1], med_off[0] - med_off[-1]
+def the_model_is_corrected_where_it_matters(label, on_path, off_path, seed, ours=False) -> dict:
+    """The model is corrected where it matters for the optimal path. ``on_path``,
+    ``off_path``: (trials, runs) shares of wrong answers."""
+    fall_on, fall_off = on_path[0] - on_path[-1], off_path[0] - off_path[-1]
+    measured = {
+        "more": intervals.difference(paired_difference(fall_on, fall_off, seed),
+                                     unit="share of pairs"),
+        "falls": intervals.difference(paired_difference(on_path[0], on_path[-1], seed),
+                                      unit="share of pairs"),
+        "halved": intervals.difference(paired_difference(on_path[-1], 0.5 * on_path[0], seed),
+                                       unit="share of pairs")}
+    mean_on, mean_off = on_path.mean(axis=1), off_path.mean(axis=1)
     return claim_by_rule(
-        f"{label}: the model is corrected where it matters for the optimal path.",
-        CORRECTED, {"on": med_on, "fall_on": fall_on, "fall_off": fall_off},
-        "median share of wrong answers on shortest-path states / elsewhere after trials 1-5: "
-        + ", ".join(f"{100 * a:.0f}% / {100 * b:.0f}%" for a, b in zip(med_on, med_off)))
+        f"{'(ours) ' * ours}{label}: the model is corrected where it matters for the optimal path.",
+        CORRECTED, measured,
+        "mean share of wrong answers on shortest-path states / elsewhere after trials 1-5: "
+        + ", ".join(f"{100 * a:.1f}% / {100 * b:.1f}%" for a, b in zip(mean_on, mean_off))
+        + f"; fall on the paths {intervals.describe(measured['falls'], 3)}, fall there minus "
+          f"fall elsewhere {intervals.describe(measured['more'], 3)}, trial 5 minus half of "
+          f"trial 1 on the paths {intervals.describe(measured['halved'], 3)}",
+        measure="more", role="ours" if ours else None)
 
 
 def run(args) -> dict:
@@ -80,7 +114,8 @@ def run(args) -> dict:
         share = wrong.mean(axis=1)  # over runs: (trial, state, action)
         on_path = wrong[:, :, critical].mean(axis=(2, 3))  # (trial, lane)
         off_path = wrong[:, :, ~critical].mean(axis=(2, 3))
-        claims.append(the_model_is_corrected_where_it_matters(agent.label, on_path, off_path))
+        claims.append(the_model_is_corrected_where_it_matters(agent.label, on_path, off_path,
+                                                              args.seed, is_ours(agent)))
         series[agent.label] = {"short": agent.short, "wrong_share": share,
                                "wrong_on_path": on_path.T, "wrong_off_path": off_path.T}
     return {"series": series, "claims": claims,
