@@ -9,9 +9,9 @@ hypothetical steps per real step (``dyna_robot/report/neural_q.py``). Its final 
 been learned yet."
 
 Claims tested (report §5):
-1. The outcome: a 17-step path within 161 trials, DOWN from the start not learned (in
-   this package's maze DOWN and RIGHT tie as first moves, so the test is of a
-   near-optimal, not optimal, result).
+1. The outcome: "a shortest path of 17 steps has been achieved" within 161 trials, DOWN
+   from the start not learned (in this package's maze DOWN and RIGHT tie as first moves
+   from S, so "DOWN not learned" costs nothing here; what is tested is the 17 steps).
 2. "when a reward is received, the weights are largely increased for the corresponding
    action and subsequent recalls from the net will reflect the reinforcement of that
    action, whatever the state is." Measured as how much more that action's value rises
@@ -20,9 +20,11 @@ Claims tested (report §5):
    net 'unlearns' all that was previously learned."
 4. "actions like LEFT and DOWN are rarely experienced and the network can't learn how
    good they are ... as fast as it learns RIGHT and UP actions."
-Claims 2 and 3 are measured by probes on copies of the networks (one rewarded update;
-500 updates in states far from the goal); claim 4 by the updates each action received
-and the error of Q-hat against Q* per action.
+Claims 2 and 3 are measured by probes on copies of the networks (one rewarded update,
+on the untrained networks and on those after trials 1, 2, 4, ... and the last; 500
+updates in states far from the goal); claim 4 by the updates each action received and
+the error of Q-hat against Q* per action. Every verdict is decided on a 95% interval
+over the runs.
 
 DEVIATION (the report is silent): N = 20 hypothetical experiences per real step from
 random visited states; temperature 0.05; reward 0 for bumps (the §3 world, whose lookup
@@ -37,15 +39,17 @@ import numpy as np
 
 from dyna_robot.report.agents import table_model_neural_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
-from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra import intervals
+from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
+from dyna_robot.infra.paired import describe, paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized
 from dyna_robot.report.neural_q import (SECTION_5_GAMMA, SECTION_5_MAX_STEPS, SECTION_5_N_HYPOTHETICAL,
                                         SECTION_5_TEMPERATURE)
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.policy_map import draw_policy_map, policy_map_text
 from dyna_robot.report.run_by_trial import run_trials
-from dyna_robot.worlds import DOWN, LEFT, UP, GridWorld
+from dyna_robot.worlds import DOWN, LEFT, RIGHT, UP, GridWorld
 from dyna_robot.worlds.maze import cell_distances
 
 GAMMA, TEMPERATURE, N_HYPOTHETICAL, MAX_STEPS = (SECTION_5_GAMMA, SECTION_5_TEMPERATURE,
@@ -88,9 +92,9 @@ def reward_probe(net, codes, free, s_pre):
     return float(np.mean(rise[others, UP] > rest[others]))
 
 
-def unlearn_probe(learner, net, states, rng, n=500) -> float:
-    """Relative drop of Q-hat(below G, UP) after ``n`` real-like updates (reward 0, the
-    true next state, random actions) in ``states``, on a copy of one lane's network."""
+def unlearn_probe(learner, net, states, rng, n=500) -> tuple[float, float]:
+    """Q-hat(below G, UP) before and after ``n`` real-like updates (reward 0, the true
+    next state, random actions) in ``states``, on a copy of one lane's network."""
     world = learner.world
     s_pre = world.goal_state + world.maze.shape[1]  # the cell below G: UP enters G
     probe = learner.copy_of_lanes(None, net=_fresh_momentum(net))
@@ -100,23 +104,35 @@ def unlearn_probe(learner, net, states, rng, n=500) -> float:
         a = rng.integers(0, world.n_actions, size=1)
         probe.update(np.array([0]), s, a, world.reward[s, a], world.next_state[s, a])
     end = probe.values([0], [s_pre])[0, UP]
-    return float((start - end) / abs(start)) if start != 0 else 0.0
+    return float(start), float(end)
+
+
+def relative_drop(start, end) -> np.ndarray:
+    """(start - end) / |start|, 0 where start is 0."""
+    start, end = np.asarray(start, float), np.asarray(end, float)
+    return np.where(start != 0, (start - end) / np.where(start != 0, np.abs(start), 1.0), 0.0)
 
 
 # -- the claims, each with its rule ---------------------------------------------------------
+#
+# Every verdict is decided on a 95% interval over the runs (``infra.intervals``):
+# reproduced only where the interval clears the threshold, not reproduced where it lies
+# wholly on the other side, inconclusive where it straddles it.
 
-NEAR_OPTIMAL = Rule(
-    # the report's final screen: "a shortest path of 17 steps has been achieved" (the
-    # shortest path so far); its greedy actions from S lead into the obstacle, so a rule
-    # that asked the greedy policy to reach G would fail the report's own result
-    reproduced=Test("more than {share:.0%} of the runs find a path <= {path} steps within "
-                    "the report's trials", lambda m, share, path: m["share_reached"] > share,
-                    share=0.5, path=REPORT_PATH),
-    partly=Test("some run does", lambda m: m["share_reached"] > 0))
+# report §5: "It is noticeable that a shortest path of 17 steps has been achieved" (the
+# shortest path so far on its final screen, after 161 trials). The report ran once; a
+# rule asking the greedy policy to reach G would fail its own screen, whose greedy
+# actions from S lead into the obstacle. DEVIATION: we read its one run as typical of
+# the agent: more than half of the runs make a trial of <= 17 steps within 161 trials.
+REACHES_17 = Rule(
+    reproduced=above("reached", 0.5, "more than {threshold:.0%} of the runs make a trial of "
+                                     f"<= {REPORT_PATH} steps within the report's trials"),
+    # a share's interval never excludes 0 once no run does; "some run does" is a count
+    partly=Test("some run does", lambda m: m["reached"]["k"] > 0))
 
 
-def the_outcome_is_a_near_optimal_path(world, shortest, greedy, q, q_star) -> dict:
-    """1. The outcome after the report's 161 trials: a near-optimal path, not an optimal one."""
+def the_outcome_is_a_17_step_path(world, shortest, greedy, q, q_star) -> dict:
+    """1. The outcome after the report's 161 trials: a shortest path so far of 17 steps."""
     runs, n_trials = shortest.shape
     reached = shortest <= REPORT_PATH
     first = np.where(reached.any(axis=1), reached.argmax(axis=1) + 1, n_trials + 1)
@@ -130,9 +146,9 @@ def the_outcome_is_a_near_optimal_path(world, shortest, greedy, q, q_star) -> di
         f"Within {REPORT_TRIALS} trials a shortest path (so far) of {REPORT_PATH} steps is "
         "achieved (optimum 14); the algorithm fails to improve because DOWN from S is not "
         "learned yet.",
-        NEAR_OPTIMAL, {"share_reached": reached[:, -1].mean()},
+        REACHES_17, {"reached": intervals.share(reached[:, -1])},
         f"shortest trial so far after {n_trials} trials: median {np.median(shortest[:, -1]):.0f} "
-        f"steps ({100 * reached[:, -1].mean():.0f}% of runs <= {REPORT_PATH}); first trial with a "
+        f"steps ({int(reached[:, -1].sum())} of {runs} runs <= {REPORT_PATH}); first trial with a "
         f"path <= {REPORT_PATH}: median {median_first:.0f}, {when} (the report: {REPORT_TRIALS} "
         f"trials, about 4 hours); but the greedy policy after the last trial reaches G in only "
         f"{int(greedy_ok.sum())} of {runs} runs (median path {np.median(greedy[-1]):.0f}): the "
@@ -143,77 +159,126 @@ def the_outcome_is_a_near_optimal_path(world, shortest, greedy, q, q_star) -> di
         + " (they tie), so 'DOWN not learned' is no failure here")
 
 
+# report §5: "when a reward is received, the weights are largely increased for the
+# corresponding action and subsequent recalls from the net will reflect the reinforcement
+# of that action, whatever the state is". The report describes the net while it learns:
+# the untrained network shares the action's input bits across states, so there the rise
+# is nearly automatic; the rule asks it of the networks during and after training (the
+# probes after trials 1, 2, 4, ... and the last), and of the untrained one. DEVIATION:
+# the report gives no share; "whatever the state is" read as: in more of the other states
+# than chance (0.5 -- were the rises unrelated to the action, UP would rise more than the
+# mean of the other actions in about half the states).
 REWARD_SPREADS = Rule(
-    reproduced=Test(">= {share:.0%} for the untrained network",
-                    lambda m, share: m["untrained"] >= share, share=0.5),
-    partly=Test(">= {share:.0%}", lambda m, share: m["untrained"] >= share, share=0.25))
+    reproduced=all_of(
+        above("trained", 0.5, "during and after training (mean over the probes of a run, "
+                              "mean over runs) the rewarded action rises more than the others "
+                              "in more than {threshold:.0%} of the other states"),
+        above("untrained", 0.5, "so it does for the untrained network")),
+    partly=above("untrained", 0.5, "for the untrained network only (above {threshold:.0%})"))
 
 
-def a_reward_raises_the_action_everywhere(spread_initial, spread_final) -> dict:
+def a_reward_raises_the_action_everywhere(spread_initial, spread_trained, checkpoints, seed) -> dict:
     """2. A reward raises the rewarded action's value in every state (and more than the
-    other actions' values)."""
-    runs = len(spread_final)
-    spread_final_ok = [v for v in spread_final if v is not None]
-    med_initial = float(np.median([v for v in spread_initial if v is not None]))
-    return claim_by_rule(
-        "A reward raises the value of the rewarded action whatever the state is.",
-        REWARD_SPREADS, {"untrained": med_initial},
-        f"one update of Q(below G, UP) towards 1 (no momentum) raises Q(x, UP) more than the "
-        f"mean of the other actions at x in a median {100 * med_initial:.0f}% of the other states "
-        f"for the untrained network; for the trained networks the update hardly moves "
-        f"Q(below G, UP) in {runs - len(spread_final_ok)} of {runs} runs"
-        + (f" and the share is a median {100 * np.median(spread_final_ok):.0f}% in the others"
-           if spread_final_ok else ""))
+    other actions' values). ``spread_trained`` is (checkpoints, runs), None where the
+    update hardly moves Q(below G, UP) (the reward is already expected there)."""
+    text = "A reward raises the value of the rewarded action whatever the state is."
+    untrained = np.array([np.nan if v is None else v for v in spread_initial], dtype=float)
+    trained = np.array([[np.nan if v is None else v for v in row] for row in spread_trained], dtype=float)
+    per_run = np.array([np.nanmean(col) if np.isfinite(col).any() else np.nan for col in trained.T])
+    moved = np.isfinite(trained).sum(axis=0)
+    evidence = (
+        f"one update of Q(below G, UP) towards 1 (no momentum) on a copy of the network raises "
+        f"Q(x, UP) more than the mean of the other actions at x in a mean "
+        f"{100 * np.nanmean(untrained):.0f}% of the other states for the untrained network; for "
+        f"the networks after trials " + ", ".join(str(c) for c in checkpoints) + " a mean "
+        + ", ".join("-" if not np.isfinite(row).any() else f"{100 * np.nanmean(row):.0f}%"
+                    for row in trained)
+        + f" (the update hardly moves Q(below G, UP), the reward being already expected, in "
+          f"{int(np.sum(~np.isfinite(trained)))} of {trained.size} probes; a run counts the "
+          f"mean of its probes that move it, {int(np.sum(moved > 0))} of {len(moved)} runs have one)")
+    ok_u, ok_t = untrained[np.isfinite(untrained)], per_run[np.isfinite(per_run)]
+    if len(ok_u) < 2 or len(ok_t) < 2:
+        return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs with a probe: no interval")
+    measured = {"trained": intervals.mean(ok_t, seed, unit="share of the other states"),
+                "untrained": intervals.mean(ok_u, seed, unit="share of the other states")}
+    return claim_by_rule(text, REWARD_SPREADS, measured, evidence, measure="trained")
 
 
+# report §5: "after a random walk by states far from the goal, all actions are penalized,
+# and the net 'unlearns' all that was previously learned". Two measures, robust to a run
+# whose Q(below G, UP) is still near 0 after trial 1 (where a relative drop explodes):
+# the far walk lowers Q(below G, UP) by more than a walk anywhere does (the control; the
+# absolute drops, paired by run: the same networks), and it lowers it by at least 20% in
+# most runs. DEVIATION: the report gives no size; "unlearns" read as a drop of at least
+# 20% in more than half of the runs (Wilson); partly where only the first part holds.
+BIG_DROP = 0.2
 UNLEARNS = Rule(
-    reproduced=Test("the far walk lowers it by >= {big:.0%} and more than the control",
-                    lambda m, big: m["drop"] >= big and m["drop"] > m["control"], big=0.2),
-    partly=Test("by more than the control and {floor:.0%}",
-                lambda m, floor: m["drop"] > max(m["control"], floor), floor=0.05))
+    reproduced=all_of(
+        above("drop", 0.5, f"the far walk lowers it by >= {BIG_DROP:.0%} in more than "
+                           "{threshold:.0%} of the runs"),
+        above("diff", 0.0, "by more than the control (paired difference of the drops above "
+                           "{threshold:g})")),
+    partly=above("diff", 0.0, "the far walk lowers it more than the control (paired difference "
+                              "above {threshold:g})"))
 
 
-def a_walk_far_from_the_goal_unlearns(drops, control) -> dict:
-    """3. Walks far from the goal make the net unlearn (against walks anywhere, a control)."""
-    drop, ctrl = float(np.median(drops)), float(np.median(control))
-    return claim_by_rule(
-        "After a walk through states far from the goal the net 'unlearns' what it had learned.",
-        UNLEARNS, {"drop": drop, "control": ctrl},
-        f"on the networks right after trial 1 (the first reward), 500 updates with reward 0 in "
-        f"states >= 8 steps from G lower Q(below G, UP) by a median {100 * drop:.0f}% (range "
-        f"{100 * min(drops):.0f}% to {100 * max(drops):.0f}%), 500 in random states by "
-        f"{100 * ctrl:.0f}%")
+def a_walk_far_from_the_goal_unlearns(far, anywhere, seed) -> dict:
+    """3. Walks far from the goal make the net unlearn (against walks anywhere, a control).
+    ``far`` and ``anywhere`` are per run (Q before, Q after) of Q(below G, UP)."""
+    far, anywhere = np.asarray(far, float).reshape(-1, 2), np.asarray(anywhere, float).reshape(-1, 2)
+    drops, control = relative_drop(*far.T), relative_drop(*anywhere.T)
+    text = "After a walk through states far from the goal the net 'unlearns' what it had learned."
+    evidence = (f"on the networks right after trial 1 (the first reward; Q(below G, UP) a median "
+                f"{np.median(far[:, 0]):.3f} then), 500 updates with reward 0 in states >= 8 steps "
+                f"from G lower it by a median {100 * np.median(drops):.0f}% (range "
+                f"{100 * drops.min():.0f}% to {100 * drops.max():.0f}%; >= {BIG_DROP:.0%} in "
+                f"{int(np.sum(drops >= BIG_DROP))} of {len(drops)} runs), 500 in random states by a "
+                f"median {100 * np.median(control):.0f}%")
+    if len(drops) < 2:
+        return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs: no interval")
+    diff = paired_difference(far[:, 0] - far[:, 1], anywhere[:, 0] - anywhere[:, 1], seed)
+    measured = {"drop": intervals.share(drops >= BIG_DROP),
+                "diff": intervals.difference(diff, unit="drop of Q(below G, UP), far minus random states")}
+    return claim_by_rule(text, UNLEARNS, measured,
+                         evidence + f"; drop of Q, far minus random: {describe(diff)}", measure="drop")
 
 
-def _left_and_down_fewest(m) -> bool:
-    return set(np.argsort(m["share"])[:2]) == {LEFT, DOWN}
-
-
-def _left_and_down_worst(m) -> bool:
-    return set(np.argsort(m["error"])[-2:]) == {LEFT, DOWN}
-
-
+# report §5: "actions like LEFT and DOWN are rarely experienced and the network can't learn
+# how good they are for some states as fast as it learns RIGHT and UP actions". Two parts,
+# each a paired difference over runs of LEFT and DOWN (their mean) against RIGHT and UP:
+# fewer updates, and a larger |Q-hat - Q*| at the end; partly where one part holds.
 RARE_ACTIONS = Rule(
-    reproduced=Test("LEFT and DOWN get the fewest updates and have the largest errors",
-                    lambda m: _left_and_down_fewest(m) and _left_and_down_worst(m)),
-    partly=Test("one of the two", lambda m: _left_and_down_fewest(m) or _left_and_down_worst(m)))
+    reproduced=all_of(
+        below("rarer", 0.0, "LEFT and DOWN get a smaller share of the updates than RIGHT and UP "
+                            "(paired difference below {threshold:g})"),
+        above("slower", 0.0, "their error against Q* is larger (paired difference above "
+                             "{threshold:g})")),
+    partly=any_of(below("rarer", 0.0, "fewer updates"), above("slower", 0.0, "larger error"),
+                  sentence="one of the two"))
 
 
-def rare_actions_are_learned_slowly(updates_per_action, q, q_star, free) -> dict:
+def rare_actions_are_learned_slowly(updates_per_action, q, q_star, free, seed) -> dict:
     """4. Rarely tried actions (LEFT, DOWN) are learned slowly."""
+    text = "LEFT and DOWN are rarely experienced and learned more slowly than RIGHT and UP."
     shares = updates_per_action / updates_per_action.sum(axis=1, keepdims=True)
-    share = np.median(shares, axis=0)
     errors = np.abs(q[:, free] - q_star[free]).mean(axis=1)  # (runs, actions)
-    error = np.median(errors, axis=0)
-    return claim_by_rule(
-        "LEFT and DOWN are rarely experienced and learned more slowly than RIGHT and UP.",
-        RARE_ACTIONS, {"share": share, "error": error},
-        "share of updates per action (median, range over runs) " + ", ".join(
-            f"{ACTIONS[a]} {100 * share[a]:.0f}% ({100 * shares[:, a].min():.0f}-{100 * shares[:, a].max():.0f})"
-            for a in range(4))
+    share, error = np.median(shares, axis=0), np.median(errors, axis=0)
+    evidence = ("share of updates per action (median, range over runs) " + ", ".join(
+        f"{ACTIONS[a]} {100 * share[a]:.0f}% ({100 * shares[:, a].min():.0f}-{100 * shares[:, a].max():.0f})"
+        for a in range(4))
         + "; mean |Q-hat - Q*| per action at the end (median, range) " + ", ".join(
             f"{ACTIONS[a]} {error[a]:.3f} ({errors[:, a].min():.3f}-{errors[:, a].max():.3f})"
             for a in range(4)))
+    if len(shares) < 2:
+        return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs: no interval")
+    rare, common = [LEFT, DOWN], [RIGHT, UP]
+    rarer = paired_difference(shares[:, rare].mean(axis=1), shares[:, common].mean(axis=1), seed)
+    slower = paired_difference(errors[:, rare].mean(axis=1), errors[:, common].mean(axis=1), seed)
+    measured = {"slower": intervals.difference(slower, unit="|Q-hat - Q*|, LEFT/DOWN minus RIGHT/UP"),
+                "rarer": intervals.difference(rarer, unit="share of updates, LEFT/DOWN minus RIGHT/UP")}
+    return claim_by_rule(text, RARE_ACTIONS, measured,
+                         evidence + f"; updates, LEFT/DOWN minus RIGHT/UP: {describe(rarer)}; error: "
+                         f"{describe(slower)}", measure="slower")
 
 
 def run(args) -> dict:
@@ -227,10 +292,16 @@ def run(args) -> dict:
                                           inputs=args.inputs)
     initial = learner.net.select(np.arange(runs))
     early = {}  # the networks right after trial 1 (the first reward), for the unlearning probe
+    # the networks during and after training, for claim 2's probe: after trials 1, 2, 4, ...
+    # and the last
+    checkpoints = sorted({2 ** k for k in range(20) if 2 ** k < n_trials} | {n_trials})
+    during = {}
 
     def measure(t):
         if t == 0:
             early["net"] = learner.net.select(np.arange(runs))
+        if t + 1 in checkpoints:
+            during[t + 1] = learner.net.select(np.arange(runs))
         return {"greedy": greedy_path_lengths(world, learner.greedy_actions()),
                 "wall": np.array(time.perf_counter() - t0)}
 
@@ -247,7 +318,8 @@ def run(args) -> dict:
     # trained networks
     codes = learner.input_codes
     spread_initial = [reward_probe(initial.select([k]), codes, free, s_pre) for k in range(runs)]
-    spread_final = [reward_probe(learner.net.select([k]), codes, free, s_pre) for k in range(runs)]
+    spread_trained = [[reward_probe(during[c].select([k]), codes, free, s_pre) for k in range(runs)]
+                      for c in checkpoints]
     # the probes of claim 3: the networks right after the first reward, 500 reward-0
     # updates far from G against 500 anywhere (a control)
     dist = cell_distances(world.maze, world.maze.goal).ravel()
@@ -257,18 +329,22 @@ def run(args) -> dict:
     probe_rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(1)[0])
     drops = [unlearn_probe(learner, early["net"].select([k]), far, probe_rng) for k in range(runs)]
     control = [unlearn_probe(learner, early["net"].select([k]), free, probe_rng) for k in range(runs)]
-    claims = [the_outcome_is_a_near_optimal_path(world, shortest, m["greedy"], q, q_star),
-              a_reward_raises_the_action_everywhere(spread_initial, spread_final),
-              a_walk_far_from_the_goal_unlearns(drops, control),
-              rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free)]
+    claims = [the_outcome_is_a_17_step_path(world, shortest, m["greedy"], q, q_star),
+              a_reward_raises_the_action_everywhere(spread_initial, spread_trained, checkpoints,
+                                                    args.seed),
+              a_walk_far_from_the_goal_unlearns(drops, control, args.seed),
+              rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free, args.seed)]
     screen = (policy_map_text(world, q[0], POLICY) + f"\n\nShortest Path so far = "
               f"{shortest[0, -1]:.0f} steps\n\nReal Steps = {steps[0, -1]}\n\nTotal Trials = {n_trials}")
     print("\nrun 1, the report's final screen:\n" + screen)
     return {"series": {"steps": steps, "truncated": result["truncated"], "shortest_so_far": shortest,
                        "greedy_path": m["greedy"].T, "q_run_1": q[0], "final_screen_run_1": screen,
                        "updates_per_action": learner.updates_per_action,
-                       "reward_spread": {"untrained": spread_initial, "trained": spread_final},
-                       "unlearning_drop": {"far from G": drops, "random states": control}},
+                       "reward_spread": {"untrained": spread_initial,
+                                         **{f"after trial {c}": v for c, v in zip(checkpoints, spread_trained)}},
+                       "unlearning_drop": {"far from G": relative_drop(*np.array(drops).T),
+                                           "random states": relative_drop(*np.array(control).T)},
+                       "unlearning_q_before_after": {"far from G": drops, "random states": control}},
             "claims": claims,
             "timing": {"wall_s_after_each_trial": m["wall"]},  # all runs together, this machine
             "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "temperature": TEMPERATURE,

@@ -25,7 +25,7 @@ whose Q-hat overflows to NaN has diverged: it is counted (``diverged_runs``) and
 of the measures, and the loop stops it when the trial it diverged in ends (NaN never
 becomes a number again; its later trials are not run, their steps null in the JSON).
 
-Claims tested:
+Claims tested, each decided on a 95% interval over runs:
 1. "small eta (= 0.05) ... prevent[s] oscillations in the convergence to Q-hat": less
    churn with eta 0.05 than with eta 0.2.
 2. "the inputs were binary coded to prevent influence of bigger integers in the range":
@@ -49,10 +49,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dyna_robot.infra import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra.paired import beyond_noise, describe, independent_difference, paired_difference
+from dyna_robot.infra.paired import describe, independent_difference, paired_difference
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized
 from dyna_robot.report.agents import table_model_neural_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
 from dyna_robot.report.neural_q import (SECTION_5_GAMMA as GAMMA, SECTION_5_MAX_STEPS as MAX_STEPS,
@@ -128,21 +129,37 @@ def churn(greedy_actions, states) -> np.ndarray:
 
 
 # -- the claims, each with its rule ---------------------------------------------------------
+#
+# Every verdict is decided on a 95% interval (``infra.intervals``): reproduced only where
+# the interval clears the threshold, not reproduced where it lies wholly on the other
+# side, inconclusive where it straddles it. Settings with binary inputs run as lanes of
+# one batch and integer inputs in another, so two settings are compared as independent
+# samples; near G against free space is paired by run (the same networks).
 
-LESS = Rule(Test("the first has less, beyond seed noise (a majority of run pairs and a 95% "
-                 "interval of the difference below 0)",
-                 lambda m: beyond_noise(m["diff"]) and m["diff"]["mean"] < 0))
+# report §5: "a choice of small eta (= 0.05) was made to prevent oscillations in the
+# convergence to Q-hat". DEVIATION: the report names no larger eta nor a measure of
+# oscillation; ours: the churn of the greedy action is lower at eta 0.05 than at 0.2.
+LESS_CHURN = Rule(below("diff", 0.0, "eta 0.05 churns less than eta 0.2 (difference of means, "
+                                     "independent runs, below {threshold:g})"))
 
 
 def small_eta_prevents_oscillations(diff, small, large, large_diverged) -> dict:
     """1. eta 0.05 churns less than eta 0.2 (a diverged run, Q-hat NaN, counts apart)."""
     return claim_by_rule(
         "A small eta (= 0.05) prevents oscillations in the convergence to Q-hat.",
-        LESS, {"diff": diff},
+        LESS_CHURN, {"diff": intervals.difference(diff, unit="churn, eta 0.05 minus eta 0.2")},
         f"churn of the greedy action (second half of the trials, every free state), median "
         f"eta 0.05 {100 * np.median(small):.1f}%, {LARGE_ETA} {100 * np.median(large):.1f}% "
         f"({large_diverged} of its runs diverged and are left out); eta 0.05 - {LARGE_ETA} "
         f"{describe(diff)}")
+
+
+# report §5: "the inputs were binary coded to prevent influence of bigger integers in the
+# range". DEVIATION: the report gives no measure; ours: binary inputs end nearer Q* (mean
+# |Q-hat - Q*| over free states) than integer inputs.
+NEARER_Q_STAR = Rule(below("diff", 0.0, "binary inputs end nearer Q* than integer inputs "
+                                        "(difference of means, independent runs, below "
+                                        "{threshold:g})"))
 
 
 def binary_inputs_beat_integers(diff, binary, integer, path_b, path_i) -> dict:
@@ -150,33 +167,44 @@ def binary_inputs_beat_integers(diff, binary, integer, path_b, path_i) -> dict:
     return claim_by_rule(
         "Binary-coded inputs prevent the influence of bigger integers in the range: binary "
         "inputs learn Q-hat better than integer inputs.",
-        LESS, {"diff": diff},
+        NEARER_Q_STAR, {"diff": intervals.difference(diff, unit="|Q-hat - Q*|, binary minus integer")},
         f"mean |Q-hat - Q*| over free states at the end, median binary {np.median(binary):.3f}, "
         f"integer {np.median(integer):.3f}; binary - integer {describe(diff)}; greedy path "
         f"<= 17 steps at the end in {100 * np.mean(path_b <= 17):.0f}% (binary) and "
         f"{100 * np.mean(path_i <= 17):.0f}% (integer) of runs")
 
 
+# report §5: "the states closer to the goal learned and stabilized at the right preferred
+# actions after a few steps. However, the other states in 'free-space' randomly changed
+# their evaluation and most promising action along time". Two parts: less churn near G
+# than in free space (paired by run), and right actions near G. DEVIATION: "the right
+# preferred actions" read as: the greedy action is right (optimal by Q*) in more than half
+# of the states within 2 steps of G (mean over runs); partly where one part holds.
 STABLE_NEAR_G = Rule(
-    reproduced=Test("churn near G is below churn in free space beyond seed noise (paired by "
-                    "run) and the greedy action near G is right in > {share:.0%} of (run, state)",
-                    lambda m, share: beyond_noise(m["diff"]) and m["diff"]["mean"] < 0
-                    and m["right"] > share, share=0.5),
-    partly=Test("one of the two", lambda m, share: (beyond_noise(m["diff"]) and m["diff"]["mean"] < 0)
-                or m["right"] > share, share=0.5))
+    reproduced=all_of(
+        below("diff", 0.0, "churn near G is below churn in free space (paired difference over "
+                           "runs below {threshold:g})"),
+        above("right", 0.5, "the greedy action near G is right in more than {threshold:.0%} of "
+                            "the states (mean over runs)")),
+    partly=any_of(below("diff", 0.0, "less churn near G"), above("right", 0.5, "right near G"),
+                  sentence="one of the two"))
 
 
-def states_near_g_stabilise(diff, near, far, right, p_near, p_far) -> dict:
-    """3. Near G the greedy action settles on a right one; in free space it keeps changing."""
+def states_near_g_stabilise(diff, near, far, right, p_near, p_far, seed) -> dict:
+    """3. Near G the greedy action settles on a right one; in free space it keeps changing.
+    ``right`` is per run: the share of the states near G whose greedy action is right."""
+    right = np.asarray(right, dtype=float)
+    right = right[np.isfinite(right)]
     return claim_by_rule(
         "States closer to the goal stabilise at the right preferred actions, while free-space "
         "states keep changing their most promising action.",
-        STABLE_NEAR_G, {"diff": diff, "right": right},
+        STABLE_NEAR_G, {"diff": intervals.difference(diff, unit="churn, near G minus free space"),
+                        "right": intervals.mean(right, seed, unit="share of the states near G")},
         f"churn (second half of the trials) median near G (<= {NEAR} steps) {100 * np.median(near):.1f}%, "
         f"free space (>= {FAR} steps) {100 * np.median(far):.1f}%, near - far {describe(diff)}; "
-        f"greedy action right (optimal by Q*) near G in {100 * right:.0f}% of (run, state); "
-        f"best action's probability (median) near G {p_near:.2f}, free space {p_far:.2f} "
-        "(the report's screen: 0.99 next to G, 0.32-0.58 elsewhere)")
+        f"greedy action right (optimal by Q*) near G in a mean {100 * right.mean():.0f}% of the "
+        f"states (over runs); best action's probability (median) near G {p_near:.2f}, free space "
+        f"{p_far:.2f} (the report's screen: 0.99 next to G, 0.32-0.58 elsewhere)")
 
 
 def run(args) -> dict:
@@ -232,10 +260,12 @@ def run(args) -> dict:
             independent_difference(finite(d["q_error"]), finite(i["q_error"]), args.seed),
             finite(d["q_error"]), finite(i["q_error"]), d["final_greedy_path"],
             i["final_greedy_path"]))
+    kept = np.isfinite(d["churn_near_G"]) & np.isfinite(d["churn_free_space"])  # not diverged
     claims.append(states_near_g_stabilise(
-        paired_difference(d["churn_near_G"], d["churn_free_space"], args.seed),
-        d["churn_near_G"], d["churn_free_space"], float(d["right_near_G"].mean()),
-        float(np.median(d["best_probability_near_G"])), float(np.median(d["best_probability_free_space"]))))
+        paired_difference(d["churn_near_G"][kept], d["churn_free_space"][kept], args.seed),
+        d["churn_near_G"][kept], d["churn_free_space"][kept], d["right_near_G"],
+        float(np.median(d["best_probability_near_G"])), float(np.median(d["best_probability_free_space"])),
+        args.seed))
     series = {label: {"greedy_path": results[label]["greedy_path"].T, "steps": results[label]["steps"],
                       **{k: v for k, v in summary[label].items() if k != "setting"}}
               for label in summary}

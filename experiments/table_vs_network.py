@@ -18,14 +18,17 @@ learns nothing within the budget, in a trial run of ours, while with reward 0 it
 (as in ``sec_5_neural_q``); the network world models only need "moved or not" and learn
 the same either way.
 
-Claims tested (report §6):
-1. "The results show that generalization occurs": the network model answers pairs the
-   robot never tried better than "the robot always moves" does.
+Claims tested (report §6), each decided on a 95% interval over runs:
+1. "The results show that generalization occurs": after trial 1 the report's network
+   model answers the pairs the robot never tried better than "the robot always moves"
+   does, both read through the network's own decode (paired by run). The same for the
+   network trained to criterion, the package's contrast network: ours.
 2. "the use of the neural network for a simple world improve[s] the performance of the
-   learning algorithms with respect to lookup tables."
-3. Both networks together solve the maze (future work).
+   learning algorithms with respect to lookup tables": the report's network model needs
+   fewer trials to a good path than the table model. The contrast network: ours.
+3. Both networks together solve the maze (future work, built; no verdict).
 4. "Q function implementation using a neural net, even though hard to tune and slow to
-   converge": the network Q-hat converges more slowly than the table.
+   converge": the network Q-hat needs more trials to a good path than the table.
 A good path is one within 1.2 x the optimum (at most 16 steps; the optimum is 14).
 """
 
@@ -37,10 +40,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dyna_robot.report.agents import dyna_agent
-from dyna_robot.infra.experiment import FUTURE_WORK, Experiment, Progress, claim, main
+from dyna_robot.infra import intervals
+from dyna_robot.infra.experiment import FUTURE_WORK, UNTESTABLE, Experiment, Progress, claim, main
+from dyna_robot.infra.paired import independent_difference, paired_difference
 from dyna_robot.report.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, any_of, claim_by_rule, sized
 from dyna_robot.seeding import numpy_generator, spawn_streams
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials
@@ -80,7 +85,7 @@ AGENTS = (
 
 
 def add_arguments(parser):
-    parser.add_argument("--runs", type=int, default=None, help="runs per agent and world (default 10; 1 with --quick)")
+    parser.add_argument("--runs", type=int, default=None, help="runs per agent and world (default 10; 2 with --quick: an interval needs 2)")
     parser.add_argument("--trials", type=int, default=None, help="most trials per run (default 20; 2 with --quick)")
 
 
@@ -119,13 +124,34 @@ def run_composition(agent: Composition, world, runs: int, n_trials: int, rng) ->
            "wall_s": wall}
     if untried:
         mask, wrong = untried["mask"], untried["wrong"]
-        moves = ~world.bumps & (world.next_state != world.goal_state)  # what "always moves" gets right
+        moves = always_moves_right(model, world)
         # NaN for a run whose first walk tried every pair
         out["untried_right"] = np.array([(~wrong[i][mask[i]]).mean() if mask[i].any() else np.nan
                                          for i in range(runs)])
         out["untried_always_moves_right"] = np.array([moves[mask[i]].mean() if mask[i].any()
                                                       else np.nan for i in range(runs)])
+        out["always_moves_right_all_pairs"] = float(moves[model.pair_states, model.pair_actions].mean())
     return out
+
+
+def always_moves_right(model, world) -> np.ndarray:
+    """Bool (states, actions): where the answer "the robot moved, no goal reward" is right,
+    read through the network's own decode (``Representation.decode``), as the network's
+    answers are read. The decode of representations 3 and 4 clips a move at the outer wall
+    to "stays", which is right in this world (0 for bumps): scored without the decode,
+    "always moves" would be wrong at every outer-wall bump that the network's same answer
+    gets right, and the reference would be unfairly weak."""
+    states, actions = model.pair_states, model.pair_actions
+    n_cols = world.maze.shape[1]
+    y, x = np.divmod(states, n_cols)
+    outputs = np.tile([1.0, -1.0], (len(states), 1))  # moved: +1; positive reward: -1
+    if model.rep.n_outputs != 2:
+        raise ValueError("'always moves' is an answer of representations 3 and 4 only")
+    next_x, next_y, reward = model.rep.decode(x, y, actions, outputs)
+    right = np.zeros(world.next_state.shape, dtype=bool)
+    right[states, actions] = ((next_y * n_cols + next_x == world.next_state[states, actions])
+                              & (reward == world.reward[states, actions]))
+    return right
 
 
 def summary_row(label, world_name, r) -> dict:
@@ -157,6 +183,23 @@ def table_text(rows, wall_s=None) -> str:
 
 
 # -- the claims, each with its rule ---------------------------------------------------------
+#
+# Every verdict is decided on a 95% interval over runs (``infra.intervals``): reproduced
+# only where the interval clears the threshold, not reproduced where it lies wholly on
+# the other side, inconclusive where it straddles it. The runs of two agents draw from
+# streams of their own, so agents are compared as independent samples; a network's
+# answers and those of "always moves" on the same run's untried pairs are paired by run.
+# The network trained to criterion (representation 3, 30 hidden units, cyclic training)
+# is the package's contrast network, which the report never ran: its claims are ours
+# (role "ours") and never lift the verdict of a report claim.
+
+CONTRAST = AGENTS[2].label
+
+
+def _report_models() -> tuple[str, str]:
+    """The report's network as a world model: once per sample, and under the §4 procedure."""
+    return AGENTS[1].label, AGENTS[5].label
+
 
 def _share(by, label, w="P=1"):
     return by[(label, w)]["runs reaching a good path"]
@@ -170,77 +213,151 @@ def _said(v) -> str:
     return "never" if v is None else f"{v:g}"
 
 
-def _better(by, a, b, margin, sooner, w="P=1") -> bool:
-    """Agent a better than b: clearly more runs reach a good path, or about as many, a
-    trial sooner."""
-    if abs(_share(by, a, w) - _share(by, b, w)) >= margin:
-        return _share(by, a, w) > _share(by, b, w)
-    return (_trials(by, a, w) is not None and _trials(by, b, w) is not None
-            and _trials(by, a, w) <= _trials(by, b, w) - sooner)
+def trials_to_good(r) -> np.ndarray:
+    """Per run, the first trial with a good path within the budget; a run that never makes
+    one counts as trials + 1 (the least it would have needed), so reaching a good path and
+    reaching it sooner are one number per run."""
+    first = np.asarray(r["first_good_trial"])
+    n_trials = np.asarray(r["steps"]).shape[1]
+    return np.where(first > 0, first, n_trials + 1).astype(float)
 
 
-# with 10 runs, two runs more is the smallest difference we call a difference
-BETTER = dict(margin=0.2, sooner=1)
-
-def _report_models() -> tuple[str, str]:
-    """The report's network as a world model: once per sample, and under the §4 procedure."""
-    return AGENTS[1].label, AGENTS[5].label
-
-
-GENERALIZES = Rule(
-    reproduced=Test("the report's network (once per sample or by the §4 procedure) beats 'always "
-                    "moves' by >= {points:.0%} of the untried pairs",
-                    lambda m, points: any(m["g"][lab][0] >= m["g"][lab][1] + points
-                                          for lab in _report_models()),
-                    points=0.05),
-    partly=Test("the network trained to criterion does",
-                lambda m, points: m["g"][AGENTS[2].label][0] >= m["g"][AGENTS[2].label][1] + points,
-                points=0.05))
+def untried_difference(r, seed) -> dict | None:
+    """The network's share of the untried pairs answered right minus the share "always
+    moves" gets right on the same pairs, paired by run; None with fewer than 2 runs that
+    left a pair untried."""
+    net, moves = np.asarray(r["untried_right"], float), np.asarray(r["untried_always_moves_right"], float)
+    ok = np.isfinite(net) & np.isfinite(moves)
+    if ok.sum() < 2:
+        return None
+    return intervals.difference(paired_difference(net[ok], moves[ok], seed),
+                                unit="share of the untried pairs")
 
 
-def generalization_occurs(results) -> dict:
-    """1. Generalization: answers for pairs never tried."""
-    g = {lab: (np.nanmedian(results[f"{lab}, P=1"]["untried_right"]),
-               np.nanmedian(results[f"{lab}, P=1"]["untried_always_moves_right"]))
-         for lab in (AGENTS[1].label, AGENTS[2].label, AGENTS[5].label)}
-    return claim_by_rule(
-        "Generalization occurs: the network model answers pairs never tried.",
-        GENERALIZES, {"g": g},
-        "after trial 1, share of the untried pairs answered right (median): " + "; ".join(
-            f"{lab}: {100 * a:.0f}% (always moves: {100 * b:.0f}%)" for lab, (a, b) in g.items()))
+def fewer_trials(a, b, seed) -> dict | None:
+    """mean trials to a good path of agent b minus agent a (positive: a is better), as
+    independent samples; None with fewer than 2 runs each."""
+    a, b = trials_to_good(a), trials_to_good(b)
+    if len(a) < 2 or len(b) < 2:
+        return None
+    return intervals.difference(independent_difference(b, a, seed),
+                                unit="trials to a good path (never = trials + 1)")
 
 
-NETWORK_MODEL_BETTER = Rule(
-    reproduced=Test("the report's network model (once per sample or by the §4 procedure) is "
-                    "better than the table model (P = 1; better: at least {margin:.0%} more runs "
-                    "reach a good path within the budget, or about as many at least {sooner} trial "
-                    "sooner)",
-                    lambda m, margin, sooner: any(_better(m["by"], lab, AGENTS[0].label, margin, sooner)
-                                                  for lab in _report_models()), **BETTER),
-    partly=Test("the network trained to criterion is",
-                lambda m, margin, sooner: _better(m["by"], AGENTS[2].label, AGENTS[0].label,
-                                                  margin, sooner), **BETTER))
+def _untestable(text, evidence, role=None) -> dict:
+    return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs: no interval", role=role)
 
 
-def a_network_model_improves_on_the_table(rows, by) -> dict:
-    """2. Networks improve on lookup tables."""
+# report §6: "The results show that generalization occurs". DEVIATION: the report names
+# no measure; we read "generalization occurs" as: after trial 1 the network answers the
+# pairs the robot has not tried better than the answer that needs no learning, "the robot
+# always moves" (this maze's majority answer), both read through the network's own decode.
+GENERALIZES = Rule(any_of(
+    above("once", 0.0, "the report's network shown each sample once answers more of the "
+                       "untried pairs right than 'always moves' (paired difference over runs "
+                       "above {threshold:g})"),
+    above("s4", 0.0, "the report's network by the §4 procedure does")))
+GENERALIZES_OURS = Rule(above("contrast", 0.0, "the network trained to criterion answers more "
+                                               "untried pairs right than 'always moves' (paired "
+                                               "difference over runs above {threshold:g})"))
+
+
+def _untried_text(results, label) -> str:
+    r = results[f"{label}, P=1"]
+    net, moves = np.asarray(r["untried_right"], float), np.asarray(r["untried_always_moves_right"], float)
+    same = int(np.sum(np.isclose(net, moves)))
+    return (f"{label}: {100 * np.nanmean(net):.0f}% against {100 * np.nanmean(moves):.0f}% for "
+            f"'always moves' (mean over runs; equal in {same} of {len(net)} runs)")
+
+
+def generalization_occurs(results, seed) -> dict:
+    """1. Generalization: answers for pairs never tried, against "always moves"."""
+    once, s4 = _report_models()
+    text = "Generalization occurs: the network model answers pairs never tried."
+    all_pairs = results[f"{once}, P=1"]["always_moves_right_all_pairs"]
+    evidence = ("after trial 1, share of the untried pairs answered right: "
+                + "; ".join(_untried_text(results, lab) for lab in (once, s4))
+                + f" ('always moves', read through the network's decode, is right on "
+                  f"{100 * all_pairs:.1f}% of all the maze's pairs)")
+    measured = {"once": untried_difference(results[f"{once}, P=1"], seed),
+                "s4": untried_difference(results[f"{s4}, P=1"], seed)}
+    if None in measured.values():
+        return _untestable(text, evidence)
+    return claim_by_rule(text, GENERALIZES, measured, evidence, measure="once")
+
+
+def the_contrast_network_generalizes(results, seed) -> dict:
+    """1 (ours). The same measure for the contrast network (never run by the report)."""
+    text = ("(ours) The network model trained to criterion (the package's contrast network, "
+            "not run by the report) answers pairs never tried better than 'always moves'.")
+    evidence = "after trial 1: " + _untried_text(results, CONTRAST)
+    diff = untried_difference(results[f"{CONTRAST}, P=1"], seed)
+    if diff is None:
+        return _untestable(text, evidence, role="ours")
+    return claim_by_rule(text, GENERALIZES_OURS, {"contrast": diff}, evidence, role="ours")
+
+
+# report §6: "the use of the neural network for a simple world improve[s] the performance
+# of the learning algorithms with respect to lookup tables". DEVIATION: the report gives
+# no measure; ours is the trials to a good path (<= 16 steps) within the budget of real
+# steps in the deterministic world, a run that never gets one counted as trials + 1.
+NETWORK_MODEL_BETTER = Rule(any_of(
+    above("once", 0.0, "the report's network model shown each sample once needs fewer trials "
+                       "to a good path than the table model (table minus network, independent "
+                       "runs, above {threshold:g}; P = 1)"),
+    above("s4", 0.0, "the report's network by the §4 procedure does")))
+NETWORK_MODEL_BETTER_OURS = Rule(above("contrast", 0.0, "the network trained to criterion needs "
+                                                        "fewer trials to a good path than the "
+                                                        "table model (table minus network above "
+                                                        "{threshold:g}; P = 1)"))
+
+
+def _reach_text(rows) -> str:
     table = AGENTS[0].label
-    return claim_by_rule(
-        "A neural network world model improves on the lookup table in this simple world.",
-        NETWORK_MODEL_BETTER, {"by": by},
-        "; ".join(f"{r['agent']}, {r['world']}: {100 * r['runs reaching a good path']:.0f}% of runs reach "
-                  f"a path <= {GOOD} steps (median trials "
-                  f"{_said(r['trials to a good path (median of those)'])}, "
-                  f"best path {r['best path (median)']:.0f})"
-                  for r in rows if r["agent"] in (table, AGENTS[1].label, AGENTS[2].label,
-                                                  AGENTS[5].label)))
+    return "; ".join(
+        f"{r['agent']}, {r['world']}: {100 * r['runs reaching a good path']:.0f}% of runs reach a "
+        f"path <= {GOOD} steps (median trials {_said(r['trials to a good path (median of those)'])}, "
+        f"best path {r['best path (median)']:.0f})"
+        for r in rows if r["agent"] in (table, AGENTS[1].label, CONTRAST, AGENTS[5].label))
 
 
-def both_networks_solve_the_maze(by) -> dict:
+def a_network_model_improves_on_the_table(results, rows, seed) -> dict:
+    """2. Networks improve on lookup tables (the report's network)."""
+    table = results[f"{AGENTS[0].label}, P=1"]
+    once, s4 = _report_models()
+    text = "A neural network world model improves on the lookup table in this simple world."
+    evidence = _reach_text(rows)
+    measured = {"once": fewer_trials(results[f"{once}, P=1"], table, seed),
+                "s4": fewer_trials(results[f"{s4}, P=1"], table, seed)}
+    if None in measured.values():
+        return _untestable(text, evidence)
+    return claim_by_rule(text, NETWORK_MODEL_BETTER, measured,
+                         evidence + "; mean trials to a good path, P = 1: " + ", ".join(
+                             f"{lab} {trials_to_good(results[f'{lab}, P=1']).mean():.1f}"
+                             for lab in (AGENTS[0].label, once, s4)),
+                         measure="once")
+
+
+def the_contrast_network_improves_on_the_table(results, seed) -> dict:
+    """2 (ours). The contrast network against the table."""
+    table = results[f"{AGENTS[0].label}, P=1"]
+    contrast = results[f"{CONTRAST}, P=1"]
+    text = ("(ours) The network world model trained to criterion (the package's contrast "
+            "network, not run by the report) improves on the lookup table.")
+    evidence = (f"mean trials to a good path (never = trials + 1), P = 1: table "
+                f"{trials_to_good(table).mean():.1f}, {CONTRAST} {trials_to_good(contrast).mean():.1f}")
+    diff = fewer_trials(contrast, table, seed)
+    if diff is None:
+        return _untestable(text, evidence, role="ours")
+    return claim_by_rule(text, NETWORK_MODEL_BETTER_OURS, {"contrast": diff}, evidence, role="ours")
+
+
+def both_networks_solve_the_maze(results, by) -> dict:
     """3. Both networks together: the report's future work ("Time limitations prevented
     the combination of these two approaches"), built here and measured. No verdict on the
     report, which never ran it: the outcome is ours."""
     both, table = AGENTS[4].label, AGENTS[0].label
+    reached = results[f"{both}, P=1"]["first_good_trial"] > 0
     return claim(
         "Future work (§2, §6): both networks together, world model and Q-hat; the report "
         "never ran the combination. Built here: does it solve the maze?",
@@ -251,29 +368,34 @@ def both_networks_solve_the_maze(by) -> dict:
         f"{_said(_trials(by, both))}); its best path is a median "
         f"{by[(both, 'P=1')]['best path (median)']:.0f} "
         f"steps at P = 1, against {by[(table, 'P=1')]['best path (median)']:.0f} for the table model / "
-        f"table Q")
+        f"table Q; measured {intervals.describe(intervals.share(reached))}",
+        measure=intervals.share(reached))
 
 
-SLOW_Q = Rule(Test("the table Q-hat is better (at least {margin:.0%} more runs reach a good path, "
-                   "or about as many at least {sooner} trial sooner)",
-                   lambda m, margin, sooner: _better(m["by"], AGENTS[0].label, AGENTS[3].label,
-                                                     margin, sooner), **BETTER))
+# report §6: "Q function implementation using a neural net, even though hard to tune and
+# slow to converge". DEVIATION: "slow to converge" measured as more trials to a good path
+# than the table Q-hat, with the same table model, schedule and budget.
+SLOW_Q = Rule(above("slower", 0.0, "the network Q-hat needs more trials to a good path than the "
+                                   "table Q-hat (network minus table, independent runs, above "
+                                   "{threshold:g}; P = 1)"))
 
 
-def a_network_q_is_slow_to_converge(by) -> dict:
+def a_network_q_is_slow_to_converge(results, by, seed) -> dict:
     """4. The network Q-hat converges more slowly than the table."""
     table, netq = AGENTS[0].label, AGENTS[3].label
-    return claim_by_rule(
-        "A neural-network Q-hat is slow to converge compared with the table.",
-        SLOW_Q, {"by": by},
-        f"{table}: {100 * _share(by, table):.0f}% of runs reach a good path, median "
-        f"{_said(_trials(by, table))} trials; {netq}: {100 * _share(by, netq):.0f}%, median "
-        f"{_said(_trials(by, netq))} trials, best path {by[(netq, 'P=1')]['best path (median)']:.0f} "
-        f"(P = 1)")
+    text = "A neural-network Q-hat is slow to converge compared with the table."
+    evidence = (f"{table}: {100 * _share(by, table):.0f}% of runs reach a good path, median "
+                f"{_said(_trials(by, table))} trials; {netq}: {100 * _share(by, netq):.0f}%, median "
+                f"{_said(_trials(by, netq))} trials, best path "
+                f"{by[(netq, 'P=1')]['best path (median)']:.0f} (P = 1)")
+    diff = fewer_trials(results[f"{table}, P=1"], results[f"{netq}, P=1"], seed)
+    if diff is None:
+        return _untestable(text, evidence)
+    return claim_by_rule(text, SLOW_Q, {"slower": diff}, evidence)
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=1, full=10)
+    runs = args.runs if args.runs is not None else sized(args, quick=2, full=10)
     n_trials = args.trials if args.trials is not None else sized(args, quick=2, full=20)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")
@@ -293,10 +415,12 @@ def run(args) -> dict:
     text = table_text(rows)
     print("\n" + table_text(rows, wall_s))
     by = {(r["agent"], r["world"]): r for r in rows}
-    claims = [generalization_occurs(results),
-              a_network_model_improves_on_the_table(rows, by),
-              both_networks_solve_the_maze(by),
-              a_network_q_is_slow_to_converge(by)]
+    claims = [generalization_occurs(results, args.seed),
+              the_contrast_network_generalizes(results, args.seed),
+              a_network_model_improves_on_the_table(results, rows, args.seed),
+              the_contrast_network_improves_on_the_table(results, args.seed),
+              both_networks_solve_the_maze(results, by),
+              a_network_q_is_slow_to_converge(results, by, args.seed)]
     return {"series": {"rows": rows, "table_text": text,
                        "runs": {k: {kk: vv for kk, vv in v.items()} for k, v in results.items()}},
             "claims": claims,
