@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import importlib
 
-from dyna_robot.infra.experiment import Experiment, main
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule
+from dyna_robot.infra import intervals
+from dyna_robot.infra.experiment import UNTESTABLE, Experiment, claim, main
 
 BLOCKS = {
     # name: (x, y, code that implements it)
@@ -41,30 +41,37 @@ def resolves(dotted: str) -> bool:
         return False
 
 
-# -- the claim and its rule -----------------------------------------------------------------
+# -- the structural check -------------------------------------------------------------------
+#
+# The report's Fig. 1 is a diagram ("Dyna architecture", reprinted from Sutton 1990): it
+# makes no claim a run could test, so its verdict is "untestable". What is checked is the
+# code's structure -- every block names a class of the package -- and a missing one is an
+# error, not a verdict: the diagram would name code that is not there.
 
-NAMED = Rule(Test("every name exists in the package", lambda m: not m["missing"]))
 
-
-def three_components_around_the_world(names, missing) -> dict:
-    """Dyna's three components around the world (report §1)."""
-    return claim_by_rule(
+def three_components_around_the_world(names) -> dict:
+    """Dyna's three components around the world (report §1): a structural check."""
+    missing = [n for n in names if not resolves(n)]
+    if missing:
+        raise RuntimeError(f"Fig. 1 names code that does not exist: {', '.join(missing)}")
+    return claim(
         "Dyna has three main components -- world model, policy and evaluation function -- "
         "around the world (report §1); Q-learning stands in for policy plus evaluation.",
-        NAMED, {"missing": missing},
-        f"a diagram: each block is named by the class implementing it; of "
-        f"{len(names) + 1} names ({', '.join(names)}, dyna.run_dyna), "
-        + (f"missing: {', '.join(missing)}" if missing else "all exist in the package"))
+        UNTESTABLE,
+        "the report's Fig. 1 is a diagram and makes no testable claim; the structure check "
+        f"passed: each block is named by the class implementing it, and all {len(names)} names "
+        f"({', '.join(names)}) exist in the package",
+        measure=intervals.exact(len(names), unit="names that exist", why="the code's structure"),
+        role="structural check")
 
 
 def run(args) -> dict:
     names = [n.split(" (")[0] for _, _, code in BLOCKS.values() for n in code.split(" / ")]
-    missing = [n for n in names + ["dyna.run_dyna"] if not resolves(n)]
     return {
         "config": {},
         "series": {"blocks": {k: {"x": x, "y": y, "code": code} for k, (x, y, code) in BLOCKS.items()},
                    "arrows": [list(a) for a in ARROWS]},
-        "claims": [three_components_around_the_world(names, missing)],
+        "claims": [three_components_around_the_world(names + ["dyna.run_dyna"])],
     }
 
 

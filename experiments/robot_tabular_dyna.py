@@ -8,8 +8,9 @@ of ``dyna_robot/worlds/robot_grid.py``: the cell under the robot is the state, e
 action a velocity command held until the robot reaches the next cell centre or is
 blocked.
 
-Claim tested (ours, not the report's): the lookup-table agent learns the robot as it
-learns the grid world.
+Report §6 names robotic tasks as future work; this is built here, so the claim's verdict
+is "future work, built", with the measured numbers and their 95% intervals over runs, and
+our check (the agent learns the robot as it learns the grid world) said in the evidence.
 """
 
 from __future__ import annotations
@@ -17,9 +18,12 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.report.agents import tabular_dyna_q
-from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra import intervals
+from dyna_robot.infra.experiment import FUTURE_WORK, Experiment, Progress, claim, main
+from dyna_robot.infra.intervals import describe
+from dyna_robot.infra.paired import independent_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import all_of, below, sized
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials
@@ -34,36 +38,49 @@ def add_arguments(parser):
     parser.add_argument("--trials", type=int, default=None, help="trials per run (default 20; 3 with --quick)")
 
 
-# -- the claim and its rule -----------------------------------------------------------------
+# -- the claim: future work, built -----------------------------------------------------------
+#
+# report §6: "Model more complex problems, such as robotic tasks" -- never run in the
+# report, so no verdict on it: FUTURE_WORK. Our check, on intervals over runs (the robot's
+# last 5 trials' mean below 1.25x the grid world's mean and below 2x the optimum), is a
+# Rule of ours whose outcome the evidence states.
+# DEVIATION: the factors 1.25 and 2 are ours.
+GRID, FACTOR = 1.25, 2
 
-LEARNS_THE_ROBOT = Rule(
-    reproduced=Test("the robot's last trials are within {grid}x the grid's and {factor}x the optimum",
-                    lambda m, grid, factor: m["last_robot"] <= grid * m["last_grid"]
-                    and m["last_robot"] <= factor * m["optimum"], grid=1.25, factor=2),
-    partly=Test("it improved on trial 1", lambda m: m["last_robot"] < m["first_robot"]))
 
-
-def the_robot_is_learned_as_the_grid(series, robot, n_trials, optimum) -> dict:
+def the_robot_is_learned_as_the_grid(series, robot, n_trials, optimum, seed) -> dict:
     """(ours) The lookup-table agent learns the robot as it learns the grid world."""
     moves = series["pymunk robot"]["steps"].sum()
-    last = {k: float(np.median(v["steps"][:, -min(5, n_trials):])) for k, v in series.items()}
-    first = {k: float(np.median(v["steps"][:, 0])) for k, v in series.items()}
-    return claim_by_rule(
-        "The lookup-table Dyna-Q agent learns the continuous robot, through the discretizing "
-        "wrapper, as it learns the grid world.",
-        LEARNS_THE_ROBOT, {"last_robot": last["pymunk robot"], "last_grid": last["grid world"],
-                           "first_robot": first["pymunk robot"], "optimum": optimum},
-        f"median steps (grid moves) in trial 1 / the last 5 trials: robot {first['pymunk robot']:.0f} / "
-        f"{last['pymunk robot']:.1f}, grid world {first['grid world']:.0f} / {last['grid world']:.1f} "
-        f"(optimum {optimum}); the robot took {robot.control_steps.sum() / moves:.2f} control steps "
-        f"per grid move")
+    k = min(5, n_trials)
+    last = {name: v["steps"][:, -k:].mean(axis=1) for name, v in series.items()}
+    m = {name: intervals.mean(v, seed, unit="steps (grid moves)") for name, v in last.items()}
+    ratio = intervals.difference(independent_difference(
+        last["pymunk robot"], GRID * last["grid world"], seed), unit="steps")
+    m["robot - 1.25 x grid"] = ratio
+    check = all_of(below("robot - 1.25 x grid", 0.0, "the robot's last trials average below "
+                                                    f"{GRID}x the grid world's"),
+                   below("pymunk robot", FACTOR * optimum, "below {threshold:g} steps"))
+    outcome = {True: "holds", False: "does not hold", None: "undecided (an interval straddles)"}[
+        check.holds(m)]
+    first = {name: float(np.mean(v["steps"][:, 0])) for name, v in series.items()}
+    return claim(
+        "(ours) The lookup-table Dyna-Q agent learns the continuous robot, through the "
+        "discretizing wrapper, as it learns the grid world (report §6's future work: "
+        "\"robotic tasks\", built).",
+        FUTURE_WORK,
+        f"mean steps (grid moves) over the last {k} trials: robot {describe(m['pymunk robot'], 1)}, "
+        f"grid world {describe(m['grid world'], 1)} (trial 1: robot {first['pymunk robot']:.0f}, "
+        f"grid {first['grid world']:.0f}; optimum {optimum}); robot - {GRID} x grid "
+        f"{describe(ratio, 1)}; our check ({check.text}) {outcome}; the robot took "
+        f"{robot.control_steps.sum() / moves:.2f} control steps per grid move",
+        measure=m["pymunk robot"])
 
 
 def run(args) -> dict:
     runs = args.runs if args.runs is not None else sized(args, quick=2, full=10)
     n_trials = args.trials if args.trials is not None else sized(args, quick=3, full=20)
-    if runs < 1 or n_trials < 2:
-        raise ValueError("--runs must be >= 1 and --trials >= 2")
+    if runs < 2 or n_trials < 2:
+        raise ValueError("--runs must be >= 2 and --trials >= 2")
     rng = np.random.default_rng(args.seed)
     optimum = shortest_path_length(dyna_maze())
     worlds = {"grid world": GridWorld(), "pymunk robot": RobotGridWorld(runs, seed=args.seed)}
@@ -76,7 +93,7 @@ def run(args) -> dict:
                             progress=Progress(f"robot_tabular_dyna {name}"))
         series[name] = {"steps": result["steps"]}
     robot = worlds["pymunk robot"]
-    claims = [the_robot_is_learned_as_the_grid(series, robot, n_trials, optimum)]
+    claims = [the_robot_is_learned_as_the_grid(series, robot, n_trials, optimum, args.seed)]
     series["pymunk robot"]["control_steps_per_run"] = robot.control_steps
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "beta": BETA,

@@ -2,8 +2,11 @@
 grid world it came from, with a few frames of the 64 x 64 pixel observation along a
 scripted shortest route; the route is also written as ``robot_world.gif`` beside the PNG.
 
-Claim tested (ours): one map, two worlds -- the robot world has the grid world's walls
-and obstacles, and the grid's shortest route, driven cell by cell, takes the robot to G.
+Report §6 names it as future work ("Model more complex problems, such as robotic tasks, in
+a similar way to the modeling of the 'Robot in a Maze' problem"): built here, so its
+verdict is "future work, built", with what was measured -- one map, two worlds: the robot
+world has the grid world's walls and obstacles, and the grid's shortest route, driven cell
+by cell, takes the robot to G (a deterministic check, n = 1).
 """
 
 from __future__ import annotations
@@ -11,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.animation import write_gif
-from dyna_robot.infra.experiment import Experiment, main, output_dir
+from dyna_robot.infra import intervals
+from dyna_robot.infra.experiment import FUTURE_WORK, Experiment, claim, main, output_dir
 from dyna_robot.infra.plotting import save, subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.worlds import dyna_maze, shortest_path
 from dyna_robot.worlds.robot_env import OBSTACLE, RobotMazeEnv
 
@@ -41,19 +44,26 @@ def scripted_route(env, max_steps=200):
     return observations, renders, reached
 
 
-# -- the claim and its rule -----------------------------------------------------------------
-
-ONE_MAP = Rule(Test("both", lambda m: m["same"] and m["reached"]))
+# -- the claim: future work, built -----------------------------------------------------------
+#
+# report §6: "Model more complex problems, such as robotic tasks" -- the report never ran
+# one, so there is no report claim to judge: the verdict is FUTURE_WORK, and the check of
+# ours (same map, route reaches G) is said in the evidence, measured exactly (the scripted
+# route is deterministic).
 
 
 def one_map_two_worlds(same, reached, control_steps) -> dict:
     """(ours) One map, two worlds."""
-    return claim_by_rule(
-        "One map, two worlds: the robot world has the grid world's walls and obstacles, and "
-        "the grid's shortest route takes the robot to G.",
-        ONE_MAP, {"same": same, "reached": reached},
-        f"obstacle cells drawn where the map has them: {same}; the scripted shortest route "
-        f"reaches G: {reached}, in {control_steps} control steps (14 grid moves)")
+    check = "holds" if same and reached else "FAILS"
+    return claim(
+        "(ours) One map, two worlds: the robot world has the grid world's walls and obstacles, "
+        "and the grid's shortest route takes the robot to G (report §6's future work: "
+        "\"robotic tasks\", built).",
+        FUTURE_WORK,
+        f"our check {check}: obstacle cells drawn where the map has them: {same}; the scripted "
+        f"shortest route reaches G: {reached}, in {control_steps} control steps (14 grid moves)",
+        measure=intervals.exact(control_steps, unit="control steps to G",
+                                why="a scripted, deterministic route"))
 
 
 def run(args) -> dict:

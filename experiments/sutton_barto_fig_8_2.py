@@ -21,7 +21,9 @@ import numpy as np
 from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.dyna import run_dyna
 from dyna_robot.infra.experiment import Experiment, main
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.intervals import describe
+from dyna_robot.infra.paired import LEVEL, bootstrap_generator
+from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized
 from dyna_robot.report.policies import EpsilonGreedy
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.worlds import GridWorld
@@ -43,33 +45,89 @@ def episodes_to_near_optimal(mean_steps: np.ndarray) -> int | None:
     return first if first <= len(mean_steps) else None
 
 
-# -- the claim, with its rule ---------------------------------------------------------------
+def reached_with_interval(steps: np.ndarray, seed: int, n_bootstrap: int = 2000) -> dict:
+    """Episodes to (epsilon-)optimal of the runs' mean curve, as a measure: the percentile
+    bootstrap over runs (the runs resampled with replacement, the mean curve and its first
+    episode at or below NEAR_OPTIMAL found again in each resample). A resample that never
+    gets there counts as one episode past the last, so the interval stays finite."""
+    runs, episodes = steps.shape
+    value = episodes_to_near_optimal(steps.mean(axis=0))
+    rng = bootstrap_generator(seed)
+    means = steps[rng.integers(0, runs, size=(n_bootstrap, runs))].mean(axis=1)
+    over = means > NEAR_OPTIMAL
+    # the last episode above the line, + 2 (1-based, the one after it); 1 where none is
+    last_above = np.where(over.any(axis=1), episodes - 1 - np.argmax(over[:, ::-1], axis=1), -1)
+    firsts = last_above + 2
+    low, high = np.quantile(firsts, [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
+    value = value if value is not None else episodes + 1
+    # a step statistic's percentile interval can miss its own value: widened to hold it
+    low, high = min(low, value), max(high, value)
+    return {"value": float(value),
+            "interval": [float(low), float(high)], "n": int(runs),
+            "method": "bootstrap", "unit": "episodes"}
 
-def _ordered(reached) -> bool:
-    """Every n reaches near-optimal, and n=50 no later than n=5, n=5 no later than n=0."""
-    return all(reached[n] is not None for n in PLANNING_STEPS) and \
-        reached[50] <= reached[5] <= reached[0]
+
+# -- the claim, with its rule ---------------------------------------------------------------
+#
+# Sutton & Barto p. 165: "the nonplanning agent took about 25 episodes to reach
+# (epsilon-)optimal performance, whereas the n = 5 agent took about five episodes, and the
+# n = 50 agent took only three episodes."
+# DEVIATION: "about" is not quantified; we read it as within max(2, 40% of the textbook's
+# number) episodes, and require each n's 95% bootstrap interval to lie wholly inside that
+# window (episodes are whole numbers, so the window's ends are widened by half an episode);
+# partly where the intervals only put them in order (n=50 before n=5 before n=0).
+SLACK, SHARE = 2, 0.4
+
+
+def _window(n):
+    half = max(SLACK, SHARE * TEXTBOOK_EPISODES[n]) + 0.5
+    return TEXTBOOK_EPISODES[n] - half, TEXTBOOK_EPISODES[n] + half
 
 
 PLANNING_SPEEDS_UP = Rule(
-    reproduced=Test("they are ordered n=50 <= n=5 <= n=0 and each is within max({slack}, "
-                    "{share:.0%} of the textbook's) episodes of the textbook's",
-                    lambda m, slack, share: _ordered(m) and all(
-                        m[n] is not None and abs(m[n] - TEXTBOOK_EPISODES[n])
-                        <= max(slack, share * TEXTBOOK_EPISODES[n]) for n in PLANNING_STEPS),
-                    slack=2, share=0.4),
-    partly=Test("they are ordered", _ordered))
+    reproduced=all_of(*[t for n in PLANNING_STEPS for t in (
+        above(f"n={n}", _window(n)[0], f"n={n} takes more than {{threshold:g}}"),
+        below(f"n={n}", _window(n)[1], "and fewer than {threshold:g} episodes"))],
+        sentence="each n's episodes lie within max(2, 40% of the textbook's) of the textbook's"),
+    partly=all_of(above("n=0 - n=5", 0.0, "n=5 reaches it sooner than n=0"),
+                  above("n=5 - n=50", 0.0, "n=50 sooner than n=5 (bootstrap intervals of the "
+                                          "differences above {threshold:g})")))
 
 
-def planning_reaches_near_optimal_sooner(reached, runs) -> dict:
+def planning_reaches_near_optimal_sooner(measured, runs) -> dict:
     """Episodes to (epsilon-)optimal: about 25, 5 and 3 for n = 0, 5, 50."""
     return claim_by_rule(
         "Without planning (n=0) about 25 episodes are needed to reach (epsilon-)optimal "
         "performance, with n=5 about five, with n=50 only three (Sutton & Barto, Fig. 8.2).",
-        PLANNING_SPEEDS_UP, reached,
-        ", ".join(f"n={n}: {reached[n]} episodes (textbook ~{TEXTBOOK_EPISODES[n]})"
-                  for n in PLANNING_STEPS)
-        + f"; 'reached' = mean steps stay <= {NEAR_OPTIMAL}, over {runs} runs")
+        PLANNING_SPEEDS_UP, measured,
+        ", ".join(f"n={n}: {describe(measured[f'n={n}'], 0)} episodes (textbook "
+                  f"~{TEXTBOOK_EPISODES[n]})" for n in PLANNING_STEPS)
+        + f"; 'reached' = mean steps stay <= {NEAR_OPTIMAL}, over {runs} runs",
+        measure="n=0")
+
+
+def differences(steps_by_n: dict, seed: int, n_bootstrap: int = 2000) -> dict:
+    """Bootstrap intervals of the differences in episodes to near-optimal between the
+    n's (their runs are independent: each resampled on its own)."""
+    out = {}
+    for a, b in ((0, 5), (5, 50)):
+        rng = bootstrap_generator(seed + a + b)
+        draws = []
+        for n in (a, b):
+            s = steps_by_n[n]
+            means = s[rng.integers(0, len(s), size=(n_bootstrap, len(s)))].mean(axis=1)
+            over = means > NEAR_OPTIMAL
+            draws.append(np.where(over.any(axis=1),
+                                  s.shape[1] + 1 - np.argmax(over[:, ::-1], axis=1), 1))
+        d = draws[0] - draws[1]
+        value = (episodes_to_near_optimal(steps_by_n[a].mean(axis=0)) or s.shape[1] + 1) - \
+                (episodes_to_near_optimal(steps_by_n[b].mean(axis=0)) or s.shape[1] + 1)
+        low, high = np.quantile(d, [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
+        low, high = min(low, value), max(high, value)  # as in reached_with_interval
+        out[f"n={a} - n={b}"] = {"value": float(value), "interval": [float(low), float(high)],
+                                 "n": 2 * len(s), "method": "independent bootstrap",
+                                 "unit": "episodes"}
+    return out
 
 
 def run(args) -> dict:
@@ -87,6 +145,9 @@ def run(args) -> dict:
 
     means = {str(n): steps[i].mean(axis=0) for i, n in enumerate(PLANNING_STEPS)}
     reached = {n: episodes_to_near_optimal(means[str(n)]) for n in PLANNING_STEPS}
+    measured = {f"n={n}": reached_with_interval(steps[i], args.seed + i)
+                for i, n in enumerate(PLANNING_STEPS)}
+    measured.update(differences({n: steps[i] for i, n in enumerate(PLANNING_STEPS)}, args.seed))
     return {
         "config": {"runs": runs, "episodes": args.episodes, "planning_steps": list(PLANNING_STEPS),
                    "epsilon": 0.1, "alpha": 0.1, "gamma": 0.95, "start": "visited_pair",
@@ -96,7 +157,7 @@ def run(args) -> dict:
                    "steps_p25": {str(n): np.percentile(steps[i], 25, axis=0) for i, n in enumerate(PLANNING_STEPS)},
                    "steps_p75": {str(n): np.percentile(steps[i], 75, axis=0) for i, n in enumerate(PLANNING_STEPS)},
                    "episodes_to_near_optimal": {str(n): reached[n] for n in PLANNING_STEPS}},
-        "claims": [planning_reaches_near_optimal_sooner(reached, runs)],
+        "claims": [planning_reaches_near_optimal_sooner(measured, runs)],
     }
 
 
