@@ -17,8 +17,8 @@ Claims tested (report §4.1):
    this contradicts claim 3; we test it as the relative statement it must mean: analog
    against binary inputs compares the same way in 1 against 2 as in 4 against 3.
 The report measured neither 3 nor 4 ("even though we have not explicitly compared them
-experimentally"). Verdicts use medians over seeds, and compare representations seed by
-seed (all four see the same training and test walks).
+experimentally"). Every verdict is decided on a 95% interval of a paired difference over
+seeds (all four representations see the same training and test walks, seed by seed).
 
 Squared errors of different representations have different units (2, 3 or 9 outputs),
 so the comparisons across output layers (claims 3, 4) use the test miss, the share of
@@ -29,8 +29,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from dyna_robot.infra import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule
+from dyna_robot.infra.paired import paired_difference
+from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)
 from dyna_robot.infra.plotting import error_curve_panels
@@ -42,98 +44,136 @@ LABELS = {1: "rep. 1: 3 analog in, 3 analog out",
 R1, R2, R3, R4 = range(4)  # rows of the curves: representations 1 to 4
 
 
+# DEVIATION: the report gives no tolerance for "similar"; ours is 5% of the test samples
+# (test miss), decided on the interval: similar where the whole 95% interval of the paired
+# difference lies within +-SIMILAR, not similar where it lies wholly outside.
+SIMILAR = 0.05
+EARLY = 10  # "similar" is judged after 10 cycles, before the training set is shown repeatedly
+
+
+def within(key: str, tolerance: float, what: str):
+    """The interval of ``measured[key]`` inside +-tolerance (three-valued, as rules.above)."""
+    return all_of(above(key, -tolerance, "above {threshold}"), below(key, tolerance, "below {threshold}"),
+                  sentence=f"{what} lies within +-{tolerance:.0%} of the test samples (95% interval)")
+
+
+def paired(a, b, seed, unit):
+    return intervals.difference(paired_difference(a, b, seed), unit=unit)
+
+
 # -- the claims, each with its rule ---------------------------------------------------------
 
-BINARY_TRAINS_BETTER = Rule(
-    reproduced=Test("the median is lower and rep. 3 is lower on >= {share:.0%} of the sets",
-                    lambda m, share: m["median_3"] < m["median_4"] and m["lower"] >= share,
-                    share=0.7),
-    partly=Test("only the median is", lambda m: m["median_3"] < m["median_4"]))
+# report §4.1: "As can be seen from figure 4.1, training error is smaller for binary inputs."
+BINARY_TRAINS_BETTER = Rule(below("3 - 4", 0, "rep. 3 ends with a lower training error than rep. "
+                                  "4 (the 95% interval of the paired difference below {threshold})"))
 
 
-def binary_inputs_train_better(curves) -> dict:
+def binary_inputs_train_better(curves, seed: int) -> dict:
     """1. Binary inputs fit the training set better."""
-    # same two outputs, so errors compare; the seeds share their training walks, so rep. 3
-    # and 4 are compared seed by seed
+    # same two outputs, so the squared errors compare
     train = curves.train_err[:, :, -1]  # (rep, seed)
-    lower = float(np.mean(train[R3] < train[R4]))
-    med3, med4 = np.median(train[R3]), np.median(train[R4])
+    measured = {"3 - 4": paired(train[R3], train[R4], seed, "training error")}
     return claim_by_rule(
         "Training error is smaller for binary inputs (representation 3) than for analog "
         "inputs (representation 4).",
-        BINARY_TRAINS_BETTER, {"median_3": med3, "median_4": med4, "lower": lower},
-        f"final training error (median over seeds) rep. 3 {med3:.3f}, rep. 4 {med4:.3f}; rep. 3 "
-        f"lower on {100 * lower:.0f}% of the training sets")
+        BINARY_TRAINS_BETTER, measured,
+        f"final training error (median over seeds) rep. 3 {np.median(train[R3]):.3f}, rep. 4 "
+        f"{np.median(train[R4]):.3f}; rep. 3 lower on {100 * measured['3 - 4']['lower']:.0f}% of "
+        "the training sets")
 
 
+# report §4.1: "Surprisingly however, the test error is similar for both cases and is
+# actually worse for binary inputs as the training set is repeatedly shown to the network."
+# Two parts: similar (early, on the test miss) and worse for binary at the end (the test
+# error, rep. 3 - rep. 4, paired interval above 0); partly where one part holds.
 SIMILAR_THEN_WORSE = Rule(
-    reproduced=Test("the test misses are within {similar:.0%} of the test samples early on and "
-                    "the error gap is positive at the end and larger than early on",
-                    lambda m, similar: abs(m["miss_gap_early"]) <= similar
-                    and (m["gap_end"] > 0 and m["gap_end"] > m["gap_early"]), similar=0.05),
-    partly=Test("the misses are within {similar:.0%} of the test samples early on or the gap is "
-                "positive at the end",
-                lambda m, similar: abs(m["miss_gap_early"]) <= similar or m["gap_end"] > 0,
-                similar=0.05))
+    reproduced=all_of(within("miss 3 - 4 early", SIMILAR, f"the test-miss gap after {EARLY} cycles"),
+                      above("err 3 - 4 end", 0, "rep. 3's test error is higher at the end"),
+                      sentence=f"the test-miss gap rep. 3 - rep. 4 after {EARLY} cycles lies within "
+                               f"+-{SIMILAR:.0%} of the test samples and rep. 3's final test "
+                               "error is higher (paired interval above 0)"),
+    partly=any_of(within("miss 3 - 4 early", SIMILAR, f"the test-miss gap after {EARLY} cycles"),
+                  above("err 3 - 4 end", 0, "rep. 3's test error is higher at the end"),
+                  sentence="one of the two holds"))
 
 
-def the_test_error_is_similar_then_worse_for_binary(curves, cycles) -> dict:
+def the_test_error_is_similar_then_worse_for_binary(curves, cycles, seed: int) -> dict:
     """2. The test error is similar, and grows worse for binary inputs with repetition."""
-    # the seed-by-seed gap rep. 3 - rep. 4 early (cycle 10) and at the end
-    early = min(10, cycles)
-    gap = curves.test_err[R3] - curves.test_err[R4]  # (seed, cycle)
-    gap_early, gap_end = float(np.median(gap[:, early])), float(np.median(gap[:, -1]))
-    miss_gap_early = float(np.median(curves.test_miss[R3, :, early] - curves.test_miss[R4, :, early]))
+    early = min(EARLY, cycles)
+    err, miss = curves.test_err, curves.test_miss  # (rep, seed, cycle)
+    measured = {"miss 3 - 4 early": paired(miss[R3, :, early], miss[R4, :, early], seed,
+                                           "test miss"),
+                "err 3 - 4 end": paired(err[R3, :, -1], err[R4, :, -1], seed, "test error"),
+                "err 3 - 4 early": paired(err[R3, :, early], err[R4, :, early], seed, "test error")}
     return claim_by_rule(
         "Test error is similar for both, and worse for binary inputs as the training set is "
         "shown repeatedly.",
-        SIMILAR_THEN_WORSE,
-        {"gap_early": gap_early, "gap_end": gap_end, "miss_gap_early": miss_gap_early},
-        f"median seed-by-seed test-error gap rep. 3 - rep. 4: {gap_early:+.3f} after {early} "
-        f"cycles, {gap_end:+.3f} after {cycles} (rep. 3 worse at the end on "
-        f"{100 * np.mean(gap[:, -1] > 0):.0f}% of the sets); test-miss gap after {early} cycles "
-        f"{100 * miss_gap_early:+.1f} points")
+        SIMILAR_THEN_WORSE, measured,
+        f"rep. 3 - rep. 4, paired over seeds: test miss after {early} cycles "
+        f"{intervals.describe(measured['miss 3 - 4 early'], 3)}; test error after {early} cycles "
+        f"{intervals.describe(measured['err 3 - 4 early'], 3)}, after {cycles} "
+        f"{intervals.describe(measured['err 3 - 4 end'], 3)} (rep. 3 worse at the end on "
+        f"{100 * measured['err 3 - 4 end']['higher']:.0f}% of the sets)",
+        measure="err 3 - 4 end")
 
 
+# report §4.1: "Due to the reduced size of the output layer, the third and fourth
+# representation are clearly better than the first and second." Per seed the worse of 3
+# and 4 against the better of 1 and 2 (test miss); partly where only the better of 3 and 4
+# beats them.
 TWO_OUTPUTS_BETTER = Rule(
-    reproduced=Test("both 3 and 4 miss less than both 1 and 2",
-                    lambda m: max(m[R3], m[R4]) < min(m[R1], m[R2])),
-    partly=Test("one does", lambda m: min(m[R3], m[R4]) < min(m[R1], m[R2])))
+    reproduced=below("worst narrow - best wide", 0, "both 3 and 4 miss less than both 1 and 2 "
+                     "(per seed the worse of 3 and 4 minus the better of 1 and 2: paired interval "
+                     "below {threshold})"),
+    partly=below("best narrow - best wide", 0, "the better of 3 and 4 does (paired interval below "
+                 "{threshold})"))
 
 
-def two_outputs_are_better(curves, miss) -> dict:
+def two_outputs_are_better(curves, seed: int) -> dict:
     """3. The two-output representations beat the wide-output ones."""
+    final = curves.test_miss[:, :, -1]  # (rep, seed)
+    best_wide = np.minimum(final[R1], final[R2])
+    measured = {"worst narrow - best wide": paired(np.maximum(final[R3], final[R4]), best_wide,
+                                                   seed, "test miss"),
+                "best narrow - best wide": paired(np.minimum(final[R3], final[R4]), best_wide,
+                                                  seed, "test miss")}
     return claim_by_rule(
         "Representations 3 and 4 (two output units) are clearly better than 1 and 2 "
         "(argued, not measured, in the report).",
-        TWO_OUTPUTS_BETTER, miss,
-        "final test miss (median) " + ", ".join(
-            f"rep. {r}: {100 * m:.1f}%" for r, m in zip((1, 2, 3, 4), miss))
+        TWO_OUTPUTS_BETTER, measured,
+        "final test miss (median over seeds) " + ", ".join(
+            f"rep. {r}: {100 * np.median(m):.1f}%" for r, m in zip((1, 2, 3, 4), final))
         + f" (for reference, 'the robot always moves' misses {100 * curves.always_moves_miss.mean():.1f}%, "
           f"a lookup table of the training samples {100 * curves.lookup_table_miss.mean():.1f}%)")
 
 
-SAME_WAY = Rule(
-    reproduced=Test("the two differences have the same sign and are each at least {gap:.0%} of "
-                    "the test samples",
-                    lambda m, gap: np.sign(m["wide"]) == np.sign(m["narrow"])
-                    and min(abs(m["wide"]), abs(m["narrow"])) >= gap, gap=0.01),
-    partly=Test("the same sign", lambda m: np.sign(m["wide"]) == np.sign(m["narrow"])))
+# report §4.1: "It is reasonable to expect that the performance of the first and second
+# will be similar to the fourth and third respectively." Read as the relative statement it
+# must mean (claim 3 rules out equal levels): analog against binary inputs compares alike
+# with wide outputs (rep. 1 - rep. 2) as with two outputs (rep. 4 - rep. 3). Per seed the
+# difference of the two differences; similar within +-SIMILAR of the test samples (the
+# DEVIATION above), not similar where the interval lies wholly outside.
+SAME_WAY = Rule(within("wide - narrow", SIMILAR, "the difference (rep. 1 - rep. 2) - (rep. 4 - "
+                       "rep. 3) of the test miss, paired over seeds,"))
 
 
-def wide_outputs_compare_the_same_way(miss) -> dict:
+def wide_outputs_compare_the_same_way(curves, seed: int) -> dict:
     """4. Representations 1 and 2 perform like 4 and 3 (read as a relative statement)."""
-    # analog against binary inputs compares the same way with wide outputs (rep. 1 against
-    # 2) as with two outputs (rep. 4 against 3)
-    wide, narrow = miss[R1] - miss[R2], miss[R4] - miss[R3]
+    final = curves.test_miss[:, :, -1]  # (rep, seed)
+    wide, narrow = final[R1] - final[R2], final[R4] - final[R3]
+    measured = {"wide - narrow": paired(wide, narrow, seed, "test miss"),
+                "wide": intervals.mean(wide, seed, unit="test miss"),
+                "narrow": intervals.mean(narrow, seed, unit="test miss")}
     return claim_by_rule(
         "Representations 1 and 2 would perform like 4 and 3 respectively (expected, not "
         "measured, in the report): analog against binary inputs compares the same way.",
-        SAME_WAY, {"wide": wide, "narrow": narrow},
-        f"test miss rep. 1 - rep. 2: {100 * wide:+.1f} points; rep. 4 - rep. 3: "
-        f"{100 * narrow:+.1f} points (negative: the analog inputs miss less); the "
-        f"absolute levels differ: {100 * miss[R1]:.0f}% and {100 * miss[R2]:.0f}% against "
-        f"{100 * miss[R4]:.0f}% and {100 * miss[R3]:.0f}%")
+        SAME_WAY, measured,
+        f"test miss rep. 1 - rep. 2: {intervals.describe(measured['wide'], 3)}; rep. 4 - rep. 3: "
+        f"{intervals.describe(measured['narrow'], 3)} (negative: the analog inputs miss less); "
+        f"the absolute levels differ: {100 * np.median(final[R1]):.0f}% and "
+        f"{100 * np.median(final[R2]):.0f}% against {100 * np.median(final[R4]):.0f}% and "
+        f"{100 * np.median(final[R3]):.0f}% (medians)",
+        measure="wide - narrow")
 
 
 def run(args) -> dict:
@@ -141,11 +181,10 @@ def run(args) -> dict:
     settings = [NetworkSetting(representation=r, label=LABELS[r]) for r in (1, 2, 3, 4)]
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("fig_4_1 representations"))
-    miss = curves.median("test_miss")[:, -1]
-    claims = [binary_inputs_train_better(curves),
-              the_test_error_is_similar_then_worse_for_binary(curves, cycles),
-              two_outputs_are_better(curves, miss),
-              wide_outputs_compare_the_same_way(miss)]
+    claims = [binary_inputs_train_better(curves, args.seed),
+              the_test_error_is_similar_then_worse_for_binary(curves, cycles, args.seed),
+              two_outputs_are_better(curves, args.seed),
+              wide_outputs_compare_the_same_way(curves, args.seed)]
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

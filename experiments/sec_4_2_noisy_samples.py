@@ -20,22 +20,27 @@ stream across P only through the seed.
 Claims tested:
 1. (§4) "noisy: a neural network is relatively insensitive to noisy data": with samples
    from P = 0.8, the network's test miss is close to its test miss on clean samples.
-2. (§4) "noisy: the network performs adequately in the presence of data noise", read
-   against the alternative the report names: a lookup table of the same noisy samples
-   (its last outcome per pair) answers worse than the network.
+2. (§4) "noisy: the network performs adequately in the presence of data noise": with
+   samples from P = 0.8 it still answers well below the trivial model "the robot always
+   moves" (which has learned nothing from the samples). A lookup table of the same noisy
+   samples (its last outcome per pair), the alternative the report names, is shown beside
+   it in the evidence.
 3. (§4.2, relayed "from class") "noisy: if the training set had a noise component ... the
    network would eventually attempt to fit the noise": with noisy samples the test error
    rises after a large number of cycles, more than with clean samples.
+Every verdict is decided on a 95% interval over seeds (paired: at one SAMPLES every P
+and the references are scored on the same test walks of a seed).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from dyna_robot.infra import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra.paired import beyond_noise, describe, paired_difference
+from dyna_robot.infra.paired import paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                              network_scale, setting_config)
 
@@ -52,69 +57,124 @@ def label(samples: int, p: float) -> str:
 
 # -- the claims, each with its rule ---------------------------------------------------------
 
-def _close_at(m, size, points):
-    return m["diffs"][size]["ci"][1] <= points
+def at_every_and_some(test, sizes, every: str, some: str = "so at some SAMPLES"):
+    """(all of, any of) ``test(n)`` over the SAMPLES values: a claim's reproduced and partly."""
+    return (all_of(*(test(n) for n in sizes), sentence=every),
+            any_of(*(test(n) for n in sizes), sentence=some))
 
 
-INSENSITIVE = Rule(
-    reproduced=Test("at every SAMPLES the 95% interval of the paired difference (noisy - clean "
-                    "test miss) lies below +{points:.0%} of the test samples",
-                    lambda m, points: all(_close_at(m, n, points) for n in m["diffs"]),
-                    points=0.05),
-    partly=Test("so at some SAMPLES",
-                lambda m, points: any(_close_at(m, n, points) for n in m["diffs"]), points=0.05))
+# report §4: "a neural network is relatively insensitive to noisy data collected from the
+# world". DEVIATION: "relatively insensitive" is ours: the test miss with noisy samples is
+# less than 5% of the test samples above the test miss with clean ones (the 95% interval
+# of the paired difference noisy - clean below +0.05), at every SAMPLES; partly at some.
+INSENSITIVE_POINTS = 0.05
 
 
-def the_network_is_insensitive_to_noise(diffs, clean, noisy) -> dict:
+def insensitive_rule(sizes) -> Rule:
+    every, some = at_every_and_some(
+        lambda n: below(f"noisy - clean {n}", INSENSITIVE_POINTS, "below {threshold}"), sizes,
+        f"at every SAMPLES the 95% interval of the paired difference (noisy - clean test miss) "
+        f"lies below +{INSENSITIVE_POINTS:.0%} of the test samples")
+    return Rule(reproduced=every, partly=some if len(sizes) > 1 else None)
+
+
+def the_network_is_insensitive_to_noise(sizes, final_miss, clean, noisy, seed: int) -> dict:
     """1. Test miss with noisy samples close to the test miss with clean ones."""
+    measured = {f"noisy - clean {n}": intervals.difference(
+        paired_difference(final_miss[noisy[n]], final_miss[clean[n]], seed), unit="test miss")
+        for n in sizes}
     return claim_by_rule(
         f"noisy: a neural network is relatively insensitive to noisy data (samples from a "
         f"world with P = {NOISY_P:g}).",
-        INSENSITIVE, {"diffs": diffs},
-        "; ".join(f"SAMPLES = {n}: median final test miss {100 * clean[n]:.1f}% clean, "
-                  f"{100 * noisy[n]:.1f}% noisy, {describe(d)}" for n, d in diffs.items()))
+        insensitive_rule(sizes), measured,
+        "; ".join(f"SAMPLES = {n}: median final test miss {100 * np.median(final_miss[clean[n]]):.1f}% "
+                  f"clean, {100 * np.median(final_miss[noisy[n]]):.1f}% noisy, noisy - clean "
+                  f"{intervals.describe(measured[f'noisy - clean {n}'], 3)}" for n in sizes),
+        measure=f"noisy - clean {max(sizes)}")
 
 
-BETTER_THAN_TABLE = Rule(
-    reproduced=Test("the network's test miss is below the lookup table's beyond seed noise "
-                    "(paired-seed majority and a 95% interval below 0) at every SAMPLES",
-                    lambda m: all(beyond_noise(d) and d["mean"] < 0 for d in m["diffs"].values())),
-    partly=Test("so at some SAMPLES",
-                lambda m: any(beyond_noise(d) and d["mean"] < 0 for d in m["diffs"].values())))
+# report §4: "We have designed experiments that demonstrate the ability of neural networks
+# to perform adequately in the presence of data noise". Adequate: trained on noisy samples
+# the network still answers well below the trivial model 'the robot always moves', which
+# has learned nothing from the samples. DEVIATION: "well below" is ours, at least 2% of
+# the test samples (the interval of always-moves - network above 0.02; the same margin
+# sec_4_2_sample_size asks of a network that has learned), at every SAMPLES; partly at some.
+ADEQUATE_MARGIN = 0.02
 
 
-def the_network_beats_a_table_of_noisy_samples(diffs, network, table) -> dict:
-    """2. Adequate in the presence of noise: better than a table of the same samples."""
+def adequate_rule(sizes) -> Rule:
+    every, some = at_every_and_some(
+        lambda n: above(f"trivial - noisy {n}", ADEQUATE_MARGIN, "above {threshold}"), sizes,
+        f"at every SAMPLES the noisy network's test miss is more than {ADEQUATE_MARGIN:.0%} of "
+        "the test samples below 'the robot always moves' (95% interval of the paired "
+        "difference)")
+    return Rule(reproduced=every, partly=some if len(sizes) > 1 else None)
+
+
+def the_network_performs_adequately_with_noise(sizes, final_miss, clean, noisy, trivial, table,
+                                               seed: int) -> dict:
+    """2. Adequate in the presence of noise: well below the trivial model."""
+    measured = {}
+    for n in sizes:
+        measured[f"trivial - noisy {n}"] = intervals.difference(
+            paired_difference(trivial[noisy[n]], final_miss[noisy[n]], seed), unit="test miss")
+        measured[f"network - table {n}"] = intervals.difference(
+            paired_difference(final_miss[noisy[n]], table[noisy[n]], seed), unit="test miss")
+        measured[f"trivial - clean {n}"] = intervals.difference(
+            paired_difference(trivial[clean[n]], final_miss[clean[n]], seed), unit="test miss")
+    weakest = min(sizes, key=lambda n: measured[f"trivial - noisy {n}"]["interval"][0])
     return claim_by_rule(
         f"noisy: the network performs adequately in the presence of data noise (P = "
-        f"{NOISY_P:g}): it answers better than a lookup table that stores the same noisy "
-        "samples.",
-        BETTER_THAN_TABLE, {"diffs": diffs},
-        "; ".join(f"SAMPLES = {n}: median test miss network {100 * network[n]:.1f}%, lookup "
-                  f"table (last outcome per pair) {100 * table[n]:.1f}%, network - table "
-                  f"{describe(d)}" for n, d in diffs.items()))
+        f"{NOISY_P:g}): it answers well below the trivial model 'the robot always moves'.",
+        adequate_rule(sizes), measured,
+        "; ".join(f"SAMPLES = {n}: median test miss network {100 * np.median(final_miss[noisy[n]]):.1f}%, "
+                  f"'always moves' {100 * np.median(trivial[noisy[n]]):.1f}%, always-moves - network "
+                  f"{intervals.describe(measured[f'trivial - noisy {n}'], 3)} (the clean network's "
+                  f"{intervals.describe(measured[f'trivial - clean {n}'], 3)}); for reference a lookup "
+                  f"table of the same samples (last outcome per pair) "
+                  f"{100 * np.median(table[noisy[n]]):.1f}%, network - table "
+                  f"{intervals.describe(measured[f'network - table {n}'], 3)}" for n in sizes)
+        + f"; headline: SAMPLES = {weakest}, the least clear",
+        measure=f"trivial - noisy {weakest}")
 
 
-FITS_THE_NOISE = Rule(
-    reproduced=Test("at every SAMPLES the rise of the test error above its minimum (final / "
-                    "minimum - 1) is larger with noisy samples than with clean ones beyond "
-                    "seed noise, and the noisy rise is > {rise:.0%} in the median",
-                    lambda m, rise: all(beyond_noise(d) and d["mean"] > 0 and m["rise"][n] > rise
-                                        for n, d in m["diffs"].items()), rise=0.05),
-    partly=Test("so at some SAMPLES",
-                lambda m, rise: any(beyond_noise(d) and d["mean"] > 0 and m["rise"][n] > rise
-                                    for n, d in m["diffs"].items()), rise=0.05))
+# report §4.2: "It was explained in class that we should expect this behavior [test error
+# which gets worse after a large number of training cycles] if our training set had a
+# noise component, since the network would eventually attempt to fit the noise." Per
+# SAMPLES: the rise of the test error above its minimum is larger with noisy samples than
+# with clean ones (paired interval above 0) and the noisy rise itself is more than 5%
+# (DEVIATION: the 5% "gets worse" of fig_4_2_hidden_units), at every SAMPLES; partly at some.
+FIT_RISE = 0.05
 
 
-def the_network_eventually_fits_the_noise(diffs, rise_clean, rise_noisy, cycles) -> dict:
+def fits_the_noise_rule(sizes) -> Rule:
+    every, some = at_every_and_some(
+        lambda n: all_of(above(f"rise noisy - clean {n}", 0, "above {threshold}"),
+                         above(f"rise noisy {n}", FIT_RISE, "above {threshold}"),
+                         sentence=f"SAMPLES = {n}"), sizes,
+        "at every SAMPLES the rise of the test error above its minimum (final / minimum - 1) is "
+        f"larger with noisy samples than with clean ones and the noisy rise is more than "
+        f"{FIT_RISE:.0%} (95% intervals over seeds)")
+    return Rule(reproduced=every, partly=some if len(sizes) > 1 else None)
+
+
+def the_network_eventually_fits_the_noise(sizes, rise, clean, noisy, cycles, seed: int) -> dict:
     """3. With noise the test error rises late: the network fits the noise."""
+    measured = {}
+    for n in sizes:
+        measured[f"rise noisy - clean {n}"] = intervals.difference(
+            paired_difference(rise[noisy[n]], rise[clean[n]], seed), unit="rise of the test error")
+        measured[f"rise noisy {n}"] = intervals.mean(rise[noisy[n]], seed,
+                                                     unit="rise of the test error")
     return claim_by_rule(
         "noisy: with a noise component in the training set the network eventually attempts "
         f"to fit the noise: its test error rises after many cycles (P = {NOISY_P:g}).",
-        FITS_THE_NOISE, {"diffs": diffs, "rise": rise_noisy},
-        f"rise of the test error above its minimum by cycle {cycles} (median), " + "; ".join(
-            f"SAMPLES = {n}: clean {100 * rise_clean[n]:.1f}%, noisy {100 * rise_noisy[n]:.1f}%, "
-            f"noisy - clean {describe(d)}" for n, d in diffs.items()))
+        fits_the_noise_rule(sizes), measured,
+        f"rise of the test error above its minimum by cycle {cycles}, " + "; ".join(
+            f"SAMPLES = {n}: clean {intervals.describe(intervals.mean(rise[clean[n]], seed), 3)}, "
+            f"noisy {intervals.describe(measured[f'rise noisy {n}'], 3)}, noisy - clean "
+            f"{intervals.describe(measured[f'rise noisy - clean {n}'], 3)}" for n in sizes),
+        measure=f"rise noisy - clean {min(sizes)}")
 
 
 def run(args) -> dict:
@@ -133,17 +193,11 @@ def run(args) -> dict:
     table = curves.lookup_table_miss
     clean = {n: index[n, 1.0] for n in sizes}
     noisy = {n: index[n, NOISY_P] for n in sizes}
-    med = lambda v: float(np.median(v))  # noqa: E731
     claims = [
-        the_network_is_insensitive_to_noise(
-            {n: paired_difference(final_miss[noisy[n]], final_miss[clean[n]], args.seed) for n in sizes},
-            {n: med(final_miss[clean[n]]) for n in sizes}, {n: med(final_miss[noisy[n]]) for n in sizes}),
-        the_network_beats_a_table_of_noisy_samples(
-            {n: paired_difference(final_miss[noisy[n]], table[noisy[n]], args.seed) for n in sizes},
-            {n: med(final_miss[noisy[n]]) for n in sizes}, {n: med(table[noisy[n]]) for n in sizes}),
-        the_network_eventually_fits_the_noise(
-            {n: paired_difference(rise[noisy[n]], rise[clean[n]], args.seed) for n in sizes},
-            {n: med(rise[clean[n]]) for n in sizes}, {n: med(rise[noisy[n]]) for n in sizes}, cycles)]
+        the_network_is_insensitive_to_noise(sizes, final_miss, clean, noisy, args.seed),
+        the_network_performs_adequately_with_noise(sizes, final_miss, clean, noisy,
+                                                   curves.always_moves_miss, table, args.seed),
+        the_network_eventually_fits_the_noise(sizes, rise, clean, noisy, cycles, args.seed)]
     summary = {label(n, p): {"final test miss": final_miss[index[n, p]],
                              "lookup table test miss": table[index[n, p]],
                              "test error rise": rise[index[n, p]]} for n in sizes for p in ps}
