@@ -49,10 +49,10 @@ def test_fig_4_2_monotone_is_a_pooled_share_and_the_rho_helper_brackets_its_valu
     assert module.MONOTONE.judge({"monotone": intervals.share(20, 40)}) == NOT_REPRODUCED
     rng = np.random.default_rng(1)
     a = rng.normal(size=40)
-    rho = module.spearman_measure(a, a + rng.normal(scale=0.5, size=40), seed=0)
+    rho = module.spearman_measure(a, a + rng.normal(scale=0.5, size=40), seed=0, n_bootstrap=400)
     assert rho["interval"][0] < rho["value"] < rho["interval"][1] and rho["interval"][0] > 0.5
     assert module.SATURATION.judge({"saturation": rho, "weight_rms": rho}) == REPRODUCED
-    weak = module.spearman_measure(a, rng.normal(size=40), seed=0)
+    weak = module.spearman_measure(a, rng.normal(size=40), seed=0, n_bootstrap=400)
     assert weak["interval"][0] < 0 < weak["interval"][1]
     assert module.SATURATION.judge({"saturation": rho, "weight_rms": weak}) == INCONCLUSIVE
 
