@@ -16,6 +16,12 @@ patterns, after each cycle the training miss (the share of patterns with any out
 the wrong side of 0, the report's rounding to plus or minus 1), and the stopping rules.
 A cycle of a 3-5-2 network costs about as much as the Python around it, so the miss check
 and the stopping rules live here too, not in a numpy loop over cycles.
+
+Two things make the loops faster than the first version: each layer's sums run with the
+loop over inputs outside the one over units, so weight rows are read contiguously (every
+sum still adds its terms in the same order: the same numbers), and ``tanh`` is computed
+from one ``exp`` (below: round-off differences only, about 2e-16), which more than halved
+the cost of a step of the 9-30-2 network, where libm's tanh was half of it.
 """
 
 from __future__ import annotations
@@ -27,6 +33,19 @@ from numba import njit
 
 # why a cyclic training ended, as ``train_until`` writes it (``neural_model.STOPPED_BY``)
 CRITERION, PLATEAU, CAP = 0, 1, 2
+
+
+@njit(cache=True, inline="always")
+def tanh(z):
+    """tanh(z) as sign(z) (1 - e) / (1 + e) with e = exp(-2|z|): one ``exp`` and one
+    division, about 2.5 times faster than libm's ``tanh``, which was half the cost of a
+    backprop step of the 9-30-2 network. Its error is below 2e-16 in absolute terms
+    (relative: at most a few units in the last place for |z| > 0.5; for small |z| the
+    subtraction 1 - e loses relative digits, never absolute ones), so the outputs move by
+    round-off only. NaN stays NaN, and +-inf give +-1."""
+    e = math.exp(-2.0 * abs(z))
+    t = (1.0 - e) / (1.0 + e)
+    return t if z >= 0.0 else -t
 
 
 @njit(cache=True)
@@ -57,12 +76,18 @@ def _train_lane(lane, row, weights, biases, weight_steps, bias_steps, masks, eta
             w, b, m = weights[k], biases[k], masks[k + 1]
             fan_in, fan_out = w.shape[1], w.shape[2]
             last = k == n_layers - 1
+            # z_j = sum_i a_i W_ij, the inputs i in order for every unit j, as a loop over
+            # i outside one over j: the rows of W are read contiguously and the units'
+            # sums advance side by side (each sum's order, hence its value, unchanged)
             for j in range(fan_out):
-                z = 0.0
-                for i in range(fan_in):
-                    z += a[k, i] * w[lane, i, j]
-                z += b[lane, 0, j]
-                value = z if (last and linear[lane]) else math.tanh(z)
+                a[k + 1, j] = 0.0
+            for i in range(fan_in):
+                a_i = a[k, i]
+                for j in range(fan_out):
+                    a[k + 1, j] += a_i * w[lane, i, j]
+            for j in range(fan_out):
+                z = a[k + 1, j] + b[lane, 0, j]
+                value = z if (last and linear[lane]) else tanh(z)
                 a[k + 1, j] = value * m[lane, 0, j]
         # output error and delta_K = (a_K - t) f'(z_K)
         out_mask = masks[n_layers]
@@ -142,12 +167,15 @@ def forward_lanes(weights, biases, masks, linear, lanes, x, out):
                 w, b, m = weights[k], biases[k], masks[k + 1]
                 fan_in, fan_out = w.shape[1], w.shape[2]
                 last = k == n_layers - 1
+                for j in range(fan_out):  # the sums in _train_lane's order (see there)
+                    a[k + 1, j] = 0.0
+                for u in range(fan_in):
+                    a_u = a[k, u]
+                    for j in range(fan_out):
+                        a[k + 1, j] += a_u * w[lane, u, j]
                 for j in range(fan_out):
-                    z = 0.0
-                    for u in range(fan_in):
-                        z += a[k, u] * w[lane, u, j]
-                    z += b[lane, 0, j]
-                    value = z if (last and linear[lane]) else math.tanh(z)
+                    z = a[k + 1, j] + b[lane, 0, j]
+                    value = z if (last and linear[lane]) else tanh(z)
                     a[k + 1, j] = value * m[lane, 0, j]
             for j in range(out.shape[2]):
                 out[i, p, j] = a[n_layers, j]
@@ -171,13 +199,16 @@ def _misses(lane, weights, biases, masks, linear, x, targets, counts, a):
             w, b, m = weights[k], biases[k], masks[k + 1]
             fan_in, fan_out = w.shape[1], w.shape[2]
             last = k == n_layers - 1
+            for j in range(fan_out):  # the sums in _train_lane's order (see there)
+                a[k + 1, j] = 0.0
+            for i in range(fan_in):
+                a_i = a[k, i]
+                for j in range(fan_out):
+                    a[k + 1, j] += a_i * w[lane, i, j]
             for j in range(fan_out):
-                z = 0.0
-                for i in range(fan_in):
-                    z += a[k, i] * w[lane, i, j]
-                z += b[lane, 0, j]
+                z = a[k + 1, j] + b[lane, 0, j]
                 # only the output's sign is read, and it is z's: no tanh on the last layer
-                a[k + 1, j] = (z if last else math.tanh(z)) * m[lane, 0, j]
+                a[k + 1, j] = (z if last else tanh(z)) * m[lane, 0, j]
         for j in range(out_mask.shape[2]):
             if out_mask[lane, 0, j] > 0 and (1.0 if a[n_layers, j] > 0 else -1.0) != targets[lane, p, j]:
                 wrong += counts[lane, p]

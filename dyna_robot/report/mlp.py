@@ -67,9 +67,13 @@ def _distinct_patterns(x, targets, lengths):
     often each occurs, padded to one shape: (check_x, check_targets, counts)."""
     per_lane = []
     for lane, n in enumerate(lengths):
-        rows = np.concatenate([x[lane, :n], targets[lane, :n]], axis=1)
-        unique, counts = np.unique(rows, axis=0, return_counts=True)
-        per_lane.append((unique, counts))
+        rows = np.ascontiguousarray(np.concatenate([x[lane, :n], targets[lane, :n]], axis=1))
+        # each row's bytes as one opaque item: a 1-D sort, several times faster than
+        # ``np.unique(rows, axis=0)``; the distinct rows come in another order, which the
+        # miss count (a sum of whole counts) does not depend on
+        items = rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()
+        _, first, counts = np.unique(items, return_index=True, return_counts=True)
+        per_lane.append((rows[first], counts))
     width = max(len(c) for _, c in per_lane)
     check_x = np.zeros((len(lengths), width, x.shape[2]))
     check_targets = np.zeros((len(lengths), width, targets.shape[2]))

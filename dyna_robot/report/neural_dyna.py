@@ -94,9 +94,8 @@ def bumps_of_last_trial(world, model) -> np.ndarray:
     """Int (lanes, states, actions): how many times the robot bumped into a wall or an
     obstacle at each pair during the trial that just ended (from the stored transitions)."""
     bumps = np.zeros(model.next_state.shape, dtype=np.int64)
-    for lane, rows in enumerate(model.last_trial_rows):
-        if rows:
-            rows = np.asarray(rows, dtype=float)
+    for lane, rows in enumerate(model.last_trial_rows):  # (x, a, r, x') rows, floats
+        if len(rows):
             s, a, r = rows[:, 0].astype(int), rows[:, 1].astype(int), rows[:, 2]
             hit = r < 0
             np.add.at(bumps[lane], (s[hit], a[hit]), 1)

@@ -105,9 +105,16 @@ class NeuralWorldModel(WorldModel):
         self._pair_inputs = self.rep.encode_inputs(x, y, self.pair_actions)
         self.trial = np.zeros(n_lanes, dtype=np.intp)  # trials finished, per lane
         self._step = np.zeros(n_lanes, dtype=np.intp)
-        self._trial_rows = [[] for _ in range(n_lanes)]  # (x, a, r, x') of the current trial
-        self._stored_rows = [[] for _ in range(n_lanes)]  # of every finished trial
-        self.last_trial_rows = [[] for _ in range(n_lanes)]  # of the trial finished last
+        # the tuples (x, a, r, x') as rows of float arrays (states and actions are whole
+        # numbers, exact in a float): the current trial's in one buffer, a row per real
+        # step (one array write per step, where a list per lane cost a Python loop over
+        # the lanes), every finished trial's per lane, with their network patterns
+        # encoded once (a training "until" shows all of them after every trial)
+        self._trial_buf = np.zeros((n_lanes, 256, 4))
+        self._trial_len = np.zeros(n_lanes, dtype=np.intp)
+        self._stored = [np.zeros((0, 4)) for _ in range(n_lanes)]
+        self._stored_patterns = [self._patterns(np.zeros((0, 4))) for _ in range(n_lanes)]
+        self.last_trial_rows = [np.zeros((0, 4)) for _ in range(n_lanes)]  # of the trial finished last
         self.experience_path = None if experience_path is None else Path(experience_path)
         # opened at the first real step (a new file), or by ``load_state_dict`` (appending
         # to the file of the interrupted run): building a model never erases a file
@@ -120,8 +127,15 @@ class NeuralWorldModel(WorldModel):
     # -- the Dyna loop's model protocol ----------------------------------------------
     def observe(self, lanes, states, actions, rewards, next_states, terminated=None):
         """Store one real transition per lane, and write it to the experience file."""
-        for lane, s, a, r, s2 in zip(lanes, states, actions, rewards, next_states):
-            self._trial_rows[lane].append((s, a, r, s2))
+        lanes = np.asarray(lanes, dtype=np.intp)
+        row = self._trial_len[lanes]
+        if len(row) and row.max() >= self._trial_buf.shape[1]:  # a long trial: twice the room
+            grown = np.zeros((self.n_lanes, 2 * self._trial_buf.shape[1], 4))
+            grown[:, :self._trial_buf.shape[1]] = self._trial_buf
+            self._trial_buf = grown
+        self._trial_buf[lanes, row] = np.stack(
+            [np.asarray(v, dtype=float) for v in (states, actions, rewards, next_states)], axis=1)
+        self._trial_len[lanes] += 1
         if self.experience_path is not None:
             if self._log is None:
                 self._log = TransitionLog(self.experience_path, shape=self.world.maze.shape)
@@ -135,11 +149,15 @@ class NeuralWorldModel(WorldModel):
         lanes = np.asarray(lanes, dtype=np.intp)
         batches = []
         for lane in lanes:
-            new = self._trial_rows[lane]
-            self.last_trial_rows[lane] = list(new)
-            self._stored_rows[lane].extend(new)
-            self._trial_rows[lane] = []
-            batches.append(new if self.training == "once" else self._rows_to_cycle(self._stored_rows[lane]))
+            new = self._trial_buf[lane, :self._trial_len[lane]].copy()
+            self._trial_len[lane] = 0
+            self.last_trial_rows[lane] = new
+            x_new, t_new = self._patterns(new)
+            self._stored[lane] = np.concatenate([self._stored[lane], new])
+            x_old, t_old = self._stored_patterns[lane]
+            self._stored_patterns[lane] = (np.concatenate([x_old, x_new]),
+                                           np.concatenate([t_old, t_new]))
+            batches.append((x_new, t_new) if self.training == "once" else self._patterns_to_cycle(lane))
         self.trial[lanes] += 1
         self._step[lanes] = 0
         self._train(lanes, batches)
@@ -169,6 +187,13 @@ class NeuralWorldModel(WorldModel):
         """What a cyclic training shows, in stored order: every row, or the distinct ones."""
         return list(stored) if self.rows == "all" else self._distinct(stored)
 
+    def _patterns_to_cycle(self, lane):
+        """The (inputs, targets) of ``_rows_to_cycle`` for a lane's stored rows; for "all"
+        the patterns encoded as each trial ended (the same numbers, not encoded again)."""
+        if self.rows == "all":
+            return self._stored_patterns[lane]
+        return self._patterns(self._rows_to_cycle(self._stored_rows[lane]))
+
     @staticmethod
     def _distinct(rows):
         """The distinct transitions among ``rows``, in the order first seen (``rows=
@@ -180,15 +205,15 @@ class NeuralWorldModel(WorldModel):
         return [rows[i] for i in np.sort(first)]
 
     def _train(self, lanes, batches):
-        lengths = np.array([len(b) for b in batches])
+        """``batches``: per lane, its (inputs, targets) patterns in the order shown."""
+        lengths = np.array([len(b_x) for b_x, _ in batches])
         if lengths.max(initial=0) == 0:
             return
         n = lengths.max()
         x = np.zeros((len(lanes), n, self.rep.n_inputs))
         t = np.zeros((len(lanes), n, self.rep.n_outputs))
-        for i, rows in enumerate(batches):
-            if len(rows):
-                x[i, :len(rows)], t[i, :len(rows)] = self._patterns(rows)
+        for i, (b_x, b_t) in enumerate(batches):
+            x[i, :len(b_x)], t[i, :len(b_t)] = b_x, b_t
         net = self.net.select(lanes)  # train only the lanes whose trial ended
         if self.training == "once":  # pattern by pattern, in the order they were stored
             net.train_sequence(x, t, active=np.arange(n)[None, :] < lengths[:, None])
@@ -264,7 +289,13 @@ class NeuralWorldModel(WorldModel):
 
     def stored_transitions(self) -> np.ndarray:
         """Real transitions stored so far (finished trials), per lane."""
-        return np.array([len(rows) for rows in self._stored_rows])
+        return np.array([len(rows) for rows in self._stored])
+
+    @property
+    def _stored_rows(self) -> list[list[tuple]]:
+        """The stored transitions per lane as lists of (x, a, r, x') tuples."""
+        return [[(int(s), int(a), float(r), int(s2)) for s, a, r, s2 in rows.tolist()]
+                for rows in self._stored]
 
     @property
     def stored_rows(self) -> tuple[tuple[tuple, ...], ...]:
@@ -274,7 +305,7 @@ class NeuralWorldModel(WorldModel):
 
     # -- saved state (for resuming between trials) --------------------------------------
     def state_dict(self) -> dict[str, np.ndarray]:
-        if any(self._trial_rows):
+        if self._trial_len.any():
             raise RuntimeError("the model's state is saved between trials only")
         state = {f"net_{k}": v for k, v in self.net.state_dict().items()}
         state.update(trial=self.trial.copy(), next_state=self.next_state.copy(),
@@ -288,9 +319,8 @@ class NeuralWorldModel(WorldModel):
         return state
 
     def _flat_stored(self):
-        lanes = np.concatenate([[lane] * len(rows) for lane, rows in enumerate(self._stored_rows)]
-                               + [np.zeros(0)]).astype(np.intp)
-        rows = np.array([row for rows in self._stored_rows for row in rows], dtype=float).reshape(-1, 4)
+        lanes = np.repeat(np.arange(self.n_lanes), self.stored_transitions()).astype(np.intp)
+        rows = np.concatenate(self._stored).reshape(-1, 4)
         return lanes, rows
 
     def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
@@ -303,8 +333,7 @@ class NeuralWorldModel(WorldModel):
         self.next_state[:] = state["next_state"]
         self.reward[:] = state["reward"]
         self._step[:] = 0
-        self._trial_rows = [[] for _ in range(self.n_lanes)]
-        self._stored_rows = [[] for _ in range(self.n_lanes)]
+        self._trial_len[:] = 0
         rows_written = int(state["rows_written"])
         if rows_written >= 0:
             if self.experience_path is None:
@@ -315,11 +344,14 @@ class NeuralWorldModel(WorldModel):
             self._log = TransitionLog(self.experience_path, append=True, shape=self.world.maze.shape)
             s = data["y"] * self.n_cols + data["x"]
             s2 = data["next_y"] * self.n_cols + data["next_x"]
-            for lane, *row in zip(data["lane"], s, data["action"], data["reward"], s2):
-                self._stored_rows[lane].append(tuple(row))
+            row_lanes = np.asarray(data["lane"])
+            rows = np.stack([s, data["action"], data["reward"], s2], axis=1).astype(float)
         else:
-            for lane, row in zip(state["stored_lane"], state["stored_rows"]):
-                self._stored_rows[lane].append((int(row[0]), int(row[1]), row[2], int(row[3])))
+            row_lanes = np.asarray(state["stored_lane"])
+            rows = np.asarray(state["stored_rows"], dtype=float).reshape(-1, 4)
+        # each lane's rows in the order stored, and their patterns encoded again
+        self._stored = [rows[row_lanes == lane] for lane in range(self.n_lanes)]
+        self._stored_patterns = [self._patterns(r) for r in self._stored]
         if not np.array_equal(self.stored_transitions(), state["stored_per_lane"]):
             raise ValueError("the experience file's rows per lane do not match the saved state "
                              f"({list(self.stored_transitions())} against "

@@ -29,12 +29,11 @@ arrays much faster than those of tuples of arrays, and these functions run ~10^5
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from numba import njit
 
-from .backprop_kernel import _train_lane
+from .backprop_kernel import _train_lane, tanh
 
 
 @njit(cache=True)
@@ -68,12 +67,12 @@ def _state_values(lane, codes, state, n_shared, w0, b0, w1, b1, m0, m1, m2, line
             for j in range(n_hid):
                 hidden[j] += x_i * w0[lane, i, j]
         for j in range(n_hid):
-            hidden[j] = math.tanh(hidden[j] + b0[lane, 0, j]) * m1[lane, 0, j]
+            hidden[j] = tanh(hidden[j] + b0[lane, 0, j]) * m1[lane, 0, j]
         z = 0.0
         for j in range(n_hid):
             z += hidden[j] * w1[lane, j, 0]
         z += b1[lane, 0, 0]
-        value = z if linear[lane] else math.tanh(z)
+        value = z if linear[lane] else tanh(z)
         out[b] = value * m2[lane, 0, 0]
 
 
