@@ -11,7 +11,9 @@ Claims tested (read from the report's printouts, Fig. 4.11):
 2. After 5 trials the policy leads from S to G: the report's last map has a route of
    high-probability actions to the goal. Tested as: the greedy path after 5 trials takes
    at most 17 steps (optimum 14; our threshold) in more than half of the runs, decided on
-   the share's Wilson 95% interval (inconclusive where it straddles one half).
+   the share's Wilson 95% interval (inconclusive where it straddles one half), over 60
+   runs per agent (30 before: a share near 70% was reproduced on one master seed and
+   inconclusive on another).
 The network trained to criterion is the package's contrast network, which the report
 never ran: its claims are marked "(ours)" and count in no overall verdict.
 """
@@ -33,10 +35,13 @@ from dyna_robot.worlds import GridWorld
 AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, REPORT_NETWORK_S4)
 SHOWN = (1, 2, 5)
 CLOSE = 17
+# 60 runs per agent (30 before): a share near 70% then has a Wilson interval of about
+# +-12 points, clear of one half on any master seed; about 25 CPU-s for the three agents
+RUNS = 60
 
 
 def add_arguments(parser):
-    parser.add_argument("--runs", type=int, default=None, help="runs per agent (default 30; 3 with --quick)")
+    parser.add_argument("--runs", type=int, default=None, help=f"runs per agent (default {RUNS}; 3 with --quick)")
 
 
 # -- the claims, each with its rule ---------------------------------------------------------
@@ -87,7 +92,7 @@ def the_policy_leads_to_g_after_5_trials(label, greedy5, ours=False) -> dict:
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=3, full=30)
+    runs = args.runs if args.runs is not None else sized(args, quick=3, full=RUNS)
     if runs < 1:
         raise ValueError("--runs must be >= 1")
     world = GridWorld(p=1.0, bump_reward=-1.0)

@@ -25,7 +25,7 @@ share of runs, the bootstrap for a mean or a paired difference over runs).
 
 100 runs per agent (30 before): at 30 a share near one half has a Wilson interval of
 about +-17 points and the verdict of one master seed was inside its own noise; 100 runs
-cost about 5x as much CPU (about 85 CPU-s for the four agents, against 18; the group of report
+cost about 3x as much CPU (57 CPU-s for the four agents at seed 0, against 18; the group of report
 experiments has 600 CPU-s).
 
 The network trained to criterion (rep. 3, 30 hidden, cyclic, at most 20 cycles) is the
