@@ -276,3 +276,15 @@ def test_claims_of_ours_and_structural_checks_do_not_lift_the_report_verdict():
     assert overall_verdict([claim("x", INCONCLUSIVE, ""), claim("y", INCONCLUSIVE, "")]) == INCONCLUSIVE
     with pytest.raises(ValueError):
         claim("x", REPRODUCED, "", role="a whim")
+
+
+@pytest.mark.parametrize("verdicts, overall", [
+    ((REPRODUCED, REPRODUCED), REPRODUCED),
+    ((REPRODUCED, INCONCLUSIVE), PARTLY),          # some reproduced, some undecided
+    ((NOT_REPRODUCED, INCONCLUSIVE), NOT_REPRODUCED),  # none reproduced: not "partly"
+    ((INCONCLUSIVE, INCONCLUSIVE), INCONCLUSIVE),
+    ((REPRODUCED, NOT_REPRODUCED), PARTLY),
+    ((PARTLY, INCONCLUSIVE), PARTLY)])
+def test_the_overall_verdict_never_says_partly_where_nothing_reproduced(verdicts, overall):
+    from dyna_robot.infra.experiment import claim
+    assert overall_verdict([claim(str(i), v, "") for i, v in enumerate(verdicts)]) == overall

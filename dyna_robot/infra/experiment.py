@@ -94,20 +94,23 @@ def claim(text: str, verdict: str, evidence: str, *, measure: dict | None = None
 
 
 def overall_verdict(claims: list[dict]) -> str:
-    """reproduced / not reproduced / inconclusive if every tested claim is; partly if they
-    are mixed. Sanity and structural checks, claims about settings of ours, untestable
-    claims and future work built do not count; a record with no tested claim is untestable
-    (or future work, built, if that is all it holds)."""
+    """The record's verdict over its claims about the report: reproduced if every one is;
+    not reproduced if none is reproduced (even partly) and at least one is not;
+    inconclusive if every one is; partly otherwise (some reproduced, some not or
+    undecided). Sanity and structural checks, claims about settings of ours, untestable
+    claims and future work built do not count; a record with no tested claim is
+    untestable (or future work, built, if that is all it holds)."""
     tested = {c["verdict"] for c in claims
               if c["verdict"] in TESTED + (INCONCLUSIVE,) and c.get("role") is None}
     if not tested:
         verdicts = {c["verdict"] for c in claims}
         return FUTURE_WORK if verdicts == {FUTURE_WORK} else UNTESTABLE
-    if tested == {INCONCLUSIVE}:
+    decided = tested - {INCONCLUSIVE}
+    if not decided:
         return INCONCLUSIVE
     if tested == {REPRODUCED}:
         return REPRODUCED
-    if tested == {NOT_REPRODUCED}:
+    if decided == {NOT_REPRODUCED}:  # nothing reproduced; what is not undecided failed
         return NOT_REPRODUCED
     return PARTLY
 
