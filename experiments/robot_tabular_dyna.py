@@ -1,4 +1,4 @@
-"""The lookup-table Dyna-Q of report §3 driving the continuous robot (issue 6: the first
+"""The lookup-table Dyna-Q of report §3 driving the continuous robot (the first
 rung of "the same Dyna loop, scaled up").
 
 The same agent as our Fig. 3 (lookup-table model and Q-hat, Boltzmann temperature 0.05,

@@ -1,4 +1,4 @@
-"""The robot world (issue 6): the report's maze as a continuous pymunk world, beside the
+"""The robot world: the report's maze as a continuous pymunk world, beside the
 grid world it came from, with a few frames of the 64 x 64 pixel observation along a
 scripted shortest route; the route is also written as ``robot_world.gif`` beside the PNG.
 
