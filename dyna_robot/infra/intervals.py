@@ -106,8 +106,10 @@ def runs_to_decide(measure: dict, threshold: float, cap: int = 100_000) -> int |
             if lo > threshold or hi < threshold:
                 return m
         return None
-    half = (high - low) / 2  # bootstrap intervals narrow as 1 / sqrt(n)
-    needed = math.ceil(n * (half / abs(value - threshold)) ** 2)
+    # bootstrap intervals narrow as 1 / sqrt(n); the half that faces the threshold is the
+    # one that must shrink past it (a skewed interval's two halves differ)
+    half = value - low if threshold < value else high - value
+    needed = max(n + 1, math.ceil(n * (half / abs(value - threshold)) ** 2))
     return needed if needed <= cap else None
 
 
