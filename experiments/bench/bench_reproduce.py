@@ -4,9 +4,10 @@ full scale in at most 600 CPU-seconds together, on an idle machine).
 Runs each experiment of the "report" group at full scale as a user runs it (a child
 process: interpreter start, imports, training, plotting, JSON) one after another, and
 prints its CPU-seconds and the total; writes ``figures/bench_reproduce.json``. The
-figures themselves go to a temporary folder (``figures/`` is left as it is).
+figures themselves go to a temporary folder (``figures/`` is left as it is), or with
+``--out figures`` to the committed folder: one run that regenerates and measures.
 
-Usage: ``python experiments/bench/bench_reproduce.py``
+Usage: ``python experiments/bench/bench_reproduce.py [--out DIR]``
 """
 
 from __future__ import annotations
@@ -35,11 +36,15 @@ def child_cpu_seconds(cmd: list[str]) -> float:
 
 
 def main() -> int:
-    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=None,
+                        help="folder for the figures (default: a temporary one, thrown away)")
+    args = parser.parse_args()
     paths = experiment_paths()
     names = [e.name for e in all_experiments() if e.group == "report"]
     rows, total = {}, 0.0
-    with tempfile.TemporaryDirectory() as out:
+    with tempfile.TemporaryDirectory() as scratch:
+        out = args.out if args.out is not None else scratch
         for name in names:
             cpu = child_cpu_seconds([sys.executable, str(paths[name]), "--out", out])
             rows[name] = round(cpu, 2)
