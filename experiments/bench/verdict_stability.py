@@ -15,6 +15,7 @@ Usage::
     python experiments/bench/verdict_stability.py              # seeds 1 and 2, --jobs 2
     python experiments/bench/verdict_stability.py --seeds 3 4 --jobs 1
     python experiments/bench/verdict_stability.py --keep runs/  # keep the held-out figures
+    python experiments/bench/verdict_stability.py --keep runs/ --tabulate  # table them again
 
 It costs two runs of ``dyna-robot reproduce`` (see ``bench_reproduce.py``).
 """
@@ -66,15 +67,19 @@ def stability_table(records: dict[int, dict[str, dict]]) -> dict:
             texts = {c["claim"] for c in claims if c}
             stable = len(set(verdicts)) == 1
             rows.append({"experiment": name, "index": i, "claim": claims[0]["claim"] if claims[0] else "",
+                         # a claim about the report (no role: not ours, not a sanity check)
+                         "about_report": bool(claims[0]) and claims[0].get("role") is None,
                          "verdicts": dict(zip(map(str, seeds), verdicts)), "stable": stable,
                          # an unstable claim is excused only where one seed says inconclusive
                          "excused": stable or INCONCLUSIVE in verdicts,
                          **({"texts_differ": True} if len(texts) > 1 else {})})
     n = len(rows)
     stable = sum(r["stable"] for r in rows)
+    report_rows = [r for r in rows if r["about_report"]]
     overall = {name: {str(s): records[s][name]["verdict"] for s in seeds} for name in names}
     return {"seeds": seeds, "claims": rows, "n_claims": n, "n_stable": stable,
             "stable_share": stable / n if n else None,
+            "n_report_claims": len(report_rows), "n_report_stable": sum(r["stable"] for r in report_rows),
             "unexcused": [f"{r['experiment']}[{r['index']}]" for r in rows if not r["excused"]],
             "goal": GOAL, "met": bool(n) and stable / n >= GOAL and all(r["excused"] for r in rows),
             "overall_verdicts": overall}
@@ -90,7 +95,8 @@ def print_table(table: dict, stream=sys.stdout) -> None:
         print(f"| {r['experiment']} | {r['index'] + 1}. {r['claim'][:60]} | "
               + " | ".join(r["verdicts"][str(s)] for s in seeds) + f" | {mark} |", file=stream)
     print(f"\n{table['n_stable']} of {table['n_claims']} claims stable "
-          f"({100 * (table['stable_share'] or 0):.1f}%; goal >= {100 * GOAL:.0f}%); "
+          f"({100 * (table['stable_share'] or 0):.1f}%; goal >= {100 * GOAL:.0f}%; of the "
+          f"{table['n_report_claims']} about the report, {table['n_report_stable']}); "
           f"unstable and never inconclusive: {', '.join(table['unexcused']) or 'none'}; "
           f"goal {'met' if table['met'] else 'MISSED'}", file=stream)
 
@@ -104,7 +110,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="keep each seed's figures in KEEP/seed_S/ (default: a temporary folder)")
     parser.add_argument("--reference", type=Path, default=FIGURES_DIR,
                         help="folder of the master seed 0 records (default figures/)")
+    parser.add_argument("--tabulate", action="store_true",
+                        help="run nothing: tabulate the records already in KEEP/seed_S/ "
+                             "(a finished run's --keep folder)")
     args = parser.parse_args(argv)
+    if args.tabulate and args.keep is None:
+        parser.error("--tabulate reads the records of --keep: name the folder")
     if 0 in args.seeds:
         parser.error("seed 0 is the committed figures' (read from --reference); name others")
     names = report_names()
@@ -118,6 +129,9 @@ def main(argv: list[str] | None = None) -> int:
         base = args.keep.resolve() if args.keep else Path(scratch)
         for seed in args.seeds:
             folder = base / f"seed_{seed}"
+            if args.tabulate:
+                records[seed] = read_records(folder, names)
+                continue
             print(f"master seed {seed}: dyna-robot reproduce --seed {seed} --out {folder}",
                   flush=True)
             code = cli.main(["reproduce", "--seed", str(seed), "--out", str(folder),
