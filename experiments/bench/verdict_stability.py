@@ -77,7 +77,8 @@ def stability_table(records: dict[int, dict[str, dict]]) -> dict:
     stable = sum(r["stable"] for r in rows)
     report_rows = [r for r in rows if r["about_report"]]
     overall = {name: {str(s): records[s][name]["verdict"] for s in seeds} for name in names}
-    return {"seeds": seeds, "claims": rows, "n_claims": n, "n_stable": stable,
+    # "rows", not "claims": this is a benchmark's table, not an experiment's record
+    return {"seeds": seeds, "rows": rows, "n_claims": n, "n_stable": stable,
             "stable_share": stable / n if n else None,
             "n_report_claims": len(report_rows), "n_report_stable": sum(r["stable"] for r in report_rows),
             "unexcused": [f"{r['experiment']}[{r['index']}]" for r in rows if not r["excused"]],
@@ -90,7 +91,7 @@ def print_table(table: dict, stream=sys.stdout) -> None:
     head = "| experiment | claim | " + " | ".join(f"seed {s}" for s in seeds) + " | stable |"
     print(head, file=stream)
     print("|" + "---|" * (len(seeds) + 3), file=stream)
-    for r in table["claims"]:
+    for r in table["rows"]:
         mark = "yes" if r["stable"] else ("no (inconclusive on one)" if r["excused"] else "**no**")
         print(f"| {r['experiment']} | {r['index'] + 1}. {r['claim'][:60]} | "
               + " | ".join(r["verdicts"][str(s)] for s in seeds) + f" | {mark} |", file=stream)
