@@ -33,7 +33,7 @@ import numpy as np
 
 from dyna_robot.report.evaluation import spearman
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.report.neural_dyna import MAX_STEPS, N_PLANNING, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
+from dyna_robot.report.neural_dyna import is_ours, MAX_STEPS, N_PLANNING, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra import intervals
 from dyna_robot.infra.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator, independent_difference
@@ -60,12 +60,6 @@ def trials_to_converge(greedy: np.ndarray) -> np.ndarray:
 
 
 # -- the claims, each with its rule ---------------------------------------------------------
-
-def is_ours(agent) -> bool:
-    """The network trained to criterion (rep. 3, 30 hidden) is the package's contrast
-    network: the report never ran it, so its claims are ours and lift no report verdict."""
-    return agent.label == TRAINED_NETWORK.label
-
 
 def rank_correlation(groups, values, seed: int, n_bootstrap: int = N_BOOTSTRAP) -> dict:
     """Spearman's rank correlation of P with a per-run value over all runs, as a measure:

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
-from dyna_robot.report.neural_dyna import POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
+from dyna_robot.report.neural_dyna import is_ours, POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.infra import intervals
 from dyna_robot.infra.rules import Rule, above, claim_by_rule, sized
@@ -51,12 +51,6 @@ def add_arguments(parser):
 # ambiguous; the figure cannot be read, so the measured share is shown without a verdict
 UNREADABLE = ("the report's 'After 1 trial' printout has 5 rows for the 6-row maze and its "
               "captions are ambiguous (above or below the map), so it cannot be read")
-
-
-def is_ours(agent) -> bool:
-    """The network trained to criterion (rep. 3, 30 hidden) is the package's contrast
-    network: the report never ran it, so its claims are ours and lift no report verdict."""
-    return agent.label == TRAINED_NETWORK.label
 
 
 def no_preferred_action_after_trial_1(label, decided, seed, ours=False) -> dict:

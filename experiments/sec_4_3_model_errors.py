@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.report.neural_dyna import REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
+from dyna_robot.report.neural_dyna import is_ours, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import subplots
 from dyna_robot.infra import intervals
 from dyna_robot.infra.paired import paired_difference
@@ -49,12 +49,6 @@ def critical_states(world) -> np.ndarray:
 
 
 # -- the claim and its rule -----------------------------------------------------------------
-
-def is_ours(agent) -> bool:
-    """The network trained to criterion (rep. 3, 30 hidden) is the package's contrast
-    network: the report never ran it, so its claim is ours and lifts no report verdict."""
-    return agent.label == TRAINED_NETWORK.label
-
 
 # report §4.3: "The next time the robot enters the planning phase, the world model has
 # been corrected in the very locations which are the most critical to the optimal

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.report.neural_dyna import (LOOKUP_TABLE, MAX_STEPS, N_PLANNING, REPORT_NETWORK,
+from dyna_robot.report.neural_dyna import (is_ours, LOOKUP_TABLE, MAX_STEPS, N_PLANNING, REPORT_NETWORK,
                                     REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra import intervals
@@ -68,12 +68,6 @@ def add_arguments(parser):
 
 
 # -- the claims, each with its rule ---------------------------------------------------------
-
-def is_ours(agent) -> bool:
-    """The network trained to criterion (rep. 3, 30 hidden) is the package's contrast
-    network: the report never ran it, so its claims are ours and lift no report verdict."""
-    return agent.label == TRAINED_NETWORK.label
-
 
 def _named(name: str, ours: bool) -> str:
     return f"(ours) {name}" if ours else name

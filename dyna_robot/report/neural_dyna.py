@@ -75,6 +75,13 @@ REPORT_NETWORK_S4 = AgentSetting(
     training="until", rows="all", criterion=0.02, max_cycles=1000, patience=100, min_gain=0.002)
 
 
+def is_ours(agent: AgentSetting) -> bool:
+    """The network trained to criterion (rep. 3, 30 hidden) is the package's contrast
+    network: the report never ran it, so a claim about it is ours (``role="ours"``) and
+    lifts no verdict on the report."""
+    return agent.label == TRAINED_NETWORK.label
+
+
 def build_agent(setting: AgentSetting, world, n_lanes: int, rng: np.random.Generator,
                 experience_path=None):
     """(model, learner) of one agent for ``n_lanes`` independent runs."""
