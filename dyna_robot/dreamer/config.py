@@ -24,9 +24,10 @@ LATENTS = ("categorical", "gaussian")
 ACTOR_GRADIENTS = ("dynamics", "reinforce")
 CRITIC_TARGETS = ("slow", "v3")
 FRAMES = ("square", "fit")
-# DreamerV3's behaviour learning where our defaults differ (issue 21): its actor and critic
-# step sizes and its critic, which bootstraps its own returns with the slow critic as a
-# regulariser. The return normalisation (``return_decay``, percentiles 5-95) is V3's in both.
+# V3's behaviour settings: DreamerV3's behaviour learning where our defaults differ, its
+# actor and critic step sizes and its critic, which bootstraps its own returns with the
+# slow critic as a regulariser. The return normalisation (``return_decay``, percentiles
+# 5-95) is V3's in both.
 V3_BEHAVIOUR = {"actor_lr": 3e-5, "critic_lr": 3e-5, "critic_target": "v3"}
 
 
@@ -46,11 +47,11 @@ class DreamerConfig(RobotRunConfig):
     observation: str = "state"
     """"pixels": the robot's top-down image (CNN encoder and decoder). "state": position
     and velocity (MLP encoder and decoder), far cheaper, and it tells "is the latent model
-    right" apart from "is the image pipeline right" (issue 9)."""
+    right" apart from "is the image pipeline right"."""
     train_every: int = 1
     """Real steps per training update (world model, then behaviour). V3's replay ratio 512
     replayed steps per env step = one update of 16 x 64 per 2 env steps. DEVIATION: one
-    update of 16 x 32 per real step (ratio 512), the issue's "about one update per env step"."""
+    update of 16 x 32 per real step (ratio 512), "about one update per env step" on the CPU."""
 
     # -- the pixel observation -------------------------------------------------------------
     image_size: int = 32
@@ -59,18 +60,18 @@ class DreamerConfig(RobotRunConfig):
     frame: str = "square"
     """The pixel observation's shape. "square": ``image_size`` x ``image_size``, the maze
     centred with wall-coloured bands beside it (a third of the frame for the 6 x 9 maze).
-    "fit" (issue 21): ``image_size`` high and ``image_size * n_cols / n_rows`` wide (48 x 32
-    for the 6 x 9 maze), the maze fills it. V3's frames are square (64 x 64).
+    "fit" (the maze-aspect frame): ``image_size`` high and ``image_size * n_cols / n_rows``
+    wide (48 x 32 for the 6 x 9 maze), the maze fills it. V3's frames are square (64 x 64).
     DEVIATION ("fit"): the maze's aspect, so that no pixel is spent on bands and the cells
     are 1.5 times as many pixels across at the same height."""
     robot_min_pixels: float = 3.0
-    """The robot is drawn at least this many pixels across (issue 9). At 32 px the maze's
+    """The robot is drawn at least this many pixels across. At 32 px the maze's
     cells are 3.6 px and the robot's true 0.6-cell disc would be 2.1 px (square frame;
     5.3 px and 3.2 px in the "fit" frame). DEVIATION: drawn larger than it is physically;
     collisions use the physical size."""
     robot_colour: str = "blue"
     """The robot's colour in the pixel observation: "blue" (30, 90, 200) or "red"
-    (230, 20, 20) (issue 21: saturated, far from the maze's greys and green, so it costs
+    (230, 20, 20) (saturated, far from the maze's greys and green, so it costs
     the decoder more squared error to leave it out). Not a setting of V3 (its tasks draw
     their own scenes)."""
 
@@ -101,7 +102,7 @@ class DreamerConfig(RobotRunConfig):
     batch_size: int = 16
     """Replayed sequences per update. V3: 16."""
     seq_len: int = 32
-    """Steps per replayed sequence. V3: 64. DEVIATION: 32 (the issue's CPU configuration)."""
+    """Steps per replayed sequence. V3: 64. DEVIATION: 32 (the CPU configuration)."""
     kl_free: float = 1.0
     """Free nats of each KL term. V3: 1."""
     kl_dyn: float = 0.5
@@ -122,7 +123,7 @@ class DreamerConfig(RobotRunConfig):
     """lambda of the lambda-returns. V3 and v1: 0.95."""
     imagine_starts: int = 256
     """Posterior states of the replayed batch that start imagined trajectories. V3: all
-    16 x 64 = 1024. DEVIATION: 256 of the 512 (the issue: "a subset of the replayed states")."""
+    16 x 64 = 1024. DEVIATION: 256 of the 512 ("a subset of the replayed states")."""
     actor_gradient: str = "dynamics"
     """How the actor learns. "dynamics": backpropagate the lambda-returns through the
     learned dynamics (v1; V3 uses it too for continuous control in its ablations).
@@ -139,7 +140,8 @@ class DreamerConfig(RobotRunConfig):
     """Where the lambda-returns' bootstrap values come from. "slow": the slow critic (v2's
     target network). "v3": the critic itself, and the slow critic only regularises it
     (V3: the critic also learns the slow critic's value, with weight ``slow_critic_reg``).
-    OUR CHOICE ("slow", the default until issue 21's ablation decides): a target network."""
+    OUR CHOICE ("slow", the default, kept so that the first Dreamer settings' runs can be
+    rerun; ``V3_BEHAVIOUR`` sets "v3"): a target network."""
     slow_critic_reg: float = 1.0
     """Weight of the critic's regulariser towards the slow critic with
     ``critic_target="v3"``. V3: 1."""

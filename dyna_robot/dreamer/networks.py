@@ -3,7 +3,7 @@
 V3's conventions: LayerNorm and SiLU after every hidden layer; convolutions of kernel 4
 and stride 2 that halve the image until it is 4 pixels high (32 x 32: three stages, down
 to 4 x 4; 64 x 64: four), channels doubling per stage; the decoder mirrors the encoder
-with transposed convolutions. A frame may be wider than high (issue 21: 32 high and 48
+with transposed convolutions. A frame may be wider than high (the maze-aspect frame: 32 high and 48
 wide, the maze's aspect, ends at 4 x 6): its width must then be a multiple of 2 to the
 number of stages. Weights are drawn from an explicit generator (``init_weights``), so a
 seed fixes every network.
@@ -65,7 +65,7 @@ def _stages(size) -> int:
 
 def bottom_shape(size) -> tuple[int, int]:
     """(height, width) of the encoder's last feature map (the decoder's first): 4 high."""
-    # DEVIATION (issue 21): V3's frames are square and end at 4 x 4; a frame of the maze's
+    # DEVIATION: V3's frames are square and end at 4 x 4; a frame of the maze's
     # aspect (32 x 48) ends at 4 x 6, so the embedding and the decoder's projection are 1.5x
     height, width = image_shape(size)
     stages = _stages(size)

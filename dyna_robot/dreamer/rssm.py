@@ -57,7 +57,7 @@ class RSSM(nn.Module):
     def _sample(self, out: torch.Tensor, generator, sample: bool, head: str) -> torch.Tensor:
         """A head's output -> z, flat (..., stoch_dim). Non-finite logits (weights that
         diverged) raise ``NonFiniteError`` here, before ``torch.multinomial`` fails on them
-        with a message about probabilities that names no cause (issue 18)."""
+        with a message about probabilities that names no cause."""
         if not torch.isfinite(out).all():
             bad = int((~torch.isfinite(out)).sum())
             raise NonFiniteLatent(f"the RSSM's {head} logits are not finite ({bad} of {out.numel()} "

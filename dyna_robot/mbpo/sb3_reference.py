@@ -1,4 +1,4 @@
-"""Stable-Baselines3's SAC as an external reference for the package's SAC (issue 19).
+"""Stable-Baselines3's SAC as an external reference for the package's SAC.
 
 A result of our SAC or MBPO means something only beside a trusted implementation run at
 the same settings on the same task. ``train`` runs SB3's SAC with the fields of an

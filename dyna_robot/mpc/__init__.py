@@ -1,4 +1,4 @@
-"""Model-predictive control with the learned world model (issue 8): decision-time
+"""Model-predictive control with the learned world model: decision-time
 planning, the Dyna loop with N = 0. ``config`` (every setting), ``planners`` (random
 shooting, CEM), ``agent`` (the planner as the loop's learner), ``run`` (a whole run),
 ``grid`` (exhaustive search with the lookup-table model on the report's grid)."""

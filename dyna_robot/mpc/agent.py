@@ -1,4 +1,4 @@
-"""Model-predictive control as the learner of the report's Dyna loop (issue 8).
+"""Model-predictive control as the learner of the report's Dyna loop.
 
 Dyna plans by replaying hypothetical experience into a value function; MPC plans at the
 moment of acting instead: decision-time planning. In ``dyna.run_dyna`` this is the same

@@ -1,7 +1,7 @@
 """Every setting of an MPC run: the shared ones of the robot run and the ensemble world
 model (``robot.config``), and the planner's own below.
 
-MPC is decision-time planning (issue 8): it makes no hypothetical experience (N = 0) and
+MPC is decision-time planning: it makes no hypothetical experience (N = 0) and
 searches the learned ensemble for an action sequence at every real step instead.
 """
 

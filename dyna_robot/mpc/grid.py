@@ -1,5 +1,5 @@
 """MPC in the grid world with the lookup-table model: the discrete counterpart of the
-robot's CEM-MPC, where everything is small enough to search exhaustively (issue 8).
+robot's CEM-MPC, where everything is small enough to search exhaustively.
 
 At every real step each lane scores *all* 4^k action sequences of length k from its
 current state through its lookup-table model (``report.table_model.TableModel``, learned by

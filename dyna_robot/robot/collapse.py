@@ -1,4 +1,4 @@
-"""The collapse after success (issue 20): "a finding to explain, not to hide: measure what
+"""The collapse after success: "a finding to explain, not to hide: measure what
 changes when it happens".
 
 A run *collapses* when its evaluation success, having reached the protocol's threshold,
@@ -19,7 +19,7 @@ import numpy as np
 
 from .protocol import THRESHOLD
 
-# DEVIATION (our choice; issue 20 names no bound): a fall to half the evaluation starts or
+# DEVIATION (our choice; the protocol names no bound): a fall to half the evaluation starts or
 # fewer is a collapse, well below the threshold, so evaluation noise (20 starts: one start
 # is 0.05) is not counted as one
 COLLAPSE_BELOW = 0.5

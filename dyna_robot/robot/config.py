@@ -133,8 +133,8 @@ class RobotRunConfig:
 
     # -- the world ------------------------------------------------------------------------
     env_id: str | None = None
-    """A registered Gymnasium environment to train on instead of the robot maze (issue 19:
-    "any Gymnasium env"), e.g. "Pendulum-v1"; its action space must be a ``Box``, rescaled
+    """A registered Gymnasium environment to train on instead of the robot maze ("any
+    Gymnasium env"), e.g. "Pendulum-v1"; its action space must be a ``Box``, rescaled
     to [-1, 1]. None: the robot maze of the settings below."""
     env_kwargs: dict = field(default_factory=dict)
     """Keyword arguments for ``gymnasium.make(env_id, ...)``."""
@@ -148,11 +148,11 @@ class RobotRunConfig:
     """Where each trial starts (``RobotMazeEnv``): "fixed", the centre of S, as every trial
     of the report; or "random", the centre of a cell drawn uniformly at each reset from
     those that are neither obstacles nor G (from the world's seeded generator). DEVIATION
-    (our choice, where the report is silent; issue 20): "random" makes the policy learn
-    the whole maze, so a success rate is a rate, not one trial's 0 or 1. The robot maze
-    only: a Gymnasium task (``env_id``) has its own start distribution."""
+    (our choice, where the report is silent; the robot evaluation protocol): "random" makes
+    the policy learn the whole maze, so a success rate is a rate, not one trial's 0 or 1.
+    The robot maze only: a Gymnasium task (``env_id``) has its own start distribution."""
     shaping: bool | str = "smooth"
-    """Potential-based shaping with the maze distance to G (issue 7: "on the robot with
+    """Potential-based shaping with the maze distance to G ("on the robot with
     shaping"). DEVIATION (our choice): "smooth", the distance from the exact position,
     not the robot's cell: with the cell's distance the shaped reward is a step function
     that the ensemble's smooth networks predict no better than its mean (measured: 10 %
@@ -185,14 +185,14 @@ class RobotRunConfig:
     """Where evaluation trials start: "train", as training trials do (``start``); or
     "spread", trial i at ``worlds.maze.spread_cells(maze, eval_episodes)[i]``, a fixed set
     of distinct cells spread over the maze, the same for every agent, seed and ``start``.
-    DEVIATION (our choice, issue 20; the report evaluates nothing but trials from S). The
-    robot maze only, and ``eval_episodes`` at most its cells that are neither obstacles
-    nor G."""
+    DEVIATION (our choice, the robot evaluation protocol; the report evaluates nothing but
+    trials from S). The robot maze only, and ``eval_episodes`` at most its cells that are
+    neither obstacles nor G."""
     log_trials: bool = False
     """Write every evaluation's trials to ``trials.jsonl`` in the run folder: where each
     ended, how fast and how hard it pushed, how often it bumped, and the critic's values
     (``robot.trials``; the robot maze only). What a run keeps to explain a fall after
-    success at the evaluation where it happens (issue 20); it changes no number of the run."""
+    success at the evaluation where it happens; it changes no number of the run."""
     checkpoint_every: int = 1000
     """Real steps between checkpoints (at the next trial boundary); 0: none."""
     stop_return: float | None = None
@@ -210,7 +210,7 @@ class RobotRunConfig:
     extra: dict = field(default_factory=dict)
     """Free-form notes saved with the configuration (for example the experiment's name)."""
 
-    # what each setting may be, checked when the config is made (issue 18: a bad value
+    # what each setting may be, checked when the config is made (a bad value
     # is refused at once, not when training reaches it); an agent's config adds its own
     RULES: ClassVar[dict] = {
         "total_steps": count(1), "init_steps": count(0), "max_episode_steps": count(1),

@@ -136,7 +136,7 @@ class ProbabilisticEnsemble(nn.Module):
         # starts from (the MBPO reference starts every fit's best at 1e10). The held-out
         # rows of this fit were training rows of the last one, so the old weights look
         # better on them than they are: measured against them, a fit whose data has grown
-        # into new states kept the old weights for good (issue 19: Pendulum seed 4's
+        # into new states kept the old weights for good (on Pendulum, seed 4's
         # model stayed at held-out MSE 0.1, 5 epochs per fit, for 5000 steps).
         best = np.full(self.members, np.inf)
         best_state = [p.detach().clone() for p in self.net.parameters()]

@@ -1,4 +1,4 @@
-"""Where a robot policy's failed trials end (issue 20: "the collapse after success ... is a
+"""Where a robot policy's failed trials end ("the collapse after success ... is a
 finding to explain, not to hide: measure what changes when it happens").
 
 ``robot.collapse`` sets the logged quantities before and at a fall; this module looks at

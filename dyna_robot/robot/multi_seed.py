@@ -57,7 +57,7 @@ def run_agents(experiment: str, agents: dict, seeds, args, quick: bool) -> dict:
     ``agents`` maps a label to a configuration of any robot agent (``MBPOConfig``,
     ``MPCConfig``, ``DreamerConfig``); its ``RUN_MODULE`` names the agent that runs it.
     ``seeds``: the seeds of every agent, or {label: seeds} where agents run different
-    numbers of seeds (a cheap agent more, issue 20: "more for SAC, which is cheap").
+    numbers of seeds (a cheap agent more: "more for SAC, which is cheap").
     ``args`` carries the sweep options (--jobs, --scheduler, --resume). Without --resume a
     run's old folder is removed first, so the numbers are always this code's.
     """

@@ -1,5 +1,6 @@
-"""How a robot run is scored over seeds (issue 20): measures of one run's evaluation rows
-(``driver.train_agent``'s metrics), and intervals of those measures over seeds.
+"""How a robot run is scored over seeds (the robot evaluation protocol): measures of one
+run's evaluation rows (``driver.train_agent``'s metrics), and intervals of those measures
+over seeds.
 
 The report measures trials to a good path, one run at a time. With many starts
 (``RobotRunConfig.start="random"``, ``eval_starts="spread"``) an evaluation's success is a
@@ -30,20 +31,20 @@ from ..worlds.checks import integer, number
 
 STATISTICS = ("median", "iqm")
 
-# -- the robot experiments' protocol (issue 20), the one place it is set -------------------
+# -- the robot evaluation protocol, the one place it is set --------------------------------
 # "The robot experiments train with random starts and evaluate on a fixed set of >= 20
 # start positions spread over the free cells, the same for every agent and seed"
-# (issue 20): every agent config of mbpo_robot, mbpo_rollout_length,
+# (the protocol's words): every agent config of mbpo_robot, mbpo_rollout_length,
 # model_error_compounding, mpc_robot and mpc_horizon takes these settings.
 ROBOT_PROTOCOL = dict(start="random", eval_starts="spread", eval_episodes=20)
 # --quick takes the same path with a few evaluation trials (a check that it runs, not a result)
 QUICK_PROTOCOL = dict(start="random", eval_starts="spread", eval_episodes=3)
-# "with >= 5 seeds per agent (more for SAC, which is cheap)" (issue 20): SAC at one update
+# "with >= 5 seeds per agent (more for SAC, which is cheap)": SAC at one update
 # per step runs SAC_SEED_FACTOR times as many (its first SEEDS are the other agents' seeds)
 SEEDS = 5
 SAC_SEED_FACTOR = 2
-THRESHOLD = 0.9  # "real steps to a *sustained* 0.9" (issue 20)
-HOLD = 2  # "the first evaluation after which it stays >= 0.9 for two more" (issue 20)
+THRESHOLD = 0.9  # "real steps to a *sustained* 0.9"
+HOLD = 2  # "the first evaluation after which it stays >= 0.9 for two more"
 
 
 def protocol_settings(quick: bool) -> dict:
@@ -239,7 +240,7 @@ def ratio_of_medians(a, b, seed: int) -> dict:
 
 def summary(rows_per_seed: list[list[dict]], total_steps: int, seed: int,
             threshold: float = THRESHOLD, hold: int = HOLD) -> dict:
-    """One agent's runs scored as issue 20 asks: "real steps to a *sustained* 0.9 ..., the
+    """One agent's runs scored as the protocol asks: "real steps to a *sustained* 0.9 ..., the
     area under the success curve, and final success; summarise over seeds with the median
     or interquartile mean and a stratified-bootstrap 95% interval". Each measure as
     {"runs": per seed, "median": interval, "iqm": interval}; steps of a run that never

@@ -1,7 +1,7 @@
 """A task's own simulator put in the state that an observation describes: what the
 simulator-as-model ablation needs (``world_models.SimulatorModel``), a perfect world
 model that tells "is the learner the limit" apart from "is the learned model the limit"
-(issue 19; the report's comparisons with a perfect model, §3).
+(the report's comparisons with a perfect model, §3).
 
 One ``place`` per task the package knows; the observation must say the whole state:
 

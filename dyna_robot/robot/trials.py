@@ -20,7 +20,7 @@ only, whose world has cells and counts bumps):
 * ``discounted_return``: the trial's return discounted by ``config.gamma`` (what a critic
   at its start estimates, up to the tail a trial cut at ``max_episode_steps`` leaves out),
   and for a learner with a state-value critic (Dreamer's ``state_value``) ``start_value``,
-  its V of the trial's first state: the critic's error on real experience (issue 21).
+  its V of the trial's first state: the critic's error on real experience.
 
 Trials are played one by one, or, for a learner with ``new_trials(n)`` (MPC, whose every
 action is a search), side by side: one batched call for every unfinished trial per step.

@@ -1,4 +1,4 @@
-"""Checks of the settings the worlds and the run configurations are made from (issue 18).
+"""Checks of the settings the worlds and the run configurations are made from.
 
 A bad value is refused where it is given, with a ``ValueError`` that names the setting,
 the value and what is allowed -- not found later as a NaN reward, a crash deep inside a

@@ -43,7 +43,7 @@ FIELDS_CACHED = 4  # maps whose distance fields are kept (a 200 x 200 map's: 20 
 def smooth_distance_field(map_text: str, resolution: int = 8) -> np.ndarray:
     """``maze.continuous_distances`` to G of the map ``map_text`` (``Maze.to_text()``),
     computed once per map and resolution: read-only, shared by every world on that map.
-    It is a pure function of the map, so a cached field is the field (issue 18: 35 s to
+    It is a pure function of the map, so a cached field is the field (it took 35 s to
     build a 200 x 200 map's, at every evaluation)."""
     maze = parse_maze(map_text)
     field = continuous_distances(maze, maze.goal, resolution)

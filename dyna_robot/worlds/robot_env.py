@@ -34,7 +34,7 @@ OBSERVATIONS = ("state", "pixels")
 STARTS = ("fixed", "random")
 FREE, OBSTACLE, GOAL, ROBOT = (235, 235, 235), (60, 60, 60), (120, 200, 120), (30, 90, 200)
 # the robot's colours: "blue" (ROBOT, the default) or "red", saturated and far from the
-# maze's greys and green in every channel but one (issue 21)
+# maze's greys and green in every channel but one
 ROBOT_COLOURS = {"blue": ROBOT, "red": (230, 20, 20)}
 
 
@@ -88,7 +88,7 @@ class Rasterizer:
         """The frame with the robot's centre at (x, y), in cells."""
         image = self.background.copy()
         cx, cy = self._to_pixels(x, y)
-        # DEVIATION (issue 9): a small image may draw the robot larger than it is (at least
+        # DEVIATION: a small image may draw the robot larger than it is (at least
         # ``min_robot_pixels`` across), so that it covers whole pixels; collisions do not change
         r = max(RADIUS * self.scale, self.min_robot_pixels / 2)
         lo_x, hi_x = max(int(cx - r - 1), 0), min(int(cx + r + 2), self.width)
