@@ -1,20 +1,21 @@
 """Does Dreamer's world model learn the robot's latent dynamics? Open-loop imagination of
-15 future frames against copying the last frame (issue 9).
+15 future frames against copying the last frame.
 
-Data: pixel observations of the robot maze, 32 high and 48 wide (the 6 x 9 maze's aspect:
-no border bands) with the robot drawn 6 px across in red (issue 21; ``--frame square
---robot-colour blue --robot-pixels 3`` gives issue 9's 32 x 32 frames), under a random
-policy that holds each random action for 8 steps (training: 6000 steps; held out: 1500 steps; each replay from a
-stream of its own of the run's seed). The world model of ``dreamer_robot`` (CPU configuration) is trained alone on the
-training replay, 16 sequences of 32 steps per update, 4500 updates. Then, on held-out sequences that
+Data: pixel observations of the robot maze, 32 high and 48 wide (the maze-aspect frame:
+the 6 x 9 maze's aspect, no border bands) with the robot drawn 6 px across in red
+(``--frame square --robot-colour blue --robot-pixels 3`` gives the first Dreamer settings'
+32 x 32 frames), under a random policy that holds each random action for 8 steps
+(training: 6000 steps; held out: 1500 steps; each replay from a stream of its own of the
+run's seed). The world model of ``dreamer_robot`` (CPU configuration) is trained alone on
+the training replay, 16 sequences of 32 steps per update, 4500 updates. Then, on held-out sequences that
 stay inside one episode: the model filters 5 real context frames, and imagines the next
 15 from their actions alone, never seeing those frames.
 
-Claims tested (the issue's targets):
+Claims tested (the targets):
 1. the open-loop prediction beats the trivial predictor that copies the last context
    frame, at k = 5 and k = 15 (mean squared pixel error on held-out data): otherwise the
    latent dynamics are not learned;
-2. (ours; issue 21's target) on the pixels where the robot is (where the real frame
+2. (ours) on the pixels where the robot is (where the real frame
    differs from the empty maze) it beats both copying the last frame and the training
    data's mean frame, and over the whole frame it beats the mean frame: a model that
    draws the empty maze beats copying the last frame -- which shows the robot in the
@@ -48,10 +49,10 @@ from dyna_robot.seeding import numpy_generator, spawn_streams, torch_generator
 
 CONTEXT, FUTURE = 5, 15
 CHECK_K = (5, 15)
-# DEVIATION (issue 21): dreamer_robot's config draws 32 x 32 frames, a third of them border
+# DEVIATION: dreamer_robot's config draws 32 x 32 frames, a third of them border
 # bands, with a 3 px blue robot, under 1 % of the squared error, which the decoder left out
-# (issue 9's run). Here the frame has the maze's aspect (48 x 32, V3's are square) and the
-# robot is drawn 6 px across (twice its true size) in red.
+# (the first Dreamer settings' run). Here the frame has the maze's aspect (48 x 32, V3's
+# are square) and the robot is drawn 6 px across (twice its true size) in red.
 FRAME = dict(frame="fit", robot_colour="red", robot_min_pixels=6.0)
 
 
@@ -241,7 +242,7 @@ MOVES_THE_ROBOT = Rule(
 
 
 def imagination_moves_the_robot(e) -> dict:
-    """2. (ours; issue 21) On the robot's pixels the open loop beats copying and the mean
+    """2. (ours) On the robot's pixels the open loop beats copying and the mean
     frame; over the whole frame it beats the mean frame."""
     model_error, mean_error, robot_error = e["model_error"], e["mean_error"], e["robot_error"]
     return claim_by_rule(
@@ -282,7 +283,7 @@ def run(args) -> dict:
                               "robot_colour": args.robot_colour,
                               "robot_min_pixels": args.robot_pixels})
     train_steps, test_steps = sized(args, quick=(400, 200), full=(6000, 1500))
-    # issue 21: 4500 updates (issue 9's run: 3000), about 26 CPU-minutes; at 600 the decoder
+    # 4500 updates (the first Dreamer settings' run: 3000), about 26 CPU-minutes; at 600 the decoder
     # drew no robot yet, at 1500 a blurred one that lagged the real robot
     updates = args.updates if args.updates is not None else sized(args, quick=20, full=4500)
     torch.set_num_threads(1)

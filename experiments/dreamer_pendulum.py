@@ -1,9 +1,8 @@
-"""Dreamer from state on Pendulum-v1, beside SAC: a check on a task with a known answer
-(issue 21).
+"""Dreamer from state on Pendulum-v1, beside SAC: a check on a task with a known answer.
 
 Before Dreamer's results on the robot can be read as findings, the implementation must
 do what Dreamer is known to do where the answer is known. ``Pendulum-v1`` through the
-public ``env_id`` API of issue 19: 200-step episodes, returns from about -1600 to about
+public ``env_id`` API for Gymnasium tasks: 200-step episodes, returns from about -1600 to about
 -150, solved above -200. The budget, evaluation and threshold are ``mbpo_benchmarks``'s
 (6000 real steps, 5 evaluation episodes about every 500 steps, Gymnasium's random
 starts), so SAC's curves are read from its committed JSON beside Dreamer's.
@@ -14,7 +13,7 @@ regulariser) and return normalisation, with this package's CPU-sized networks; t
 DreamerV3 paper's proprioceptive control results are the reference for what a working
 implementation reaches.
 
-Claim tested (the issue's check): Dreamer from state reaches an evaluation return of
+Claim tested (the known-answer check): Dreamer from state reaches an evaluation return of
 -200 within the budget in which SAC (G = 1) does, in as large a share of seeds.
 """
 
@@ -84,7 +83,7 @@ def steps_to_threshold(runs: list[dict]) -> tuple[np.ndarray, np.ndarray]:
     return BENCHMARKS.steps_to_threshold([rows_of(r) for r in runs], THRESHOLD)
 
 
-# DEVIATION (our rule, the issue's "a budget where SAC solves it"): SAC (G = 1) solves it in
+# DEVIATION (our rule for "a budget where SAC solves it"): SAC (G = 1) solves it in
 # 3 of its 5 seeds within the budget, so Dreamer must do so in at least as large a share
 # (and in more than half of its seeds) for the check to pass.
 SOLVES_AS_SAC = Rule(

@@ -1,5 +1,5 @@
-"""Dreamer on the pymunk robot, from state and from pixels, beside MBPO and SAC (issues 9,
-21; Hafner et al. 2020, DreamerV3 2023).
+"""Dreamer on the pymunk robot, from state and from pixels, beside MBPO and SAC (Hafner et
+al. 2020, DreamerV3 2023).
 
 The report's Dyna loop once more, with Dreamer's parts (``dyna_robot/dreamer``): real
 steps fill a replay of sequences; after every real step the RSSM world model takes one
@@ -10,24 +10,24 @@ learned dynamics), with DreamerV3's behaviour settings (``dreamer.config.V3_BEHA
 actor and critic step sizes 3e-5, the critic bootstrapping itself with the slow critic
 as its regulariser; V3's return normalisation). The world is the shared robot world
 (``dyna_robot/robot``), as MBPO's: the report's Fig. 2 maze as the continuous robot,
-smooth distance shaping, action noise 0.1, under issue 20's protocol (random training
-starts; every 500 real steps the mean action from 20 fixed start cells spread over the
-maze). The pixels are issue 21's frame: 32 x 48, the maze's aspect, the robot drawn red
+smooth distance shaping, action noise 0.1, under the robot evaluation protocol (random
+training starts; every 500 real steps the mean action from 20 fixed start cells spread over the
+maze). The pixels are the maze-aspect frame: 32 x 48, the maze's aspect, the robot drawn red
 and 6 px across (``dreamer_imagination``'s, where the model was shown to draw and move
 it). 3 seeds per observation, 6000 real steps each; every evaluation's trials are kept
 (``log_trials``), so the critic's value of each trial's start can be set beside the
 return the trial really got.
 
-Targets tested (issue 21's): a sustained success (the mean of the last three
+Targets tested: a sustained success (the mean of the last three
 evaluations) of at least 0.9 from state and 0.8 from pixels, in 3 of 3 seeds, each
 within 3 CPU-hours per seed on this machine. MBPO and SAC come from ``mbpo_robot``'s
 committed results (the same world, protocol and seeds).
 
-The collapse after success (issue 21: "diagnose ... from the logged quantities"):
+The collapse after success ("diagnose ... from the logged quantities"):
 ``series.<agent>.collapse`` sets the actor's entropy, V3's return scale, the critic's
 loss, the imagined return and the critic's error on real trials before a fall beside at
-it (``robot.collapse``). The contrast is a third agent from state with issue 9's
-behaviour settings (step sizes 1e-4, the slow critic as the returns' target), on the
+it (``robot.collapse``). The contrast is a third agent from state with the first
+Dreamer settings (step sizes 1e-4, the slow critic as the returns' target), on the
 same seeds; claim 3 (ours) says which falls and why.
 """
 
@@ -50,18 +50,19 @@ from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
 TARGETS = {"state": 0.9, "pixels": 0.8}
-BUDGET_CPU_HOURS = 3.0  # per seed, the issue's
+BUDGET_CPU_HOURS = 3.0  # per seed, the target's
 SEEDS = 3
-LAST = 3  # "sustained": the mean of the last three evaluations (issue 21)
-# issue 21's frame, dreamer_imagination's: the maze's aspect, a large red robot
+LAST = 3  # "sustained": the mean of the last three evaluations
+# the maze-aspect frame, dreamer_imagination's: the maze's aspect, a large red robot
 PIXELS = dict(frame="fit", robot_colour="red", robot_min_pixels=6.0)
 KEYS = ("step", "updates", "eval_success", "eval_return", "train_success",
         "train_return", "model_loss", "recon_loss", "reward_loss", "kl", "critic_loss",
         "imagined_return", "return_scale", "entropy", "critic_error", "start_value",
         "start_discounted_return")
-# issue 21's contrast: issue 9's behaviour settings (actor and critic step sizes 1e-4, the
-# slow critic as the returns' target), from state, the rest as "Dreamer, state"
-FORMER = "Dreamer, state, issue 9's behaviour"
+# the contrast: the first Dreamer settings, the config's defaults (actor and critic step
+# sizes 1e-4, the slow critic as the returns' target), from state, the rest as
+# "Dreamer, state"
+FORMER = "Dreamer, state, first settings"
 # what is set before a fall beside at it (robot.collapse): Dreamer's own logged quantities
 DREAMER_QUANTITIES = ("entropy", "return_scale", "critic_loss", "imagined_return", "critic_error",
                       "train_return", "train_success", "model_loss")
@@ -71,9 +72,9 @@ def add_arguments(parser):
     parser.add_argument("--seeds", type=int, default=None,
                         help=f"seeds per observation (default {SEEDS}; 1 with --quick)")
     parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 6000)")
-    parser.add_argument("--observations", default="state,pixels,issue9",
-                        help="comma-separated: state, pixels, issue9 (from state with issue 9's "
-                             "behaviour settings, the collapse's contrast); default all three")
+    parser.add_argument("--observations", default="state,pixels,first",
+                        help="comma-separated: state, pixels, first (from state with the first "
+                             "Dreamer settings, the collapse's contrast); default all three")
     parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
     add_sweep_arguments(parser)
 
@@ -86,12 +87,12 @@ def agents(args) -> dict[str, DreamerConfig]:
     if args.steps is not None:
         base["total_steps"] = args.steps
     kinds = [k.strip() for k in args.observations.split(",") if k.strip()]
-    bad = set(kinds) - {*TARGETS, "issue9"}
+    bad = set(kinds) - {*TARGETS, "first"}
     if bad or not kinds:
-        raise ValueError(f"--observations takes state, pixels and/or issue9, got {args.observations!r}")
+        raise ValueError(f"--observations takes state, pixels and/or first, got {args.observations!r}")
     out = {}
     for kind in kinds:
-        if kind == "issue9":  # the contrast: the config's defaults, issue 9's behaviour settings
+        if kind == "first":  # the contrast: the config's defaults, the first Dreamer settings
             former = {k: v for k, v in base.items() if k not in V3_BEHAVIOUR}
             out[FORMER] = DreamerConfig(**former, observation="state")
             continue
@@ -145,7 +146,7 @@ def with_critic_error(args, label, seeds, rows_per_seed) -> list[list[dict]]:
 # -- the claims (one per observation), with their rule -------------------------------------
 
 def sustained(rows) -> float:
-    """The mean success of a run's last ``LAST`` evaluations (issue 21's "sustained")."""
+    """The mean success of a run's last ``LAST`` evaluations (the target's "sustained")."""
     return float(np.mean([r["eval_success"] for r in rows[-LAST:]]))
 
 
@@ -178,35 +179,35 @@ def dreamer_keeps_the_target(label, config, rows) -> dict:
 
 
 # (ours) the collapse's cause, written after one exploratory run of each setting on seed 0
-# (issue 9's fell at step 3856 with the critic's value of the trials' starts 11.5 above
+# (the first settings fell at step 3856 with the critic's value of the trials' starts 11.5 above
 # their real discounted return; V3's kept 1.0 to the end), before the protocol run:
 # seeds 1 and 2 are the test, seed 0 repeats the exploration
 FALLS_WITH_AN_OVERVALUING_CRITIC = Rule(
-    reproduced=Test("issue 9's settings fall in most of their runs that reach {threshold}, V3's in "
-                    "none, and at every fall the critic's error on the real trials rises",
+    reproduced=Test("the first Dreamer settings fall in most of their runs that reach {threshold}, "
+                    "V3's in none, and at every fall the critic's error on the real trials rises",
                     lambda m, threshold: m["former_falls"] > m["former_reached"] / 2
                     and m["v3_falls"] == 0 and m["error_rose_in"] == m["former_falls"], threshold=0.9),
     partly=Test("the falls differ so (the critic's error not rising at every fall)",
                 lambda m: m["former_falls"] > m["former_reached"] / 2 and m["v3_falls"] == 0),
-    untestable=Test("issue 9's settings never reach the threshold (nothing to fall from)",
+    untestable=Test("the first Dreamer settings never reach the threshold (nothing to fall from)",
                     lambda m: m["former_reached"] == 0))
 
 
-def v3_keeps_what_issue_9s_settings_lose(series) -> dict:
-    """3. (ours) Issue 9's settings fall after success, with a critic that over-values
+def v3_keeps_what_the_first_settings_lose(series) -> dict:
+    """3. (ours) The first Dreamer settings fall after success, with a critic that over-values
     the states the policy then goes to; V3's do not fall."""
     former, v3 = series[FORMER]["collapse"], series["Dreamer, state"]["collapse"]
     error = former["changes"].get("critic_error", {"rose_in": 0, "of": 0, "median_before": None,
                                                    "median_at": None})
     fmt = lambda v: "n/a" if v is None else f"{v:+.2f}"  # noqa: E731
     return claim_by_rule(
-        "(ours) Dreamer's fall after success is its critic's: with issue 9's behaviour settings "
+        "(ours) Dreamer's fall after success is its critic's: with the first Dreamer settings "
         "(step sizes 1e-4, the slow critic as target) it falls and its critic over-values the "
         "real trials' starts as it does; with DreamerV3's it does not fall.",
         FALLS_WITH_AN_OVERVALUING_CRITIC,
         {"former_reached": former["reached"], "former_falls": former["collapsed"],
          "v3_falls": v3["collapsed"], "error_rose_in": error["rose_in"]},
-        f"issue 9's settings: {former['collapsed']} of the {former['reached']} runs that reached "
+        f"the first Dreamer settings: {former['collapsed']} of the {former['reached']} runs that reached "
         f"0.9 fell ({former['recovered']} came back); the critic's error on the real trials "
         f"(its V of each start minus the trial's discounted return, median) "
         f"{fmt(error['median_before'])} before the fall and {fmt(error['median_at'])} at it, higher "
@@ -222,11 +223,11 @@ def run(args) -> dict:
     claims = [dreamer_keeps_the_target(label, config, rows[label])
               for label, config in configs.items() if label != FORMER]
     series = {label: {"seeds": seeds, "runs": columns(v, KEYS),
-                      # issue 21: the collapse after success, from Dreamer's logged quantities
+                      # the collapse after success, from Dreamer's logged quantities
                       "collapse": collapse_summary(v, quantities=DREAMER_QUANTITIES)}
               for label, v in rows.items()}
     if FORMER in series and "Dreamer, state" in series:
-        claims.append(v3_keeps_what_issue_9s_settings_lose(series))
+        claims.append(v3_keeps_what_the_first_settings_lose(series))
     return {"series": {"dreamer": series, "reference": mbpo_reference()}, "claims": claims,
             "timing": timing_of(rows),
             "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,

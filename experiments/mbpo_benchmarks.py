@@ -1,4 +1,4 @@
-"""MBPO and SAC on tasks with known answers, beside Stable-Baselines3's SAC (issue 19).
+"""MBPO and SAC on tasks with known answers, beside Stable-Baselines3's SAC.
 
 Before "MBPO needs more real steps than SAC on the robot" can be a finding, the package's
 SAC and MBPO must do what they are known to do where the answer is known. Two Gymnasium
@@ -17,7 +17,7 @@ SAC's settings for every SAC here (ours and SB3's): 2 x 256 units, Adam 3e-4, ba
 tau 0.005, gamma 0.99, the entropy coefficient learned from 1.0, target entropy -|A|:
 SAC's published defaults, which SB3 uses too.
 
-Claims tested (Janner et al. 2019, and the issue's check of our SAC):
+Claims tested (Janner et al. 2019, and the check of our SAC):
 1. (ours) The package's SAC learns as SB3's does: real steps to the threshold within
    1.5x of SB3's (median over seeds), on every task.
 2. MBPO reaches the threshold in at least 3x fewer real steps than SAC (G = 1), on every
@@ -70,7 +70,7 @@ MBPO_PAPER = dict(ensemble_size=7, n_elites=5, model_hidden=200, model_layers=4,
 ENTROPY_ABLATION = "MBPO, SAC's entropy target"
 AGENTS = ("SAC, G = 1", "SAC, G = 10", "MBPO", "SB3 SAC, G = 1", "MBPO, simulator as model",
           ENTROPY_ABLATION)
-# The ablation of the issue's "the simulator as a perfect model on Pendulum (is the learner
+# The ablation "the simulator as a perfect model on Pendulum (is the learner
 # the limit or the model?)": MBPO's loop with the task's own simulator answering every
 # branch (``robot.simulators``). DEVIATION (compute): on Pendulum only, on the first 3
 # seeds, each run stopped once 3 evaluations in a row reach the threshold.

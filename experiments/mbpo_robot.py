@@ -1,4 +1,4 @@
-"""MBPO against model-free SAC on the pymunk robot (issue 7; Janner et al. 2019).
+"""MBPO against model-free SAC on the pymunk robot (Janner et al. 2019).
 
 The report's Dyna loop with MBPO's parts (``dyna_robot/mbpo``): after every real step a
 batch of k-step branches is rolled out from real states through an ensemble of 7
@@ -6,7 +6,7 @@ probabilistic networks, and SAC takes G updates on batches that are 5 % real. Ba
 the same SAC with the model switched off, at one update per real step, and at MBPO's G
 updates per step (so that the update ratio alone is not mistaken for the model's gift).
 The world: the report's Fig. 2 maze as the continuous robot, with distance shaping and a
-little action noise. The protocol of issue 20 (``robot.protocol.ROBOT_PROTOCOL``): each
+little action noise. The robot evaluation protocol (``robot.protocol.ROBOT_PROTOCOL``): each
 training trial starts in a random free cell; every 500 real steps the policy's mean
 action is evaluated from 20 fixed start cells spread over the maze, the same for every
 agent and seed, and success = the share of them that reach G within 200 steps. A run is
@@ -16,7 +16,7 @@ bound), the area under its success curve and its final success; over seeds by th
 and IQM with bootstrap 95 % intervals (``robot.protocol.summary``, in each agent's
 ``series``). 5 seeds per agent, 10 for SAC at one update per step (cheap).
 
-The collapse after success (issue 20: "measure what changes when it happens"): per agent,
+The collapse after success ("measure what changes when it happens"): per agent,
 ``series.<agent>.collapse`` sets the logged quantities (temperature, entropy, critic
 loss, training success, model error) before and at each run's first fall from 0.9 to 0.5
 or under (``robot.collapse``), and ``collapsed_at_end`` replays every run that ends
@@ -107,7 +107,7 @@ def below(ratio: dict, bound: float) -> bool:
 
 # -- the claims, each with its rule ---------------------------------------------------------
 
-# Janner et al. 2019 report MBPO's gain in samples; issue 20's target on the robot: "MBPO
+# Janner et al. 2019 report MBPO's gain in samples; the target on the robot: "MBPO
 # >= 3x fewer real steps than SAC (G = 1) to a sustained 0.9". DEVIATION (our rule, the
 # sources give no test): the point ratio of medians decides the size of the gain, its
 # bootstrap interval decides that there is a gain at all (its upper bound below 1), so
@@ -216,8 +216,8 @@ def the_learned_model_limits_mbpo(reach, mbpo, oracle) -> dict:
 
 
 def where_collapsed_runs_fail(args, experiment, label, config, seeds, rows_per_seed) -> dict:
-    """issue 20's collapse, from the policy: each run that reached the threshold and ends
-    at ``COLLAPSE_BELOW`` or under is replayed from its final checkpoint
+    """The collapse after success, from the policy: each run that reached the threshold and
+    ends at ``COLLAPSE_BELOW`` or under is replayed from its final checkpoint
     (``robot.failures``): success with the mean action and with sampled actions, and
     where its failed trials end. Runs without a checkpoint (a copy of the committed
     folders) are skipped and counted."""
@@ -247,7 +247,7 @@ def compare(args, experiment: str, configs: dict[str, MBPOConfig]) -> dict:
     labels = list(configs)
     mbpo, sac_g, sac_1 = labels[0], labels[-2], labels[-1]
     oracle = labels[1] if len(labels) == 4 else None
-    # issue 20: "more for SAC, which is cheap"; the others' seeds are its first ones
+    # "more for SAC, which is cheap"; the others' seeds are its first ones
     seeds_per_agent = {label: seeds for label in configs}
     seeds_per_agent[sac_1] = seeds_of(args, full=SEEDS, times=SAC_SEED_FACTOR)
     rows = run_agents(experiment, configs, seeds_per_agent, args, args.quick)
@@ -264,7 +264,7 @@ def compare(args, experiment: str, configs: dict[str, MBPOConfig]) -> dict:
     keys = ("step", "eval_success", "eval_return", "train_success", "updates")
     series = {label: {"seeds": seeds_per_agent[label], "runs": columns(v, keys),
                       "summary": summary(v, budget[label], args.seed),
-                      # issue 20: the collapse after success, "measure what changes when it happens"
+                      # the collapse after success, "measure what changes when it happens"
                       "collapse": collapse_summary(v),
                       "collapsed_at_end": where_collapsed_runs_fail(
                           args, experiment, label, configs[label], seeds_per_agent[label], v)}

@@ -1,5 +1,5 @@
 """MBPO against model-free SAC on the pymunk robot with the reward only at G: the variant
-of ``mbpo_robot`` that leaves a model room (issue 20).
+of ``mbpo_robot`` that leaves a model room.
 
 With the smooth distance shaping of ``mbpo_robot`` every step pays in proportion to its
 progress towards G, so the reward already says where to go and SAC (G = 1) sustains 0.9
@@ -24,7 +24,7 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.registry import experiment_module
 
 BASE = experiment_module("mbpo_robot")
-# DEVIATION (our variant, issue 20: "the reward only at G"): no shaping; the bump's
+# DEVIATION (our variant, "the reward only at G"): no shaping; the bump's
 # reward and everything else as mbpo_robot's world
 WORLD = {"shaping": False}
 WHERE = "With the reward only at G (no shaping): "

@@ -1,4 +1,4 @@
-"""MBPO's rollout length k: short branches against long ones (issue 7; Janner et al.
+"""MBPO's rollout length k: short branches against long ones (Janner et al.
 2019, §4 and Fig. 7; the background notes' "model errors compound").
 
 The MBPO agent of ``mbpo_robot`` with k held fixed at 1, 5, 20 or 50 (no schedule). The
@@ -6,7 +6,7 @@ number of hypothetical transitions per real step is the same for every k (400 =
 branches x k), so only how far the branches reach changes, not how much imagined
 experience the learner gets.
 
-Runs under issue 20's protocol (``robot.protocol.ROBOT_PROTOCOL``: random training
+Runs under the robot evaluation protocol (``robot.protocol.ROBOT_PROTOCOL``: random training
 starts, 20 spread evaluation starts), 5 seeds per k; each k is scored by the area under
 its success curve (``robot.protocol.success_auc``), summarised over seeds by the IQM.
 
@@ -42,7 +42,7 @@ def add_arguments(parser):
 
 # -- the claim, with its rule ---------------------------------------------------------------
 
-# "Reproduced" needs an effect beyond seed noise (the project's rule, issue 17): the k
+# "Reproduced" needs an effect beyond seed noise (the verdict rules): the k
 # runs share their seeds, so k = 5 against the longest k is a paired difference of the
 # areas under the success curves, with a paired-seed majority and a bootstrap interval
 # that excludes 0 (``infra.paired``). Made stricter before the protocol run was read (the
@@ -91,7 +91,7 @@ def run(args) -> dict:
     # the area under the success curve over the budget: the mean evaluation success over the run
     auc = {label: np.array([success_auc(run_rows, steps) for run_rows in v]) for label, v in rows.items()}
     final = {label: np.array([final_success(run_rows) for run_rows in v]) for label, v in rows.items()}
-    # over seeds, the IQM (issue 20: "the median or interquartile mean"), not the mean
+    # over seeds, the IQM ("the median or interquartile mean"), not the mean
     mean_auc = {label: iqm(a) for label, a in auc.items()}
     claims = [short_rollouts_beat_long_ones(rows, auc, mean_auc, final, lengths, steps, args.seed)]
     series = {label: {"runs": columns(v, ("step", "eval_success")),

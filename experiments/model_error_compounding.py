@@ -1,9 +1,9 @@
 """How the learned world model's error grows with the prediction horizon, where it is
-wrong, and whether the ensemble knows (issue 7; the background notes: "errors compound",
+wrong, and whether the ensemble knows (the background notes: "errors compound",
 "contacts are where a smooth model is wrong", ensembles as an uncertainty signal).
 
 The ensembles are those ``mbpo_robot``'s MBPO runs end with, one per seed (5, under
-issue 20's protocol, ``robot.protocol.ROBOT_PROTOCOL``; a run is continued or made first
+the robot evaluation protocol, ``robot.protocol.ROBOT_PROTOCOL``; a run is continued or made first
 if its checkpoint is not here). For each, held-out real trajectories are then recorded
 in a fresh world (other seeds) with uniformly random actions from random start cells,
 like the robot's first 500 steps (the trained policy reaches G in about 40 steps, too

@@ -1,5 +1,5 @@
 """MPC in the grid world with the lookup-table model: the discrete counterpart of the
-robot's CEM-MPC (issue 8), where the search is exhaustive and everything is small.
+robot's CEM-MPC, where the search is exhaustive and everything is small.
 
 Every agent runs the report's loop (``dyna.run_dyna``) on the Fig. 2 maze, 30 runs, with
 a lookup-table model learned by trial and error, Q-hat learned by eq. (1) from real steps

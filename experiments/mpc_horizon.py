@@ -1,11 +1,11 @@
-"""CEM-MPC's planning horizon, with and without a value bootstrap (issue 8; the
+"""CEM-MPC's planning horizon, with and without a value bootstrap (the
 background notes' "planning pitfall").
 
 CEM-MPC of ``mpc_robot`` with horizon k in {1, 5, 10, 20, 50}, each once as plain MPC
 (the sum of k predicted rewards) and once adding gamma^k V(s_k), a value function learned
 by TD(0) from the real transitions.
 
-Runs under issue 20's protocol (``robot.protocol.ROBOT_PROTOCOL``: random training
+Runs under the robot evaluation protocol (``robot.protocol.ROBOT_PROTOCOL``: random training
 starts, 20 spread evaluation starts), 5 seeds per setting; each setting is scored by the
 area under its success curve (``robot.protocol.success_auc``), summarised over seeds by
 the IQM.
@@ -29,7 +29,7 @@ from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
 HORIZONS = (1, 5, 10, 20, 50)
-# (its evaluation trials are the protocol's 20; they were 5 before issue 20)
+# (its evaluation trials are the protocol's 20; they were 5 before the protocol)
 MPC = dict(planner="cem", model_hidden=64, model_layers=3)
 
 
@@ -43,7 +43,7 @@ def add_arguments(parser):
 
 # -- the claim, with its rule ---------------------------------------------------------------
 
-# "Reproduced" needs effects beyond seed noise (the project's rule, issue 17): the
+# "Reproduced" needs effects beyond seed noise (the verdict rules): the
 # settings share their seeds, so each comparison is a paired difference of the areas
 # under the success curves, with a paired-seed majority and a bootstrap interval that
 # excludes 0 (``infra.paired``). Made paired before the protocol run (the old rule
@@ -123,7 +123,7 @@ def run(args) -> dict:
     # the area under the success curve over the budget: the mean evaluation success over the run
     mean_success = {label: np.array([success_auc(run_rows, base["total_steps"]) for run_rows in v])
                     for label, v in rows.items()}
-    # over seeds, the IQM (issue 20: "the median or interquartile mean"), not the mean
+    # over seeds, the IQM ("the median or interquartile mean"), not the mean
     score = {label: iqm(v) for label, v in mean_success.items()}
     claims = [a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, args.seed)]
     series = {label: {"runs": columns(v, ("step", "eval_success")), "mean_success": mean_success[label],

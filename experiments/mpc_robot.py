@@ -1,5 +1,5 @@
 """Planning at every step: CEM and random-shooting MPC with the learned ensemble, against
-MBPO and SAC on the pymunk robot (issue 8; the background notes, Parts 2 and 13).
+MBPO and SAC on the pymunk robot (the background notes, Parts 2 and 13).
 
 The same Dyna loop with N = 0 hypothetical experiences: the learner's ``act`` is a
 search through the world model (``dyna_robot/mpc``), the model is learned from real
@@ -7,7 +7,7 @@ steps as in MBPO (refitted every 250 steps). MBPO and SAC are the runs of
 ``mbpo_robot`` (same seeds, same world), read from ``runs/mbpo_robot/`` in the output
 folder, or else from ``figures/runs/mbpo_robot/``.
 
-Runs under issue 20's protocol (``robot.protocol.ROBOT_PROTOCOL``: random training
+Runs under the robot evaluation protocol (``robot.protocol.ROBOT_PROTOCOL``: random training
 starts, 20 spread evaluation starts), 5 seeds per planner; only mbpo_robot's runs of the
 same protocol are read (10 seeds of SAC, 5 of MBPO).
 
@@ -32,7 +32,7 @@ from dyna_robot.infra.sweep import add_sweep_arguments, load_records
 
 # MPC's own settings: its search costs (candidates x horizon x iterations) model passes
 # per step, so its world model is smaller than MBPO's (DEVIATION: 3 x 64, CPU budget).
-# Its evaluation trials are the protocol's 20 (they were 5 before issue 20).
+# Its evaluation trials are the protocol's 20 (they were 5 before the protocol).
 MPC = dict(model_hidden=64, model_layers=3)
 
 

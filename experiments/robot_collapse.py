@@ -1,5 +1,5 @@
-"""What happens when SAC's success on the robot falls after it has been reached (issue 20:
-"the collapse after success ... is a finding to explain, not to hide: measure what
+"""What happens when SAC's success on the robot falls after it has been reached ("the
+collapse after success ... is a finding to explain, not to hide: measure what
 changes when it happens").
 
 In ``mbpo_robot`` every run of SAC at one update per step (10 of 10) sustains 0.9 and

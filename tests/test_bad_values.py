@@ -1,4 +1,4 @@
-"""Bad values refused where they are given (issue 18): world and config settings that are
+"""Bad values refused where they are given: world and config settings that are
 not finite or out of range, actions that are not finite, maps that are not text, the
 Dreamer NaN guard at the latent logits, the cached distance field of smooth shaping, and
 property-based tests (Hypothesis) that random text and random numbers either work or raise

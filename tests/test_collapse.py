@@ -1,4 +1,4 @@
-"""The collapse after success (issue 20): what ``robot.collapse`` counts as a fall, and
+"""The collapse after success: what ``robot.collapse`` counts as a fall, and
 which logged quantities it sets before and at the fall."""
 
 import pytest

@@ -55,7 +55,7 @@ def test_quick_run_writes_png_and_json_with_claim_and_verdict(name, tmp_path):
         assert all(c["claim"].startswith("With the reward only at G") for c in record["claims"])
     if name == "mbpo_robot":
         assert record["config"]["shaping"] == "smooth" and len(record["claims"]) == 4
-    if name in ("mbpo_robot", "mbpo_robot_sparse"):  # issue 20: the collapse after success, per agent
+    if name in ("mbpo_robot", "mbpo_robot_sparse"):  # the collapse after success, per agent
         for s in record["series"].values():
             assert s["collapse"]["runs"] == len(s["seeds"]) >= s["collapse"]["reached"]
             assert s["collapsed_at_end"]["without_checkpoint"] == 0  # its runs are under --out

@@ -1,4 +1,4 @@
-"""Where a policy's failed trials end (issue 20's collapse): ``robot.failures`` replays the
+"""Where a policy's failed trials end (the collapse after success): ``robot.failures`` replays the
 spread evaluation starts and reports where the failed ones stop."""
 
 import json

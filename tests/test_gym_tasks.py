@@ -1,4 +1,4 @@
-"""MBPO, SAC and MPC on any Gymnasium task with continuous actions (issue 19): the public
+"""MBPO, SAC and MPC on any Gymnasium task with continuous actions: the public
 ``train`` with ``env_id``, sizes read from the spaces, actions rescaled, the named
 termination function, return for every task and success where the task reports it."""
 
@@ -134,7 +134,7 @@ def test_a_run_stops_once_solved_and_a_saved_run_from_before_the_setting_still_m
 
 
 def test_a_time_out_is_stored_as_a_state_to_bootstrap_from_and_a_fall_as_terminal(tmp_path):
-    """Issue 19: "a time-out is not a terminal state". Pendulum's episodes only end by its
+    """A time-out is not a terminal state. Pendulum's episodes only end by its
     200-step limit: no stored transition is terminal. InvertedPendulum's end when the pole
     falls: those transitions are terminal, and only those."""
     from dyna_robot.mbpo.run import load_run

@@ -96,7 +96,7 @@ def test_a_refit_keeps_an_epoch_it_trained_not_the_weights_it_started_from():
     """The MBPO reference measures a fit's epochs against each other (its best starts at
     1e10). Measured against the starting weights, which have seen most of the new
     held-out rows, a converged model's refit keeps the old weights: a model that never
-    learns the states its data grows into (issue 19, Pendulum seed 4)."""
+    learns the states its data grows into (Pendulum, seed 4)."""
     rng = np.random.default_rng(1)
     obs = rng.uniform(-1, 1, (600, 2)).astype(np.float32)
     act = rng.uniform(-1, 1, (600, 1)).astype(np.float32)
@@ -244,7 +244,7 @@ def test_a_non_finite_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_
                                   dict(env_id="InvertedPendulum-v5", termination="pole_angle")])
 def test_the_simulator_model_answers_as_the_world_does(task):
     """Put in the state an observation describes, the task's simulator steps as the real
-    one does: the maze, Pendulum and InvertedPendulum (issue 19's perfect model)."""
+    one does: the maze, Pendulum and InvertedPendulum (the simulator as a perfect model)."""
     config = MBPOConfig(**task)
     env = config.make_env()
     obs, _ = env.reset(seed=0)

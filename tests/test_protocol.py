@@ -1,6 +1,6 @@
-"""How robot runs start and are scored (issue 20): random and given start cells in the
-robot maze, the fixed spread evaluation set, the driver's evaluation from it, and the
-measures over seeds (sustained success, area under the curve, IQM, bootstrap intervals)."""
+"""How robot runs start and are scored (the robot evaluation protocol): random and given
+start cells in the robot maze, the fixed spread evaluation set, the driver's evaluation
+from it, and the measures over seeds (sustained success, area under the curve, IQM, bootstrap intervals)."""
 
 import numpy as np
 import pytest
@@ -176,7 +176,7 @@ class Drive:
 
 
 def old_evaluate(seeds, max_steps):
-    """The evaluation before issue 20, written out: the default world, reset by seed alone."""
+    """The evaluation before the protocol, written out: the default world, reset by seed alone."""
     env = RobotMazeEnv(observation="state", maze_map=None, shaping="smooth", gamma=1.0,
                        action_noise=0.1, p=1.0)
     returns, steps = [], []
@@ -339,7 +339,7 @@ def test_the_protocol_settings_make_a_valid_config_at_full_scale_and_quick():
     for quick in (False, True):
         config = RobotRunConfig(**protocol_settings(quick))
         assert (config.start, config.eval_starts) == ("random", "spread")
-    assert ROBOT_PROTOCOL["eval_episodes"] >= 20  # issue 20: ">= 20 start positions"
+    assert ROBOT_PROTOCOL["eval_episodes"] >= 20  # ">= 20 start positions"
     assert protocol_settings(False) is not ROBOT_PROTOCOL  # a copy: no run changes the protocol
 
 

@@ -1,4 +1,4 @@
-"""The continuous robot world (issue 6 groundwork): walls hold, runs repeat, rewards."""
+"""The continuous robot world: walls hold, runs repeat, rewards."""
 
 import numpy as np
 import pytest

@@ -139,7 +139,7 @@ def test_mbpo_robot_rules_are_untestable_when_every_run_ends_at_its_budget():
                     [True] * 5)[0] == "reproduced"
 
 
-def test_dreamer_collapse_rule_needs_falls_with_issue_9s_settings_only():
+def test_dreamer_collapse_rule_needs_falls_with_the_first_settings_only():
     from dyna_robot.infra.registry import experiment_module
 
     module = experiment_module("dreamer_robot")
@@ -151,11 +151,11 @@ def test_dreamer_collapse_rule_needs_falls_with_issue_9s_settings_only():
                                                  "median_at": 5.0}} if fell else {}}
         return {module.FORMER: {"collapse": summary(*former)}, "Dreamer, state": {"collapse": summary(*v3)}}
 
-    verdict = lambda *a: module.v3_keeps_what_issue_9s_settings_lose(series(*a))["verdict"]  # noqa: E731
+    verdict = lambda *a: module.v3_keeps_what_the_first_settings_lose(series(*a))["verdict"]  # noqa: E731
     assert verdict((3, 2), (3, 0), 2) == "reproduced"
     assert verdict((3, 2), (3, 0), 1) == "partly"  # the critic's error did not rise at one fall
     assert verdict((3, 2), (3, 1), 2) == "not reproduced"  # V3's fell too
-    assert verdict((3, 1), (3, 0), 1) == "not reproduced"  # issue 9's fell in only 1 of 3
+    assert verdict((3, 1), (3, 0), 1) == "not reproduced"  # the first settings fell in only 1 of 3
     assert verdict((0, 0), (3, 0), 0) == "untestable"
 
 

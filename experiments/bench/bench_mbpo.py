@@ -1,4 +1,4 @@
-"""Benchmark: CPU seconds per real step of the default MBPO configuration (issue 7
+"""Benchmark: CPU seconds per real step of the default MBPO configuration (the
 target: <= 0.15 on this 2-core machine, one torch thread; the reference configuration
 costs about 0.5 s), beside model-free SAC at the same G and at G = 1, measured in the
 same run. Steady state: after the random-action start, with the rollout length already

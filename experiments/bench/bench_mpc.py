@@ -1,9 +1,9 @@
 """Benchmark: milliseconds per MPC planning step (one real step's search) against the
-number of candidates and the horizon, on one core (issue 8 target: 500 candidates,
+number of candidates and the horizon, on one core (the target: 500 candidates,
 horizon 10, 5 CEM iterations in <= 30 ms), for the world model of the MPC settings;
 and, for that setting, the cost per trial-step of an evaluation's 20 trials planned side
 by side (one batched search, ``MPCLearner.new_trials``) against one by one, in the same run
-(issue 20: the protocol's 20 evaluation trials made MPC's evaluation its dearest part).
+(the protocol's 20 evaluation trials made MPC's evaluation its dearest part).
 
 The ensemble is untrained (its cost does not depend on its weights). Usage:
 ``python experiments/bench/bench_mpc.py [--repeats 20] [--model-hidden 64] [--model-layers 3]``; writes

@@ -1,5 +1,5 @@
 """Benchmark: steps per second of one robot environment, as ``gymnasium.make`` builds it
-(with its wrappers), random actions, resets included (issue 6 targets: >= 5000 steps/s
+(with its wrappers), random actions, resets included (the targets: >= 5000 steps/s
 with state observations, >= 3000 with 64 x 64 pixels, on one core).
 
 Usage: ``python experiments/bench/bench_robot_env.py [--steps 20000]``

@@ -1,6 +1,6 @@
 """Benchmark: what the robot group of experiments (``dyna-robot list``: group "robot")
-costs on this machine, from what its committed full-scale runs recorded (issue 20: "the
-README gives the wall time of the whole robot group on this machine").
+costs on this machine, from what its committed full-scale runs recorded (the
+wall time of the whole robot group on this machine).
 
 An experiment made of runs (``runs/<name>/**/sweep/*.json``, one record per run with the
 run's wall seconds and its metrics' CPU seconds) counts the sums of its runs'; one whose

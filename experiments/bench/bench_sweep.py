@@ -1,4 +1,4 @@
-"""Benchmark: wall time of one CPU-bound sweep with ``--jobs 1`` and ``--jobs 2`` (issue 10
+"""Benchmark: wall time of one CPU-bound sweep with ``--jobs 1`` and ``--jobs 2`` (the
 target on the project's 2-core machine: ``--jobs 2`` at least 1.7x faster).
 
 The sweep is ``--runs`` runs of :func:`dyna_robot.infra.sweep.demo_run` (a fixed amount of
