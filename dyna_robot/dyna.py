@@ -25,7 +25,9 @@ Where each agent learns, in this function (search for ``LEARNS``):
   G SAC updates; MPC: TD(0) on V) and in ``learner.update_rollout`` after every
   hypothetical rollout (eq. (1) per step; MBPO: stores the branch for SAC's batches;
   Dreamer: one actor-critic step on the rollout's lambda-returns), or
-  ``learner.update_sequence`` for a table model whose starts fix the action.
+  ``learner.update_sequence`` for a table model whose starts fix the action, or
+  ``learner.choose_and_update`` for a model with a finite set of actions that answers for
+  all of them at once (the report's tables and network).
 * MPC is decision-time planning: N = 0, and its ``act`` searches the world model.
 
 Hypothetical experience is one step long in the report. MBPO branches k-step rollouts
@@ -145,7 +147,16 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
         # how many lanes (a prefix, see `order`) still plan at hypothetical step k
         n_planning = (n_per_lane[None, :] > np.arange(n)[:, None]).sum(axis=1)
         x, a = model.sample_starts(lanes, n, rng)  # step 2: random states
-        if a is None:
+        if a is None and rollout_length == 1 and model.n_actions:
+            # The model does not change while planning, so its answers for every action of
+            # the N starts can be asked for at once (step 4); the learner then chooses each
+            # action (step 3) and learns from its answer (step 5) one experience after
+            # another, each choice seeing the Q-hat the previous update left.
+            # DEVIATION (same distribution, other draws): a stochastic model draws an
+            # outcome for every action, the chosen one's used.
+            r, x_next, known = model.predict_every_action(np.broadcast_to(lanes, x.shape), x, rng)
+            learner.choose_and_update(lanes, x, r, x_next, known, n_planning)  # LEARNS
+        elif a is None:
             for k, m in enumerate(n_planning.tolist()):  # Python ints: cheaper slicing
                 sub, x_k, going, rollout = lanes[:m], x[k, :m], None, Rollout()
                 for depth in range(rollout_length):  # 1 step in the report, k in MBPO

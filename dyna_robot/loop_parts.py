@@ -20,6 +20,9 @@ capability                meaning                                               
 ``WorldModel.end_trial``  the model learns when a trial ends (report §4)          learns nothing
 ``WorldModel.is_terminal``  a predicted state ends its branch (k-step rollouts)   every branch may go on
 ``WorldModel.rewards_all_zero``  it has seen no reward yet (skip-idle planning)   "cannot tell": False
+``WorldModel.n_actions``  it answers for a finite set of actions                 0: continuous actions
+``WorldModel.predict_every_action``  answers for every action at once            ``predict`` per action
+``Learner.choose_and_update``  choose and learn N times from answers for every action  ``act``, ``update`` per step
 ``Learner.update_rollout``  learn from a whole hypothetical rollout at once       eq. (1) per step, in order
 ``Learner.update_sequence``  apply N one-step updates whose answers came at once  ``update`` N times
 ``Learner.is_zero``       Q-hat is still all 0 (skip-idle planning)               "cannot tell": False
@@ -51,6 +54,10 @@ class World(Protocol):
 
 class WorldModel(Protocol):
     """The world model: learns from real experience, answers hypothetical questions."""
+
+    # the actions it answers for are 0 .. n_actions - 1 (the report's four moves); 0: the
+    # actions are continuous (MBPO, MPC and Dreamer on the robot)
+    n_actions: int = 0
 
     def observe(self, lanes: np.ndarray, states, actions, rewards, next_states,
                 terminated: np.ndarray) -> None:
@@ -85,6 +92,17 @@ class WorldModel(Protocol):
         """Per lane: True when the model provably predicts reward 0 everywhere (skip-idle
         planning). Default: False, "cannot tell"."""
         return np.zeros(len(lanes), dtype=bool)
+
+    def predict_every_action(self, lanes: np.ndarray, states, rng: np.random.Generator):
+        """Step 4 for every one of the ``n_actions`` actions at once: ``(r, x', known)``,
+        each of shape ``states.shape + (n_actions,)``, for ``lanes`` of shape ``states.shape``.
+        Default: ``predict`` once per action."""
+        if self.n_actions < 1:
+            raise TypeError(f"{type(self).__name__} answers for continuous actions; "
+                            "predict_every_action needs n_actions >= 1")
+        answers = [self.predict(lanes, states, np.full(np.shape(states), b, dtype=np.intp), rng)
+                   for b in range(self.n_actions)]
+        return tuple(np.stack(part, axis=-1) for part in zip(*answers))
 
 
 @dataclass
@@ -137,6 +155,22 @@ class Learner(Protocol):
                 valid = None
             self.update(lanes[:m], states[k, :m], actions[k, :m], rewards[k, :m],
                         next_states[k, :m], mask=valid, hypothetical=True)
+
+    def choose_and_update(self, lanes: np.ndarray, states, rewards, next_states, known,
+                          n_active: np.ndarray) -> None:
+        """N one-step hypothetical experiences from the starts ``states`` (N, lanes), the
+        model's answers for every action given at once (``WorldModel.predict_every_action``,
+        each (N, lanes, actions)): for k = 0 .. N-1, on the prefix ``lanes[:n_active[k]]``,
+        choose an action (step 3), read its answer (step 4) and learn from it (step 5), each
+        choice seeing the Q-hat the previous update left -- the report's steps 3-5 in
+        order. Default: ``act`` and ``update`` once per step."""
+        for k, m in enumerate(n_active):
+            sub = lanes[:m]
+            a = np.asarray(self.act(sub, states[k, :m], hypothetical=True))
+            rows = np.arange(m)
+            valid = known[k, rows, a]
+            self.update(sub, states[k, :m], a, rewards[k, rows, a], next_states[k, rows, a],
+                        mask=None if valid.all() else valid, hypothetical=True)
 
     def is_zero(self, lanes: np.ndarray) -> np.ndarray:
         """Per lane: True while Q-hat is all 0 (skip-idle planning). Default: False."""

@@ -97,6 +97,7 @@ class NeuralWorldModel(WorldModel):
         self.rows, self.patience, self.min_gain = rows, patience, float(min_gain)
         # one entry per cyclic training: {"lanes", "cycles", "stopped_by"} (arrays per lane)
         self.training_log: list[dict] = []
+        self.n_actions = world.n_actions  # it answers for the world's four moves
         # report §1 step 2, "a random state": the network answers for any state
         self.starts = HypotheticalStarts(n_lanes, world.n_states, world.n_actions, "any_state",
                                          world.nonterminal_states)

@@ -25,6 +25,7 @@ from ..loop_parts import Learner
 from . import neural_q_kernel
 from .encodings import Representation
 from .mlp import BackpropNetwork
+from .policies import Boltzmann
 
 INPUT_CODES = ("binary", "integer")
 
@@ -167,6 +168,22 @@ class NeuralQ(Learner):
         neural_q_kernel.update(*self._net_arrays(), self._codes, self._n_shared, self.terminal,
                                self.gamma, lanes, states, actions, rewards, next_states, valid,
                                self.updates_per_action)
+
+    def choose_and_update(self, lanes, states, rewards, next_states, known, n_active):
+        """Steps 3-5 of N hypothetical experiences, the model's answers for every action
+        given (``Learner.choose_and_update``); compiled for the Boltzmann choice
+        (``neural_q_kernel.plan``), the protocol's act-then-update otherwise."""
+        if not isinstance(self.policy, Boltzmann):
+            return super().choose_and_update(lanes, states, rewards, next_states, known, n_active)
+        u = self.rng.random(np.shape(states))  # the N choices' uniform draws, all at once
+        neural_q_kernel.plan(*self._net_arrays(), self._codes, self._n_shared, self.terminal,
+                             self.gamma, np.ascontiguousarray(lanes, dtype=np.int64),
+                             np.ascontiguousarray(states, dtype=np.int64),
+                             np.ascontiguousarray(rewards, dtype=float),
+                             np.ascontiguousarray(next_states, dtype=np.int64),
+                             np.ascontiguousarray(known, dtype=bool),
+                             np.ascontiguousarray(n_active, dtype=np.int64), u,
+                             float(self.policy.temperature), self.updates_per_action)
 
     def has_diverged(self, lanes) -> np.ndarray:
         """Per lane: a weight or bias is no longer finite (a large eta or momentum made

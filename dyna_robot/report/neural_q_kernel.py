@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 
 from .backprop_kernel import _train_lane, tanh
+from .planning_kernel import boltzmann_choice
 
 
 @njit(cache=True)
@@ -88,6 +89,37 @@ def values(w0, b0, w1, b1, m0, m1, m2, linear, codes, n_shared, lanes, states, o
 
 
 @njit(cache=True)
+def _learn(lane, state, action, reward, next_state, w0, b0, w1, b1, ws0, bs0, ws1, bs1, m0,
+           m1, m2, eta, momentum, linear, codes, n_shared, terminal, gamma, scratch):
+    """One backprop step of lane ``lane``'s Q-hat(x, a) towards r + gamma max_b
+    Q-hat(x', b) (r alone where x' is terminal) (report §5); ``scratch`` from
+    ``_scratch``."""
+    shared, hidden, q, x, target, active, errors, a, delta, below = scratch
+    _check(lane, state, action, w0, codes)
+    _check(lane, next_state, 0, w0, codes)
+    _state_values(lane, codes, next_state, n_shared, w0, b0, w1, b1, m0, m1, m2, linear, q,
+                  shared, hidden)
+    future = q[0]  # max_b Q-hat(x', b), NaN-propagating as numpy's max
+    for b in range(1, len(q)):
+        if q[b] > future or q[b] != q[b]:
+            future = q[b]
+    target[0, 0, 0] = reward + gamma * (0.0 if terminal[next_state] else future)
+    for u in range(x.shape[2]):
+        x[0, 0, u] = codes[state, action, u]
+    _train_lane(lane, 0, (w0, w1), (b0, b1), (ws0, ws1), (bs0, bs1), (m0, m1, m2), eta,
+                momentum, linear, x, target, active, errors, a, delta, below)
+
+
+@njit(cache=True)
+def _scratch(n_in, n_hid, n_actions):
+    """What ``_state_values`` and ``_train_lane`` read and write: one pattern."""
+    widest = max(n_in, n_hid, 1)
+    return (np.empty(n_hid), np.empty(n_hid), np.empty(n_actions), np.empty((1, 1, n_in)),
+            np.empty((1, 1, 1)), np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1)),
+            np.zeros((3, widest)), np.zeros(widest), np.zeros(widest))
+
+
+@njit(cache=True)
 def update(w0, b0, w1, b1, ws0, bs0, ws1, bs1, m0, m1, m2, eta, momentum, linear,
            codes, n_shared, terminal, gamma, lanes, states, actions, rewards, next_states,
            valid, updates_per_action):
@@ -98,28 +130,39 @@ def update(w0, b0, w1, b1, ws0, bs0, ws1, bs1, m0, m1, m2, eta, momentum, linear
     Each lane's target is read before its own step, and a lane's step touches only its own
     weights, so taking the lanes one by one is the numpy version's "all targets, then all
     steps"."""
-    n_in, n_hid = w0.shape[1], w0.shape[2]
-    shared, hidden, q = np.empty(n_hid), np.empty(n_hid), np.empty(codes.shape[1])
-    # what _train_lane reads and writes: one pattern
-    x, target = np.empty((1, 1, n_in)), np.empty((1, 1, 1))
-    active, errors = np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1))
-    widest = max(n_in, n_hid, 1)
-    a, delta, below = np.zeros((3, widest)), np.zeros(widest), np.zeros(widest)
+    scratch = _scratch(w0.shape[1], w0.shape[2], codes.shape[1])
     for i in range(len(lanes)):
         if not valid[i]:
             continue
-        lane, s2 = lanes[i], next_states[i]
-        _check(lane, states[i], actions[i], w0, codes)
-        _check(lane, s2, 0, w0, codes)
-        _state_values(lane, codes, s2, n_shared, w0, b0, w1, b1, m0, m1, m2, linear, q,
-                      shared, hidden)
-        future = q[0]  # max_b Q-hat(x', b), NaN-propagating as numpy's max
-        for b in range(1, len(q)):
-            if q[b] > future or q[b] != q[b]:
-                future = q[b]
-        target[0, 0, 0] = rewards[i] + gamma * (0.0 if terminal[s2] else future)
-        for u in range(n_in):
-            x[0, 0, u] = codes[states[i], actions[i], u]
-        _train_lane(lane, 0, (w0, w1), (b0, b1), (ws0, ws1), (bs0, bs1), (m0, m1, m2), eta,
-                    momentum, linear, x, target, active, errors, a, delta, below)
-        updates_per_action[lane, actions[i]] += 1
+        _learn(lanes[i], states[i], actions[i], rewards[i], next_states[i], w0, b0, w1, b1,
+               ws0, bs0, ws1, bs1, m0, m1, m2, eta, momentum, linear, codes, n_shared,
+               terminal, gamma, scratch)
+        updates_per_action[lanes[i], actions[i]] += 1
+
+
+@njit(cache=True)
+def plan(w0, b0, w1, b1, ws0, bs0, ws1, bs1, m0, m1, m2, eta, momentum, linear, codes,
+         n_shared, terminal, gamma, lanes, states, rewards, next_states, known, n_active, u,
+         temperature, updates_per_action):
+    """N one-step hypothetical experiences (report §1 steps 3-5 with the §5 Q-hat): for
+    k = 0 .. N-1 and each lane ``lanes[i]``, i < ``n_active[k]``: Q-hat(x, .) for
+    x = ``states[k, i]``, an action by the Boltzmann distribution at ``temperature`` with
+    the uniform ``u[k, i]``, then, where the model knew the answer (``known[k, i, a]``),
+    one backprop step towards ``rewards[k, i, a]`` + gamma max_b Q-hat(``next_states[k, i,
+    a]``, b). Each choice sees the weights the previous step left."""
+    scratch = _scratch(w0.shape[1], w0.shape[2], codes.shape[1])
+    shared, hidden = np.empty(w0.shape[2]), np.empty(w0.shape[2])
+    values, weights = np.empty(codes.shape[1]), np.empty(codes.shape[1])
+    for k in range(len(n_active)):
+        for i in range(n_active[k]):
+            lane, x = lanes[i], states[k, i]
+            _check(lane, x, 0, w0, codes)
+            _state_values(lane, codes, x, n_shared, w0, b0, w1, b1, m0, m1, m2, linear,
+                          values, shared, hidden)
+            a = boltzmann_choice(values, temperature, u[k, i], weights)  # step 3
+            if not known[k, i, a]:
+                continue
+            _learn(lane, x, a, rewards[k, i, a], next_states[k, i, a], w0, b0, w1, b1, ws0,
+                   bs0, ws1, bs1, m0, m1, m2, eta, momentum, linear, codes, n_shared,
+                   terminal, gamma, scratch)  # steps 4 and 5
+            updates_per_action[lane, a] += 1

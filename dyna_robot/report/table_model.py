@@ -137,7 +137,8 @@ class TableModel(WorldModel):
         key = np.ascontiguousarray(key)
         u = rng.random(key.shape)
         rewards, next_states = np.empty(key.shape), np.empty(key.shape, dtype=np.intp)
-        _sample_outcomes(self.counts, self.reward_sums, key.reshape(-1), u.reshape(-1),
+        _sample_outcomes(self.counts, self.reward_sums, key.reshape(-1),
+                         np.ascontiguousarray(known).reshape(-1), u.reshape(-1),
                          rewards.reshape(-1), next_states.reshape(-1))
         return rewards, next_states, known
 
@@ -169,7 +170,7 @@ class PerfectModel(WorldModel):
     """
 
     def __init__(self, world, n_lanes: int, *, start: str = "any_state"):
-        self.world = world
+        self.world, self.n_actions = world, world.n_actions
         self.starts = HypotheticalStarts(n_lanes, world.n_states, world.n_actions, start,
                                          world.nonterminal_states)
         self._all_zero = not np.any(world.reward)
@@ -190,7 +191,7 @@ class PerfectModel(WorldModel):
 
 
 @njit(cache=True)
-def _sample_outcomes(counts, reward_sums, keys, u, rewards, next_states):
+def _sample_outcomes(counts, reward_sums, keys, known, u, rewards, next_states):
     """For each table row ``keys[i]``: the outcome x' whose cumulative count first exceeds
     ``u[i]`` times the row's total, and the mean reward seen for it; ``rewards`` and
     ``next_states`` receive them. The numbers of the numpy version
@@ -200,10 +201,15 @@ def _sample_outcomes(counts, reward_sums, keys, u, rewards, next_states):
         r  = reward_sums[key, x'] / max(counts[key, x'], 1)
 
     exactly: the counts are whole numbers, so every cumulative sum is exact whatever its
-    order, and they never fall, so counting those <= u is finding the first above it."""
+    order, and they never fall, so counting those <= u is finding the first above it. A
+    row never seen (``known[i]`` False: all its counts 0) gives the last state and reward 0,
+    as the numpy version does, without reading the row."""
     n_states = counts.shape[1]
     for i in range(len(keys)):
         row = keys[i]
+        if not known[i]:
+            next_states[i], rewards[i] = n_states - 1, 0.0
+            continue
         total = 0.0
         for s in range(n_states):
             total += counts[row, s]

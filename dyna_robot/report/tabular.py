@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..loop_parts import Learner
+from . import planning_kernel
+from .policies import Boltzmann
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,23 @@ class TabularQ(Learner):
             q = flat[i]
             target = rewards[k, :m] + gamma * _row_max(rows[next_rows[k, :m]])
             flat[i] = q + self.gain(self._gain_counts, i) * (target - q)
+
+    def choose_and_update(self, lanes, states, rewards, next_states, known, n_active):
+        """Steps 3-5 of N hypothetical experiences, the model's answers for every action
+        given (``Learner.choose_and_update``); compiled for the Boltzmann choice
+        (``planning_kernel.plan_table``), the protocol's act-then-update otherwise."""
+        if not isinstance(self.policy, Boltzmann):
+            return super().choose_and_update(lanes, states, rewards, next_states, known, n_active)
+        # the N choices' uniform draws, all at once (inverse-CDF sampling, as Boltzmann.choose)
+        u = self.rng.random(np.shape(states))
+        constant = isinstance(self.gain, ConstantGain)
+        planning_kernel.plan_table(
+            self.q, np.ascontiguousarray(lanes, dtype=np.int64),
+            np.ascontiguousarray(states, dtype=np.int64), np.ascontiguousarray(rewards, dtype=float),
+            np.ascontiguousarray(next_states, dtype=np.int64), np.ascontiguousarray(known, dtype=bool),
+            np.ascontiguousarray(n_active, dtype=np.int64), u, float(self.policy.temperature),
+            self.gamma, self.gain.beta if constant else 0.0, 0.0 if constant else self.gain.omega,
+            np.zeros(1) if self._gain_counts is None else self._gain_counts)
 
     def is_zero(self, lanes) -> np.ndarray:
         """True for the lanes whose whole table is still exactly 0 (its initial value)."""
