@@ -132,10 +132,14 @@ def test_bad_experiment_arguments_are_errors(tmp_path):
 
 
 def test_readme_lists_every_figure_with_the_verdict_its_json_holds():
+    from dyna_robot.infra.results_page import RESULTS_END, RESULTS_START
+
     readme = (EXPERIMENTS_DIR.parent / "README.md").read_text()
+    assert RESULTS_START in readme and RESULTS_END in readme, "README.md has no results block"
+    block = readme[readme.index(RESULTS_START):readme.index(RESULTS_END)]  # its table of experiments
     figures = EXPERIMENTS_DIR.parent / "figures"
     for name in NAMES:
-        rows = [line for line in readme.splitlines()
+        rows = [line for line in block.splitlines()
                 if line.startswith("|") and f"experiments/{name}.py" in line]
         assert rows, f"README's figure table has no row for {name}"
         if load_experiment(name).full_run_pending:  # built, not yet run at full scale
@@ -177,6 +181,8 @@ def test_reproduce_passes_its_master_seed_to_every_experiment(tmp_path, monkeypa
     monkeypatch.setattr(cli, "all_experiments", lambda: only)
     assert cli.main(["reproduce", "--seed", "7", "--out", str(tmp_path)]) == 0
     assert json.loads((tmp_path / "fig_2_world.json").read_text())["seed"] == 7
+    # and it ends by writing the folder's results page, from the folder's records
+    assert "### fig_2_world" in (tmp_path / "README.md").read_text()
     with pytest.raises(SystemExit):
         cli.main(["reproduce", "--seed", "-1"])
 

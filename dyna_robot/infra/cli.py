@@ -1,4 +1,5 @@
-"""The ``dyna-robot`` command: list, run one, or regenerate the report's figures."""
+"""The ``dyna-robot`` command: list, run one, regenerate the report's figures, compare
+tables with networks, or write the results page from the JSONs."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import concurrent.futures as cf
 import sys
 from pathlib import Path
 
+from . import results_page
 from .experiment import FIGURES_DIR, QUICK_DIR, _one_line, _seed, parser_for, run_experiment
 from .registry import all_experiments, load_experiment
 from .sweep import Run, add_sweep_arguments, run_sweep
@@ -60,7 +62,29 @@ def _reproduce(args) -> int:
               + (f"  ({got['wall_s']:.1f} s)" if got and got.get("wall_s") else ""))
     print(f"done: {len(result.results)} of {len(runs)} experiments in {result.seconds:.1f} s"
           + (f"; failed: {', '.join(result.failed)}" if result.failed else ""))
+    for path in results_page.write(folder):  # the results page, from the folder's JSONs
+        print(f"wrote {path}")
     return result.exit_code
+
+
+def _report(args) -> int:
+    """Write the results page (``<folder>/README.md``) from the folder's JSON records, and,
+    for figures/, the README's table of experiments; --check only says whether they are
+    up to date (exit status 1 if not)."""
+    folder = Path(args.folder).resolve() if args.folder else FIGURES_DIR
+    if not folder.is_dir():
+        raise FileNotFoundError(f"no folder {folder}")
+    if args.check:
+        stale = results_page.stale(folder)
+        for path in stale:
+            print(f"{path} is not what `dyna-robot report` writes from the JSONs")
+        return 1 if stale else 0
+    changed = results_page.write(folder)
+    for path in changed:
+        print(f"wrote {path}")
+    if not changed:
+        print(f"{folder / 'README.md'} is up to date")
+    return 0
 
 
 def _compare(args) -> int:
@@ -95,6 +119,12 @@ def main(argv: list[str] | None = None) -> int:
                           "compositions and print the table (options go to the experiment, "
                           "e.g. --quick --runs 5)")
     cmp_.set_defaults(func=_compare)
+    page = sub.add_parser("report", help="write figures/README.md (every claim, verdict and "
+                          "number, from the JSONs) and the README's table of experiments")
+    page.add_argument("--folder", default=None, help="the folder of JSON records (default figures/)")
+    page.add_argument("--check", action="store_true",
+                      help="write nothing; exit 1 if the page or the README's table is stale")
+    page.set_defaults(func=_report)
     args, extra = parser.parse_known_args(argv)
     if args.command == "compare":  # everything after "compare" goes to the experiment
         args.options = extra
