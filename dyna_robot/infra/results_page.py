@@ -34,6 +34,7 @@ from .output import write_atomic
 
 WIDTH = 100  # prose is wrapped at this many characters
 MAX_CELL = 300  # no table cell is longer
+LONG_EVIDENCE = 400  # an evidence string longer than this goes into a details block
 README = REPO_ROOT / "README.md"
 DEVIATIONS = FIGURES_DIR / "DEVIATIONS.md"
 RESULTS_START = "<!-- results: written by `dyna-robot report` from figures/*.json; do not edit -->"
@@ -240,14 +241,16 @@ def render_claim(i: int, c: dict) -> list[str]:
         items.append(("Runs to decide", f"about {c['runs_to_decide']} at the observed effect"))
     if rule:
         items.append(("Rule", rule))
-    if prose and not measured:  # no structured measure: the evidence is the numbers
+    short = prose and not measured and len(prose) <= LONG_EVIDENCE
+    if short:  # no structured measure: the evidence is the numbers
         items.append(("Evidence", prose))
     for label, text in items:
         out += wrap(f"**{label}:** {text}", "- ", "  ")
     if items:
         out.append("")
-    if prose and measured:
-        out += ["<details><summary>Evidence</summary>", ""] + wrap(prose) + ["", "</details>", ""]
+    if prose and not short:
+        summary = "Evidence" if measured else "Evidence: the measured numbers"
+        out += [f"<details><summary>{summary}</summary>", ""] + wrap(prose) + ["", "</details>", ""]
     return out
 
 
