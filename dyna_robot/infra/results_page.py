@@ -160,7 +160,8 @@ def wrap(text: str, first: str = "", rest: str | None = None, width: int = WIDTH
     if not lines:
         return [first.rstrip()]
     body = _escape_starts([lines[0][len(first):]] + [line[len(rest):] for line in lines[1:]])
-    return [(first + body[0]).replace(KEEP, " ")] + [(rest + line).replace(KEEP, " ") for line in body[1:]]
+    lines = [first + body[0]] + [rest + line for line in body[1:]]
+    return [line.replace(KEEP, " ") for line in lines]
 
 
 def cell(text: str, limit: int = MAX_CELL) -> str:
@@ -272,7 +273,8 @@ def render_experiment(name: str, record: dict, others: dict, deviations: list[di
              f"**{record['verdict']}** · seed {record.get('seed', '—')}"
              + (" · a `--quick` run, not the full-scale result" if record.get("quick") else "")
              + f" · {minutes(cpu)} CPU-minutes ({source}) · regenerate: "
-             f"`dyna-robot figure {name}` ([script](../experiments/{name}.py))")
+             f"`dyna-robot figure {name}` "
+             f"([script]({_relative(REPO_ROOT / 'experiments', folder)}/{name}.py))")
     out += wrap(facts) + [""]
     if (Path(folder) / f"{name}.png").exists():
         out += [f"![{name}]({name}.png)", ""]
@@ -285,8 +287,13 @@ def render_experiment(name: str, record: dict, others: dict, deviations: list[di
     return out
 
 
+def _relative(path: Path, folder: Path) -> str:
+    """``path`` as a link from a page in ``folder``."""
+    return Path(os.path.relpath(Path(path).resolve(), Path(folder).resolve())).as_posix()
+
+
 def _deviations_link(folder: Path) -> str:
-    return Path(os.path.relpath(DEVIATIONS, Path(folder).resolve())).as_posix()
+    return _relative(DEVIATIONS, folder)
 
 
 # -- the summary, the index, the benchmarks ---------------------------------------------------
@@ -302,7 +309,8 @@ def verdict_summary(halves: dict[str, list[tuple[str, dict]]]) -> list[str]:
             continue
         words = GROUPS[group].lower().replace("the ", "", 1)
         records = [r for _, r in items]
-        rows.append([f"{words}: experiments", str(len(records))] + counts([r["verdict"] for r in records]))
+        overall = [r["verdict"] for r in records]
+        rows.append([f"{words}: experiments", str(len(records))] + counts(overall))
         claims = [c for r in records for c in r["claims"]]
         counted = [c["verdict"] for c in claims if c.get("role") is None]
         rows.append([f"{words}: claims counted", str(len(counted))] + counts(counted))
@@ -336,7 +344,8 @@ def render_stability(s: dict) -> list[str]:
                "at least one seed." if not flips else
                f"Claims that flip between two decided verdicts: {', '.join(flips)}."))
     out += wrap(text) + [""]
-    rows = [[f"[{r['experiment']}](#{anchor(r['experiment'])})", cell(f"{r['index'] + 1}. {r['claim']}", 150),
+    rows = [[f"[{r['experiment']}](#{anchor(r['experiment'])})",
+             cell(f"{r['index'] + 1}. {r['claim']}", 150),
              " / ".join(r["verdicts"].get(str(x), "—") for x in seeds)]
             for r in s.get("rows", []) if not r.get("stable")]
     if rows:
@@ -445,9 +454,9 @@ def render(folder: Path = FIGURES_DIR, order: list[tuple[str, str]] | None = Non
     out = ["# Results: the report's claims against the package's numbers", ""]
     out += wrap("Written by `dyna-robot report` from the JSON records in this folder (and "
                 "`dyna-robot reproduce` rewrites it at its end): every number here is read from "
-                "one of them; a test fails if this page and the JSONs part. How a verdict is "
-                "decided: [the README](../README.md#how-a-verdict-is-decided). The deviations from "
-                f"the report: [DEVIATIONS.md]({link}).") + [""]
+                "one of them. How a verdict is decided: "
+                f"[the README]({_relative(README, folder)}#how-a-verdict-is-decided). The "
+                f"deviations from the report: [DEVIATIONS.md]({link}).") + [""]
     out += ["## Verdicts", ""] + verdict_summary(halves) + [""]
     out += ["## Index", ""] + index(halves, others) + [""]
     for group, items in halves.items():
