@@ -4,8 +4,8 @@ Each field names the paper's value -- DreamerV3 (Hafner et al. 2023, appendix, t
 hyperparameters) unless said otherwise, Dreamer v1 (Hafner et al. 2020) where V3 has no
 counterpart -- and ours where the CPU budget of this package (2 cores, no GPU; a run must
 fit in about an hour) forces a smaller one. Each difference is marked ``DEVIATION:`` and
-listed in the README's deviations table. ``DreamerConfig.paper_like()`` gives the larger
-configuration meant for ``--device cuda``.
+listed in the deviations table (``figures/DEVIATIONS.md``). ``DreamerConfig.paper_like()``
+gives the larger configuration meant for ``--device cuda``.
 """
 
 from __future__ import annotations

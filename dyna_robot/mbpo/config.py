@@ -5,7 +5,7 @@ Each field names the MBPO paper's value (Janner et al. 2019, appendix C, and the
 code's defaults) and ours where they differ. Differences are forced by the CPU budget of
 this package (a run must fit in minutes on 2 cores, the reference costs about 0.5 s per
 real step) or by the task (a small 2-D maze, not a MuJoCo body); each is marked
-``DEVIATION:`` and listed in the README's deviations table.
+``DEVIATION:`` and listed in the deviations table (``figures/DEVIATIONS.md``).
 """
 
 from __future__ import annotations

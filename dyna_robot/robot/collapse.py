@@ -10,7 +10,7 @@ evaluations *before* it (from the first one at the threshold up to the fall) bes
 *at* it (the fall and the evaluation after). Over seeds: how many runs reached the
 threshold, how many of them fell, how many came back, and per quantity the medians before
 and at the fall and the number of falls in which it rose. What the numbers say is for the
-experiment's README section; the module only measures.
+experiment's claims (``figures/README.md``); the module only measures.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ agent's own settings on top, so a setting of the world is written, checked and
 documented once.
 
 Each field names the paper's value and ours where they differ; a difference carries
-``DEVIATION:`` and a line in the README's deviations table.
+``DEVIATION:`` and a line in the deviations table (``figures/DEVIATIONS.md``).
 """
 
 from __future__ import annotations
