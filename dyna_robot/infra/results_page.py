@@ -45,7 +45,7 @@ EVERY = {"report": "every report experiment", "robot": "every robot experiment"}
 KEEP = "\x1f"  # a space that ``wrap`` does not break at
 ROLE_WORDS = {"sanity check": "sanity check, not counted in the verdict",
               "structural check": "structural check, not counted in the verdict",
-              "ours": "ours (a setting the report never ran), not counted in the verdict"}
+              "ours": "ours: a setting the report never ran, not counted in the verdict"}
 
 
 # -- reading ---------------------------------------------------------------------------------
@@ -222,8 +222,9 @@ def describe_measure(c: dict) -> str | None:
     else:
         text += f" ({method} 95% interval)"
     if "higher" in measure and "lower" in measure:
-        text += (f"; higher in {number(100 * measure['higher'], 0)}% of the pairs, lower in "
-                 f"{number(100 * measure['lower'], 0)}%")
+        which = "paired seeds" if method.startswith("paired") else "pairs of runs"
+        text += (f"; higher in {number(100 * measure['higher'], 0)}%, lower in "
+                 f"{number(100 * measure['lower'], 0)}% of the {which}")
     return text
 
 
