@@ -33,12 +33,13 @@ import numpy as np
 
 from dyna_robot.report.evaluation import spearman
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.report.neural_dyna import is_ours, MAX_STEPS, N_PLANNING, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
+from dyna_robot.report.neural_dyna import (MAX_STEPS, N_PLANNING, REPORT_NETWORK, REPORT_NETWORK_S4,
+                                           TRAINED_NETWORK, is_ours, run_agent, training_stops)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra import intervals
 from dyna_robot.infra.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator, independent_difference
 from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized
-from dyna_robot.worlds import GridWorld
+from dyna_robot.worlds import GridWorldPerLane
 
 P_VALUES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)
 QUICK_P = (1.0, 0.5)
@@ -221,19 +222,25 @@ def run(args) -> dict:
     series, claims = {}, []
     for agent in AGENTS:
         entry, conv, walks, errors, last = {"short": agent.short}, [], [], [], []
-        for p in ps:
-            world = GridWorld(p=p, bump_reward=-1.0)
-            result = run_agent(agent, world, runs, n_trials, rng,
-                               progress=Progress(f"fig_4_10 {agent.short} P={p:g}"))
-            m = result["measures"]
-            conv.append(trials_to_converge(m["greedy_path"]))
-            walks.append(result["steps"][:, 0])
-            last.append(result["steps"][:, -1])
-            errors.append(m["wrong_share"][0])
-            entry[f"P = {p:g}"] = {"steps": result["steps"], "truncated": result["truncated"],
-                                   "greedy_path": m["greedy_path"].T, "trials_to_converge": conv[-1],
+        # every P as lanes of one batch (lane = P index * runs + run), each lane with its P
+        world = GridWorldPerLane(np.repeat(ps, runs), bump_reward=-1.0)
+        result = run_agent(agent, world, runs * len(ps), n_trials, rng,
+                           progress=Progress(f"fig_4_10 {agent.short}, every P"))
+        m = result["measures"]
+        for i, p in enumerate(ps):
+            lanes = np.arange(i * runs, (i + 1) * runs)
+            conv.append(trials_to_converge(m["greedy_path"][:, lanes]))
+            walks.append(result["steps"][lanes, 0])
+            last.append(result["steps"][lanes, -1])
+            errors.append(m["wrong_share"][0][lanes])
+            stops = (training_stops(result["training_log"], lanes)
+                     if "training_log" in result else None)
+            entry[f"P = {p:g}"] = {"steps": result["steps"][lanes],
+                                   "truncated": result["truncated"][lanes],
+                                   "greedy_path": m["greedy_path"][:, lanes].T,
+                                   "trials_to_converge": conv[-1],
                                    "model_wrong_share_after_trial_1": errors[-1],
-                                   "training_stops": result.get("training_stops")}
+                                   "training_stops": stops}
         series[agent.label] = entry
         claims += agent_claims(agent.label, ps, conv, walks, errors, last, n_trials, args.seed,
                                ours=is_ours(agent))

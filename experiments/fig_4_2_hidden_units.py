@@ -48,8 +48,8 @@ def paired(a, b, seed, unit):
 
 # report §4.2: "In all cases, the training error is monotonically decreasing as expected."
 # DEVIATION: "in all cases" is read as at least 80% of the networks of the four sizes,
-# pooled (with 10 networks a size, even 10 of 10 has a Wilson interval reaching down to
-# 0.72, so a per-size test could never clear 0.8).
+# pooled (with 10 networks a size, even 10 of 10 would have a Wilson interval reaching
+# down to 0.72, so a per-size test could not clear 0.8 at small sizes).
 MONOTONE = Rule(above("monotone", 0.8, "more than {threshold:.0%} of all the networks are "
                       f"monotone (their training error never rises more than {MONOTONE_RISE:.0%} "
                       "above its running minimum; Wilson interval of the share, the four sizes "

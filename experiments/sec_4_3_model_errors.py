@@ -38,7 +38,7 @@ N_TRIALS = 5
 
 
 def add_arguments(parser):
-    parser.add_argument("--runs", type=int, default=None, help="runs per agent (default 30; 3 with --quick)")
+    parser.add_argument("--runs", type=int, default=None, help="runs per agent (default 100; 3 with --quick)")
 
 
 def critical_states(world) -> np.ndarray:
@@ -93,7 +93,7 @@ def the_model_is_corrected_where_it_matters(label, on_path, off_path, seed, ours
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=3, full=30)
+    runs = args.runs if args.runs is not None else sized(args, quick=3, full=100)
     if runs < 1:
         raise ValueError("--runs must be >= 1")
     world = GridWorld(p=1.0, bump_reward=-1.0)

@@ -81,3 +81,21 @@ def test_action_applied_with_probability_p_else_one_of_the_other_three(p):
 def test_p_outside_unit_interval_is_an_error(p):
     with pytest.raises(ValueError, match="P is a probability"):
         GridWorld(p=p)
+
+
+def test_a_world_with_a_p_per_lane_moves_each_lane_with_its_own_p():
+    from dyna_robot.worlds import GridWorldPerLane
+    world = GridWorldPerLane([1.0] * 200 + [0.5] * 200)
+    rng = np.random.default_rng(0)
+    lanes = np.arange(400)
+    states = np.full(400, 10)
+    applied_right = np.zeros(400)
+    for _ in range(50):
+        x2, _, _ = world.step(lanes, states, np.full(400, 2), rng)  # RIGHT from cell 10
+        applied_right += x2 == world.next_state[10, 2]
+    assert (applied_right[:200] == 50).all()  # P = 1: the chosen action, always
+    assert abs(applied_right[200:].mean() / 50 - 0.5) < 0.03  # P = 0.5: half the time
+    with pytest.raises(ValueError, match="P"):
+        GridWorldPerLane([1.0, 1.5])
+    with pytest.raises(ValueError):
+        GridWorldPerLane([])

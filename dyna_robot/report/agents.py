@@ -31,7 +31,7 @@ def tabular_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
     if model != "table":
         raise ValueError(f"model must be 'table' or 'perfect', got {model!r}")
     if stochastic_model is None:
-        stochastic_model = world.p < 1.0
+        stochastic_model = bool(np.any(np.asarray(world.p) < 1.0))
     return TableModel(n_lanes, world.n_states, world.n_actions, stochastic=stochastic_model,
                       start=start, candidate_states=world.nonterminal_states), learner
 
@@ -92,6 +92,7 @@ def dyna_agent(world, n_lanes: int, *, model: str, learner: str, rng: np.random.
     elif model == "perfect":
         m = PerfectModel(world, n_lanes, start="any_state")
     else:
-        m = TableModel(n_lanes, world.n_states, world.n_actions, stochastic=world.p < 1.0,
+        m = TableModel(n_lanes, world.n_states, world.n_actions,
+                       stochastic=bool(np.any(np.asarray(world.p) < 1.0)),
                        start=start, candidate_states=world.nonterminal_states)
     return m, q

@@ -329,8 +329,9 @@ def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, walks, tes
 # -- what the §4.2 experiment scripts share --------------------------------------------
 # DEVIATION: the report does not say how many cycles its plots span or how many runs
 # they average; we train 1000 cycles (100 000 pattern presentations at SAMPLES = 100)
-# and average 10 seeds.
-FULL_SEEDS, FULL_CYCLES = 10, 1000
+# on 30 seeds (at 10, the intervals of several §4.1-4.2 claims straddled their thresholds
+# and their verdicts changed with the master seed).
+FULL_SEEDS, FULL_CYCLES = 30, 1000
 QUICK_SEEDS, QUICK_CYCLES = 3, 60
 
 

@@ -109,11 +109,14 @@ def bumps_of_last_trial(world, model) -> np.ndarray:
     return bumps
 
 
-def training_stops(model) -> dict:
+def training_stops(training_log: list[dict], lanes=None) -> dict:
     """What ended the cyclic trainings of a network model (criterion, plateau, cap), how
-    many there were, and the cycles they took (median, max)."""
-    stopped = np.concatenate([e["stopped_by"] for e in model.training_log]) if model.training_log else np.array([])
-    cycles = np.concatenate([e["cycles"] for e in model.training_log]) if model.training_log else np.array([0])
+    many there were, and the cycles they took (median, max); ``lanes``: only theirs."""
+    keep = [np.ones(len(e["lanes"]), dtype=bool) if lanes is None else np.isin(e["lanes"], lanes)
+            for e in training_log]
+    stopped = np.concatenate([e["stopped_by"][k] for e, k in zip(training_log, keep)] or [[]])
+    cycles = np.concatenate([e["cycles"][k] for e, k in zip(training_log, keep)] or [[]])
+    cycles = cycles if len(cycles) else np.array([0])
     return {"trainings": int(len(stopped)),
             **{rule: int((stopped == rule).sum()) for rule in ("criterion", "plateau", "cap")},
             "median_cycles": float(np.median(cycles)), "max_cycles_used": int(cycles.max())}
@@ -139,10 +142,12 @@ def run_agent(setting: AgentSetting, world, n_lanes: int, n_trials: int, rng: np
     result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_PLANNING,
                         rng=rng, planning="after_trial", max_steps_per_trial=MAX_STEPS,
                         measure=measure, checkpoint=checkpoint, progress=progress,
-                        fingerprint={"agent": vars(setting), "lanes": n_lanes, "p": world.p,
+                        fingerprint={"agent": vars(setting), "lanes": n_lanes,
+                                     "p": np.asarray(world.p).tolist(),
                                      **(fingerprint or {})})
     if setting.model == "network" and setting.training == "until":
-        result["training_stops"] = training_stops(model)
+        result["training_stops"] = training_stops(model.training_log)
+        result["training_log"] = model.training_log
     if isinstance(model, NeuralWorldModel):  # the experience file is closed (the table has none)
         model.close()
     return result

@@ -4,10 +4,10 @@
 ids that ``import dyna_robot`` registers (``registration``), and the checks that refuse
 bad settings of the worlds and the run configurations (``checks``)."""
 
-from .grid import ACTION_NAMES, DOWN, LEFT, N_ACTIONS, RIGHT, UP, GridWorld
+from .grid import ACTION_NAMES, DOWN, LEFT, N_ACTIONS, RIGHT, UP, GridWorld, GridWorldPerLane
 from .maze import (DYNA_MAZE, Maze, dyna_maze, parse_maze, shortest_path,
                    shortest_path_length)
 
-__all__ = ["ACTION_NAMES", "DOWN", "LEFT", "N_ACTIONS", "RIGHT", "UP", "GridWorld",
+__all__ = ["ACTION_NAMES", "DOWN", "LEFT", "N_ACTIONS", "RIGHT", "UP", "GridWorld", "GridWorldPerLane",
            "DYNA_MAZE", "Maze", "dyna_maze", "parse_maze", "shortest_path",
            "shortest_path_length"]

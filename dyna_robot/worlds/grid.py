@@ -81,8 +81,10 @@ class GridWorld(World):
         free = self.free_states
         return free[free != self.goal_state]
 
-    def applied_actions(self, actions: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """The actions the world really applies (report §4.3).
+    def applied_actions(self, actions: np.ndarray, rng: np.random.Generator,
+                        p=None) -> np.ndarray:
+        """The actions the world really applies (report §4.3); ``p``: the probability of
+        each entry (default: the world's P).
 
         DEVIATION: the report applies the chosen action "with probability P" and does not
         say what happens otherwise; its example ("try to go up, and actually go down")
@@ -90,9 +92,10 @@ class GridWorld(World):
         so ``p`` is exactly the probability that the chosen action happens.
         """
         actions = np.asarray(actions)
-        if self.p >= 1.0:
+        p = self.p if p is None else p
+        if np.all(p >= 1.0):
             return actions
-        slip = rng.random(actions.shape) >= self.p
+        slip = rng.random(actions.shape) >= p
         other = (actions + rng.integers(1, N_ACTIONS, size=actions.shape)) % N_ACTIONS
         return np.where(slip, other, actions)
 
@@ -106,3 +109,26 @@ class GridWorld(World):
     def reset(self, lanes) -> np.ndarray:
         """The start state of each lane (every trial starts at S)."""
         return np.full(len(lanes), self.start_state, dtype=np.intp)
+
+
+class GridWorldPerLane(GridWorld):
+    """The grid world with a P of its own for each lane: runs that compare P values
+    (Fig. 4.10) advance as lanes of one batch, so the loop's per-step work is paid once
+    for all of them rather than once per P. Lane ``l`` moves exactly as in
+    ``GridWorld(p=p_per_lane[l])``; ``p`` is the array of the lanes' P."""
+
+    def __init__(self, p_per_lane, maze: Maze | None = None, goal_reward: float = 1.0,
+                 bump_reward: float = 0.0):
+        p_per_lane = np.array([probability("P", p)
+                               for p in np.asarray(p_per_lane, dtype=float).ravel()])
+        if len(p_per_lane) == 0:
+            raise ValueError("need the P of at least one lane")
+        super().__init__(maze, p=float(p_per_lane.min()), goal_reward=goal_reward,
+                         bump_reward=bump_reward)
+        self.p = p_per_lane
+
+    def step(self, lanes, states, actions, rng: np.random.Generator):
+        """One move for each lane, each with its lane's P."""
+        applied = self.applied_actions(actions, rng, self.p[lanes])
+        next_states = self.next_state[states, applied]
+        return next_states, self.reward[states, applied], next_states == self.goal_state
