@@ -91,7 +91,10 @@ def test_boltzmann_choice_is_the_inverse_cdf_of_the_report_formula():
 
 
 @pytest.mark.parametrize("stochastic", [False, True])
-def test_every_action_answers_are_the_per_action_answers(stochastic):
+def test_every_action_answers_are_answers_the_table_would_give(stochastic):
+    """Deterministic: exactly ``predict``'s answers. Stochastic: for every known row an
+    outcome the table has seen, with the mean reward seen for it (the draws differ from
+    one ``predict`` per action, so the answers are compared row by row, not by value)."""
     world = GridWorld(p=0.8 if stochastic else 1.0)
     model = TableModel(3, world.n_states, 4, stochastic=stochastic, start="visited_state")
     rng = np.random.default_rng(0)
@@ -102,16 +105,23 @@ def test_every_action_answers_are_the_per_action_answers(stochastic):
         x2, r, term = world.step(lanes, x, a, rng)
         model.observe(lanes, x, a, r, x2, term)
     states = rng.choice(world.nonterminal_states, (4, 3))
-    r_all, x_all, known_all = model.predict_every_action(np.broadcast_to(lanes, states.shape), states,
-                                                         np.random.default_rng(5))
+    lanes_2d = np.broadcast_to(lanes, states.shape)
+    r_all, x_all, known_all = model.predict_every_action(lanes_2d, states, np.random.default_rng(5))
     assert r_all.shape == x_all.shape == known_all.shape == (4, 3, 4)
-    replay = np.random.default_rng(5)
+    assert 0 < known_all.sum() < known_all.size  # some rows seen, some not
     for b in range(4):
-        r, x2, known = model.predict(np.broadcast_to(lanes, states.shape), states,
-                                     np.full(states.shape, b), replay)
+        actions = np.full(states.shape, b)
+        r, x2, known = model.predict(lanes_2d, states, actions, np.random.default_rng(5))
         np.testing.assert_array_equal(known_all[..., b], known)
-        np.testing.assert_array_equal(np.where(known, x_all[..., b], -1), np.where(known, x2, -1))
-        np.testing.assert_array_equal(np.where(known, r_all[..., b], 0), np.where(known, r, 0))
+        if not stochastic:
+            np.testing.assert_array_equal(x_all[..., b][known], x2[known])
+            np.testing.assert_array_equal(r_all[..., b][known], r[known])
+            continue
+        rows = model._key(lanes_2d, states, actions)[known]
+        seen = model.counts[rows, x_all[..., b][known]]
+        assert (seen > 0).all()
+        mean_reward = model.reward_sums[rows, x_all[..., b][known]] / seen
+        np.testing.assert_allclose(r_all[..., b][known], mean_reward)
 
 
 def test_a_continuous_action_model_has_no_every_action_answers():

@@ -126,14 +126,23 @@ class TableModel(WorldModel):
         return self.starts.sample(lanes, n, rng)
 
     def predict(self, lanes, states, actions, rng: np.random.Generator):
-        """``(rewards, next_states, known)``; entries with ``known`` False are meaningless."""
-        key = self._key(lanes, states, actions)
+        """``(rewards, next_states, known)``; entries with ``known`` False are meaningless.
+        A stochastic table draws x' in proportion to the counts (inverse-CDF: the first x'
+        whose cumulative count exceeds u times the total), its reward the mean seen for it;
+        compiled, as this runs for every hypothetical step (``_sample_outcomes``)."""
+        return self._answers(self._key(lanes, states, actions), rng)
+
+    def predict_every_action(self, lanes, states, rng: np.random.Generator):
+        """``predict`` for every action at once (``WorldModel.predict_every_action``): the
+        table rows of all of them in one index array, one call, not one per action."""
+        key = self._key(np.asarray(lanes)[..., None], np.asarray(states)[..., None],
+                        np.arange(self.n_actions))
+        return self._answers(key, rng)
+
+    def _answers(self, key, rng):
         known = self.known[key]
         if not self.stochastic:
             return self.reward[key], self.next_state[key], known
-        # x' drawn in proportion to the counts (inverse-CDF: the first x' whose cumulative
-        # count exceeds u times the total), its reward the mean seen for it; compiled,
-        # as this runs once per hypothetical step (``_sample_outcomes``)
         key = np.ascontiguousarray(key)
         u = rng.random(key.shape)
         rewards, next_states = np.empty(key.shape), np.empty(key.shape, dtype=np.intp)
