@@ -17,7 +17,7 @@ from .sweep import Run, add_sweep_arguments, run_sweep
 def _list(_args) -> int:
     for e in all_experiments():
         pending = "  [full-scale run pending]" if e.full_run_pending else ""
-        print(f"{e.name:32s} {e.report_figure:17s} {e.group:7s} ~{e.minutes:g} min  {e.title}{pending}")
+        print(f"{e.name:32s} {e.report_figure:17s} {e.group:11s} ~{e.minutes:g} min  {e.title}{pending}")
     return 0
 
 

@@ -59,9 +59,11 @@ class Experiment:
     report_figure: str  # e.g. "Fig. 3", or "—" for cross-checks beyond the report
     title: str
     run: Callable[[argparse.Namespace], dict]  # returns {"series", "config", "claims"}
-    # (and optionally "timing", machine-dependent times, and "ablations", diagnoses)
+    # (and optionally "timing", machine-dependent times, "ablations", diagnoses, and
+    # "sensitivity", the measures under the choices the report leaves open)
     plot: Callable[[dict, Path], None]
-    group: str = "report"  # "report": part of `dyna-robot reproduce`; "robot": by name/--all
+    # "report": part of `dyna-robot reproduce`; "robot", "sensitivity": by name or --all
+    group: str = "report"
     add_arguments: Callable[[argparse.ArgumentParser], None] | None = None
     minutes: float = 1.0  # rough full-scale runtime on a laptop, for `dyna-robot list`
     # True while the script is built and tested (--quick) but its full-scale run has not
@@ -201,8 +203,10 @@ def _run_locked(experiment: Experiment, args: argparse.Namespace, out: Path) -> 
         "seed": args.seed,
         "config": result["config"],
         "series": result["series"],
-        # measurements beside the claims (an experiment's diagnoses, e.g. MBPO's ablations)
+        # measurements beside the claims (an experiment's diagnoses, e.g. MBPO's ablations;
+        # the claims' measures under the choices the report leaves open)
         **({"ablations": result["ablations"]} if "ablations" in result else {}),
+        **({"sensitivity": result["sensitivity"]} if "sensitivity" in result else {}),
         "version": __version__,
     }
     record = to_jsonable(record)

@@ -40,8 +40,9 @@ DEVIATIONS = FIGURES_DIR / "DEVIATIONS.md"
 RESULTS_START = "<!-- results: written by `dyna-robot report` from figures/*.json; do not edit -->"
 RESULTS_END = "<!-- end of results -->"
 GROUPS = {"report": "The report's experiments", "robot": "The robot experiments",
-          "other": "Other records"}
-EVERY = {"report": "every report experiment", "robot": "every robot experiment"}
+          "sensitivity": "The sensitivity experiments", "other": "Other records"}
+EVERY = {"report": "every report experiment", "robot": "every robot experiment",
+         "sensitivity": "every sensitivity experiment"}
 KEEP = "\x1f"  # a space that ``wrap`` does not break at
 ROLE_WORDS = {"sanity check": "sanity check, not counted in the verdict",
               "structural check": "structural check, not counted in the verdict",

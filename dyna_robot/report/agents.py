@@ -40,11 +40,15 @@ def neural_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
                         rng: np.random.Generator, representation: int = 4, hidden=(5,),
                         eta: float = 0.05, momentum: float = 0.5, training: str = "once",
                         criterion: float = 0.0, max_cycles: int = 50, rows: str = "all",
-                        patience: int | None = None, min_gain: float = 0.005, experience_path=None):
+                        patience: int | None = None, min_gain: float = 0.005, experience_path=None,
+                        units: str = "tanh", input_scale: str = "unit", init_range: float = 0.5,
+                        momentum_between: str = "kept"):
     """Lookup-table Q-hat with the neural-network world model of report §4.
 
     The network (``neural_model.NeuralWorldModel``) learns between trials from the
     experience file; run it with ``planning="after_trial"`` for the report's schedule.
+    ``units``, ``input_scale``, ``init_range``, ``momentum_between``: the choices the
+    report leaves open (``NeuralWorldModel``); the defaults are the package's.
     Returns ``(model, learner)`` for ``run_dyna`` / ``run_by_trial.run_trials``.
     """
     return dyna_agent(world, n_lanes, model="network", learner="table", rng=rng, policy=policy,
@@ -52,7 +56,10 @@ def neural_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
                       network_model=dict(representation=representation, hidden=hidden, eta=eta,
                                          momentum=momentum, training=training, criterion=criterion,
                                          max_cycles=max_cycles, rows=rows, patience=patience,
-                                         min_gain=min_gain, experience_path=experience_path))
+                                         min_gain=min_gain, experience_path=experience_path,
+                                         units=units, input_scale=input_scale,
+                                         init_range=init_range,
+                                         momentum_between=momentum_between))
 
 
 def table_model_neural_q(world, n_lanes: int, *, policy, gamma: float, rng: np.random.Generator,

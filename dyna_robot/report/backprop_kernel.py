@@ -13,7 +13,8 @@ report's order. ``tests/test_mlp.py`` checks it against the numpy version step b
 ``train_until`` is §4's cyclic training ("shown to the network cyclically until some
 error criteria is met") with the whole loop compiled: cycle after cycle over a lane's
 patterns, after each cycle the training miss (the share of patterns with any output on
-the wrong side of 0, the report's rounding to plus or minus 1), and the stopping rules.
+the wrong side of 0, the report's rounding to plus or minus 1; of 0.5 for logistic units),
+and the stopping rules.
 A cycle of a 3-5-2 network costs about as much as the Python around it, so the miss check
 and the stopping rules live here too, not in a numpy loop over cycles.
 
@@ -22,6 +23,11 @@ loop over inputs outside the one over units, so weight rows are read contiguousl
 sum still adds its terms in the same order: the same numbers), and ``tanh`` is computed
 from one ``exp`` (below: round-off differences only, about 2e-16), which more than halved
 the cost of a step of the 9-30-2 network, where libm's tanh was half of it.
+
+The unit function is tanh by default; a lane marked ``logistic`` uses the logistic
+sigmoid 1 / (1 + e^-z) on every sigmoid unit instead (slope a (1 - a), where tanh's is
+1 - a^2), the usual unit of a 1990 backprop network (report §4.1 names only "sigmoidal
+transfer functions"). Its miss rounds at the unit's midpoint, 0.5, where tanh's rounds at 0.
 """
 
 from __future__ import annotations
@@ -48,6 +54,27 @@ def tanh(z):
     return t if z >= 0.0 else -t
 
 
+@njit(cache=True, inline="always")
+def logistic_sigmoid(z):
+    """1 / (1 + e^-z), from e = exp(-|z|) so that no exp overflows: 1 / (1 + e) for
+    z >= 0, e / (1 + e) below. NaN stays NaN; +-inf give 1 and 0."""
+    e = math.exp(-abs(z))
+    return 1.0 / (1.0 + e) if z >= 0.0 else e / (1.0 + e)
+
+
+@njit(cache=True, inline="always")
+def squash(z, logistic):
+    """A sigmoid unit's activation: the logistic sigmoid where ``logistic``, else tanh."""
+    return logistic_sigmoid(z) if logistic else tanh(z)
+
+
+@njit(cache=True, inline="always")
+def slope(a, logistic):
+    """The unit's derivative from its activation a: a (1 - a) for the logistic sigmoid,
+    1 - a^2 for tanh."""
+    return a * (1.0 - a) if logistic else 1.0 - a ** 2
+
+
 @njit(cache=True)
 def _scratch(masks):
     widest = 0
@@ -58,9 +85,10 @@ def _scratch(masks):
 
 @njit(cache=True)
 def _train_lane(lane, row, weights, biases, weight_steps, bias_steps, masks, eta, momentum,
-                linear, x, targets, active, errors, a, delta, below):
+                linear, x, targets, active, errors, a, delta, below, logistic=False):
     """Lane ``lane``'s patterns ``x[row]`` in order, one backprop step each (skipping
-    those not active; ``row`` is the lane's row in x, targets, active and errors).
+    those not active; ``row`` is the lane's row in x, targets, active and errors);
+    ``logistic``: this lane's sigmoid units are logistic (else tanh).
 
     One function for a whole lane, not one call per pattern: for the 3-5-2 network a call
     per pattern (its tuples of arrays passed each time) costs three times the maths."""
@@ -87,7 +115,7 @@ def _train_lane(lane, row, weights, biases, weight_steps, bias_steps, masks, eta
                     a[k + 1, j] += a_i * w[lane, i, j]
             for j in range(fan_out):
                 z = a[k + 1, j] + b[lane, 0, j]
-                value = z if (last and linear[lane]) else tanh(z)
+                value = z if (last and linear[lane]) else squash(z, logistic)
                 a[k + 1, j] = value * m[lane, 0, j]
         # output error and delta_K = (a_K - t) f'(z_K)
         out_mask = masks[n_layers]
@@ -96,8 +124,7 @@ def _train_lane(lane, row, weights, biases, weight_steps, bias_steps, masks, eta
         for j in range(n_out):
             e = (a[n_layers, j] - targets[row, p, j]) * out_mask[lane, 0, j]
             e_total += e * e
-            slope = 1.0 if linear[lane] else 1.0 - a[n_layers, j] ** 2
-            delta[j] = e * slope
+            delta[j] = e * (1.0 if linear[lane] else slope(a[n_layers, j], logistic))
         errors[row, p] = 0.5 * e_total
         # backward pass with the momentum step, layer by layer from the output
         for k in range(n_layers - 1, -1, -1):
@@ -108,7 +135,7 @@ def _train_lane(lane, row, weights, biases, weight_steps, bias_steps, masks, eta
                     back = 0.0
                     for j in range(fan_out):
                         back += delta[j] * w[lane, i, j]
-                    below[i] = back * (1.0 - a[k, i] ** 2)
+                    below[i] = back * slope(a[k, i], logistic)
             for i in range(fan_in):
                 for j in range(fan_out):
                     step = momentum[lane] * ws[lane, i, j] - eta[lane] * (a[k, i] * delta[j])
@@ -125,23 +152,24 @@ def _train_lane(lane, row, weights, biases, weight_steps, bias_steps, masks, eta
 
 @njit(cache=True)
 def train_sequence(weights, biases, weight_steps, bias_steps, masks, eta, momentum, linear,
-                   x, targets, active, errors):
+                   x, targets, active, errors, logistic):
     """In place: ``weights[k]`` (lanes, fan_in, fan_out) etc. are updated; ``errors``
     (lanes, patterns) receives each pattern's E = 1/2 sum (a_K - t)^2 (0 where skipped).
 
     ``masks[k]`` (lanes, 1, size of layer k) switch off the padding units; ``eta``,
     ``momentum`` (lanes,), ``linear`` (lanes,) bool: linear output units; ``x`` (lanes,
     patterns, inputs), ``targets`` (lanes, patterns, outputs); ``active`` (lanes,
-    patterns) bool: a pattern marked False is skipped, weights and momentum untouched."""
+    patterns) bool: a pattern marked False is skipped, weights and momentum untouched;
+    ``logistic`` (lanes,) bool: logistic sigmoid units (else tanh)."""
     a, delta, below = _scratch(masks)
     for lane in range(active.shape[0]):
         _train_lane(lane, lane, weights, biases, weight_steps, bias_steps, masks, eta, momentum,
-                    linear, x, targets, active, errors, a, delta, below)
+                    linear, x, targets, active, errors, a, delta, below, logistic[lane])
 
 
 @njit(cache=True)
 def train_lanes(weights, biases, weight_steps, bias_steps, masks, eta, momentum, linear,
-                lanes, x, targets, errors):
+                lanes, x, targets, errors, logistic):
     """``train_sequence`` for the listed lanes only: row i of ``x`` (len(lanes), patterns,
     inputs), ``targets`` and ``errors`` belongs to lane ``lanes[i]``; other lanes are
     untouched. (A Dyna step trains the lanes whose trial goes on, without copying them.)"""
@@ -149,11 +177,12 @@ def train_lanes(weights, biases, weight_steps, bias_steps, masks, eta, momentum,
     active = np.ones(x.shape[:2], dtype=np.bool_)
     for i in range(len(lanes)):
         _train_lane(lanes[i], i, weights, biases, weight_steps, bias_steps, masks, eta,
-                    momentum, linear, x, targets, active, errors, a, delta, below)
+                    momentum, linear, x, targets, active, errors, a, delta, below,
+                    logistic[lanes[i]])
 
 
 @njit(cache=True)
-def forward_lanes(weights, biases, masks, linear, lanes, x, out):
+def forward_lanes(weights, biases, masks, linear, lanes, x, out, logistic):
     """The outputs of the listed lanes' networks: ``out[i, p]`` for input ``x[i, p]`` of
     lane ``lanes[i]`` (the numpy forward pass, one row at a time)."""
     a, _, _ = _scratch(masks)
@@ -175,15 +204,16 @@ def forward_lanes(weights, biases, masks, linear, lanes, x, out):
                         a[k + 1, j] += a_u * w[lane, u, j]
                 for j in range(fan_out):
                     z = a[k + 1, j] + b[lane, 0, j]
-                    value = z if (last and linear[lane]) else tanh(z)
+                    value = z if (last and linear[lane]) else squash(z, logistic[lane])
                     a[k + 1, j] = value * m[lane, 0, j]
             for j in range(out.shape[2]):
                 out[i, p, j] = a[n_layers, j]
 
 
 @njit(cache=True)
-def _misses(lane, weights, biases, masks, linear, x, targets, counts, a):
-    """The weighted count of a lane's rows with an output on the wrong side of 0: row p
+def _misses(lane, weights, biases, masks, linear, x, targets, counts, a, logistic):
+    """The weighted count of a lane's rows with an output on the wrong side of the unit's
+    midpoint (0 for tanh, 0.5 for the logistic sigmoid: either way where z = 0): row p
     counts ``counts[lane, p]`` times (0: not a row of this lane). The forward pass is
     written out again here, as in ``forward_lanes``: a shared function called per pattern
     cost more than the arithmetic (see ``_train_lane``)."""
@@ -207,10 +237,13 @@ def _misses(lane, weights, biases, masks, linear, x, targets, counts, a):
                     a[k + 1, j] += a_i * w[lane, i, j]
             for j in range(fan_out):
                 z = a[k + 1, j] + b[lane, 0, j]
-                # only the output's sign is read, and it is z's: no tanh on the last layer
-                a[k + 1, j] = (z if last else tanh(z)) * m[lane, 0, j]
+                # only the output's side of the midpoint is read, and it is z's side of 0:
+                # no squashing on the last layer
+                a[k + 1, j] = (z if last else squash(z, logistic)) * m[lane, 0, j]
+        midpoint = 0.5 if logistic else 0.0
         for j in range(out_mask.shape[2]):
-            if out_mask[lane, 0, j] > 0 and (1.0 if a[n_layers, j] > 0 else -1.0) != targets[lane, p, j]:
+            high = targets[lane, p, j] > midpoint
+            if out_mask[lane, 0, j] > 0 and (a[n_layers, j] > 0) != high:
                 wrong += counts[lane, p]
                 break
     return wrong
@@ -219,7 +252,7 @@ def _misses(lane, weights, biases, masks, linear, x, targets, counts, a):
 @njit(cache=True)
 def train_until(weights, biases, weight_steps, bias_steps, masks, eta, momentum, linear,
                 x, targets, active, check_x, check_targets, check_counts, max_cycles, criterion,
-                patience, min_gain, cycles, stopped):
+                patience, min_gain, cycles, stopped, logistic):
     """Each lane's active patterns, shown cyclically in order until its training miss is
     at most ``criterion`` (``stopped[lane] = CRITERION``), or it has not fallen by
     ``min_gain`` in ``patience`` cycles (``PLATEAU``; ``patience`` 0: never), or after
@@ -227,8 +260,9 @@ def train_until(weights, biases, weight_steps, bias_steps, masks, eta, momentum,
     with no active pattern is left untouched.
 
     The miss, checked after every cycle, is the share of the lane's patterns with an
-    output on the wrong side of 0. It is counted over ``check_x``/``check_targets``, the
-    distinct patterns with their counts ``check_counts``: the weights are fixed while the
+    output on the wrong side of the unit's midpoint (``_misses``). It is counted over
+    ``check_x``/``check_targets``, the distinct patterns with their counts
+    ``check_counts``: the weights are fixed while the
     miss is counted, so a repeated pattern is right or wrong every time alike, and the
     count is the same as over every pattern, for a fraction of the forward passes."""
     a, delta, below = _scratch(masks)
@@ -241,10 +275,11 @@ def train_until(weights, biases, weight_steps, bias_steps, masks, eta, momentum,
         stopped[lane] = CAP
         for _ in range(max_cycles):
             _train_lane(lane, lane, weights, biases, weight_steps, bias_steps, masks, eta,
-                        momentum, linear, x, targets, active, errors, a, delta, below)
+                        momentum, linear, x, targets, active, errors, a, delta, below,
+                        logistic[lane])
             cycles[lane] += 1
             miss = _misses(lane, weights, biases, masks, linear, check_x, check_targets,
-                           check_counts, a) / n
+                           check_counts, a, logistic[lane]) / n
             if miss <= criterion:
                 stopped[lane] = CRITERION
                 break

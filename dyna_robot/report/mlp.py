@@ -23,13 +23,20 @@ K: outputs); ``weights[k]`` and ``biases[k]`` lead out of layer k into layer k +
     a_{k+1} = f(a_k W_k + b_k)            f = tanh on sigmoid units, identity on linear ones
     E = 1/2 sum_j (a_K,j - t_j)^2         the squared error of one pattern
     delta_K = (a_K - t) * f'(z_K)         f'(z) = 1 - a^2 for tanh, 1 for linear units
-    delta_k = (delta_{k+1} W_k^T) * (1 - a_k^2)              for the hidden layers
+    delta_k = (delta_{k+1} W_k^T) * f'(z_k)                  for the hidden layers
     dW_k = -ETA * a_k^T delta_{k+1} + MOM * dW_k(previous pattern);   W_k += dW_k
     db_k = -ETA * delta_{k+1}       + MOM * db_k(previous pattern);   b_k += db_k
 
 DEVIATION (the report is silent): the sigmoid is the bipolar one, tanh, so that binary
 units can reach towards the report's -1 / +1 ("rounded to plus or minus 1"); initial
 weights and biases are drawn uniformly from [-0.5, 0.5].
+
+Both are options (``units``, ``init_range``), for measuring what the report leaves open:
+``units="logistic"`` puts the logistic sigmoid f(z) = 1 / (1 + e^-z), f'(z) = a (1 - a),
+on every sigmoid unit (report §4.1: "sigmoidal transfer functions were used for all
+units"; the usual unit of a 1990 backprop network, with 0/1 or 0.1/0.9 targets, see
+``encodings``), and ``init_range`` sets the half-width of the uniform initial draw.
+``reset_momentum`` forgets the previous change (the momentum term) between trainings.
 """
 
 from __future__ import annotations
@@ -39,6 +46,24 @@ import numpy as np
 from . import backprop_kernel
 
 INIT_RANGE = 0.5  # DEVIATION: initial weights uniform in [-INIT_RANGE, INIT_RANGE]
+# the sigmoid units' function: tanh (the package's), or the logistic sigmoid
+UNIT_FUNCTIONS = ("tanh", "logistic")
+
+
+def _logistic(z: np.ndarray) -> np.ndarray:
+    """1 / (1 + e^-z) without overflow (``backprop_kernel.logistic_sigmoid`` in numpy)."""
+    e = np.exp(-np.abs(z))
+    return np.where(z >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+
+
+def _units_per_lane(units, n_lanes: int) -> np.ndarray:
+    """``units`` (one name, or one per lane) as a (n_lanes, 1, 1) bool: True = logistic."""
+    names = np.broadcast_to(np.asarray(units, dtype=object), (n_lanes,))
+    unknown = sorted({str(u) for u in names} - set(UNIT_FUNCTIONS))
+    if unknown:
+        raise ValueError(f"units must be one of {UNIT_FUNCTIONS} (one, or one per lane), "
+                         f"got {unknown}")
+    return np.array([u == "logistic" for u in names])[:, None, None]
 
 
 def _per_lane(value, n_lanes: int, name: str) -> np.ndarray:
@@ -102,6 +127,12 @@ class BackpropNetwork:
     linear_outputs:
         Output units are linear instead of sigmoid (representation 1 of §4.1); a bool or
         one per lane.
+    units:
+        The sigmoid units' function, "tanh" (the default) or "logistic"; one, or one per
+        lane.
+    init_range:
+        Initial weights and biases are uniform in [-init_range, init_range] (default
+        ``INIT_RANGE``, 0.5).
     active_inputs, active_hidden, active_outputs:
         Per-lane unit counts for lanes smaller than the arrays (see the module text);
         ``active_hidden`` has one entry per hidden layer. ``None``: every unit is used.
@@ -109,7 +140,8 @@ class BackpropNetwork:
 
     def __init__(self, n_inputs: int, hidden: tuple[int, ...], n_outputs: int, n_lanes: int,
                  rng: np.random.Generator, eta=0.05, momentum=0.5, linear_outputs=False,
-                 active_inputs=None, active_hidden=None, active_outputs=None):
+                 active_inputs=None, active_hidden=None, active_outputs=None, units="tanh",
+                 init_range: float = INIT_RANGE):
         hidden = tuple(int(h) for h in np.atleast_1d(hidden))
         if n_inputs < 1 or n_outputs < 1 or not hidden or min(hidden) < 1 or n_lanes < 1:
             raise ValueError(f"every layer and the lane count need at least one unit, got "
@@ -122,6 +154,11 @@ class BackpropNetwork:
         if (self.eta < 0).any() or (self.momentum < 0).any() or (self.momentum >= 1).any():
             raise ValueError("ETA must be >= 0 and MOM in [0, 1)")
         self.linear_outputs = _per_lane(linear_outputs, n_lanes, "linear_outputs") > 0
+        self.logistic = _units_per_lane(units, n_lanes)
+        init_range = float(init_range)
+        if not (np.isfinite(init_range) and init_range > 0):
+            raise ValueError(f"init_range must be a number > 0, got {init_range}")
+        self.init_range = init_range
         active_hidden = [None] * len(hidden) if active_hidden is None else list(active_hidden)
         if len(active_hidden) != len(hidden):
             raise ValueError("active_hidden needs one entry per hidden layer")
@@ -132,8 +169,8 @@ class BackpropNetwork:
         self.weights, self.biases = [], []
         for k, (fan_in, fan_out) in enumerate(zip(self.sizes[:-1], self.sizes[1:])):
             connected = self.masks[k].transpose(0, 2, 1) * self.masks[k + 1]
-            w = rng.uniform(-INIT_RANGE, INIT_RANGE, (n_lanes, fan_in, fan_out)) * connected
-            b = rng.uniform(-INIT_RANGE, INIT_RANGE, (n_lanes, 1, fan_out)) * self.masks[k + 1]
+            w = rng.uniform(-init_range, init_range, (n_lanes, fan_in, fan_out)) * connected
+            b = rng.uniform(-init_range, init_range, (n_lanes, 1, fan_out)) * self.masks[k + 1]
             self.weights.append(w)
             self.biases.append(b)
         # the previous pattern's weight changes, for the momentum term
@@ -144,6 +181,24 @@ class BackpropNetwork:
     def n_layers(self) -> int:
         """Layers of weights: hidden layers + 1."""
         return len(self.weights)
+
+    def _squash(self, z: np.ndarray) -> np.ndarray:
+        """Each lane's sigmoid: tanh, or the logistic sigmoid on the lanes marked so."""
+        if not self.logistic.any():
+            return np.tanh(z)
+        return np.where(self.logistic, _logistic(z), np.tanh(z))
+
+    def _slope(self, a: np.ndarray) -> np.ndarray:
+        """Each lane's f'(z) from its activation: 1 - a^2 (tanh) or a (1 - a) (logistic)."""
+        if not self.logistic.any():
+            return 1.0 - a ** 2
+        return np.where(self.logistic, a * (1.0 - a), 1.0 - a ** 2)
+
+    def reset_momentum(self) -> None:
+        """Forget the previous changes: the next step's momentum term is 0 (every lane)."""
+        for steps in (self.weight_steps, self.bias_steps):
+            for arr in steps:
+                arr[...] = 0.0
 
     # -- recall ---------------------------------------------------------------------
     def forward(self, x: np.ndarray) -> list[np.ndarray]:
@@ -159,9 +214,9 @@ class BackpropNetwork:
         for k, (w, b) in enumerate(zip(self.weights, self.biases)):
             z = activations[-1] @ w + b
             if k == self.n_layers - 1:
-                a = np.where(self.linear_outputs, z, np.tanh(z))
+                a = np.where(self.linear_outputs, z, self._squash(z))
             else:
-                a = np.tanh(z)
+                a = self._squash(z)
             activations.append(a * self.masks[k + 1])  # switched-off units stay 0
         return activations
 
@@ -183,7 +238,8 @@ class BackpropNetwork:
         active = (np.ones(x.shape[:2], dtype=bool) if active is None
                   else np.ascontiguousarray(np.broadcast_to(active, x.shape[:2]), dtype=bool))
         errors = np.zeros(x.shape[:2])
-        backprop_kernel.train_sequence(*self._kernel_arrays(), x, targets, active, errors)
+        backprop_kernel.train_sequence(*self._kernel_arrays(), x, targets, active, errors,
+                                       self._logistic_lanes())
         return errors
 
     def train_lanes(self, lanes, x: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -198,7 +254,8 @@ class BackpropNetwork:
             raise ValueError(f"need one pattern of {self.sizes[0]} inputs and {self.sizes[-1]} "
                              f"targets per listed lane, got {x.shape[1:]}, {targets.shape[1:]}")
         errors = np.zeros((len(lanes), 1))
-        backprop_kernel.train_lanes(*self._kernel_arrays(), lanes, x, targets, errors)
+        backprop_kernel.train_lanes(*self._kernel_arrays(), lanes, x, targets, errors,
+                                    self._logistic_lanes())
         return errors[:, 0]
 
     def outputs_of(self, lanes, x: np.ndarray) -> np.ndarray:
@@ -211,18 +268,21 @@ class BackpropNetwork:
                              f"inputs={self.sizes[0]}), got {x.shape}")
         out = np.empty((len(lanes), x.shape[1], self.sizes[-1]))
         weights, biases, _, _, masks, _, _, linear = self._kernel_arrays()
-        backprop_kernel.forward_lanes(weights, biases, masks, linear, lanes, x, out)
+        backprop_kernel.forward_lanes(weights, biases, masks, linear, lanes, x, out,
+                                      self._logistic_lanes())
         return out
 
     def train_until(self, x: np.ndarray, targets: np.ndarray, lengths, *, max_cycles: int,
                     criterion: float, patience: int | None = None, min_gain: float = 0.0):
         """§4's cyclic training, compiled (``backprop_kernel.train_until``): lane ``l``'s
         first ``lengths[l]`` patterns, shown in order cycle after cycle, until its training
-        miss (a pattern is a miss when any output is on the wrong side of 0, the report's
-        rounding to plus or minus 1) is at most ``criterion``, or it has not fallen by
-        ``min_gain`` in ``patience`` cycles, or ``max_cycles`` cycles have been shown.
+        miss (a pattern is a miss when any output is on the wrong side of the unit's
+        midpoint: 0 for tanh, the report's rounding to plus or minus 1; 0.5 for logistic
+        units) is at most ``criterion``, or it has not fallen by ``min_gain`` in
+        ``patience`` cycles, or ``max_cycles`` cycles have been shown.
 
-        For networks whose targets are all -1 or +1 (representations 2-4). Returns
+        For networks whose targets are binary (representations 2-4): -1 or +1 on tanh
+        lanes, in [0, 1] and off 0.5 on logistic lanes. Returns
         ``(cycles, stopped)`` per lane; ``stopped`` holds ``backprop_kernel.CRITERION``,
         ``PLATEAU`` or ``CAP`` (lanes with no patterns: 0 cycles, ``CAP``).
         """
@@ -233,15 +293,21 @@ class BackpropNetwork:
         if max_cycles < 1:
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
         active = np.arange(x.shape[1])[None, :] < lengths[:, None]
-        if not np.isin(targets[active], (-1.0, 1.0)).all():
-            raise ValueError("train_until rounds outputs to plus or minus 1: targets must be -1 or +1")
+        logistic = np.broadcast_to(self.logistic[:, :, 0], active.shape)
+        if not np.isin(targets[active & ~logistic], (-1.0, 1.0)).all():
+            raise ValueError("train_until rounds tanh outputs to plus or minus 1: their "
+                             "targets must be -1 or +1")
+        t_logistic = targets[active & logistic]
+        if ((t_logistic < 0) | (t_logistic > 1) | (t_logistic == 0.5)).any():
+            raise ValueError("train_until rounds logistic outputs at 0.5: their targets must "
+                             "lie in [0, 1], off 0.5")
         check_x, check_targets, check_counts = _distinct_patterns(x, targets, lengths)
         cycles = np.zeros(self.n_lanes, dtype=np.int64)
         stopped = np.full(self.n_lanes, backprop_kernel.CAP, dtype=np.int64)
         backprop_kernel.train_until(*self._kernel_arrays(), x, targets, active, check_x,
                                     check_targets, check_counts, int(max_cycles),
                                     float(criterion), int(patience or 0), float(min_gain),
-                                    cycles, stopped)
+                                    cycles, stopped, self._logistic_lanes())
         return cycles, stopped
 
     def _checked(self, x, targets):
@@ -279,6 +345,14 @@ class BackpropNetwork:
         self._kernel_cache = (arrays, list(map(id, learned)), learned)
         return arrays
 
+    def _logistic_lanes(self) -> np.ndarray:
+        """(lanes,) bool, contiguous: which lanes' sigmoid units are logistic (kernels')."""
+        cached = self.__dict__.get("_logistic_cache")
+        if cached is None or cached[0] is not self.logistic:
+            cached = (self.logistic, np.ascontiguousarray(self.logistic[:, 0, 0]))
+            self._logistic_cache = cached
+        return cached[1]
+
     def train_pattern(self, x: np.ndarray, target: np.ndarray, learning=None) -> np.ndarray:
         """One backpropagation step on one pattern per lane; returns each lane's error E
         (0 for a lane left untouched).
@@ -301,15 +375,16 @@ class BackpropNetwork:
         a = self.forward(np.asarray(x, dtype=float)[:, None, :])
         output = a[-1]
         error = (output - np.asarray(target, dtype=float)[:, None, :]) * self.masks[-1]
-        # delta of the output layer, dE/dz_K: f'(z) = 1 - a^2 on tanh units, 1 on linear ones
-        delta = error * np.where(self.linear_outputs, 1.0, 1.0 - output ** 2)
+        # delta of the output layer, dE/dz_K: f'(z) = 1 - a^2 on tanh units (a (1 - a) on
+        # logistic ones), 1 on linear ones
+        delta = error * np.where(self.linear_outputs, 1.0, self._slope(output))
         if learning is not None:
             learning = np.asarray(learning, dtype=bool)[:, None, None]
         for k in range(self.n_layers - 1, -1, -1):
             grad_w = a[k].transpose(0, 2, 1) @ delta  # dE/dW_k, (lanes, fan_in, fan_out)
             grad_b = delta
             if k > 0:  # back-propagate through the weights as they were for this pattern
-                delta = (delta @ self.weights[k].transpose(0, 2, 1)) * (1.0 - a[k] ** 2)
+                delta = (delta @ self.weights[k].transpose(0, 2, 1)) * self._slope(a[k])
             # momentum: this pattern's change = -ETA * gradient + MOM * the previous change
             step_w = self.momentum * self.weight_steps[k] - self.eta * grad_w
             step_b = self.momentum * self.bias_steps[k] - self.eta * grad_b
@@ -343,7 +418,7 @@ class BackpropNetwork:
         return np.sqrt(total / count)
 
     # -- a few lanes at a time, and saved state ----------------------------------------
-    _PER_LANE = ("eta", "momentum", "linear_outputs")
+    _PER_LANE = ("eta", "momentum", "linear_outputs", "logistic")
     _PER_LAYER = ("masks", "weights", "biases", "weight_steps", "bias_steps")
 
     def select(self, lanes) -> "BackpropNetwork":
@@ -351,7 +426,7 @@ class BackpropNetwork:
         without paying for all of them; ``assign`` writes it back."""
         lanes = np.asarray(lanes, dtype=np.intp)
         sub = object.__new__(BackpropNetwork)
-        sub.sizes, sub.n_lanes = self.sizes, len(lanes)
+        sub.sizes, sub.n_lanes, sub.init_range = self.sizes, len(lanes), self.init_range
         for name in self._PER_LANE:
             setattr(sub, name, getattr(self, name)[lanes])
         for name in self._PER_LAYER:

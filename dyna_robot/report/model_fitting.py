@@ -32,10 +32,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .encodings import Representation
-from .mlp import BackpropNetwork
+from .mlp import INIT_RANGE, BackpropNetwork
 from ..worlds.grid import GridWorld
 
-SATURATED = 0.95  # a tanh unit with |activation| above this has slope below 0.1
+# a tanh unit with |activation| above this has slope below 0.1 of its largest (a logistic
+# unit: |2 a - 1| above it, the same share of its largest slope)
+SATURATED = 0.95
 N_TEST = 500  # report §4.2: "The number of test samples was always 500."
 MEASURES = ("train_err", "test_err", "train_miss", "test_miss", "weight_rms", "saturation")
 
@@ -55,9 +57,16 @@ class NetworkSetting:
     # training targets are noisy ("insensitive to noisy data", §4); the test set always
     # comes from, and is scored against, the deterministic world: the true model.
     sample_p: float = 1.0
+    # what the report leaves open (``encodings``, ``mlp``); the defaults are the package's
+    units: str = "tanh"  # tanh with -1/+1 targets, or "logistic" (0/1), "logistic_0.1_0.9"
+    input_scale: str = "unit"  # analog inputs in [0, 1], or "bipolar" [-1, 1], "raw"
+    init_range: float = INIT_RANGE  # initial weights uniform in +-init_range
 
     def __post_init__(self):
-        Representation(self.representation)  # validates the number
+        # validates the number and the codings
+        Representation(self.representation, units=self.units, input_scale=self.input_scale)
+        if not self.init_range > 0:
+            raise ValueError(f"init_range must be > 0, got {self.init_range}")
         if self.samples < 1:
             raise ValueError(f"SAMPLES must be >= 1, got {self.samples}")
         if not 0.0 < self.sample_p <= 1.0:
@@ -165,6 +174,13 @@ def _pair_index(world: GridWorld, states: np.ndarray, actions: np.ndarray) -> np
     return lookup[states] * world.n_actions + actions
 
 
+def representation_of(setting: NetworkSetting, world: GridWorld) -> Representation:
+    """The setting's representation for ``world``'s maze and rewards."""
+    return Representation(setting.representation, *world.maze.shape, goal_reward=world.goal_reward,
+                          bump_reward=world.bump_reward, units=setting.units,
+                          input_scale=setting.input_scale)
+
+
 def encoded_pairs(world: GridWorld, rep: Representation) -> tuple[np.ndarray, np.ndarray]:
     """Network inputs and targets of every (state, action) pair, in the deterministic
     world the samples come from."""
@@ -233,20 +249,19 @@ def fit_networks(settings: list[NetworkSetting], n_seeds: int, n_cycles: int,
 
     shape = (len(settings), n_seeds, n_cycles + 1)
     curves = {m: np.zeros(shape) for m in MEASURES}
-    # settings with the same number of hidden layers share one batch of lanes
-    depths = sorted({len(s.hidden) for s in settings})
-    total_steps = n_cycles * len(depths)
-    for d_i, depth in enumerate(depths):
-        group = [i for i, s in enumerate(settings) if len(s.hidden) == depth]
+    # settings with the same number of hidden layers (and initial weight range) share one
+    # batch of lanes
+    batches = sorted({(len(s.hidden), s.init_range) for s in settings})
+    total_steps = n_cycles * len(batches)
+    for d_i, batch in enumerate(batches):
+        group = [i for i, s in enumerate(settings) if (len(s.hidden), s.init_range) == batch]
         _fit_group(world, [settings[i] for i in group], group, n_seeds, n_cycles, rng,
                    walks, test_counts, n_pairs, curves,
                    progress=None if progress is None else
                    (lambda done, _t, base=d_i * n_cycles: progress(base + done, total_steps)))
     constant = np.zeros((len(settings), n_seeds))
     for i, setting in enumerate(settings):
-        _, targets = encoded_pairs(world, Representation(
-            setting.representation, *world.maze.shape, goal_reward=world.goal_reward,
-            bump_reward=world.bump_reward))
+        _, targets = encoded_pairs(world, representation_of(setting, world))
         for seed in range(n_seeds):
             t = targets[walks[setting.sample_p][1][seed, :setting.samples]]
             constant[i, seed] = ((t - t.mean(axis=0)) ** 2).sum(axis=1).mean()
@@ -256,13 +271,13 @@ def fit_networks(settings: list[NetworkSetting], n_seeds: int, n_cycles: int,
 
 def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, walks, test_counts,
                n_pairs, curves, progress):
-    """Settings with one depth as lanes of one network: lane = setting * n_seeds + seed.
+    """Settings with one depth and initial weight range as lanes of one network: lane =
+    setting * n_seeds + seed.
 
     ``walks[P]`` = (pairs tried, pairs applied), each (seeds, samples). The train measures
     score the pairs tried against their true outcomes (for noisy walks, not the noisy
     targets the network saw)."""
-    reps = [Representation(s.representation, *world.maze.shape, goal_reward=world.goal_reward,
-                           bump_reward=world.bump_reward) for s in settings]
+    reps = [representation_of(s, world) for s in settings]
     encoded = [encoded_pairs(world, r) for r in reps]
     n_in = max(r.n_inputs for r in reps)
     n_out = max(r.n_outputs for r in reps)
@@ -274,7 +289,8 @@ def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, walks, tes
         linear_outputs=per_lane([r.linear_outputs for r in reps]),
         active_inputs=per_lane([r.n_inputs for r in reps]),
         active_hidden=[per_lane([s.hidden[k] for s in settings]) for k in range(len(hidden))],
-        active_outputs=per_lane([r.n_outputs for r in reps]))
+        active_outputs=per_lane([r.n_outputs for r in reps]),
+        units=per_lane([r.unit_function for r in reps]), init_range=settings[0].init_range)
     # every pair's inputs and targets, padded to the batch's widths: (lanes, pairs, units)
     pair_x = np.zeros((net.n_lanes, n_pairs, n_in))
     pair_t = np.zeros((net.n_lanes, n_pairs, n_out))
@@ -306,6 +322,10 @@ def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, walks, tes
             rounded = r.round_outputs(out[block, :, :r.n_outputs])
             miss[block] = (rounded != pair_t[block, :, :r.n_outputs]).any(axis=2)
         hidden_a = np.concatenate([h.reshape(net.n_lanes, -1) for h in a[1:-1]], axis=1)
+        if net.logistic.any():  # a logistic unit's distance from its midpoint, as tanh's
+            on = np.concatenate([np.broadcast_to(m, h.shape).reshape(net.n_lanes, -1)
+                                 for m, h in zip(net.masks[1:-1], a[1:-1])], axis=1) > 0
+            hidden_a = np.where(net.logistic[:, :, 0] & on, 2.0 * hidden_a - 1.0, hidden_a)
         n_hidden = sum(m.sum(axis=(1, 2)) for m in net.masks[1:-1])
         values = {"train_err": (sq * train_counts).sum(1), "test_err": (sq * test_w).sum(1),
                   "train_miss": (miss * train_counts).sum(1), "test_miss": (miss * test_w).sum(1),

@@ -53,6 +53,13 @@ class AgentSetting:
     min_gain: float = 0.005  # the fall (a share of the rows) that counts for ``patience``
     eta: float = 0.05  # the report's ETA and MOM (§4.2, final design)
     momentum: float = 0.5
+    # what the report leaves open (``neural_model.NeuralWorldModel``), the package's choices:
+    # DEVIATION: tanh units with -1/+1 targets, analog inputs in [0, 1], initial weights
+    # uniform in +-0.5, the momentum term kept from one training to the next
+    units: str = "tanh"
+    input_scale: str = "unit"
+    init_range: float = 0.5
+    momentum_between: str = "kept"
 
 
 REPORT_NETWORK = AgentSetting("network, report's design (rep. 4, 5 hidden, each sample once)",
@@ -93,7 +100,8 @@ def build_agent(setting: AgentSetting, world, n_lanes: int, rng: np.random.Gener
         eta=setting.eta, momentum=setting.momentum, training=setting.training,
         criterion=setting.criterion, max_cycles=setting.max_cycles, rows=setting.rows,
         patience=setting.patience, min_gain=setting.min_gain, experience_path=experience_path,
-        **common)
+        units=setting.units, input_scale=setting.input_scale, init_range=setting.init_range,
+        momentum_between=setting.momentum_between, **common)
     return model, learner
 
 

@@ -31,12 +31,14 @@ import numpy as np
 from ..loop_parts import WorldModel
 from .encodings import Representation
 from .experience import TransitionLog, truncate_transitions
-from .mlp import BackpropNetwork
+from .mlp import INIT_RANGE, BackpropNetwork
 from .model_fitting import state_action_pairs
 from .table_model import HypotheticalStarts
 
 TRAINING_RULES = ("once", "until")
 ROW_RULES = ("distinct", "all")
+# what the momentum term holds when a training starts (report §4.2 names MOM, not this)
+MOMENTUM_BETWEEN = ("kept", "reset")
 # why a cyclic training ended, per lane and training (``training_log``)
 STOPPED_BY = ("criterion", "plateau", "cap")
 
@@ -52,6 +54,16 @@ class NeuralWorldModel(WorldModel):
         Independent runs, and the generator for the initial weights.
     representation, hidden, eta, momentum:
         The network of §4.2; the defaults are the report's final design.
+    units, input_scale, init_range:
+        What the report leaves open (``encodings``, ``mlp``): the sigmoid units' function
+        and target coding ("tanh", ±1: the package's; "logistic", 0/1; "logistic_0.1_0.9"),
+        the analog inputs' scale ("unit" [0, 1], the package's; "bipolar" [-1, 1]; "raw"
+        cell indices), the initial weights' half-range (0.5, the package's).
+    momentum_between:
+        "kept" (the package's): the momentum term carries the last change of one training
+        into the first step of the next, as one network trained on and on would; "reset":
+        each training (after each trial) starts with no momentum. DEVIATION (the report
+        is silent): "kept" is ours.
     training:
         "once": after each trial, each of its transitions is shown once (the report's
         final algorithm). "until": the stored transitions are shown cyclically until the
@@ -76,23 +88,31 @@ class NeuralWorldModel(WorldModel):
                  hidden=(5,), eta: float = 0.05, momentum: float = 0.5, training: str = "once",
                  criterion: float = 0.0, max_cycles: int = 50, rows: str = "all",
                  patience: int | None = None, min_gain: float = 0.005,
-                 experience_path: str | Path | None = None):
+                 experience_path: str | Path | None = None, units: str = "tanh",
+                 input_scale: str = "unit", init_range: float = INIT_RANGE,
+                 momentum_between: str = "kept"):
         if training not in TRAINING_RULES:
             raise ValueError(f"training must be one of {TRAINING_RULES}, got {training!r}")
         if rows not in ROW_RULES:
             raise ValueError(f"rows must be one of {ROW_RULES}, got {rows!r}")
         if max_cycles < 1:
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
+        if momentum_between not in MOMENTUM_BETWEEN:
+            raise ValueError(f"momentum_between must be one of {MOMENTUM_BETWEEN}, "
+                             f"got {momentum_between!r}")
         if patience is not None and patience < 1:
             raise ValueError(f"patience must be >= 1 or None, got {patience}")
         self.world = world
         self.n_lanes = n_lanes
         self.n_rows, self.n_cols = world.maze.shape
         self.rep = Representation(representation, self.n_rows, self.n_cols,
-                                  goal_reward=world.goal_reward, bump_reward=world.bump_reward)
+                                  goal_reward=world.goal_reward, bump_reward=world.bump_reward,
+                                  units=units, input_scale=input_scale)
         self.net = BackpropNetwork(self.rep.n_inputs, hidden, self.rep.n_outputs, n_lanes, rng,
                                    eta=eta, momentum=momentum,
-                                   linear_outputs=self.rep.linear_outputs)
+                                   linear_outputs=self.rep.linear_outputs,
+                                   units=self.rep.unit_function, init_range=init_range)
+        self.momentum_between = momentum_between
         self.training, self.criterion, self.max_cycles = training, float(criterion), max_cycles
         self.rows, self.patience, self.min_gain = rows, patience, float(min_gain)
         # one entry per cyclic training: {"lanes", "cycles", "stopped_by"} (arrays per lane)
@@ -216,9 +236,11 @@ class NeuralWorldModel(WorldModel):
         for i, (b_x, b_t) in enumerate(batches):
             x[i, :len(b_x)], t[i, :len(b_t)] = b_x, b_t
         net = self.net.select(lanes)  # train only the lanes whose trial ended
+        if self.momentum_between == "reset":  # this training starts with no momentum
+            net.reset_momentum()
         if self.training == "once":  # pattern by pattern, in the order they were stored
             net.train_sequence(x, t, active=np.arange(n)[None, :] < lengths[:, None])
-        elif self.rep.number != 1:  # outputs round to plus or minus 1: the compiled loop
+        elif self.rep.number != 1:  # binary outputs, rounded at the midpoint: compiled
             cycles, stopped = net.train_until(x, t, lengths, max_cycles=self.max_cycles,
                                               criterion=self.criterion, patience=self.patience,
                                               min_gain=self.min_gain)
