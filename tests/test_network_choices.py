@@ -229,8 +229,10 @@ def test_the_world_model_and_the_fit_use_the_options():
 def _table(verdicts):
     """A sensitivity table where the default's verdicts are all "not reproduced" and the
     settings' are ``verdicts`` (choice -> {value: [4 verdicts]}, one schedule pair)."""
+    wrong = {"value": 0.2, "interval": [0.19, 0.21], "n": 10}
     base = {s: {"claims": {c: {"verdict": NOT_REPRODUCED, "value": 0.1, "interval": [0, 0.2]}
-                           for c in CHOICES.CLAIMS}} for s in CHOICES.SCHEDULES}
+                           for c in CHOICES.CLAIMS}, "model wrong after trial 1": wrong}
+            for s in CHOICES.SCHEDULES}
     table = {None: {None: base}}
     for choice, (_, values) in CHOICES.CHOICES.items():
         table[choice] = {}
@@ -239,7 +241,8 @@ def _table(verdicts):
             table[choice][value] = {s: {"claims": {
                 c: {"verdict": v, "value": 0.5, "interval": [0.4, 0.6],
                     "differs from default": CHOICES.verdict_change(NOT_REPRODUCED, v)}
-                for c, v in zip(CHOICES.CLAIMS, got)}} for s in CHOICES.SCHEDULES}
+                for c, v in zip(CHOICES.CLAIMS, got)}, "model wrong after trial 1": wrong}
+                for s in CHOICES.SCHEDULES}
     return table
 
 
@@ -249,6 +252,7 @@ def test_a_choice_matters_where_a_verdict_changes_decisively():
     got = {c: CHOICES.does_not_depend_on(c, table) for c in CHOICES.CHOICES}
     assert got["unit function"]["verdict"] == NOT_REPRODUCED
     assert "oblivious not reproduced -> reproduced" in got["unit function"]["evidence"]
+    assert "the model after trial 1 wrong on 0.20 -> 0.20" in got["unit function"]["evidence"]
     assert got["initial weights"]["verdict"] == INCONCLUSIVE
     assert got["analog input scaling"]["verdict"] == REPRODUCED
     assert all(c["role"] == "ours" and c["value"] == (c["verdict"] == NOT_REPRODUCED) * 2
