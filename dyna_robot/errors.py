@@ -9,3 +9,9 @@ class DamagedFileError(ValueError):
     """A file the package wrote (a checkpoint, an experience file) cannot be read back:
     cut short, emptied, overwritten, or not the package's file. The message names the
     file and says how to continue."""
+
+
+class UnsafeFileError(ValueError):
+    """A file would have to run code to be read (a checkpoint pickled by an older version):
+    refused unless the user says they trust it. The message names the file and how to
+    remake it."""

@@ -153,22 +153,25 @@ def test_a_cut_checkpoint_is_a_damaged_file_naming_it_and_what_to_do(tmp_path, k
     assert isinstance(caught.value, ValueError)  # the command line prints it as one line
 
 
-def test_a_pickle_that_is_not_a_saved_state_is_a_damaged_file(tmp_path):
+def test_a_file_that_is_not_a_saved_state_is_a_damaged_file(tmp_path):
     path = tmp_path / "state.npz"
-    path.write_bytes(pickle.dumps([1, 2, 3]))
-    with pytest.raises(DamagedFileError, match=named(path) + r".*holds a list"):
+    path.write_bytes(b"rows,of,text\n")
+    with pytest.raises(DamagedFileError, match=named(path) + r".*not a saved state"):
         Checkpoint(path).load()
     np.savez(tmp_path / "real.npz", a=np.arange(3))  # a real .npz (a zip) is not ours either
     with pytest.raises(DamagedFileError, match=named(tmp_path / "real.npz")):
         Checkpoint(tmp_path / "real.npz").load()
+    path.write_bytes(pickle.dumps([1, 2, 3]))  # an old pickled one: trusted, it is checked too
+    with pytest.raises(DamagedFileError, match=named(path) + r".*holds a list"):
+        Checkpoint(path, trust=True).load()
 
 
 def test_a_save_that_fails_midway_leaves_the_old_checkpoint_and_no_temporary(tmp_path):
     path = tmp_path / "checkpoint.pt"
     checkpoint = a_checkpoint(path)
     before = path.read_bytes()
-    with pytest.raises((pickle.PicklingError, AttributeError, TypeError)):
-        checkpoint.save({"q": np.arange(10_000.0), "bad": lambda: None})  # fails after some bytes
+    with pytest.raises(TypeError):
+        checkpoint.save({"q": np.arange(10_000.0), "bad": lambda: None})  # not data: refused
     assert path.read_bytes() == before
     assert not path.with_name(path.name + ".tmp").exists()
     assert checkpoint.load()["rows"] == [{"step": 1}]

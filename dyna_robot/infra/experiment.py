@@ -26,6 +26,7 @@ from typing import Callable
 import numpy as np
 
 from .. import __version__
+from .checkpoint import trusting
 from .output import OutputError, output_lock, prepare_output_dir, write_atomic
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -155,6 +156,9 @@ def parser_for(experiment: Experiment) -> argparse.ArgumentParser:
                         help="folder for the PNG and JSON (default: figures/, or figures/quick/ with --quick)")
     parser.add_argument("--redraw", action="store_true",
                         help="draw the figure again from its saved JSON, without rerunning")
+    parser.add_argument("--trust-checkpoints", action="store_true",
+                        help="also resume checkpoints pickled by an older version (reading a "
+                             "pickle can run code: only for checkpoints you made yourself)")
     if experiment.add_arguments is not None:
         experiment.add_arguments(parser)
     return parser
@@ -172,9 +176,10 @@ def run_experiment(experiment: Experiment, args: argparse.Namespace) -> dict:
     The output folder is checked before the work and locked for it (a second run of the
     same experiment into the same folder is refused, ``output.OutputLocked``); the JSON is
     written first and whole (``output.write_atomic``), then the PNG, so a result is kept
-    even where the figure cannot be drawn."""
+    even where the figure cannot be drawn. ``--trust-checkpoints`` holds for the run and
+    the worker processes it starts (``checkpoint.trusting``)."""
     out = prepare_output_dir(output_dir(args))
-    with output_lock(out, experiment.name):
+    with output_lock(out, experiment.name), trusting(getattr(args, "trust_checkpoints", False)):
         return _run_locked(experiment, args, out)
 
 

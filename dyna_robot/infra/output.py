@@ -4,8 +4,9 @@ or not at all.
 
 A run that finishes must not lose its result to a folder it cannot write (the check comes
 first), a half-written JSON must never replace a good one (a temporary file in the same
-folder, then one rename), and two runs of the same experiment into the same folder would
-interleave their rows: the second is refused with the first one's name.
+folder, then one rename), and two runs of the same experiment into the same folder, or two
+writers of one run's folder, would interleave their rows: the second is refused with the
+first one's name. Lock and temporary files are never opened through a planted link.
 """
 
 from __future__ import annotations
@@ -13,9 +14,12 @@ from __future__ import annotations
 import contextlib
 import datetime
 import os
+import shutil
 import socket
 import tempfile
 from pathlib import Path
+
+from .no_follow import open_existing, open_new
 
 try:  # POSIX: an advisory lock the kernel drops when its holder dies
     import fcntl
@@ -70,16 +74,56 @@ def output_lock(out: Path, name: str):
     run ends (removing it could let two later runs both think they hold it), and a lock
     left by a run that died is free again: the kernel drops the lock with its process.
     """
-    path = Path(out) / f".{name}.lock"
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    def refusal(holder: str) -> OutputError:
+        return OutputLocked(f"{out}: {name} is already being run into this folder by "
+                            f"{holder}; wait for it to finish, or give another --out")
+    with held_lock(Path(out) / f".{name}.lock", refusal) as path:
+        yield path
+
+
+@contextlib.contextmanager
+def run_folder_lock(folder: Path):
+    """Hold the lock of one run's folder (``.run.lock``) for the ``with`` block: the one
+    writer of its metrics and checkpoint, whichever experiment (or direct call) runs it.
+    Two experiments share run folders (``model_error_compounding`` resumes
+    ``mbpo_robot``'s runs), so an experiment's own lock cannot keep them apart."""
+    def refusal(holder: str) -> OutputError:
+        return OutputLocked(f"{folder}: this run's folder is being written by {holder}; wait "
+                            "for it to finish (it may be another experiment that shares the "
+                            "run), or give another --out")
+    with held_lock(Path(folder) / ".run.lock", refusal) as path:
+        yield path
+
+
+def start_afresh(out_dir: str | Path) -> None:
+    """Empty a run's folder for a fresh start (its lock file aside), holding its lock, so
+    that a run another process is writing there is refused rather than deleted under it."""
+    out = Path(out_dir)
+    if not out.is_dir():
+        return
+    with run_folder_lock(out) as lock:
+        for child in out.iterdir():
+            if child == lock:
+                continue
+            if child.is_dir() and not child.is_symlink():
+                shutil.rmtree(child)
+            else:
+                child.unlink()
+
+
+@contextlib.contextmanager
+def held_lock(path: Path, refusal):
+    """Hold an exclusive lock on the file ``path`` (made if needed, never through a link:
+    ``no_follow``) for the ``with`` block, writing this process into it; where another
+    holds it, raise ``refusal(holder)``, the holder as its lock file names it."""
+    fd = open_existing(path, os.O_RDWR | os.O_CREAT)
     try:
         if fcntl is not None:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 holder = os.pread(fd, 4096, 0).decode(errors="replace").strip() or "another run"
-                raise OutputLocked(f"{out}: {name} is already being run into this folder by "
-                                   f"{holder}; wait for it to finish, or give another --out") from None
+                raise refusal(holder) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, (_holder() + "\n").encode(), 0)
         yield path
@@ -91,11 +135,13 @@ def output_lock(out: Path, name: str):
 
 def write_atomic(path: Path, data: str | bytes) -> None:
     """Write ``data`` to ``path`` whole or not at all: a temporary file in the same
-    folder, flushed to disk, then renamed over ``path`` (one step for the file system)."""
+    folder (new, never through a link: ``no_follow``), flushed to disk, then renamed over
+    ``path`` (one step for the file system)."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    fd = open_new(tmp)
     try:
-        with open(tmp, "wb") as f:
+        with os.fdopen(fd, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
             f.flush()
             os.fsync(f.fileno())

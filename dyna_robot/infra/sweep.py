@@ -81,6 +81,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from .no_follow import open_new
+
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                     "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
 RECORD_KEYS = ("name", "fn", "config", "seed", "result", "seconds")
@@ -323,7 +325,8 @@ def _write_json_atomic(path: Path, data: dict) -> None:
     # Write beside the target and rename: a reader (or a resumed sweep) sees the old file or
     # the whole new one, never half of it, even if this process is killed mid-write.
     tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=1))
+    with os.fdopen(open_new(tmp), "w") as f:  # a new file, never through a planted link
+        f.write(json.dumps(data, indent=1))
     os.replace(tmp, path)
 
 

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DamagedFileError
+from ..infra.no_follow import open_existing, replace_with
 from ..worlds.grid import N_ACTIONS
 
 COLUMNS = ("lane", "trial", "step", "x", "y", "action", "reward", "next_x", "next_y")
@@ -50,10 +51,13 @@ class TransitionLog:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if append:
             self.rows_written = len(load_transitions(self.path, shape=shape)["lane"])
-            self._file = self.path.open("a", newline="")
+            flags = os.O_WRONLY | os.O_APPEND
         else:
             self.rows_written = 0
-            self._file = self.path.open("w", newline="")
+            flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC
+        # never through a link planted in the file's place (``infra.no_follow``)
+        self._file = os.fdopen(open_existing(self.path, flags), "w", newline="")
+        if not append:
             self._file.write(",".join(COLUMNS) + "\n")
             self._file.flush()
 
@@ -185,11 +189,5 @@ def truncate_transitions(path: str | Path, n_rows: int,
                                "this run's; delete it and the run's checkpoint to start the "
                                "run afresh")
     data = _parse(head, path, shape)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(head)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)  # the old file is still whole; leave no half copy
-        raise
+    replace_with(path, head.encode())  # whole or not at all, never through a planted link
     return data

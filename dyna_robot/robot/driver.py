@@ -17,6 +17,7 @@ the evaluation episodes' seeds, and each part's weights, sampling and minibatche
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import sys
@@ -31,6 +32,8 @@ import torch
 from ..dyna import run_dyna
 from ..errors import DamagedFileError, NonFiniteError
 from ..infra.checkpoint import Checkpoint
+from ..infra.no_follow import open_existing, replace_with
+from ..infra.output import run_folder_lock
 from ..loop_parts import Learner, WorldModel
 from ..seeding import integer_seeds, numpy_generator, spawn_streams
 from ..worlds.maze import spread_cells
@@ -145,22 +148,35 @@ def read_metrics(path: str | Path) -> list[dict]:
     return rows
 
 
-def keep_rows(path: Path, n_rows: int) -> None:
-    """Cut the metrics file back to its header and first ``n_rows`` rows (a resumed run
-    rewrites what came after its checkpoint)."""
-    keep_lines(path, 1 + n_rows)
+def write_metrics(path: Path, columns, rows: list[dict]) -> None:
+    """Write the metrics file afresh: the header and ``rows``, whole or not at all. A
+    resumed run writes the rows its checkpoint counts, so the file holds each of them
+    once, whatever became of it (deleted, cut short, rows written after the checkpoint)."""
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(columns)
+    writer.writerows([row[c] for c in columns] for row in rows)
+    replace_with(path, text.getvalue().encode())
+
+
+def append_line(path: Path, text: str) -> None:
+    """Append ``text`` to ``path`` (never through a planted link: ``infra.no_follow``),
+    on disk before this returns: the checkpoint saved next counts it, so it must not be
+    lost in a crash that keeps the checkpoint."""
+    fd = open_existing(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
+    with os.fdopen(fd, "w", newline="") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def keep_lines(path: Path, n_lines: int) -> None:
     """Cut a file back to its first ``n_lines`` lines (nothing if it does not exist)."""
     if not path.exists():
         return
-    with open(path, newline="") as f:  # keep the csv module's line endings as they are
+    with open(path, newline="") as f:  # keep the line endings as they are
         lines = f.read().splitlines(keepends=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", newline="") as f:
-        f.write("".join(lines[:n_lines]))
-    os.replace(tmp, path)
+    replace_with(path, "".join(lines[:n_lines]).encode())
 
 
 def _same_run(config_type):
@@ -179,20 +195,31 @@ def _same_run(config_type):
 
 
 def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object, dict], Agent], *,
-                resume: bool = False, progress: bool = True, label: str = "agent") -> dict:
+                resume: bool = False, progress: bool = True, label: str = "agent",
+                trust: bool | None = None) -> dict:
     """Run ``build(config, streams)``'s agent to ``config.total_steps`` real steps (or
     until ``config.solved``); return the metrics rows and a summary.
 
-    Writes ``config.json``, ``metrics.csv`` and ``checkpoint.pt`` into ``out_dir``. A
-    non-finite loss or prediction stops the run with ``NonFiniteError``; the last good
-    checkpoint is left as it was. ``config`` is a ``robot.config.RobotRunConfig``.
+    Writes ``config.json``, ``metrics.csv`` and ``checkpoint.pt`` into ``out_dir``,
+    holding the folder's lock (``infra.output.run_folder_lock``) the whole time: a second
+    writer of the same folder is refused, naming the first. A non-finite loss or
+    prediction stops the run with ``NonFiniteError``; the last good checkpoint is left as
+    it was. ``config`` is a ``robot.config.RobotRunConfig``; ``trust``: resume from a
+    checkpoint pickled by an older version (``infra.checkpoint``).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    if config.threads is not None:
-        torch.set_num_threads(config.threads)
     if config.device.startswith("cuda") and not torch.cuda.is_available():
         raise RuntimeError("--device cuda was asked for, but torch sees no GPU here")
+    with run_folder_lock(out):
+        return _train_locked(config, seed, out, build, resume=resume, progress=progress,
+                             label=label, trust=trust)
+
+
+def _train_locked(config, seed: int, out: Path, build, *, resume: bool, progress: bool,
+                  label: str, trust: bool | None) -> dict:
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
     streams = spawn_streams(seed, STREAMS)
     agent = build(config, streams)
     world, model, learner = agent.world, agent.model, agent.learner
@@ -200,7 +227,8 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
     rng = numpy_generator(streams["loop"])  # the loop's own generator (the parts have theirs)
     episode_seeds = integer_seeds(streams["evaluation"], config.eval_episodes)
     identity = {"config": config.to_dict(), "seed": seed}
-    checkpoint = Checkpoint(out / "checkpoint.pt", identity, same=_same_run(type(config)))
+    checkpoint = Checkpoint(out / "checkpoint.pt", identity, same=_same_run(type(config)),
+                            trust=trust)
     metrics_path = out / "metrics.csv"
     trials_path = out / "trials.jsonl"  # with config.log_trials: each evaluation's trials
     rows: list[dict] = []
@@ -213,15 +241,13 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
         world.load_state_dict(saved["world"])
         rng.bit_generator.state = saved["rng"]
         loop, rows = saved["loop"], saved["rows"]
-        keep_rows(metrics_path, len(rows))
         if config.log_trials:
             keep_lines(trials_path, len(rows))
-    else:
-        with open(metrics_path, "w", newline="") as f:
-            csv.writer(f).writerow(columns)
-        if config.log_trials:
-            trials_path.write_text("")
-    (out / "config.json").write_text(json.dumps({**identity, "label": label}, indent=2))
+    elif config.log_trials:
+        replace_with(trials_path, b"")
+    # the file's rows are the checkpoint's, each once (none for a fresh start)
+    write_metrics(metrics_path, columns, rows)
+    replace_with(out / "config.json", json.dumps({**identity, "label": label}, indent=2).encode())
     started_wall = time.perf_counter() - loop["elapsed_wall"]
     started_cpu = time.process_time() - loop["elapsed_cpu"]
 
@@ -233,8 +259,8 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
     def record() -> None:
         measured = evaluate(learner, config, episode_seeds, details=config.log_trials)
         if config.log_trials:  # one line per evaluation, beside metrics.csv's row
-            with open(trials_path, "a") as f:
-                f.write(json.dumps({"step": learner.real_steps, "trials": measured.pop("trials")}) + "\n")
+            line = json.dumps({"step": learner.real_steps, "trials": measured.pop("trials")})
+            append_line(trials_path, line + "\n")
         row = {"step": learner.real_steps, "trials": loop["trials"], "updates": learner.updates,
                "wall_s": time.perf_counter() - started_wall, "cpu_s": time.process_time() - started_cpu,
                **measured}
@@ -243,8 +269,9 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
         row["train_return"] = float(np.mean([f[0] for f in recent])) if recent else float("nan")
         row.update(agent.metrics())
         rows.append(row)
-        with open(metrics_path, "a", newline="") as f:
-            csv.writer(f).writerow([row[c] for c in columns])
+        text = io.StringIO(newline="")
+        csv.writer(text).writerow([row[c] for c in columns])
+        append_line(metrics_path, text.getvalue())  # on disk before a checkpoint counts it
         if progress:
             print(f"[{label} seed {seed}] step {row['step']}/{config.total_steps}  eval success "
                   f"{row['eval_success']:.1f}  return {row['eval_return']:.2f}  "
@@ -283,10 +310,14 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
     return {"rows": rows, "summary": summarise(rows), "label": label, "seed": seed}
 
 
-def load_parts(run_dir: str | Path, config, seed: int, build: Callable[[object, dict], Agent]) -> Agent:
+def load_parts(run_dir: str | Path, config, seed: int, build: Callable[[object, dict], Agent], *,
+               trust: bool | None = None) -> Agent:
     """The agent of a finished run, its learner and world model restored from the run's
-    checkpoint (for experiments that study a trained model)."""
-    saved = Checkpoint(Path(run_dir) / "checkpoint.pt").load()
+    checkpoint (for experiments that study a trained model). The checkpoint must be this
+    run's (``config`` and ``seed``): another run's is refused before its state is read."""
+    identity = {"config": config.to_dict(), "seed": seed}
+    saved = Checkpoint(Path(run_dir) / "checkpoint.pt", identity, same=_same_run(type(config)),
+                       trust=trust).load()
     if saved is None:
         raise FileNotFoundError(f"no checkpoint in {run_dir}: run it first")
     agent = build(config, spawn_streams(seed, STREAMS))

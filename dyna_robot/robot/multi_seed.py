@@ -13,12 +13,12 @@ from __future__ import annotations
 import concurrent.futures as cf
 import importlib
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
 
 from ..infra.experiment import FIGURES_DIR, output_dir
+from ..infra.output import start_afresh
 from ..infra.sweep import Run, run_sweep
 
 RUNS_DIR = FIGURES_DIR / "runs"  # the full-scale runs' folder when no --out is given
@@ -68,8 +68,8 @@ def run_agents(experiment: str, agents: dict, seeds, args, quick: bool) -> dict:
         for seed in seeds_per_agent[label]:
             run_dir = run_dir_of(args, experiment, label, seed)
             name = run_dir.name
-            if not args.resume and run_dir.exists():
-                shutil.rmtree(run_dir)
+            if not args.resume:  # under the folder's lock: a run being written is not deleted
+                start_afresh(run_dir)
             spec = {"run_module": config.RUN_MODULE, "config": config.to_dict(),
                     "run_dir": str(run_dir), "label": label, "progress": not quick}
             runs.append(Run(name=name, fn=ENTRY, config=spec, seed=seed))
