@@ -34,7 +34,8 @@ def write(f: IO[bytes], identity, state) -> None:
     """Save ``state`` (and ``identity``, JSON-able) into the open binary file ``f``."""
     arrays: list[np.ndarray] = []
     tree = _encode(state, arrays, "state")
-    entries = {"format": _text(FORMAT), "identity": _text(json.dumps(_encode(identity, None, "identity"))),
+    entries = {"format": _text(FORMAT),
+               "identity": _text(json.dumps(_encode(identity, None, "identity"))),
                "tree": _text(json.dumps(tree))}
     entries.update({str(i): a for i, a in enumerate(arrays)})
     np.savez(f, **entries)

@@ -29,8 +29,9 @@ class PlantedLinkError(OSError):
 
 
 def _refuse(path: Path, what: str) -> PlantedLinkError:
-    return PlantedLinkError(f"{path} is {what}, where this run keeps a file of its own; it is not "
-                            "followed. Remove it (someone else may have put it there) and run again")
+    return PlantedLinkError(f"{path} is {what}, where this run keeps a file of its own; it is "
+                            "not followed. Remove it (someone else may have put it there) and "
+                            "run again")
 
 
 def open_new(path: str | Path) -> int:

@@ -7,7 +7,9 @@ nothing is in flight, it evaluates the policy, streams a row of metrics to
 ``metrics.csv``, and saves a checkpoint (``infra.checkpoint``: networks, optimisers,
 buffers, generator states, counters). ``resume=True`` continues from the checkpoint: the
 interrupted trial is run again from its start, so no real transition is lost or doubled
-and the run ends at the same step count.
+and the run ends at the same step count, and ``metrics.csv`` is written again from the
+checkpoint's rows (each row is on disk before the checkpoint that counts it). One run
+writes into a folder at a time: ``train_agent`` holds the folder's lock.
 
 Every random draw of a run comes from one of the independent streams of its seed
 (``seeding.spawn_streams(seed, STREAMS)``): the loop's own generator, the world's noise,

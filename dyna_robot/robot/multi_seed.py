@@ -59,7 +59,9 @@ def run_agents(experiment: str, agents: dict, seeds, args, quick: bool) -> dict:
     ``seeds``: the seeds of every agent, or {label: seeds} where agents run different
     numbers of seeds (a cheap agent more: "more for SAC, which is cheap").
     ``args`` carries the sweep options (--jobs, --scheduler, --resume). Without --resume a
-    run's old folder is removed first, so the numbers are always this code's.
+    run's old folder is emptied first, so the numbers are always this code's; that is done
+    holding the folder's lock, so a run another process is writing there is refused, not
+    deleted under it.
     """
     root = runs_dir(args) / experiment
     seeds_per_agent = seeds if isinstance(seeds, dict) else {label: seeds for label in agents}
