@@ -250,3 +250,18 @@ def test_every_row_is_on_disk_before_the_checkpoint_that_counts_it(tmp_path, mon
     monkeypatch.setattr(Checkpoint, "save", save)
     run(tmp_path)
     assert synced.count(str(tmp_path / "metrics.csv")) == 5
+
+
+def test_an_experiment_sharing_a_run_being_written_stops_with_one_line(tmp_path, capsys):
+    """``model_error_compounding`` resumes ``mbpo_robot``'s runs: while one is being written
+    (here: its lock held), it stops at once with one line naming the holder, exit 2."""
+    from dyna_robot.infra.experiment import main
+    from dyna_robot.infra.registry import load_experiment
+
+    folder = tmp_path / "runs" / "mbpo_robot" / "mbpo-seed0"
+    folder.mkdir(parents=True)
+    with run_folder_lock(folder):
+        code = main(load_experiment("model_error_compounding"), ["--quick", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and f"process {os.getpid()}" in err
+    assert not (folder / "metrics.csv").exists()

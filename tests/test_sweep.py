@@ -336,3 +336,62 @@ def test_scheduler_local_starts_its_own_cluster_and_survives_a_killed_worker(tmp
     assert result.results == {r.name: sweep.demo_run(r.config, r.seed) for r in runs}
     # Dask retries the run on other workers (each restarted by its nanny), then gives up.
     assert list(result.failed) == ["killed"] and "KilledWorker" in result.failed["killed"]
+
+
+def test_scheduler_local_listens_on_this_machine_only_and_only_to_its_own_client(tmp_path,
+                                                                                  monkeypatch):
+    """A Dask scheduler runs code for any client that connects: --scheduler local's is on
+    127.0.0.1, with TLS both ways, so a client without the sweep's credentials -- another
+    user of the machine -- is refused, with or without a certificate of its own."""
+    distributed = pytest.importorskip("distributed", reason=DASK_REASON)
+    pytest.importorskip("cryptography", reason="the local cluster's TLS needs cryptography")
+    import asyncio
+    import ssl
+
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    started = []
+
+    class Recorded(distributed.LocalCluster):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            started.append(self.scheduler_address)
+
+    monkeypatch.setattr(distributed, "LocalCluster", Recorded)
+    executor, close = sweep._dask_executor("local", 1)
+    try:
+        address = started[0]
+        assert address.startswith("tls://127.0.0.1:")
+        ours = executor.submit(sweep.demo_run, {"n": 10}, 0).result()  # its own client works
+        assert ours == sweep.demo_run({"n": 10}, 0)
+        with pytest.raises(Exception, match="certificate does not match"):
+            distributed.Client(address, timeout=5, security=Security.temporary())
+        bare = ssl.create_default_context()
+        bare.check_hostname, bare.verify_mode = False, ssl.CERT_NONE  # TLS, but no certificate
+
+        async def intrude():
+            comm = await connect(address, timeout=5, ssl_context=bare)
+            await comm.write({"op": "identity"})
+            return await comm.read()
+
+        with pytest.raises(Exception, match="CERTIFICATE_REQUIRED"):
+            asyncio.run(intrude())
+    finally:
+        close()
+
+
+def test_a_remote_scheduler_without_tls_gets_a_warning(monkeypatch, capsys):
+    distributed = pytest.importorskip("distributed", reason=DASK_REASON)
+
+    class Unconnected:  # no cluster needed: the warning comes before the connection
+        def __init__(self, address):
+            self.address = address
+
+        def get_executor(self, pure):
+            return None
+
+    monkeypatch.setattr(distributed, "Client", Unconnected)
+    sweep._dask_executor("tcp://head:8786", 1)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "runs code for every client" in err and "TLS" in err

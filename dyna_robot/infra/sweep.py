@@ -26,8 +26,12 @@ seed), and :func:`run_sweep` runs it:
   spreads over many machines (each needs this package and the run functions installed;
   results come back to this process, no shared file system is needed).
   ``scheduler="local"`` starts a ``distributed.LocalCluster`` of ``jobs`` single-threaded
-  worker processes. Dask is an optional extra (``pip install "dyna_robot[sweep]"``):
-  it is imported only here, and a clear ImportError says how to install it.
+  worker processes, on 127.0.0.1 with TLS credentials of its own, so no other user of the
+  machine can connect to it (a Dask scheduler runs code for whoever does); a remote
+  scheduler's address without ``tls://`` gets a warning saying so (a ``tls://`` one takes
+  its credentials from Dask's configuration). Dask is an optional extra (``pip install
+  "dyna_robot[sweep]"``): it is imported only here, and a clear ImportError says how to
+  install it.
 
 Whatever runs them, the results are the same numbers: the worker round-trips each
 result through JSON before returning it, and the sweep process writes it to
@@ -459,11 +463,20 @@ def _dask_executor(scheduler: str, jobs: int):
     cluster = None
     if scheduler == "local":
         # Single-threaded worker processes, like --jobs: one run per core, and a run that
-        # kills its process takes only its own worker (which Dask restarts).
+        # kills its process takes only its own worker (which Dask restarts). A Dask
+        # scheduler runs code for any client that connects, so this one listens on
+        # 127.0.0.1 only, with TLS both ways (``Security.temporary``): a certificate made
+        # for this sweep, held in memory, that other users of the machine do not have.
         cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1,
-                                           processes=True, dashboard_address=None)
+                                           processes=True, dashboard_address=None,
+                                           host="127.0.0.1", protocol="tls://",
+                                           security=_temporary_security())
         client = distributed.Client(cluster)
     else:
+        if not scheduler.startswith("tls://"):
+            print(f"warning: --scheduler {scheduler}: a Dask scheduler runs code for every client "
+                  "that reaches it; keep it on a network only you use, or secure it with TLS "
+                  "(https://distributed.dask.org/en/latest/tls.html)", file=sys.stderr)
         client = distributed.Client(scheduler)
     # pure=False: a rerun is a new computation, never a result Dask cached from before.
     executor = client.get_executor(pure=False)
@@ -474,6 +487,18 @@ def _dask_executor(scheduler: str, jobs: int):
             cluster.close()
 
     return executor, close
+
+
+def _temporary_security():
+    """TLS credentials made for one local cluster (its scheduler, workers and client)."""
+    from distributed.security import Security
+
+    try:
+        return Security.temporary()
+    except ImportError as e:  # it makes the certificate with the cryptography package
+        raise ImportError("--scheduler local secures its cluster with TLS credentials made "
+                          "for the sweep, which needs the cryptography package: pip install "
+                          f"cryptography. {_INSTALL_HINT}") from e
 
 
 def _error_text(future: cf.Future) -> str:
