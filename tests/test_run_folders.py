@@ -105,6 +105,15 @@ def test_a_fresh_start_empties_the_folder_but_its_lock(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == [".run.lock"]
 
 
+def test_a_fresh_start_does_not_empty_a_folder_a_planted_link_points_to(tmp_path):
+    (tmp_path / "precious").mkdir()
+    (tmp_path / "precious" / "thesis.tex").write_text("years of work")
+    (tmp_path / "mbpo-seed0").symlink_to(tmp_path / "precious")
+    with pytest.raises(PlantedLinkError, match="mbpo-seed0 is a symbolic link"):
+        start_afresh(tmp_path / "mbpo-seed0")
+    assert (tmp_path / "precious" / "thesis.tex").read_text() == "years of work"
+
+
 # -- planted links -------------------------------------------------------------------
 
 

@@ -42,6 +42,7 @@ def build(config: DreamerConfig, streams: dict) -> Agent:
 
 
 def train(config: DreamerConfig, seed: int, out_dir: str | Path, *, resume: bool = False,
-          progress: bool = True, label: str = "dreamer") -> dict:
+          progress: bool = True, label: str = "dreamer", trust: bool | None = None) -> dict:
     """Run Dreamer to ``config.total_steps`` real steps (see ``robot.driver.train_agent``)."""
-    return train_agent(config, seed, out_dir, build, resume=resume, progress=progress, label=label)
+    return train_agent(config, seed, out_dir, build, resume=resume, progress=progress, label=label,
+                       trust=trust)

@@ -34,6 +34,13 @@ def _refuse(path: Path, what: str) -> PlantedLinkError:
                             "run again")
 
 
+def refuse_link(path: str | Path) -> None:
+    """Raise ``PlantedLinkError`` if ``path`` is a symbolic link (a folder about to be
+    emptied: through a link, what would go is the target's)."""
+    if Path(path).is_symlink():
+        raise _refuse(Path(path), "a symbolic link")
+
+
 def open_new(path: str | Path) -> int:
     """A file descriptor of ``path`` created afresh for writing (``O_EXCL``). A regular
     file already there is what an interrupted write of this kind left (the folder's

@@ -19,7 +19,7 @@ import socket
 import tempfile
 from pathlib import Path
 
-from .no_follow import open_existing, open_new
+from .no_follow import open_existing, open_new, refuse_link
 
 try:  # POSIX: an advisory lock the kernel drops when its holder dies
     import fcntl
@@ -99,6 +99,7 @@ def start_afresh(out_dir: str | Path) -> None:
     """Empty a run's folder for a fresh start (its lock file aside), holding its lock, so
     that a run another process is writing there is refused rather than deleted under it."""
     out = Path(out_dir)
+    refuse_link(out)  # a planted link would have the target's files deleted
     if not out.is_dir():
         return
     with run_folder_lock(out) as lock:

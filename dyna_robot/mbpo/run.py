@@ -73,13 +73,14 @@ def build(config: MBPOConfig, streams: dict) -> Agent:
 
 
 def train(config: MBPOConfig, seed: int, out_dir: str | Path, *, resume: bool = False,
-          progress: bool = True, label: str = "mbpo") -> dict:
+          progress: bool = True, label: str = "mbpo", trust: bool | None = None) -> dict:
     """Run to ``config.total_steps`` real steps; return the metrics rows and a summary
     (see ``robot.driver.train_agent``)."""
-    return train_agent(config, seed, out_dir, build, resume=resume, progress=progress, label=label)
+    return train_agent(config, seed, out_dir, build, resume=resume, progress=progress, label=label,
+                       trust=trust)
 
 
-def load_run(run_dir: str | Path, config: MBPOConfig, seed: int):
+def load_run(run_dir: str | Path, config: MBPOConfig, seed: int, *, trust: bool | None = None):
     """The learner and world model of a finished run, from its checkpoint."""
-    agent = load_parts(run_dir, config, seed, build)
+    agent = load_parts(run_dir, config, seed, build, trust=trust)
     return agent.learner, agent.model

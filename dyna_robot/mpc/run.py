@@ -49,6 +49,7 @@ def build(config: MPCConfig, streams: dict) -> Agent:
 
 
 def train(config: MPCConfig, seed: int, out_dir: str | Path, *, resume: bool = False,
-          progress: bool = True, label: str = "mpc") -> dict:
+          progress: bool = True, label: str = "mpc", trust: bool | None = None) -> dict:
     """Run MPC to ``config.total_steps`` real steps (see ``robot.driver.train_agent``)."""
-    return train_agent(config, seed, out_dir, build, resume=resume, progress=progress, label=label)
+    return train_agent(config, seed, out_dir, build, resume=resume, progress=progress, label=label,
+                       trust=trust)
