@@ -497,6 +497,7 @@ class PerfectModel:
         return -(s - 1.0).abs().sum(-1), torch.cat([s, torch.ones_like(s[..., :1])], -1)
 
 
+@pytest.mark.slow  # several seconds: the full suite runs it
 @pytest.mark.parametrize("actor_gradient", ["dynamics", "reinforce"])
 def test_the_actor_critic_drives_a_perfect_model_to_its_goal(actor_gradient):
     """DreamerLearner's imagination on an exact model learns to move towards the goal (mode > 0.5)."""

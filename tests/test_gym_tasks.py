@@ -85,6 +85,7 @@ def test_tasks_the_agents_cannot_run_are_refused():
         MBPOConfig(**{**PENDULUM, "termination": "goal"})
 
 
+@pytest.mark.slow  # several seconds: the full suite runs it
 def test_the_sb3_reference_runs_with_our_settings_and_reports_as_our_driver(tmp_path):
     """Stable-Baselines3's SAC at an MBPOConfig's SAC settings, rows with the driver's
     columns: evaluations at 0 and every eval_every steps, gradient updates counted."""
@@ -103,6 +104,7 @@ def test_the_sb3_reference_runs_with_our_settings_and_reports_as_our_driver(tmp_
     assert [r["eval_return"] for r in again] == [r["eval_return"] for r in rows]  # seeded
 
 
+@pytest.mark.slow  # several seconds: the full suite runs it
 def test_a_run_stops_once_solved_and_a_saved_run_from_before_the_setting_still_matches(tmp_path):
     """``stop_return``: the driver and the SB3 reference end a run once ``stop_evaluations``
     evaluations in a row reach it; the first of them is where the run reached it. A run

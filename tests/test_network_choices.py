@@ -268,6 +268,7 @@ def test_the_script_is_outside_reproduce_and_listed():
     assert "network_choices" not in [e.name for e in all_experiments() if e.group == "report"]
 
 
+@pytest.mark.slow  # several seconds: the full suite runs it
 def test_quick_run_writes_png_and_json_with_its_sensitivity_block(tmp_path):
     assert main(load_experiment("network_choices"), ["--quick", "--runs", "3", "--seeds", "2",
                                                      "--cycles", "3", "--out", str(tmp_path)]) == 0
