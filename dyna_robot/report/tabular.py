@@ -162,8 +162,10 @@ class TabularQ(Learner):
         constant = isinstance(self.gain, ConstantGain)
         planning_kernel.plan_table(
             self.q, np.ascontiguousarray(lanes, dtype=np.int64),
-            np.ascontiguousarray(states, dtype=np.int64), np.ascontiguousarray(rewards, dtype=float),
-            np.ascontiguousarray(next_states, dtype=np.int64), np.ascontiguousarray(known, dtype=bool),
+            np.ascontiguousarray(states, dtype=np.int64),
+            np.ascontiguousarray(rewards, dtype=float),
+            np.ascontiguousarray(next_states, dtype=np.int64),
+            np.ascontiguousarray(known, dtype=bool),
             np.ascontiguousarray(n_active, dtype=np.int64), u, float(self.policy.temperature),
             self.gamma, self.gain.beta if constant else 0.0, 0.0 if constant else self.gain.omega,
             np.zeros(1) if self._gain_counts is None else self._gain_counts)
