@@ -23,8 +23,10 @@ a run that never gets there counts as one trial more than were run. The explanat
 action) pairs the network answers wrongly after trial 1. Claims 2 and 3 are rank
 correlations with P over every run, with a bootstrap 95% interval (runs resampled within
 each P). Every verdict is decided on its interval: inconclusive where it straddles the
-threshold. The network trained to criterion is the package's contrast network, which the
-report never ran: its claims are marked "(ours)" and count in no overall verdict.
+threshold.
+The package's contrast network (trained to criterion), which the report never ran, runs
+through this script's ``run`` in ``experiments/contrast_network.py``, outside `dyna-robot
+reproduce`: no verdict here rests on it.
 """
 
 from __future__ import annotations
@@ -45,7 +47,10 @@ P_VALUES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)
 QUICK_P = (1.0, 0.5)
 # the report's network under its own §4 procedure comes last, so the shared generator
 # gives the other agents the draws they had before it was added
-AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, REPORT_NETWORK_S4)
+AGENTS = (REPORT_NETWORK, REPORT_NETWORK_S4)
+# the package's contrast network, which the report never ran, runs through this script's
+# ``run`` in ``experiments/contrast_network.py`` (outside `dyna-robot reproduce`)
+CONTRAST_AGENTS = (TRAINED_NETWORK,)
 CLOSE = 17
 
 
@@ -212,7 +217,7 @@ def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps, n_tri
                                                            seed, ours)]
 
 
-def run(args) -> dict:
+def run(args, agents=AGENTS) -> dict:
     runs = args.runs if args.runs is not None else sized(args, quick=2, full=30)
     n_trials = args.trials if args.trials is not None else sized(args, quick=3, full=8)
     if runs < 1 or n_trials < 2:
@@ -220,7 +225,7 @@ def run(args) -> dict:
     ps = sized(args, quick=QUICK_P, full=P_VALUES)
     rng = np.random.default_rng(args.seed)
     series, claims = {}, []
-    for agent in AGENTS:
+    for agent in agents:
         entry, conv, walks, errors, last = {"short": agent.short}, [], [], [], []
         # every P as lanes of one batch (lane = P index * runs + run), each lane with its P
         world = GridWorldPerLane(np.repeat(ps, runs), bump_reward=-1.0)
@@ -247,7 +252,7 @@ def run(args) -> dict:
     return {"series": series, "claims": claims,
             "config": {"P": list(ps), "runs": runs, "trials": n_trials, "close": CLOSE,
                        "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,
-                       "agents": [vars(a) for a in AGENTS]}}
+                       "agents": [vars(a) for a in agents]}}
 
 
 def plot(record, path):

@@ -14,8 +14,9 @@ Claims tested (read from the report's printouts, Fig. 4.11):
    the share's Wilson 95% interval (inconclusive where it straddles one half), over 60
    runs per agent (30 before: a share near 70% was reproduced on one master seed and
    inconclusive on another).
-The network trained to criterion is the package's contrast network, which the report
-never ran: its claims are marked "(ours)" and count in no overall verdict.
+The package's contrast network (trained to criterion), which the report never ran, runs
+through this script's ``run`` in ``experiments/contrast_network.py``, outside `dyna-robot
+reproduce`: no verdict here rests on it.
 """
 
 from __future__ import annotations
@@ -32,11 +33,14 @@ from dyna_robot.worlds import GridWorld
 
 # the report's network under its own §4 procedure comes last, so the shared generator
 # gives the other agents the draws they had before it was added
-AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, REPORT_NETWORK_S4)
+AGENTS = (REPORT_NETWORK, REPORT_NETWORK_S4)
+# the package's contrast network, which the report never ran, runs through this script's
+# ``run`` in ``experiments/contrast_network.py`` (outside `dyna-robot reproduce`)
+CONTRAST_AGENTS = (TRAINED_NETWORK,)
 SHOWN = (1, 2, 5)
 CLOSE = 17
 # 60 runs per agent (30 before): a share near 70% then has a Wilson interval of about
-# +-12 points, clear of one half on any master seed; about 25 CPU-s for the three agents
+# +-12 points, clear of one half on any master seed; about 10 CPU-s for the two agents
 RUNS = 60
 
 
@@ -85,7 +89,7 @@ def the_policy_leads_to_g_after_5_trials(label, greedy5, ours=False) -> dict:
         role="ours" if ours else None)
 
 
-def run(args) -> dict:
+def run(args, agents=AGENTS) -> dict:
     runs = args.runs if args.runs is not None else sized(args, quick=3, full=RUNS)
     if runs < 1:
         raise ValueError("--runs must be >= 1")
@@ -93,7 +97,7 @@ def run(args) -> dict:
     rng = np.random.default_rng(args.seed)
     free = world.nonterminal_states
     series, claims = {}, []
-    for agent in AGENTS:
+    for agent in agents:
         result = run_agent(agent, world, runs, max(SHOWN), rng,
                            progress=Progress(f"fig_4_11 {agent.short}"))
         q = result["measures"]["q"]  # (trials, lanes, states, actions)
@@ -110,7 +114,7 @@ def run(args) -> dict:
                                "decided_after_trial_1": decided, "greedy_path_after_5": greedy5}
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "shown_trials": list(SHOWN), "temperature": POLICY.temperature,
-                       "agents": [vars(a) for a in AGENTS]}}
+                       "agents": [vars(a) for a in agents]}}
 
 
 def plot(record, path):

@@ -3,8 +3,8 @@ after each trial.
 
 For each (state, action) of the maze -- drawn as the four triangles of a cell, pointing
 U, D, R, L -- the share of runs in which the network's answer (next state or reward)
-differs from the real world's, after trials 1 to 5, for both network agents of
-``dyna_robot/report/neural_dyna.py``.
+differs from the real world's, after trials 1 to 5, for the report's network under both training schedules
+(``dyna_robot/report/neural_dyna.py``).
 
 Claim tested (report §4.3): "the world model has been corrected in the very locations
 which are the most critical to the optimal behavior of the system." The critical
@@ -13,9 +13,10 @@ states other than G);
 the claim holds if the model's wrong answers there halve from trial 1 to trial 5 and fall
 more than elsewhere (the base rates differ: fewer walls border the paths), partly if they
 fall and by more than elsewhere; each comparison is a paired difference over runs with
-its bootstrap 95% interval (inconclusive where it straddles 0). The network trained to
-criterion is the package's contrast network, which the report never ran: its claim is
-marked "(ours)" and counts in no overall verdict.
+its bootstrap 95% interval (inconclusive where it straddles 0).
+The package's contrast network (trained to criterion), which the report never ran, runs
+through this script's ``run`` in ``experiments/contrast_network.py``, outside `dyna-robot
+reproduce`: no verdict here rests on it.
 """
 
 from __future__ import annotations
@@ -33,7 +34,10 @@ from dyna_robot.worlds.maze import cell_distances
 
 # the report's network under its own §4 procedure comes last, so the shared generator
 # gives the other agents the draws they had before it was added
-AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, REPORT_NETWORK_S4)
+AGENTS = (REPORT_NETWORK, REPORT_NETWORK_S4)
+# the package's contrast network, which the report never ran, runs through this script's
+# ``run`` in ``experiments/contrast_network.py`` (outside `dyna-robot reproduce`)
+CONTRAST_AGENTS = (TRAINED_NETWORK,)
 N_TRIALS = 5
 
 
@@ -92,7 +96,7 @@ def the_model_is_corrected_where_it_matters(label, on_path, off_path, seed, ours
         measure="more", role="ours" if ours else None)
 
 
-def run(args) -> dict:
+def run(args, agents=AGENTS) -> dict:
     runs = args.runs if args.runs is not None else sized(args, quick=3, full=100)
     if runs < 1:
         raise ValueError("--runs must be >= 1")
@@ -101,7 +105,7 @@ def run(args) -> dict:
     states = world.nonterminal_states
     critical = critical_states(world)[states]
     series, claims = {}, []
-    for agent in AGENTS:
+    for agent in agents:
         result = run_agent(agent, world, runs, N_TRIALS, rng,
                            progress=Progress(f"sec_4_3 errors {agent.short}"))
         wrong = result["measures"]["wrong"][:, :, states, :]  # (trial, lane, state, action)
@@ -114,7 +118,7 @@ def run(args) -> dict:
                                "wrong_on_path": on_path.T, "wrong_off_path": off_path.T}
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "trials": N_TRIALS, "critical_states": states[critical],
-                       "agents": [vars(a) for a in AGENTS]}}
+                       "agents": [vars(a) for a in agents]}}
 
 
 def plot(record, path):

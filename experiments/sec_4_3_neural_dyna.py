@@ -4,8 +4,8 @@ The report's system of §4: Q-hat a lookup table, the world model a network, bot
 Dyna loop; each real trial's transitions go to the experience file, the network is
 trained on them when the trial ends, then N hypothetical experiences from random states
 ask the network for next state and reward, tried pairs or not. Walls and obstacles give
-reward -1, the goal +1. See ``dyna_robot/report/neural_dyna.py`` for the three agents (the
-report's network, a network trained to a criterion, the lookup-table model).
+reward -1, the goal +1. See ``dyna_robot/report/neural_dyna.py`` for the agents (the
+report's network, each sample once and by its §4 procedure, and the lookup-table model).
 
 Claims tested (report §4.3), for each network agent over 100 runs:
 1. "During the planning phase after the first 'real world' experience ... The robot is
@@ -28,9 +28,9 @@ about +-17 points and the verdict of one master seed was inside its own noise; 1
 cost about 3x as much CPU (57 CPU-s for the four agents at seed 0, against 18; the group of report
 experiments has 600 CPU-s).
 
-The network trained to criterion (rep. 3, 30 hidden, cyclic, at most 20 cycles) is the
-package's contrast network, which the report never ran: its claims are marked "(ours)"
-and count in no overall verdict.
+The package's contrast network (trained to criterion), which the report never ran, runs
+through this script's ``run`` in ``experiments/contrast_network.py``, outside `dyna-robot
+reproduce`: no verdict here rests on it.
 """
 
 from __future__ import annotations
@@ -52,7 +52,10 @@ from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 # the report's network under its own §4 procedure comes last, so the shared generator
 # gives the other agents the draws they had before it was added
-AGENTS = (REPORT_NETWORK, TRAINED_NETWORK, LOOKUP_TABLE, REPORT_NETWORK_S4)
+AGENTS = (REPORT_NETWORK, LOOKUP_TABLE, REPORT_NETWORK_S4)
+# the package's contrast network, which the report never ran, runs through this script's
+# ``run`` in ``experiments/contrast_network.py`` (outside `dyna-robot reproduce`)
+CONTRAST_AGENTS = (TRAINED_NETWORK,)
 CLOSE = 17
 # 100 runs per agent (30 before): a share near one half needs them for a Wilson interval
 # of about +-10 points; they cost about 3x the CPU of 30 (see the docstring)
@@ -228,7 +231,7 @@ def story_claims(name: str, steps: np.ndarray, m: dict, always_moves_share: floa
             the_third_trial_is_close_to_optimal(name, steps, ours)]
 
 
-def run(args) -> dict:
+def run(args, agents=AGENTS) -> dict:
     runs = args.runs if args.runs is not None else sized(args, quick=4, full=RUNS)
     n_trials = args.trials if args.trials is not None else sized(args, quick=4, full=10)
     if runs < 1 or n_trials < 3:
@@ -240,16 +243,16 @@ def run(args) -> dict:
         folder = Path(args.checkpoint_dir) if args.checkpoint_dir else Path(scratch)
         folder.mkdir(parents=True, exist_ok=True)
         results = {}
-        for agent in AGENTS:  # the experience file of report §4, and a state per trial
+        for agent in agents:  # the experience file of report §4, and a state per trial
             stem = re.sub(r"[^a-z0-9]+", "_", agent.short)
             checkpoint = folder / f"{stem}.npz" if args.checkpoint_dir else None
             experience = folder / f"{stem}_experience.csv" if agent.model == "network" else None
             results[agent.label] = run_agent(agent, world, runs, n_trials, rng,
                                              checkpoint=checkpoint, experience_path=experience,
                                              fingerprint={"seed": args.seed, "trials": n_trials,
-                                                          "agents": [a.label for a in AGENTS]},
+                                                          "agents": [a.label for a in agents]},
                                              progress=Progress(f"sec_4_3 {agent.short}"))
-    for agent in AGENTS:
+    for agent in agents:
         result = results[agent.label]
         m = result["measures"]
         entry = {"steps": result["steps"], "truncated": result["truncated"],
@@ -270,7 +273,7 @@ def run(args) -> dict:
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "trials": n_trials, "planning_per_trial": N_PLANNING,
                        "max_steps_per_trial": MAX_STEPS, "optimum": shortest_path_length(dyna_maze()),
-                       "agents": [vars(a) for a in AGENTS], "world": "Fig. 2 maze, P = 1, bump -1"}}
+                       "agents": [vars(a) for a in agents], "world": "Fig. 2 maze, P = 1, bump -1"}}
 
 
 def plot(record, path):

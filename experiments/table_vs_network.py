@@ -5,12 +5,12 @@ learns, then N = 2000 hypothetical experiences), the same seeds and the same bud
 real steps, for:
 
 * table model / table Q-hat (report §3),
-* network model / table Q-hat (report §4; both the report's network and a network
-  trained to a criterion, see ``dyna_robot/report/neural_dyna.py``),
+* network model / table Q-hat (report §4: the report's network, each sample once and by
+  its §4 procedure, see ``dyna_robot/report/neural_dyna.py``),
 * table model / network Q-hat (report §5, ``dyna_robot/report/neural_q.py``),
 * network model / network Q-hat (report §6, the first item of future work: "Solve the
   2-D world problem presented above using neural networks for both the Q function and
-  world model"),
+  world model": the report's network model with the §5 network Q-hat),
 
 in the deterministic world and in a random one (P = 0.8). DEVIATION: the world of §3
 and §5 (reward 1 at G, 0 for bumps): with the bump penalty of §4 (-1) the network Q-hat
@@ -21,15 +21,17 @@ the same either way.
 Claims tested (report §6), each decided on a 95% interval over runs:
 1. "The results show that generalization occurs": after trial 1 the report's network
    model answers the pairs the robot never tried better than "the robot always moves"
-   does, both read through the network's own decode (paired by run). The same for the
-   network trained to criterion, the package's contrast network: ours.
+   does, both read through the network's own decode (paired by run).
 2. "the use of the neural network for a simple world improve[s] the performance of the
    learning algorithms with respect to lookup tables": the report's network model needs
-   fewer trials to a good path than the table model. The contrast network: ours.
+   fewer trials to a good path than the table model.
 3. Both networks together solve the maze (future work, built; no verdict).
 4. "Q function implementation using a neural net, even though hard to tune and slow to
    converge": the network Q-hat needs more trials to a good path than the table.
 A good path is one within 1.2 x the optimum (at most 16 steps; the optimum is 14).
+The package's contrast network (trained to criterion), which the report never ran, is
+compared with the table model on claims 1 and 2 in ``experiments/contrast_network.py``
+(``CONTRAST_AGENTS``, ``contrast_claims``), outside `dyna-robot reproduce`.
 """
 
 from __future__ import annotations
@@ -72,16 +74,24 @@ class Composition:
     network_model: dict = field(default_factory=dict)
 
 
-AGENTS = (
-    Composition("table model / table Q", "table", "table"),
-    Composition("report's network model / table Q", "network", "table", _network_model(REPORT_NETWORK)),
-    Composition("network model (to criterion) / table Q", "network", "table", _network_model(TRAINED_NETWORK)),
-    Composition("table model / network Q", "table", "network"),
-    Composition("network model (to criterion) / network Q", "network", "network",
-                _network_model(TRAINED_NETWORK)),
-    Composition("report's network model, §4 procedure / table Q", "network", "table",
-                _network_model(REPORT_NETWORK_S4)),
-)
+TABLE = Composition("table model / table Q", "table", "table")
+ONCE = Composition("report's network model / table Q", "network", "table", _network_model(REPORT_NETWORK))
+TABLE_NETWORK_Q = Composition("table model / network Q", "table", "network")
+# report §6's future work, both networks together: the report's network model (each
+# sample once, its final algorithm) with the §5 network Q-hat. DEVIATION (the report never
+# ran it): this pairing is ours; the package's contrast network was the model here before
+# it moved to experiments/contrast_network.py.
+BOTH = Composition("report's network model / network Q", "network", "network",
+                   _network_model(REPORT_NETWORK))
+S4 = Composition("report's network model, §4 procedure / table Q", "network", "table",
+                 _network_model(REPORT_NETWORK_S4))
+AGENTS = (TABLE, ONCE, TABLE_NETWORK_Q, BOTH, S4)
+# the package's contrast network, which the report never ran, beside the table model: run
+# by ``experiments/contrast_network.py`` (outside `dyna-robot reproduce`), with the claims
+# ``contrast_claims`` makes
+CONTRAST_TABLE = Composition("network model (to criterion) / table Q", "network", "table",
+                             _network_model(TRAINED_NETWORK))
+CONTRAST_AGENTS = (TABLE, CONTRAST_TABLE)
 
 
 def add_arguments(parser):
@@ -193,12 +203,12 @@ def table_text(rows, wall_s=None) -> str:
 # is the package's contrast network, which the report never ran: its claims are ours
 # (role "ours") and never lift the verdict of a report claim.
 
-CONTRAST = AGENTS[2].label
+CONTRAST = CONTRAST_TABLE.label
 
 
 def _report_models() -> tuple[str, str]:
     """The report's network as a world model: once per sample, and under the §4 procedure."""
-    return AGENTS[1].label, AGENTS[5].label
+    return ONCE.label, S4.label
 
 
 def _share(by, label, w="P=1"):
@@ -313,17 +323,17 @@ NETWORK_MODEL_BETTER_OURS = Rule(above("contrast", 0.0, "the network trained to 
 
 
 def _reach_text(rows) -> str:
-    table = AGENTS[0].label
+    table = TABLE.label
     return "; ".join(
         f"{r['agent']}, {r['world']}: {100 * r['runs reaching a good path']:.0f}% of runs reach a "
         f"path <= {GOOD} steps (median trials {_said(r['trials to a good path (median of those)'])}, "
         f"best path {r['best path (median)']:.0f})"
-        for r in rows if r["agent"] in (table, AGENTS[1].label, CONTRAST, AGENTS[5].label))
+        for r in rows if r["agent"] in (table, ONCE.label, CONTRAST, S4.label))
 
 
 def a_network_model_improves_on_the_table(results, rows, seed) -> dict:
     """2. Networks improve on lookup tables (the report's network)."""
-    table = results[f"{AGENTS[0].label}, P=1"]
+    table = results[f"{TABLE.label}, P=1"]
     once, s4 = _report_models()
     text = "A neural network world model improves on the lookup table in this simple world."
     evidence = _reach_text(rows)
@@ -334,13 +344,13 @@ def a_network_model_improves_on_the_table(results, rows, seed) -> dict:
     return claim_by_rule(text, NETWORK_MODEL_BETTER, measured,
                          evidence + "; mean trials to a good path, P = 1: " + ", ".join(
                              f"{lab} {trials_to_good(results[f'{lab}, P=1']).mean():.1f}"
-                             for lab in (AGENTS[0].label, once, s4)),
+                             for lab in (TABLE.label, once, s4)),
                          measure="once")
 
 
 def the_contrast_network_improves_on_the_table(results, seed) -> dict:
     """2 (ours). The contrast network against the table."""
-    table = results[f"{AGENTS[0].label}, P=1"]
+    table = results[f"{TABLE.label}, P=1"]
     contrast = results[f"{CONTRAST}, P=1"]
     text = ("(ours) The network world model trained to criterion (the package's contrast "
             "network, not run by the report) improves on the lookup table.")
@@ -356,7 +366,7 @@ def both_networks_solve_the_maze(results, by) -> dict:
     """3. Both networks together: the report's future work ("Time limitations prevented
     the combination of these two approaches"), built here and measured. No verdict on the
     report, which never ran it: the outcome is ours."""
-    both, table = AGENTS[4].label, AGENTS[0].label
+    both, table = BOTH.label, TABLE.label
     reached = results[f"{both}, P=1"]["first_good_trial"] > 0
     return claim(
         "Future work (§2, §6): both networks together, world model and Q-hat; the report "
@@ -382,7 +392,7 @@ SLOW_Q = Rule(above("slower", 0.0, "the network Q-hat needs more trials to a goo
 
 def a_network_q_is_slow_to_converge(results, by, seed) -> dict:
     """4. The network Q-hat converges more slowly than the table."""
-    table, netq = AGENTS[0].label, AGENTS[3].label
+    table, netq = TABLE.label, TABLE_NETWORK_Q.label
     text = "A neural-network Q-hat is slow to converge compared with the table."
     evidence = (f"{table}: {100 * _share(by, table):.0f}% of runs reach a good path, median "
                 f"{_said(_trials(by, table))} trials; {netq}: {100 * _share(by, netq):.0f}%, median "
@@ -394,41 +404,55 @@ def a_network_q_is_slow_to_converge(results, by, seed) -> dict:
     return claim_by_rule(text, SLOW_Q, {"slower": diff}, evidence)
 
 
-def run(args) -> dict:
+def run_compositions(args, agents) -> tuple[dict, list, list, int, int]:
+    """Every composition of ``agents`` in both worlds: (results by "label, world", summary
+    rows, wall seconds per row, runs, trials)."""
     runs = args.runs if args.runs is not None else sized(args, quick=2, full=10)
     n_trials = args.trials if args.trials is not None else sized(args, quick=2, full=20)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")
     worlds = (("P=1", 1.0), (f"P={P_RANDOM:g}", P_RANDOM))
-    # each (world, agent) draws from its own stream of the seed, so adding an agent or a
-    # world changes no other one's numbers
-    streams = spawn_streams(args.seed, tuple(f"{a.label}, {w}" for w, _ in worlds for a in AGENTS))
+    # each (world, agent) draws from its own stream of the seed, keyed by its label, so
+    # adding or removing an agent or a world changes no other one's numbers
+    streams = spawn_streams(args.seed, tuple(f"{a.label}, {w}" for w, _ in worlds for a in agents))
     results, rows, wall_s = {}, [], []
     for world_name, p in worlds:
         world = GridWorld(p=p)  # reward 1 at G, 0 otherwise (see the module text)
-        for agent in AGENTS:
+        for agent in agents:
             rng = numpy_generator(streams[f"{agent.label}, {world_name}"])
             r = run_composition(agent, world, runs, n_trials, rng)
             wall_s.append(r.pop("wall_s"))
             results[f"{agent.label}, {world_name}"] = r
             rows.append(summary_row(agent.label, world_name, r))
-    text = table_text(rows)
-    print("\n" + table_text(rows, wall_s))
-    by = {(r["agent"], r["world"]): r for r in rows}
-    claims = [generalization_occurs(results, args.seed),
-              the_contrast_network_generalizes(results, args.seed),
-              a_network_model_improves_on_the_table(results, rows, args.seed),
-              the_contrast_network_improves_on_the_table(results, args.seed),
-              both_networks_solve_the_maze(results, by),
-              a_network_q_is_slow_to_converge(results, by, args.seed)]
-    return {"series": {"rows": rows, "table_text": text,
+    return results, rows, wall_s, runs, n_trials
+
+
+def record_of(args, agents, results, rows, wall_s, runs, n_trials, claims) -> dict:
+    return {"series": {"rows": rows, "table_text": table_text(rows),
                        "runs": {k: {kk: vv for kk, vv in v.items()} for k, v in results.items()}},
             "claims": claims,
             "timing": {"wall_s, all runs": {f"{r['agent']}, {r['world']}": w for r, w in zip(rows, wall_s)}},
             "config": {"runs": runs, "trials": n_trials, "budget_real_steps": BUDGET, "good_path": GOOD,
                        "world": "Fig. 2 maze, reward 1 at G, 0 otherwise",
                        "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,
-                       "p_random": P_RANDOM, "agents": [vars(a) for a in AGENTS]}}
+                       "p_random": P_RANDOM, "agents": [vars(a) for a in agents]}}
+
+
+def contrast_claims(results, seed) -> list[dict]:
+    """The two claims (ours) on the contrast network, from a run of ``CONTRAST_AGENTS``."""
+    return [the_contrast_network_generalizes(results, seed),
+            the_contrast_network_improves_on_the_table(results, seed)]
+
+
+def run(args) -> dict:
+    results, rows, wall_s, runs, n_trials = run_compositions(args, AGENTS)
+    print("\n" + table_text(rows, wall_s))
+    by = {(r["agent"], r["world"]): r for r in rows}
+    claims = [generalization_occurs(results, args.seed),
+              a_network_model_improves_on_the_table(results, rows, args.seed),
+              both_networks_solve_the_maze(results, by),
+              a_network_q_is_slow_to_converge(results, by, args.seed)]
+    return record_of(args, AGENTS, results, rows, wall_s, runs, n_trials, claims)
 
 
 def plot(record, path):
@@ -436,11 +460,11 @@ def plot(record, path):
     fig, axes = subplots(1, 2, width=13.0, height=4.5)
     for j, world_name in enumerate(("P=1", f"P={P_RANDOM:g}")):
         ax = axes[0, j]
-        for color, agent in zip(PALETTE, AGENTS):
-            steps = np.asarray(runs[f"{agent.label}, {world_name}"]["steps"], dtype=float)
+        for color, agent in zip(PALETTE, record["config"]["agents"]):
+            steps = np.asarray(runs[f"{agent['label']}, {world_name}"]["steps"], dtype=float)
             trials = np.arange(1, steps.shape[1] + 1)
             lo, hi = np.percentile(steps, [25, 75], axis=0)
-            band(ax, trials, np.median(steps, axis=0), lo, hi, agent.label, color)
+            band(ax, trials, np.median(steps, axis=0), lo, hi, agent['label'], color)
         ax.axhline(OPTIMUM, color="0.3", ls=":", lw=1)
         ax.set_yscale("log")
         ax.set_xlabel("trial")

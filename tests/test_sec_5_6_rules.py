@@ -40,7 +40,7 @@ def _untried(net, moves):
 
 
 def _generalization(once, s4):
-    results = {f"{TVN.AGENTS[1].label}, P=1": _untried(*once), f"{TVN.AGENTS[5].label}, P=1": _untried(*s4)}
+    results = {f"{TVN.ONCE.label}, P=1": _untried(*once), f"{TVN.S4.label}, P=1": _untried(*s4)}
     return TVN.generalization_occurs(results, seed=0)
 
 
@@ -84,10 +84,10 @@ def test_trials_to_a_good_path_count_never_as_one_more_than_the_trials():
 def test_a_slow_network_q_needs_its_interval_above_zero():
     table = _agent([2, 2, 3, 2, 2, 3, 2, 2, 0, 2])
     by = {(lab, "P=1"): {"runs reaching a good path": 0.5, "trials to a good path (median of those)": 3,
-                         "best path (median)": 16} for lab in (TVN.AGENTS[0].label, TVN.AGENTS[3].label)}
+                         "best path (median)": 16} for lab in (TVN.TABLE.label, TVN.TABLE_NETWORK_Q.label)}
 
     def verdict(netq):
-        results = {f"{TVN.AGENTS[0].label}, P=1": table, f"{TVN.AGENTS[3].label}, P=1": _agent(netq)}
+        results = {f"{TVN.TABLE.label}, P=1": table, f"{TVN.TABLE_NETWORK_Q.label}, P=1": _agent(netq)}
         return TVN.a_network_q_is_slow_to_converge(results, by, seed=0)["verdict"]
 
     assert verdict([0] * 10) == REPRODUCED  # never a good path: slower beyond noise
