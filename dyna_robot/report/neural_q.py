@@ -144,8 +144,21 @@ class NeuralQ(Learner):
 
     # -- the learner protocol ---------------------------------------------------------
     def act(self, lanes, states, hypothetical: bool = False):
-        """report §1 step 3: an action from the Boltzmann distribution over Q-hat(x, .)."""
-        return self.policy.choose(self.values(lanes, states), self.rng)
+        """report §1 step 3: an action from the Boltzmann distribution over Q-hat(x, .);
+        compiled for the Boltzmann choice (``neural_q_kernel.act``: the numbers and draws
+        of ``self.policy.choose(self.values(lanes, states), self.rng)``)."""
+        if not isinstance(self.policy, Boltzmann):
+            return self.policy.choose(self.values(lanes, states), self.rng)
+        lanes = np.ascontiguousarray(lanes, dtype=np.int64)
+        states = np.ascontiguousarray(states, dtype=np.int64)
+        if states.shape != lanes.shape:
+            raise ValueError(f"need one state per lane, got {states.shape} for {lanes.shape}")
+        w0, b0, w1, b1, _, _, _, _, m0, m1, m2, _, _, linear = self._net_arrays()
+        u = self.rng.random(len(lanes))  # the draws of Boltzmann.choose, one per lane
+        actions = np.empty(len(lanes), dtype=np.intp)
+        neural_q_kernel.act(w0, b0, w1, b1, m0, m1, m2, linear, self._codes, self._n_shared,
+                            lanes, states, u, float(self.policy.temperature), actions)
+        return actions
 
     def update(self, lanes, states, actions, rewards, next_states, mask=None,
                hypothetical: bool = False):

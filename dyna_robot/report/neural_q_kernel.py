@@ -14,8 +14,10 @@ The numbers are those of the numpy-plus-kernel version this replaces (``mlp``
 ``outputs_of`` for Q-hat, ``backprop_kernel.train_lanes`` for the step), bit for bit:
 every value is computed by the same operations in the same order (numba compiles without
 fast-math: no fused multiply-adds, no reordered sums). The step is
-``backprop_kernel._train_lane`` itself. Q-hat(x, .) is written for the four actions at
-once, and two things make it faster without changing a number:
+``backprop_kernel._train_lane``'s, written out for this one-hidden-layer, one-output
+network (``_step``: its generic loops over a tuple of layers cost four times the maths
+here). Q-hat(x, .) is written for the four actions at once, and two things make it faster
+without changing a number:
 
 * the inputs that code the state are the same for every action, and each hidden unit
   sums its inputs in order, the state's first: that part of the sums is done once;
@@ -33,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .backprop_kernel import _train_lane, tanh
+from .backprop_kernel import tanh
 from .planning_kernel import boltzmann_choice
 
 
@@ -89,12 +91,75 @@ def values(w0, b0, w1, b1, m0, m1, m2, linear, codes, n_shared, lanes, states, o
 
 
 @njit(cache=True)
+def act(w0, b0, w1, b1, m0, m1, m2, linear, codes, n_shared, lanes, states, u, temperature,
+        actions):
+    """report §1 step 3 for one state per lane: ``actions[i]`` drawn from the Boltzmann
+    distribution over Q-hat(``states[i]``, .) of lane ``lanes[i]`` with the uniform
+    ``u[i]`` (``values`` and ``policies.Boltzmann.choose`` in one call)."""
+    shared, hidden = np.empty(w0.shape[2]), np.empty(w0.shape[2])
+    q, weights = np.empty(codes.shape[1]), np.empty(codes.shape[1])
+    for i in range(len(lanes)):
+        _check(lanes[i], states[i], 0, w0, codes)
+        _state_values(lanes[i], codes, states[i], n_shared, w0, b0, w1, b1, m0, m1, m2,
+                      linear, q, shared, hidden)
+        actions[i] = boltzmann_choice(q, temperature, u[i], weights)
+
+
+@njit(cache=True)
+def _step(lane, state, action, target, w0, b0, w1, b1, ws0, bs0, ws1, bs1, m0, m1, m2, eta,
+          momentum, linear, codes, a0, a1, delta):
+    """One backprop step of lane ``lane``'s Q-hat(x, a) towards ``target``: the step of
+    ``backprop_kernel._train_lane`` for this one-hidden-layer, one-output network, the same
+    operations in the same order (so the same numbers), written out for two layers without
+    its tuples of layers. ``a0``, ``a1``, ``delta``: scratch (inputs, hidden, hidden)."""
+    n_in, n_hid = w0.shape[1], w0.shape[2]
+    # forward pass: a1 = tanh(a0 W0 + b0), out = a1 W1 + b1 (linear) or tanh of it
+    for i in range(n_in):
+        a0[i] = codes[state, action, i] * m0[lane, 0, i]
+    for j in range(n_hid):
+        a1[j] = 0.0
+    for i in range(n_in):
+        a_i = a0[i]
+        for j in range(n_hid):
+            a1[j] += a_i * w0[lane, i, j]
+    for j in range(n_hid):
+        a1[j] = tanh(a1[j] + b0[lane, 0, j]) * m1[lane, 0, j]
+    z = 0.0
+    for j in range(n_hid):
+        z += a1[j] * w1[lane, j, 0]
+    z = z + b1[lane, 0, 0]
+    out = (z if linear[lane] else tanh(z)) * m2[lane, 0, 0]
+    # output error and delta = (out - t) f'(z)
+    e = (out - target) * m2[lane, 0, 0]
+    d_out = e * (1.0 if linear[lane] else 1.0 - out ** 2)
+    # the hidden deltas through W1 before its step
+    for i in range(n_hid):
+        delta[i] = (d_out * w1[lane, i, 0]) * (1.0 - a1[i] ** 2)
+    for i in range(n_hid):
+        step = momentum[lane] * ws1[lane, i, 0] - eta[lane] * (a1[i] * d_out)
+        ws1[lane, i, 0] = step
+        w1[lane, i, 0] += step
+    step = momentum[lane] * bs1[lane, 0, 0] - eta[lane] * d_out
+    bs1[lane, 0, 0] = step
+    b1[lane, 0, 0] += step
+    for i in range(n_in):
+        for j in range(n_hid):
+            step = momentum[lane] * ws0[lane, i, j] - eta[lane] * (a0[i] * delta[j])
+            ws0[lane, i, j] = step
+            w0[lane, i, j] += step
+    for j in range(n_hid):
+        step = momentum[lane] * bs0[lane, 0, j] - eta[lane] * delta[j]
+        bs0[lane, 0, j] = step
+        b0[lane, 0, j] += step
+
+
+@njit(cache=True)
 def _learn(lane, state, action, reward, next_state, w0, b0, w1, b1, ws0, bs0, ws1, bs1, m0,
            m1, m2, eta, momentum, linear, codes, n_shared, terminal, gamma, scratch):
     """One backprop step of lane ``lane``'s Q-hat(x, a) towards r + gamma max_b
     Q-hat(x', b) (r alone where x' is terminal) (report §5); ``scratch`` from
     ``_scratch``."""
-    shared, hidden, q, x, target, active, errors, a, delta, below = scratch
+    shared, hidden, q, a0, delta = scratch
     _check(lane, state, action, w0, codes)
     _check(lane, next_state, 0, w0, codes)
     _state_values(lane, codes, next_state, n_shared, w0, b0, w1, b1, m0, m1, m2, linear, q,
@@ -103,20 +168,16 @@ def _learn(lane, state, action, reward, next_state, w0, b0, w1, b1, ws0, bs0, ws
     for b in range(1, len(q)):
         if q[b] > future or q[b] != q[b]:
             future = q[b]
-    target[0, 0, 0] = reward + gamma * (0.0 if terminal[next_state] else future)
-    for u in range(x.shape[2]):
-        x[0, 0, u] = codes[state, action, u]
-    _train_lane(lane, 0, (w0, w1), (b0, b1), (ws0, ws1), (bs0, bs1), (m0, m1, m2), eta,
-                momentum, linear, x, target, active, errors, a, delta, below)
+    target = reward + gamma * (0.0 if terminal[next_state] else future)
+    _step(lane, state, action, target, w0, b0, w1, b1, ws0, bs0, ws1, bs1, m0, m1, m2, eta,
+          momentum, linear, codes, a0, hidden, delta)
 
 
 @njit(cache=True)
 def _scratch(n_in, n_hid, n_actions):
-    """What ``_state_values`` and ``_train_lane`` read and write: one pattern."""
-    widest = max(n_in, n_hid, 1)
-    return (np.empty(n_hid), np.empty(n_hid), np.empty(n_actions), np.empty((1, 1, n_in)),
-            np.empty((1, 1, 1)), np.ones((1, 1), dtype=np.bool_), np.zeros((1, 1)),
-            np.zeros((3, widest)), np.zeros(widest), np.zeros(widest))
+    """What ``_state_values`` and ``_step`` read and write: one pattern."""
+    return (np.empty(n_hid), np.empty(n_hid), np.empty(n_actions), np.empty(n_in),
+            np.empty(n_hid))
 
 
 @njit(cache=True)
