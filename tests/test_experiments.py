@@ -126,9 +126,12 @@ def test_cli_list_figure_and_reproduce(tmp_path, capsys):
     assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "all").glob("*.json")} == written
 
 
-def test_bad_experiment_arguments_are_errors(tmp_path):
-    with pytest.raises(ValueError):
+def test_bad_experiment_arguments_are_errors(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:  # refused by argparse, before any run starts
         main(load_experiment("sutton_barto_fig_8_2"), ["--runs", "0", "--out", str(tmp_path)])
+    assert stop.value.code == 2
+    assert "argument --runs: must be at least 1, got 0" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
 
 
 def test_readme_lists_every_figure_with_the_verdict_its_json_holds():

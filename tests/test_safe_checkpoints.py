@@ -188,7 +188,7 @@ def test_the_robot_experiments_do_not_resume_a_planted_pickle(tmp_path):
                                         ["--quick", "--out", str(tmp_path), "--resume"])
     for label in sys.modules["dyna_robot_experiments.mbpo_robot"].agents(args):  # every run's
         plant(run_dir_of(args, "mbpo_robot", label, 0) / "checkpoint.pt", marker)
-    with pytest.raises(RuntimeError, match="old pickle format"):
+    with pytest.raises(UnsafeFileError, match="run mbpo-seed0: .*old pickle format"):
         run_experiment(experiment, args)
     assert refused(marker)
     experiment, args = _experiment_args("model_error_compounding",

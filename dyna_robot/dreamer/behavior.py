@@ -155,6 +155,7 @@ class ActorCritic(nn.Module):
         nn.utils.clip_grad_norm_(self.critic.parameters(), c.actor_grad_clip)
         self.actor_optimizer.step()
         self.critic_optimizer.step()
+        self._check_weights()
         with torch.no_grad():  # the slow critic follows the critic
             for slow, fast in zip(self.slow_critic.parameters(), self.critic.parameters()):
                 slow.lerp_(fast, c.slow_critic_mix)
@@ -162,3 +163,15 @@ class ActorCritic(nn.Module):
         return {"actor_loss": float(actor_loss.detach()), "critic_loss": float(critic_loss.detach()),
                 "imagined_return": float(returns[0].mean().detach()), "return_scale": scale,
                 "entropy": float(entropy.mean().detach()), "imagined_value": float(values[0].mean().detach())}
+
+    def _check_weights(self) -> None:
+        """After an update: an actor or critic with a weight that is not finite has diverged
+        (a rate such as ``actor_lr=1e308`` steps past float range). Say which, after which
+        update, and what to lower, before its NaN action reaches the world as a bad command."""
+        c = self.config
+        for name, net, rate in (("actor", self.actor, "actor_lr"), ("critic", self.critic, "critic_lr")):
+            if not all(bool(torch.isfinite(p).all()) for p in net.parameters()):
+                raise NonFiniteError(
+                    f"the {name}'s weights are not finite after actor-critic update "
+                    f"{self.updates + 1}: the {name} diverged; lower {rate} (now "
+                    f"{getattr(c, rate):g}) or actor_grad_clip (now {c.actor_grad_clip:g})")

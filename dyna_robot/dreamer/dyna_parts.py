@@ -232,6 +232,12 @@ class DreamerLearner(Learner):
             action = torch.rand((1, self.act_dim), generator=self.generator, device=self.device) * 2 - 1
         else:
             action, _ = self.behavior.actor.sample(feature, self.generator)
+            if not torch.isfinite(action).all():  # finite weights, overflowing outputs
+                c = self.config
+                raise NonFiniteError(
+                    f"the actor's action is not finite ({action.tolist()}) after actor-critic "
+                    f"update {self.behavior.updates}: the actor diverged; lower actor_lr (now "
+                    f"{c.actor_lr:g}) or actor_grad_clip (now {c.actor_grad_clip:g})")
         self._prev_action = action
         return action.cpu().numpy().astype(np.float64)
 

@@ -32,7 +32,7 @@ from typing import Callable
 
 from ..errors import DamagedFileError, UnsafeFileError
 from . import data_state
-from .no_follow import open_existing, open_new
+from .no_follow import naming, open_existing, open_new
 
 TRUST_VARIABLE = "DYNA_ROBOT_TRUST_CHECKPOINTS"  # "1": read old pickled checkpoints too
 _PICKLE = b"\x80"  # how every pickle of protocol 2 or later starts (all the older versions wrote)
@@ -79,7 +79,7 @@ class Checkpoint:
         tmp = self.path.with_name(self.path.name + ".tmp")
         fd = open_new(tmp)
         try:
-            with os.fdopen(fd, "wb") as f:
+            with naming(self.path), os.fdopen(fd, "wb") as f:
                 data_state.write(f, self.identity, state)
                 f.flush()
                 os.fsync(f.fileno())  # on disk before the rename, so a crash cannot leave it empty
@@ -150,6 +150,11 @@ class Checkpoint:
             raise ValueError(f"{self.path} belongs to another run (other settings or another "
                              f"seed: {identity}); this run is {self.identity}. "
                              "Remove it, or choose another folder, to start afresh")
+
+    def unreadable(self, err: Exception) -> DamagedFileError:
+        """The error to raise when the loaded state cannot be restored (a part missing,
+        ``KeyError: 'rows'``, or of the wrong shape): the file is damaged, and named."""
+        return self._unreadable(err)
 
     def _unreadable(self, err: Exception) -> DamagedFileError:
         why = " ".join(str(err).split())  # one line, as the command line prints it

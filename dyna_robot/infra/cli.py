@@ -9,9 +9,13 @@ import sys
 from pathlib import Path
 
 from . import results_page
-from .experiment import FIGURES_DIR, QUICK_DIR, _one_line, _seed, parser_for, run_experiment
+from .arguments import folder
+from .checkpoint import trusting
+from .experiment import (FIGURES_DIR, QUICK_DIR, _seed, parser_for, report_user_errors,
+                         run_experiment)
 from .registry import all_experiments, load_experiment
 from .sweep import Run, add_sweep_arguments, run_sweep
+from .user_errors import EXIT_USER_ERROR
 
 
 def _list(_args) -> int:
@@ -22,7 +26,10 @@ def _list(_args) -> int:
 
 
 def _figure(args) -> int:
-    experiment = load_experiment(args.name)
+    try:
+        experiment = load_experiment(args.name)
+    except KeyError as err:  # no experiment of that name: a user's error, one line
+        raise ValueError(err.args[0]) from None
     opts = parser_for(experiment).parse_args(args.options)
     record = run_experiment(experiment, opts)
     print(f"{experiment.name}: {record['verdict']} -- {record['evidence']}")
@@ -43,7 +50,7 @@ def _reproduce(args) -> int:
     sweep runner: in this process by default, over --jobs worker processes, or on a Dask
     cluster (--scheduler); --resume skips the experiments already finished."""
     chosen = [e for e in all_experiments() if args.all or e.group == "report"]
-    out = str(Path(args.out).resolve()) if args.out else None
+    out = str(Path(args.out).resolve()) if args.out is not None else None
     # --seed: the master seed every experiment runs with (a reviewer's held-out seed); the
     # committed figures are seed 0's
     runs = [Run(name=e.name, fn="dyna_robot.infra.cli:reproduce_one",
@@ -55,7 +62,10 @@ def _reproduce(args) -> int:
         options["scheduler"] = args.scheduler
     elif args.jobs == 1:  # in this process, one after another, threads left as they are
         options.update(executor=cf.ThreadPoolExecutor(max_workers=1), threads_per_run=None)
-    result = run_sweep(runs, folder / "reproduce", **options)
+    # --trust-checkpoints: through the environment, which the sweep's workers inherit, so
+    # that the runs' records (their configurations) are the same with it or without it
+    with trusting(args.trust_checkpoints):
+        result = run_sweep(runs, folder / "reproduce", **options)
     for run in runs:
         got = result.results.get(run.name)
         print(f"  {run.name:32s} {got['verdict'] if got else 'FAILED'}"
@@ -64,6 +74,8 @@ def _reproduce(args) -> int:
           + (f"; failed: {', '.join(result.failed)}" if result.failed else ""))
     for path in results_page.write(folder):  # the results page, from the folder's JSONs
         print(f"wrote {path}")
+    if result.failed and set(result.failed) <= set(result.user_errors):
+        return EXIT_USER_ERROR  # each failure was a user's, said in one line above
     return result.exit_code
 
 
@@ -109,10 +121,13 @@ def main(argv: list[str] | None = None) -> int:
     rep = sub.add_parser("reproduce", help="regenerate the report's figures into figures/")
     rep.add_argument("--quick", action="store_true", help="small settings, into figures/quick/")
     rep.add_argument("--all", action="store_true", help="also the long robot experiments")
-    rep.add_argument("--out", default=None, help="folder for the figures")
+    rep.add_argument("--out", type=folder, default=None, help="folder for the figures")
     rep.add_argument("--seed", type=_seed, default=0,
                      help="master seed of every experiment (default 0, the committed figures'); "
                           "another seed reruns the verdicts on held-out draws (use --out)")
+    rep.add_argument("--trust-checkpoints", action="store_true",
+                     help="also resume checkpoints pickled by an older version (reading a "
+                          "pickle can run code: only for checkpoints you made yourself)")
     add_sweep_arguments(rep)
     rep.set_defaults(func=_reproduce)
     cmp_ = sub.add_parser("compare", help="lookup tables against networks: run the four "
@@ -130,14 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         args.options = extra
     elif extra:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
-    try:
-        return args.func(args)
-    except (KeyError, ValueError) as err:
-        print(f"dyna-robot: {err}", file=sys.stderr)
-        return 2
-    except OSError as err:  # not a folder, no permission, disk full, a run holding the lock
-        print(f"dyna-robot: {_one_line(err)}", file=sys.stderr)
-        return 2
+    return report_user_errors("dyna-robot", lambda: args.func(args))
 
 
 if __name__ == "__main__":

@@ -26,8 +26,11 @@ from typing import Callable
 import numpy as np
 
 from .. import __version__
+from ..errors import DamagedFileError
+from .arguments import ExperimentParser, folder
 from .checkpoint import trusting
-from .output import OutputError, output_lock, prepare_output_dir, write_atomic
+from .output import output_lock, prepare_output_dir, write_atomic
+from .user_errors import EXIT_INTERRUPTED, EXIT_USER_ERROR, INTERRUPTED, is_user_error, one_line
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 FIGURES_DIR = REPO_ROOT / "figures"
@@ -147,14 +150,14 @@ def _seed(text: str) -> int:
 
 
 def parser_for(experiment: Experiment) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ExperimentParser(
         prog=f"{experiment.name}.py",
         description=f"{experiment.report_figure}: {experiment.title}")
     parser.add_argument("--quick", action="store_true",
                         help="small settings for a fast check; writes to figures/quick/ unless --out")
     parser.add_argument("--seed", type=_seed, default=0, help="seed of the experiment's generator "
                         "(a non-negative integer)")
-    parser.add_argument("--out", type=Path, default=None,
+    parser.add_argument("--out", type=folder, default=None,
                         help="folder for the PNG and JSON (default: figures/, or figures/quick/ with --quick)")
     parser.add_argument("--redraw", action="store_true",
                         help="draw the figure again from its saved JSON, without rerunning")
@@ -190,9 +193,7 @@ def _run_locked(experiment: Experiment, args: argparse.Namespace, out: Path) -> 
     if args.redraw:
         if not json_path.exists():
             raise FileNotFoundError(f"--redraw needs {json_path}; run the experiment first")
-        record = json.loads(json_path.read_text())
-        experiment.plot(record, png_path)
-        return record
+        return _redraw(experiment, json_path, png_path)
     cpu0, wall0 = time.process_time(), time.perf_counter()
     result = experiment.run(args)
     claims = result["claims"]
@@ -225,25 +226,63 @@ def _run_locked(experiment: Experiment, args: argparse.Namespace, out: Path) -> 
     return record
 
 
+def _redraw(experiment: Experiment, json_path: Path, png_path: Path) -> dict:
+    """--redraw: the figure from the saved JSON. A JSON that is not the record this
+    experiment wrote (cut short, binary, hand-edited: a list, a series missing, a shape
+    or a null where a number goes) is a ``DamagedFileError`` naming it, whatever the plot
+    tripped over; the cause stays chained for a reader who wants it."""
+    try:
+        record = json.loads(json_path.read_bytes())
+    except ValueError as err:  # a JSONDecodeError, or a UnicodeDecodeError for binary
+        raise _not_the_record(json_path, experiment, err) from err
+    if not isinstance(record, dict):
+        raise _not_the_record(json_path, experiment, f"it holds a {type(record).__name__}")
+    try:
+        experiment.plot(record, png_path)
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError) as err:
+        raise _not_the_record(json_path, experiment, err) from err
+    return record
+
+
+def _not_the_record(json_path: Path, experiment: Experiment, why) -> DamagedFileError:
+    if isinstance(why, BaseException):
+        why = f"{type(why).__name__}: {one_line(why)}"
+    return DamagedFileError(
+        f"--redraw: {json_path} is not a record {experiment.name} can draw ({why}); it may have "
+        "been cut short or edited. Restore it (git checkout), or run the experiment again "
+        "without --redraw to remake it")
+
+
+def report_user_errors(prog: str, call: Callable[[], int]) -> int:
+    """``call()``, an error a user can cause printed as one line (``user_errors``) with exit
+    status 2, and Ctrl-C as one line with status 130: what every entry point does (the
+    scripts here, ``dyna-robot`` in ``cli.main``). Any other error is a bug and keeps its
+    traceback."""
+    try:
+        return call()
+    except KeyboardInterrupt:
+        print(f"{prog}: {INTERRUPTED}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as err:
+        if not is_user_error(err):
+            raise
+        print(f"{prog}: error: {one_line(err)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+
+
 def main(experiment: Experiment, argv: list[str] | None = None) -> int:
     """Command-line entry of one experiment script."""
     args = parser_for(experiment).parse_args(argv)
-    try:
+
+    def run() -> int:
         record = run_experiment(experiment, args)
-    except OSError as err:  # a folder or disk problem (OutputError says what to do): one line
-        print(f"{experiment.name}: error: {_one_line(err)}", file=sys.stderr)
-        return 2
-    out = output_dir(args)
-    print(f"{experiment.name}: {record['verdict']} -- {record['evidence']} "
-          f"[{out / (experiment.name + '.png')}]")
-    return 0
+        out = output_dir(args)
+        print(f"{experiment.name}: {record['verdict']} -- {record['evidence']} "
+              f"[{out / (experiment.name + '.png')}]")
+        return 0
 
+    return report_user_errors(experiment.name, run)
 
-def _one_line(err: OSError) -> str:
-    """An OS error as one line: ours carry their message; the system's their file and why."""
-    if isinstance(err, OutputError) or not err.strerror:
-        return str(err)
-    return f"{err.filename}: {err.strerror}" if err.filename else err.strerror
 
 
 class Progress:

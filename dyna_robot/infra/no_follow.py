@@ -12,6 +12,7 @@ regular file. A refusal is a ``PlantedLinkError`` naming the path and what to do
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import stat
@@ -77,6 +78,18 @@ def open_existing(path: str | Path, flags: int, mode: int = 0o644) -> int:
     return fd
 
 
+@contextlib.contextmanager
+def naming(path: str | Path):
+    """An ``OSError`` of the system without a file (a write's or an fsync's: a full disk,
+    ENOSPC) raised again naming ``path``, so its one line says which file failed."""
+    try:
+        yield
+    except OSError as err:
+        if err.filename is None and err.strerror:
+            raise OSError(err.errno, err.strerror, str(path)) from err
+        raise
+
+
 def replace_with(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` whole or not at all: a new temporary file beside it
     (``open_new``), flushed to disk, then renamed over ``path``. The rename replaces a
@@ -85,7 +98,7 @@ def replace_with(path: str | Path, data: bytes) -> None:
     tmp = path.with_name(path.name + ".tmp")
     fd = open_new(tmp)
     try:
-        with os.fdopen(fd, "wb") as f:
+        with naming(path), os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())  # on disk before the rename, so a crash cannot leave it empty

@@ -19,7 +19,7 @@ import socket
 import tempfile
 from pathlib import Path
 
-from .no_follow import open_existing, open_new, refuse_link
+from .no_follow import naming, open_existing, open_new, refuse_link
 
 try:  # POSIX: an advisory lock the kernel drops when its holder dies
     import fcntl
@@ -142,7 +142,7 @@ def write_atomic(path: Path, data: str | bytes) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     fd = open_new(tmp)
     try:
-        with os.fdopen(fd, "wb") as f:
+        with naming(path), os.fdopen(fd, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
             f.flush()
             os.fsync(f.fileno())

@@ -86,6 +86,7 @@ from pathlib import Path
 from typing import Callable
 
 from .no_follow import open_new
+from .user_errors import describe, one_line, rebuild
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                     "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
@@ -110,6 +111,13 @@ class SweepResult:
     results: dict[str, dict] = field(default_factory=dict)  # name -> fn's returned dict
     failed: dict[str, str] = field(default_factory=dict)  # name -> error text
     seconds: float = 0.0  # wall time of the sweep
+    # name -> a failure a user caused (a damaged file, a full disk, a diverging setting), as
+    # ``user_errors.describe`` gives it: ``error(name)`` raises it again as its own class
+    user_errors: dict[str, dict] = field(default_factory=dict)
+
+    def error(self, name: str) -> BaseException:
+        """The user-caused failure of run ``name``, its message naming the run."""
+        return rebuild(self.user_errors[name], prefix=f"run {name}: ")
 
     @property
     def ok(self) -> bool:
@@ -238,8 +246,8 @@ def _worker_main(argv: list[str]) -> None:
     _exit_if_orphaned(job["parent_pid"])
     try:
         outcome = {"ok": True, **_timed_call(job["run"], job["threads"])}
-    except BaseException:  # SystemExit and KeyboardInterrupt too: say what stopped the run
-        outcome = {"ok": False, "error": traceback.format_exc()}
+    except BaseException as err:  # SystemExit and KeyboardInterrupt too: say what stopped it
+        outcome = {"ok": False, "error": traceback.format_exc(), "user_error": describe(err)}
     _write_json_atomic(Path(out_path), outcome)
 
 
@@ -254,7 +262,12 @@ _BOOT = ("import json, sys; sys.path[:0] = json.load(open(sys.argv[1]))['sys_pat
 
 
 class _RunFailed(Exception):
-    """A local run's failure, carrying the text to report (the child's traceback)."""
+    """A local run's failure, carrying the text to report (the child's traceback) and, for
+    an error a user caused, its description (``user_errors.describe``)."""
+
+    def __init__(self, text: str, user_error: dict | None = None):
+        super().__init__(text)
+        self.user_error = user_error
 
 
 def _describe_exit(code: int) -> str:
@@ -308,7 +321,7 @@ class _LocalProcesses:
             raise _RunFailed(_describe_exit(code))
         outcome = json.loads(out.read_text())
         if not outcome["ok"]:
-            raise _RunFailed(outcome["error"])
+            raise _RunFailed(outcome["error"], outcome.get("user_error"))
         return {"result": outcome["result"], "seconds": outcome["seconds"]}
 
     def close(self) -> None:
@@ -548,6 +561,7 @@ def run_sweep(runs: list[Run], results_dir: str | Path, *, jobs: int = 1,
     report = _Progress(len(runs), progress, t0)
     done, todo = _plan(runs, results_dir, resume, report, same_config)
     failed: dict[str, str] = {}
+    user_errors: dict[str, dict] = {}
     if not todo:
         if runs:
             report.say(f"all {len(runs)} runs already in {results_dir}, nothing to run")
@@ -581,7 +595,10 @@ def run_sweep(runs: list[Run], results_dir: str | Path, *, jobs: int = 1,
                 run = futures[future]
                 if future.cancelled() or future.exception() is not None:
                     failed[run.name] = _error_text(future)
-                    _record_failure(results_dir, run, failed[run.name], report)
+                    user_error = _user_error(future)
+                    if user_error is not None:
+                        user_errors[run.name] = user_error
+                    _record_failure(results_dir, run, failed[run.name], report, user_error)
                 else:
                     outcome = future.result()
                     _write_json_atomic(_result_path(results_dir, run.name), {
@@ -609,13 +626,26 @@ def run_sweep(runs: list[Run], results_dir: str | Path, *, jobs: int = 1,
     report.say(f"done: {len(done)}/{len(runs)} finished in {seconds:.0f} s")
     order = [r.name for r in runs]
     return SweepResult({n: done[n] for n in order if n in done},
-                       {n: failed[n] for n in order if n in failed}, seconds)
+                       {n: failed[n] for n in order if n in failed}, seconds,
+                       {n: user_errors[n] for n in order if n in user_errors})
 
 
-def _record_failure(results_dir: Path, run: Run, error: str, report: _Progress) -> None:
-    last_line = error.strip().splitlines()[-1] if error.strip() else "?"
-    report.say(f"FAILED {run.name} (fn {run.fn}, config {json.dumps(run.config)}, "
-               f"seed {run.seed}): {last_line}")
+def _user_error(future: cf.Future) -> dict | None:
+    """A failed run's error as ``user_errors.describe`` gives it, if a user caused it."""
+    if future.cancelled():
+        return None
+    exc = future.exception()
+    return exc.user_error if isinstance(exc, _RunFailed) else describe(exc)
+
+
+def _record_failure(results_dir: Path, run: Run, error: str, report: _Progress,
+                    user_error: dict | None = None) -> None:
+    if user_error is not None:  # the user's to fix: the one line that says how (no config)
+        report.say(f"FAILED {run.name} (seed {run.seed}): {one_line(rebuild(user_error))}")
+    else:
+        last_line = error.strip().splitlines()[-1] if error.strip() else "?"
+        report.say(f"FAILED {run.name} (fn {run.fn}, config {json.dumps(run.config)}, "
+                   f"seed {run.seed}): {last_line}")
     _failure_path(results_dir, run.name).write_text(
         f"run {run.name}\nfn {run.fn}\nconfig {json.dumps(run.config)}\nseed {run.seed}\n\n"
         f"{error}\n")

@@ -149,13 +149,25 @@ def _parse(text: str, path: Path, shape) -> dict[str, np.ndarray]:
             except ValueError:
                 raise DamagedFileError(f"{path}, line {number}: {name} = {field!r} is not a "
                                        f"number; {_ADVICE}") from None
-    data = {name: np.array(v, dtype=np.int64 if name in _INTEGER else float)
-            for name, v in values.items()}
+    data = {name: _column(name, v, path) for name, v in values.items()}
     problem = _first_problem(data, shape)
     if problem is not None:
         index, message = problem
         raise DamagedFileError(f"{path}, line {index + 2}: {message}; {_ADVICE}")
     return data
+
+
+def _column(name: str, values: list, path: Path) -> np.ndarray:
+    """One column as an array; an integer too large for int64 (a cell of 20 digits) names
+    its line instead of numpy's bare ``OverflowError``."""
+    if name not in _INTEGER:
+        return np.array(values, dtype=float)
+    try:
+        return np.array(values, dtype=np.int64)
+    except OverflowError:
+        index = next(i for i, v in enumerate(values) if not -2**63 <= v < 2**63)
+        raise DamagedFileError(f"{path}, line {index + 2}: {name} = {values[index]} is too large "
+                               f"for an integer of 64 bits; {_ADVICE}") from None
 
 
 def load_transitions(path: str | Path, shape: tuple[int, int] | None = None) -> dict[str, np.ndarray]:

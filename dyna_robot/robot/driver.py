@@ -34,7 +34,7 @@ import torch
 from ..dyna import run_dyna
 from ..errors import DamagedFileError, NonFiniteError
 from ..infra.checkpoint import Checkpoint
-from ..infra.no_follow import open_existing, replace_with
+from ..infra.no_follow import naming, open_existing, replace_with
 from ..infra.output import run_folder_lock
 from ..loop_parts import Learner, WorldModel
 from ..seeding import integer_seeds, numpy_generator, spawn_streams
@@ -166,7 +166,7 @@ def append_line(path: Path, text: str) -> None:
     on disk before this returns: the checkpoint saved next counts it, so it must not be
     lost in a crash that keeps the checkpoint."""
     fd = open_existing(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
-    with os.fdopen(fd, "w", newline="") as f:
+    with naming(path), os.fdopen(fd, "w", newline="") as f:
         f.write(text)
         f.flush()
         os.fsync(f.fileno())
@@ -212,7 +212,8 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if config.device.startswith("cuda") and not torch.cuda.is_available():
-        raise RuntimeError("--device cuda was asked for, but torch sees no GPU here")
+        raise ValueError(f"device={config.device!r} (--device) was asked for, but torch sees "
+                         "no GPU here; use --device cpu")
     with run_folder_lock(out):
         return _train_locked(config, seed, out, build, resume=resume, progress=progress,
                              label=label, trust=trust)
@@ -238,11 +239,17 @@ def _train_locked(config, seed: int, out: Path, build, *, resume: bool, progress
             "elapsed_cpu": 0.0, "trials": 0}
     saved = checkpoint.load() if resume else None
     if saved is not None:
-        learner.load_state_dict(saved["learner"])
-        model.load_state_dict(saved["model"])
-        world.load_state_dict(saved["world"])
-        rng.bit_generator.state = saved["rng"]
-        loop, rows = saved["loop"], saved["rows"]
+        try:  # a checkpoint of this run's identity whose state lacks a part or has a wrong one
+            learner.load_state_dict(saved["learner"])
+            model.load_state_dict(saved["model"])
+            world.load_state_dict(saved["world"])
+            rng.bit_generator.state = saved["rng"]
+            loop, rows = saved["loop"], list(saved["rows"])
+            missing = {"next_eval", "next_checkpoint", "elapsed_wall", "elapsed_cpu"} - set(loop)
+            if missing:
+                raise KeyError(", ".join(sorted(missing)))
+        except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as err:
+            raise checkpoint.unreadable(err) from err
         if config.log_trials:
             keep_lines(trials_path, len(rows))
     elif config.log_trials:

@@ -81,6 +81,11 @@ def run_agents(experiment: str, agents: dict, seeds, args, quick: bool) -> dict:
         options.update(executor=cf.ThreadPoolExecutor(max_workers=1), threads_per_run=None,
                        scheduler=None)
     result = run_sweep(runs, root / "sweep", progress=not quick, same_config=same_spec, **options)
+    if not result.ok and set(result.failed) <= set(result.user_errors):
+        # every failure is the user's to fix (a damaged checkpoint, a full disk, a diverging
+        # setting): the first as its own class, so the script prints its one line (the
+        # sweep's summary above named every failed run)
+        raise result.error(next(iter(result.failed)))
     if not result.ok:
         failed = "; ".join(f"{k}: {v.splitlines()[-1] if v else v}" for k, v in result.failed.items())
         raise RuntimeError(f"{len(result.failed)} run(s) failed: {failed}")

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import functools
 
+import math
+
 import numpy as np
 import pymunk
 
@@ -185,9 +187,21 @@ class RobotMaze:
     def place(self, x: float, y: float, vx: float = 0.0, vy: float = 0.0) -> None:
         """Put the robot at (x, y) with velocity (vx, vy) in the space as it is (no
         rebuild: fast, for using the simulator itself as a world model; the solver's
-        warm-start caches of the previous contact are kept, a small inexactness)."""
-        self.body.position = (float(x), float(y))
-        self.body.velocity = (float(vx), float(vy))
+        warm-start caches of the previous contact are kept, a small inexactness).
+
+        ``x`` in [0, n_cols] and ``y`` in [0, n_rows] (cells: the maze's walls bound it),
+        every value finite, else ``ValueError`` naming the argument: a NaN would otherwise
+        fail inside the simulator's integer conversion, and a point outside the walls
+        would put the robot where no wall can stop it."""
+        x, y, vx, vy = float(x), float(y), float(vx), float(vy)
+        for name, value in (("x", x), ("y", y), ("vx", vx), ("vy", vy)):
+            if not math.isfinite(value):
+                raise ValueError(f"place: {name} must be a finite number, got {value}")
+        if not (0.0 <= x <= self.n_cols and 0.0 <= y <= self.n_rows):
+            raise ValueError(f"place: (x, y) = ({x:g}, {y:g}) is outside the maze, whose "
+                             f"inside is x in [0, {self.n_cols}], y in [0, {self.n_rows}] (cells)")
+        self.body.position = (x, y)
+        self.body.velocity = (vx, vy)
         self.control.position = self.body.position
         self.control.velocity = self.body.velocity
 
