@@ -168,13 +168,15 @@ def test_a_user_error_in_a_sweep_run_comes_back_as_its_class(tmp_path, capsys, w
     import concurrent.futures as cf
 
     fn = f"{Path(__file__).parent / '_failing_runs.py'}:failing_run"
+    # (a child process each: a bug's failure there is the sweep tests'; two, for the time)
+    kinds = ("damaged", "full") if where == "a child process" else ("damaged", "full", "bug")
     runs = [sweep.Run(name=kind, fn=fn, config={"kind": kind, "path": f"/x/{kind}.pt"}, seed=0)
-            for kind in ("damaged", "full", "bug")]
-    options = {"jobs": 3} if where == "a child process" else {
+            for kind in kinds]
+    options = {"jobs": 2} if where == "a child process" else {
         "executor": cf.ThreadPoolExecutor(max_workers=1), "threads_per_run": None}
     result = sweep.run_sweep(runs, tmp_path / "sweep", **options)
-    assert set(result.failed) == {"damaged", "full", "bug"}
-    assert set(result.user_errors) == {"damaged", "full"}  # the bug is not the user's
+    assert set(result.failed) == set(kinds)
+    assert set(result.user_errors) == {"damaged", "full"}  # a bug is not the user's
     damaged, full = result.error("damaged"), result.error("full")
     assert isinstance(damaged, DamagedFileError)
     assert str(damaged) == "run damaged: /x/damaged.pt is damaged or incomplete: cut short"
@@ -182,7 +184,8 @@ def test_a_user_error_in_a_sweep_run_comes_back_as_its_class(tmp_path, capsys, w
     assert full.filename == "run full: /x/full.pt"
     lines = capsys.readouterr().err.splitlines()
     assert "[sweep] FAILED damaged (seed 0): /x/damaged.pt is damaged or incomplete: cut short" in lines
-    assert any(line.startswith("[sweep] FAILED bug (fn ") for line in lines)  # a bug: as before
+    if "bug" in kinds:  # a bug: its traceback's last line, with the run's configuration
+        assert any(line.startswith("[sweep] FAILED bug (fn ") for line in lines)
 
 
 def test_an_edited_sweep_record_is_one_line_naming_it(tmp_path, capsys):
