@@ -50,7 +50,8 @@ def toy(raising: BaseException) -> Experiment:
     ("mbpo_robot", ["--seeds", "0"], "argument --seeds: must be at least 1, got 0"),
     ("mbpo_robot", ["--device", "bogus"], "argument --device: must be cpu, cuda or cuda:N"),
     ("mbpo_robot", ["--device", "cpu:1"], "argument --device: must be cpu, cuda or cuda:N"),
-    ("mbpo_robot", ["--device", "cuda"], "argument --device: cuda was asked for, but torch sees no GPU"),
+    ("mbpo_robot", ["--device", "cuda"],
+     "argument --device: cuda was asked for, but torch sees no GPU"),
     ("sutton_barto_fig_8_2", ["--out", ""], "argument --out: needs a folder's name"),
 ])
 def test_bad_arguments_are_refused_by_argparse_before_any_run(tmp_path, capsys, monkeypatch,
@@ -69,7 +70,7 @@ def test_bad_arguments_are_refused_by_argparse_before_any_run(tmp_path, capsys, 
     assert stop.value.code == 2 and message in capsys.readouterr().err
 
 
-def test_reproduce_refuses_an_empty_out_and_passes_trust_checkpoints_to_its_runs(
+def test_reproduce_refuses_an_empty_out_passes_trust_checkpoints_and_exits_2_for_user_errors(
         tmp_path, capsys, monkeypatch):
     with pytest.raises(SystemExit) as stop:
         cli.main(["reproduce", "--quick", "--out", ""])
@@ -85,6 +86,12 @@ def test_reproduce_refuses_an_empty_out_and_passes_trust_checkpoints_to_its_runs
     for flag in (["--trust-checkpoints"], []):
         cli.main(["reproduce", "--quick", "--out", str(tmp_path), *flag])
     assert seen == ["1", None]
+    damaged = {"type": "DamagedFileError", "message": "/x/ck.npz is damaged"}
+    for failed, user_errors, code in [({"a": "text"}, {"a": damaged}, 2),  # the user's: 2
+                                      ({"a": "text", "b": "trace"}, {"a": damaged}, 1)]:
+        monkeypatch.setattr(cli, "run_sweep", lambda runs, folder, **options: sweep.SweepResult(
+            failed=failed, user_errors=user_errors))
+        assert cli.main(["reproduce", "--quick", "--out", str(tmp_path)]) == code
 
 
 # -- one line, exit 2 (a user's error) or 130 (Ctrl-C); a bug keeps its traceback -----------
@@ -102,7 +109,8 @@ def test_reproduce_refuses_an_empty_out_and_passes_trust_checkpoints_to_its_runs
      "/x/metrics.csv: No space left on device; free some space (or give another --out) and "
      "rerun with --resume: the checkpoints written so far are kept"),
 ])
-def test_a_user_error_is_one_line_with_exit_status_2(tmp_path, capsys, monkeypatch, error, expected):
+def test_a_user_error_is_one_line_with_exit_status_2(tmp_path, capsys, monkeypatch, error,
+                                                    expected):
     code = main(toy(error), ["--out", str(tmp_path)])
     assert code == 2 and one_line(capsys) == f"toy: error: {expected}"
     monkeypatch.setattr(cli, "_list", lambda args: (_ for _ in ()).throw(error))
@@ -183,7 +191,8 @@ def test_a_user_error_in_a_sweep_run_comes_back_as_its_class(tmp_path, capsys, w
     assert isinstance(full, OSError) and full.errno == errno.ENOSPC
     assert full.filename == "run full: /x/full.pt"
     lines = capsys.readouterr().err.splitlines()
-    assert "[sweep] FAILED damaged (seed 0): /x/damaged.pt is damaged or incomplete: cut short" in lines
+    assert ("[sweep] FAILED damaged (seed 0): /x/damaged.pt is damaged or incomplete: cut short"
+            in lines)
     if "bug" in kinds:  # a bug: its traceback's last line, with the run's configuration
         assert any(line.startswith("[sweep] FAILED bug (fn ") for line in lines)
 
@@ -290,7 +299,8 @@ def test_a_direct_script_run_over_a_damaged_checkpoint_is_one_line(tmp_path):
     done = subprocess.run([sys.executable, str(ROOT / "experiments" / "sec_4_3_neural_dyna.py"),
                            "--quick", "--runs", "1", "--trials", "3", "--checkpoint-dir", str(ck),
                            "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                          capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert done.returncode == 2
     assert done.stderr.strip().splitlines()[-1].startswith(
         f"sec_4_3_neural_dyna: error: {ck / 'report_s_network.npz'} is damaged or incomplete")

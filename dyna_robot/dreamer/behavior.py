@@ -169,7 +169,8 @@ class ActorCritic(nn.Module):
         (a rate such as ``actor_lr=1e308`` steps past float range). Say which, after which
         update, and what to lower, before its NaN action reaches the world as a bad command."""
         c = self.config
-        for name, net, rate in (("actor", self.actor, "actor_lr"), ("critic", self.critic, "critic_lr")):
+        for name, net, rate in (("actor", self.actor, "actor_lr"),
+                                ("critic", self.critic, "critic_lr")):
             if not all(bool(torch.isfinite(p).all()) for p in net.parameters()):
                 raise NonFiniteError(
                     f"the {name}'s weights are not finite after actor-critic update "
