@@ -120,6 +120,7 @@ def test_dreamer_with_actor_lr_1e308_stops_with_non_finite_error():
     lambda: RobotMazeEnv(render_mode="human"), lambda: GridMazeEnv(render_mode="human"),
     lambda: gym.make("DynaRobot/GridMaze-v0", render_mode="human"),
 ])
+@pytest.mark.filterwarnings("ignore:.*initialised with render_mode='human'")
 def test_render_mode_human_is_refused_at_construction(make):
     """The environments draw no window of their own (their pictures are "rgb_array"
     frames, or "ansi" text): "human" is refused when one is made, not on its first step."""
