@@ -78,6 +78,8 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
         can share one batch).
     max_steps_per_trial:
         Stop a trial after this many real steps (recorded in ``truncated``). None: never.
+        A world with a time limit of its own (``World.truncated``) cuts its trials there
+        too, recorded the same way.
     progress:
         Called now and then with (trials finished, trials in all), over all lanes.
     skip_idle_planning:
@@ -193,8 +195,10 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
         steps[lanes] += 1
         # owed before the trial-end check, so that a lane stopped there owes nothing
         owes_planning[lanes] = planning == "every_step"
-        ended = terminated | (steps[lanes] >= max_steps)
-        if ended.any():  # the trial ends at the goal: record it, start the next from S
+        # a trial ends at the goal, or cut: by the world's own time limit (Gymnasium's
+        # truncation) or by the loop's; a cut trial's last state is not terminal
+        ended = terminated | world.truncated(lanes) | (steps[lanes] >= max_steps)
+        if ended.any():  # record the trial, start the next from S
             done = lanes[ended]
             steps_per_trial[done, trial[done]] = steps[done]
             truncated[done, trial[done]] = ~terminated[ended]

@@ -17,6 +17,7 @@ method; the loop calls every method unconditionally, so nothing is discovered by
 ========================  =====================================================  =========================
 capability                meaning                                                default
 ========================  =====================================================  =========================
+``World.truncated``       the world's own time limit cut the trial just now       never: the loop's limit only
 ``WorldModel.end_trial``  the model learns when a trial ends (report §4)          learns nothing
 ``WorldModel.is_terminal``  a predicted state ends its branch (k-step rollouts)   every branch may go on
 ``WorldModel.rewards_all_zero``  it has seen no reward yet (skip-idle planning)   "cannot tell": False
@@ -50,6 +51,14 @@ class World(Protocol):
         (the grid) computes from ``states``; a world with state of its own per lane (the
         robot) moves the bodies of ``lanes``."""
         ...
+
+    # -- optional capabilities ----------------------------------------------------------
+    def truncated(self, lanes: np.ndarray) -> np.ndarray:
+        """Per lane of the ``step`` just taken: True where the world's own time limit cut
+        the trial there (Gymnasium's ``truncated``). The trial ends, but the state reached
+        is not terminal: learners bootstrap from it. Default: never (the loop's
+        ``max_steps_per_trial`` is the only limit)."""
+        return np.zeros(len(lanes), dtype=bool)
 
 
 class WorldModel(Protocol):

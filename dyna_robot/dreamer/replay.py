@@ -85,10 +85,10 @@ def random_replay(config, steps: int, stream: np.random.SeedSequence, hold: int 
     for i in range(steps):
         if i % hold == 0:
             action = rng.uniform(-1.0, 1.0, act_dim)
-        obs, reward, terminated, _, _ = env.step(action)
-        replay.add(obs, action, reward, False, terminated)
+        obs, reward, terminated, truncated, _ = env.step(action)
+        replay.add(obs, action, reward, False, terminated)  # a time-out is not terminal
         t += 1
-        if terminated or t >= config.max_episode_steps:
+        if terminated or truncated or t >= config.max_episode_steps:
             obs, _ = env.reset()
             replay.add(obs, np.zeros(act_dim), 0.0, True, False)
             t = 0

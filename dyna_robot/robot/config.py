@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import re
 from dataclasses import asdict, dataclass, field, fields
-from typing import ClassVar
+from typing import Callable, ClassVar
 
 import numpy as np
 
 from ..worlds.checks import choice, integer, number, probability
 from ..worlds.maze import dyna_maze, parse_maze, start_cells
+from ..worlds.registration import MAX_EPISODE_STEPS
 from ..worlds.robot import SHAPINGS
 from ..worlds.robot_env import STARTS, RobotMazeEnv
-from .terminations import TERMINATIONS
+from .terminations import check_termination, is_recorded, recorded_name
 
 # -- the rules of the settings: each checks (name, value) and raises a ValueError that
 # names the setting, the value and what is allowed (named so that no field hides them
@@ -114,6 +115,25 @@ def notes(name: str, value) -> None:
         raise ValueError(f"{name} must be a dict of notes, got {type(value).__name__}")
 
 
+# DEVIATION (our choice): a Gymnasium id registered without a time limit gets the
+# maze's; the evaluation loops need a bound, and the task names none
+UNLIMITED_TASK_LIMIT = MAX_EPISODE_STEPS
+
+
+def task_time_limit(env_id: str | None, env_kwargs: dict) -> int:
+    """The trial length a task gives itself: the maze's 200, or the time limit that
+    ``gymnasium.make(env_id, **env_kwargs)`` wraps the env in (read from the registry,
+    without making the env)."""
+    if env_id is None:
+        return MAX_EPISODE_STEPS
+    limit = env_kwargs.get("max_episode_steps")
+    if limit is None:
+        import gymnasium as gym
+
+        limit = gym.spec(env_id).max_episode_steps
+    return UNLIMITED_TASK_LIMIT if limit is None else int(limit)
+
+
 @dataclass
 class RobotRunConfig:
     # the run module (``train``, ``build``) of the agent these settings are for; the
@@ -127,9 +147,15 @@ class RobotRunConfig:
     init_steps: int = 500
     """Real steps with uniformly random actions before learning starts. Paper: 5000.
     DEVIATION: 500, a tenth, in proportion to the shorter run."""
-    max_episode_steps: int = 200
-    """A trial is cut (truncated, not terminal) after this many steps: the robot's
-    Gymnasium ``TimeLimit``."""
+    max_episode_steps: int | None = None
+    """A trial, training or evaluation, is cut (truncated, not terminal: learners
+    bootstrap from its last state) after this many steps. None: the task's own limit --
+    200 for the robot maze (its Gymnasium ``TimeLimit``), and for ``env_id`` the limit
+    ``gymnasium.make`` gives it (``env_kwargs["max_episode_steps"]``, else the id's
+    registered one: Pendulum-v1 200, InvertedPendulum-v5 1000, Reacher-v5 50). Read
+    when the config is made, so the config holds a number. Every trial also ends where
+    the env itself truncates it, so a value above the env's limit does not lengthen
+    its trials."""
 
     # -- the world ------------------------------------------------------------------------
     env_id: str | None = None
@@ -138,10 +164,28 @@ class RobotRunConfig:
     to [-1, 1]. None: the robot maze of the settings below."""
     env_kwargs: dict = field(default_factory=dict)
     """Keyword arguments for ``gymnasium.make(env_id, ...)``."""
-    termination: str = "auto"
+    termination: str | Callable = "auto"
     """The termination function of hypothetical branches (``robot.terminations``): "auto"
     (the robot maze's goal cell), "none" (Pendulum), "pole_angle" (InvertedPendulum),
-    "maze_goal". A Gymnasium task must name it: the model predicts states, not endings."""
+    "maze_goal", or a function of one's own. A Gymnasium task must name it: the model
+    predicts states, not endings. A named rule is checked against the env when the run
+    is built ("pole_angle" on InvertedDoublePendulum-v5 is refused).
+
+    A function is called as ``fn(next_obs)`` with a numpy float array of observations of
+    any leading shape (..., obs_dim), also where an agent holds torch tensors, and
+    returns one bool per observation (shape ...): True where that state ends the
+    episode. For example, MountainCarContinuous-v0 ends at the flag::
+
+        MBPOConfig(env_id="MountainCarContinuous-v0",
+                   termination=lambda next_obs: next_obs[..., 0] >= 0.45)
+
+    DEVIATION (our choice): the next observation only, not MBPO's ``(obs, act,
+    next_obs)``; every rule of MBPO's ``static_fns`` and of Gymnasium's MuJoCo tasks
+    reads the state reached alone. A function cannot be written to a file:
+    ``to_dict`` (config.json) records it by name, "function module.qualname", and
+    ``from_dict`` refuses that record unless the function is given again
+    (``from_dict(values, termination=fn)``), which a resume must do. The multi-seed
+    runner passes configs as JSON, so a function runs through ``train`` directly."""
     maze_map: str | None = None
     """A text map of the maze (``worlds.maze``); None: the report's Fig. 2 maze."""
     start: str = "fixed"
@@ -213,19 +257,22 @@ class RobotRunConfig:
     # what each setting may be, checked when the config is made (a bad value
     # is refused at once, not when training reaches it); an agent's config adds its own
     RULES: ClassVar[dict] = {
-        "total_steps": count(1), "init_steps": count(0), "max_episode_steps": count(1),
+        "total_steps": count(1), "init_steps": count(0),
+        "max_episode_steps": optional(count(1)),
         "maze_map": text_map, "shaping": one_of(SHAPINGS), "shaping_gamma": fraction,
         "action_noise": real(low=0.0), "p": probability_of("the probability P"),
         "gamma": fraction, "eval_every": count(1), "eval_episodes": count(1),
         "checkpoint_every": count(0), "device": torch_device, "threads": optional(count(1)),
         "extra": notes, "env_id": optional(env_name), "env_kwargs": keywords,
-        "termination": one_of(TERMINATIONS), "stop_return": optional(real()),
+        "termination": check_termination, "stop_return": optional(real()),
         "stop_evaluations": count(1), "start": one_of(STARTS),
         "eval_starts": one_of(("train", "spread")), "log_trials": flag}
 
     def __post_init__(self):
         for name, rule in self.RULES.items():
             rule(name, getattr(self, name))
+        if self.max_episode_steps is None:
+            self.max_episode_steps = task_time_limit(self.env_id, self.env_kwargs)
         # the start settings place the robot in maze cells: a Gymnasium task has none
         if self.env_id is not None:
             for name, value, default in (("start", self.start, "fixed"),
@@ -281,15 +328,36 @@ class RobotRunConfig:
         return obs_dim, act_dim
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The settings as JSON-ready values; a termination function by its recorded name
+        (``termination``'s docstring)."""
+        values = asdict(self)
+        if callable(self.termination):
+            values["termination"] = recorded_name(self.termination)
+        return values
 
     @classmethod
-    def from_dict(cls, values: dict):
+    def from_dict(cls, values: dict, **given):
+        """The config of ``values`` (a ``to_dict``), with the settings in ``given``
+        replacing theirs: a termination function recorded by name must be given again."""
+        values = {**values, **given}
         known = {f.name for f in fields(cls)}
         unknown = set(values) - known
         if unknown:
             raise ValueError(f"unknown {cls.__name__} settings: {sorted(unknown)}")
         return cls(**values)
+
+    @classmethod
+    def read_back(cls, values: dict) -> dict:
+        """Saved settings as this version writes them (a setting added since takes its
+        default, the behaviour the saved run had), to tell whether a saved run is this
+        one; a recorded termination function stays its recorded name, which the run
+        being compared records too."""
+        recorded = values.get("termination")
+        if not is_recorded(recorded):
+            return cls.from_dict(values).to_dict()
+        # any named rule stands in while the rest are read; the name is put back
+        then = cls.from_dict(values, termination="none").to_dict()
+        return {**then, "termination": recorded}
 
 
 @dataclass

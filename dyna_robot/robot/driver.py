@@ -189,7 +189,7 @@ def _same_run(config_type):
         if saved is None:
             return False
         try:
-            then = config_type.from_dict(saved["config"]).to_dict()
+            then = config_type.read_back(saved["config"])
         except (TypeError, ValueError):
             return False
         return {"config": then, "seed": saved["seed"]} == mine

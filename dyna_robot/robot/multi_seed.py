@@ -107,7 +107,7 @@ def same_spec(saved: dict, mine: dict) -> bool:
         return False
     try:
         config_type = importlib.import_module(mine["run_module"]).CONFIG
-        then = config_type.from_dict(saved["config"]).to_dict()
+        then = config_type.read_back(saved["config"])
     except (ImportError, AttributeError, KeyError, TypeError, ValueError):
         return False
     return json.loads(json.dumps(then)) == mine["config"]

@@ -10,6 +10,11 @@ one of these known rules must say "none" on purpose.
 
 Each function takes observations (numpy or torch, any leading shape) and returns a bool
 array of the leading shape: True where that state ends the episode.
+
+A task with a rule of its own passes it as a function of the next observation,
+``termination=fn`` (``as_termination``); a named rule is checked against the env it is
+used with (``termination_for``), so InvertedPendulum's rule on another task is refused
+rather than applied to numbers that mean something else.
 """
 
 from __future__ import annotations
@@ -54,11 +59,90 @@ def maze_goal(n_rows: int, n_cols: int, goal: tuple[int, int]):
     return ended
 
 
-def termination_for(name: str, env):
+# how config.json records a termination function: by its qualified name, since a file
+# cannot hold the function itself (``RobotRunConfig.to_dict``)
+RECORDED = "function "
+
+
+def recorded_name(fn) -> str:
+    """The name a termination function is recorded by: "function module.qualname"."""
+    module = getattr(fn, "__module__", None) or "?"
+    return f"{RECORDED}{module}.{getattr(fn, '__qualname__', type(fn).__qualname__)}"
+
+
+def is_recorded(value) -> bool:
+    """Whether ``value`` is a termination function's record (read back from a file)."""
+    return isinstance(value, str) and value.startswith(RECORDED)
+
+
+def check_termination(name: str, value) -> None:
+    """The config's rule: one of the named rules, or a callable; a recorded function
+    (read from a config.json) must be given again."""
+    if callable(value) or (isinstance(value, str) and value in TERMINATIONS):
+        return
+    if is_recorded(value):
+        raise ValueError(f"{name} was the {value[len(RECORDED):]!r} function, which a "
+                         f"config file cannot hold: pass it again, e.g. "
+                         f"Config.from_dict(values, {name}=that_function)")
+    listed = ", ".join(repr(t) for t in TERMINATIONS)
+    raise ValueError(f"{name} must be one of {listed} or a function "
+                     f"fn(next_obs) -> bool array, got {value!r}")
+
+
+def as_termination(fn, env):
+    """A user's termination function as the agents call it.
+
+    ``fn(next_obs)`` receives a numpy float array of observations of any leading shape
+    (..., obs_dim) and returns one bool per observation (shape ...). It is given numpy
+    arrays always, also where the caller holds torch tensors (MPC's planner: the tensor
+    is copied to numpy and the answer back to the tensor's device), so one function
+    written with numpy serves every agent. Checked once on a zero observation of
+    ``env``'s shape: a function that fails or answers in the wrong shape is refused
+    when the run is built, naming it."""
+    def ended(obs):
+        import torch
+
+        if isinstance(obs, torch.Tensor):
+            answer = _answer(fn, obs.detach().cpu().numpy().astype(np.float64))
+            return torch.as_tensor(answer, device=obs.device)
+        return _answer(fn, np.asarray(obs, dtype=np.float64))
+
+    probe = np.zeros((1,) + tuple(env.observation_space.shape))
+    try:
+        ended(probe)
+    except ValueError:
+        raise
+    except Exception as error:
+        raise ValueError(f"termination function {recorded_name(fn)[len(RECORDED):]} fails on "
+                         f"a batch of {_task(env)}'s observations (shape {probe.shape}): "
+                         f"{type(error).__name__}: {error}") from error
+    return ended
+
+
+def _answer(fn, obs: np.ndarray) -> np.ndarray:
+    answer = np.asarray(fn(obs), dtype=bool)
+    if answer.shape != obs.shape[:-1]:
+        raise ValueError(f"termination function {recorded_name(fn)[len(RECORDED):]} returned "
+                         f"shape {answer.shape} for observations of shape {obs.shape}; it "
+                         f"must return one bool per observation, shape {obs.shape[:-1]}")
+    return answer
+
+
+def _task(env) -> str:
+    return env.spec.id if env.spec is not None else type(env.unwrapped).__name__
+
+
+def termination_for(name, env):
     """The termination function ``name`` for ``env`` ("auto": the maze's goal for the
-    robot maze; a Gymnasium task must name its rule)."""
+    robot maze; a Gymnasium task must name its rule, or give a function,
+    ``as_termination``). A named rule meant for another kind of task is refused
+    (``ValueError`` naming the rule and the env): "pole_angle" needs InvertedPendulum's
+    observation of 4 numbers, "maze_goal" the robot maze, and the robot maze, which
+    ends at G, refuses "none"."""
     maze = getattr(env.unwrapped, "world", None)
     maze = getattr(maze, "maze", None)
+    if callable(name):
+        return as_termination(name, env)
     if name == "auto":
         if maze is None:
             raise ValueError(f"termination='auto' knows only the robot maze; for "
@@ -66,8 +150,17 @@ def termination_for(name: str, env):
                              f"{TERMINATIONS[1:]} ('none' where the task never ends early)")
         name = "maze_goal"
     if name == "none":
+        if maze is not None:
+            raise ValueError("termination='none' on the robot maze would run its branches on "
+                             "past G, where its trials end: use 'auto' (its goal cell)")
         return never
     if name == "pole_angle":
+        if maze is not None or tuple(env.observation_space.shape) != (4,):
+            raise ValueError(f"termination='pole_angle' is InvertedPendulum's rule (an "
+                             f"observation of 4 numbers, the pole angle second); "
+                             f"{_task(env)} observes {env.observation_space.shape}: give its "
+                             f"own rule as a function fn(next_obs), or 'none' where it never "
+                             f"ends early")
         return pole_angle
     if name == "maze_goal":
         if maze is None:

@@ -19,9 +19,10 @@ from .terminations import termination_for
 class RobotWorld(World):
     """The world of ``config.make_env()`` (state or pixel observations).
 
-    ``step`` passes on the env's *termination* only: a trial cut by a time limit
-    (truncation) is not a terminal state, so learners still bootstrap from its last
-    state. A trial counts as a success where the env reports ``info["is_success"]`` (the
+    ``step`` passes on the env's *termination* as the loop's ``terminated``, and its
+    *truncation* (the env's own ``TimeLimit``) as ``truncated``: the trial ends there for
+    every agent, but its last state is not terminal, so learners still bootstrap from it
+    (Gymnasium's rule). A trial counts as a success where the env reports ``info["is_success"]`` (the
     robot maze: G reached); for a task that reports none, success is not measured."""
 
     def __init__(self, config, stream: np.random.SeedSequence):
@@ -30,7 +31,7 @@ class RobotWorld(World):
         self._ended = termination_for(config.termination, self.env)
         self.episode_return = 0.0
         self.finished: list[tuple] = []  # finished trials: (return, success, steps)
-        self._steps, self._reached = 0, False
+        self._steps, self._reached, self._cut = 0, False, False
 
     def reset(self, lanes) -> np.ndarray:
         if len(lanes) != 1:
@@ -38,15 +39,20 @@ class RobotWorld(World):
         if self._steps > 0:  # the loop resets when a trial ends: record it
             self.finished.append((self.episode_return, self._reached, self._steps))
         obs, _ = self.env.reset()
-        self.episode_return, self._steps, self._reached = 0.0, 0, False
+        self.episode_return, self._steps, self._reached, self._cut = 0.0, 0, False, False
         return self._lane(obs)
 
     def step(self, lanes, x, a, rng):
-        obs, reward, terminated, _, info = self.env.step(np.asarray(a, dtype=np.float64)[0])
+        obs, reward, terminated, truncated, info = self.env.step(np.asarray(a, dtype=np.float64)[0])
+        self._cut = bool(truncated) and not terminated
         self.episode_return += float(reward)
         self._steps += 1
         self._reached = bool(info["is_success"]) if "is_success" in info else float("nan")
         return self._lane(obs), np.array([float(reward)]), np.array([terminated])
+
+    def truncated(self, lanes) -> np.ndarray:
+        """Whether the env's time limit cut the trial at the step just taken."""
+        return np.array([self._cut])
 
     @property
     def dimensions(self) -> tuple[int, int]:
