@@ -10,7 +10,8 @@ The JSON beside each figure holds ``claim`` (the report's words), ``verdict``
 built") and ``evidence`` (the measured numbers behind the verdict), one entry per tested
 claim under ``claims`` with the measure it stands on (``value``, its 95% ``interval`` and
 ``n``, see ``intervals``), and the series plotted,
-the configuration, the seed, the runtime and the package version.
+the configuration, the seed, the runtime, the package version and the machine (the
+library versions and the CPU, ``provenance.machine``).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from typing import Callable
 import numpy as np
 
 from .. import __version__
+from ..provenance import machine
 from .checkpoint import trusting
 from .output import OutputError, output_lock, prepare_output_dir, write_atomic
 
@@ -213,6 +215,8 @@ def _run_locked(experiment: Experiment, args: argparse.Namespace, out: Path) -> 
         **({"ablations": result["ablations"]} if "ablations" in result else {}),
         **({"sensitivity": result["sensitivity"]} if "sensitivity" in result else {}),
         "version": __version__,
+        # the versions and CPU: a rerun elsewhere differs by round-off (``provenance``)
+        "machine": machine(),
     }
     record = to_jsonable(record)
     # runtime is the one entry that differs between two runs with the same seed: the run's

@@ -26,6 +26,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..robot.driver import STREAMS, evaluate, summarise
+from ..provenance import machine
 from ..seeding import integer_seeds, spawn_streams
 from .config import MBPOConfig
 
@@ -115,5 +116,6 @@ def train(config: SB3SACConfig, seed: int, out_dir: str | Path, *, resume: bool 
         writer.writerow(COLUMNS)
         writer.writerows([[r[c] for c in COLUMNS] for r in rows])
     (out / "config.json").write_text(json.dumps({"config": config.to_dict(), "seed": seed,
-                                                 "label": label}, indent=2))
+                                                 "label": label, "machines": [machine()]},
+                                                indent=2))
     return {"rows": rows, "summary": summarise(rows), "label": label, "seed": seed}

@@ -37,6 +37,7 @@ from ..infra.checkpoint import Checkpoint
 from ..infra.no_follow import open_existing, replace_with
 from ..infra.output import run_folder_lock
 from ..loop_parts import Learner, WorldModel
+from ..provenance import machine
 from ..seeding import integer_seeds, numpy_generator, spawn_streams
 from ..worlds.maze import spread_cells
 from .trials import play_one_by_one, play_side_by_side
@@ -181,6 +182,22 @@ def keep_lines(path: Path, n_lines: int) -> None:
     replace_with(path, "".join(lines[:n_lines]).encode())
 
 
+def machines_of(config_path: Path, resumed: bool) -> list[dict]:
+    """The machines a run was computed on (``provenance.machine``: versions and CPU),
+    oldest first: this one for a fresh run; a resumed run keeps those of its
+    ``config.json`` and adds this one where it differs, so a run continued elsewhere
+    says so (its numbers then mix two machines' round-off)."""
+    here = machine()
+    if not resumed:
+        return [here]
+    try:
+        before = json.loads(config_path.read_text()).get("machines", [])
+    except (OSError, ValueError, AttributeError):
+        before = []  # an older record (no machines) or none: only this one is known
+    before = [m for m in before if isinstance(m, dict)] if isinstance(before, list) else []
+    return before if here in before else before + [here]
+
+
 def _same_run(config_type):
     """Checkpoint identities match when they name the same seed and settings; a setting
     added to the config after the checkpoint was written takes its default first, which
@@ -202,10 +219,11 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
     """Run ``build(config, streams)``'s agent to ``config.total_steps`` real steps (or
     until ``config.solved``); return the metrics rows and a summary.
 
-    Writes ``config.json``, ``metrics.csv`` and ``checkpoint.pt`` into ``out_dir``,
-    holding the folder's lock (``infra.output.run_folder_lock``) the whole time: a second
-    writer of the same folder is refused, naming the first. A non-finite loss or
-    prediction stops the run with ``NonFiniteError``; the last good checkpoint is left as
+    Writes ``config.json`` (the settings, the seed, the label and the ``machines`` the
+    run was computed on: ``machines_of``), ``metrics.csv`` and ``checkpoint.pt`` into
+    ``out_dir``, holding the folder's lock (``infra.output.run_folder_lock``) the whole
+    time: a second writer of the same folder is refused, naming the first. A non-finite
+    loss or prediction stops the run with ``NonFiniteError``; the last good checkpoint is left as
     it was. ``config`` is a ``robot.config.RobotRunConfig``; ``trust``: resume from a
     checkpoint pickled by an older version (``infra.checkpoint``).
     """
@@ -249,7 +267,9 @@ def _train_locked(config, seed: int, out: Path, build, *, resume: bool, progress
         replace_with(trials_path, b"")
     # the file's rows are the checkpoint's, each once (none for a fresh start)
     write_metrics(metrics_path, columns, rows)
-    replace_with(out / "config.json", json.dumps({**identity, "label": label}, indent=2).encode())
+    record = {**identity, "label": label,
+              "machines": machines_of(out / "config.json", resumed=saved is not None)}
+    replace_with(out / "config.json", json.dumps(record, indent=2).encode())
     started_wall = time.perf_counter() - loop["elapsed_wall"]
     started_cpu = time.process_time() - loop["elapsed_cpu"]
 
