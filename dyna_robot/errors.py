@@ -15,3 +15,8 @@ class UnsafeFileError(ValueError):
     """A file would have to run code to be read (a checkpoint pickled by an older version):
     refused unless the user says they trust it. The message names the file and how to
     remake it."""
+
+
+class MazeDefaultsWarning(UserWarning):
+    """A Gymnasium task (``env_id``) runs with settings tuned for the robot maze, which
+    the user left at their defaults; the message names them and what they cost."""

@@ -14,7 +14,8 @@ from dyna_robot.robot.driver import STREAMS
 from dyna_robot.robot.terminations import termination_for
 from dyna_robot.seeding import spawn_streams
 
-PENDULUM = dict(env_id="Pendulum-v1", env_kwargs={"max_episode_steps": 20})
+# SAC's own G = 1 (the maze's defaults on another task are warned of)
+PENDULUM = dict(env_id="Pendulum-v1", env_kwargs={"max_episode_steps": 20}, updates_per_step=1)
 
 
 def upright(next_obs):
@@ -75,7 +76,7 @@ def test_config_json_records_the_function_by_name_and_reading_it_needs_it_again(
 def test_a_named_rule_meant_for_another_task_is_refused(rule, settings, named):
     if "Double" in settings.get("env_id", ""):
         pytest.importorskip("mujoco")
-    env = MBPOConfig(**settings, termination=rule).make_env()
+    env = MBPOConfig(**settings, termination=rule, updates_per_step=1).make_env()
     with pytest.raises(ValueError, match=f"termination='{rule}'.*") as refused:
         termination_for(rule, env)
     assert any(part in str(refused.value) for part in named.split("|"))
@@ -83,6 +84,7 @@ def test_a_named_rule_meant_for_another_task_is_refused(rule, settings, named):
 
 def test_the_named_rules_pass_on_their_own_tasks():
     pytest.importorskip("mujoco")
-    env = MBPOConfig(env_id="InvertedPendulum-v5", termination="pole_angle").make_env()
+    env = MBPOConfig(env_id="InvertedPendulum-v5", termination="pole_angle",
+                     updates_per_step=1).make_env()
     assert termination_for("pole_angle", env)(np.array([[0.0, 0.5, 0, 0]])).tolist() == [True]
     assert termination_for("auto", MBPOConfig().make_env()) is not None

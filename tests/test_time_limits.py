@@ -22,10 +22,12 @@ TINY = {"mbpo": dict(ensemble_size=2, n_elites=1, model_hidden=8, sac_hidden=8, 
 
 def test_max_episode_steps_defaults_to_the_tasks_own_limit():
     assert MBPOConfig().max_episode_steps == 200  # the robot maze keeps its own
-    assert MBPOConfig(env_id="Pendulum-v1", termination="none").max_episode_steps == 200
-    assert MBPOConfig(env_id="InvertedPendulum-v5", termination="pole_angle").max_episode_steps == 1000
-    assert MBPOConfig(**SHORT).max_episode_steps == LIMIT  # gymnasium.make's keyword wins
-    assert MBPOConfig(**SHORT, max_episode_steps=7).max_episode_steps == 7  # given: kept
+    sac = dict(updates_per_step=1)  # SAC's own G (the maze's on another task is warned of)
+    assert MBPOConfig(env_id="Pendulum-v1", termination="none", **sac).max_episode_steps == 200
+    assert MBPOConfig(env_id="InvertedPendulum-v5", termination="pole_angle",
+                      **sac).max_episode_steps == 1000
+    assert MBPOConfig(**SHORT, **sac).max_episode_steps == LIMIT  # gymnasium.make's keyword wins
+    assert MBPOConfig(**SHORT, **sac, max_episode_steps=7).max_episode_steps == 7  # given: kept
     assert MPCConfig(env_id="Pendulum-v1", termination="none").to_dict()["max_episode_steps"] == 200
 
 

@@ -10,15 +10,37 @@ real step) or by the task (a small 2-D maze, not a MuJoCo body); each is marked
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, fields
 from typing import ClassVar
 
+from ..errors import MazeDefaultsWarning
 from ..robot.config import (EnsembleConfig, count, flag, fraction, learning_rate, one_of,
-                            optional, real)
+                            optional, real, settings_in_help)
 
 
+# the SAC settings tuned for the robot maze, whose values on another task cost compute
+# or learning (``RobotRunConfig.env_id``): warned of where all are left at them
+MAZE_TUNED = ("updates_per_step", "init_alpha", "sac_hidden")
+
+
+@settings_in_help
 @dataclass
 class MBPOConfig(EnsembleConfig):
+    """Every setting of an MBPO run, or of model-free SAC (``use_model=False``), on the
+    robot maze or on any Gymnasium task with continuous actions (``env_id``).
+
+    Each setting names the MBPO paper's value (Janner et al. 2019, appendix C) and ours
+    where it differs (``DEVIATION``). A bad value is refused when the config is made
+    (``ValueError`` naming the setting). ``to_dict``/``from_dict`` write and read it as
+    JSON (``config.json`` of every run folder)::
+
+        from dyna_robot.mbpo import MBPOConfig, train
+        config = MBPOConfig(env_id="Pendulum-v1", termination="none",
+                            updates_per_step=1, init_alpha=1.0, sac_hidden=256)
+        train(config, seed=0, out_dir="runs/pendulum")
+    """
+
     RUN_MODULE: ClassVar[str] = "dyna_robot.mbpo.run"
 
     # -- the run ------------------------------------------------------------------------
@@ -89,6 +111,13 @@ class MBPOConfig(EnsembleConfig):
 
     def __post_init__(self):
         super().__post_init__()
+        defaults = {f.name: f.default for f in fields(self)}
+        if self.env_id is not None and all(getattr(self, k) == defaults[k] for k in MAZE_TUNED):
+            warnings.warn(MazeDefaultsWarning(
+                f"env_id={self.env_id!r} runs with SAC settings tuned for the robot maze: "
+                f"updates_per_step=10 (G = 10, about ten times SB3's compute), init_alpha=0.1, "
+                f"sac_hidden=128; give them for this task (SB3 and the SAC paper: 1, 1.0, "
+                f"256)"), stacklevel=3)
         if self.rollout_min_length > self.rollout_max_length:
             raise ValueError(f"rollout_min_length ({self.rollout_min_length}) cannot exceed "
                              f"rollout_max_length ({self.rollout_max_length})")

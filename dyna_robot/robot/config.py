@@ -10,8 +10,11 @@ Each field names the paper's value and ours where they differ; a difference carr
 
 from __future__ import annotations
 
+import ast
+import inspect
 import re
-from dataclasses import asdict, dataclass, field, fields
+import textwrap
+from dataclasses import MISSING, asdict, dataclass, field, fields, is_dataclass
 from typing import Callable, ClassVar
 
 import numpy as np
@@ -134,6 +137,42 @@ def task_time_limit(env_id: str | None, env_kwargs: dict) -> int:
     return UNLIMITED_TASK_LIMIT if limit is None else int(limit)
 
 
+def field_docs(cls) -> dict[str, str]:
+    """Each setting's docstring (the string under its field in the class body, of
+    ``cls`` and the configs it extends), read from the source: Python keeps no
+    attribute docstrings at run time. Empty where the source cannot be read."""
+    docs: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        if not is_dataclass(klass):
+            continue
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
+        except (OSError, TypeError, SyntaxError):
+            continue
+        body = tree.body[0].body
+        for node, after in zip(body, body[1:]):
+            if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                    and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+                    and isinstance(after.value.value, str)):
+                docs[node.target.id] = inspect.cleandoc(after.value.value)
+    return docs
+
+
+def settings_in_help(cls):
+    """Class decorator (above ``@dataclass``): append every setting, its default and its
+    docstring to the class docstring, so ``help(MBPOConfig)`` shows them."""
+    docs = field_docs(cls)
+    lines = []
+    for f in fields(cls):
+        default = (f.default_factory() if f.default is MISSING and f.default_factory is not MISSING
+                   else f.default)
+        lines.append(f"{f.name} = {default!r}")
+        lines += ["    " + line if line else "" for line in docs.get(f.name, "").splitlines()]
+    cls.__doc__ = (inspect.cleandoc(cls.__doc__ or "") + "\n\nSettings (defaults)\n"
+                   "-------------------\n" + "\n".join(lines))
+    return cls
+
+
 @dataclass
 class RobotRunConfig:
     # the run module (``train``, ``build``) of the agent these settings are for; the
@@ -161,7 +200,16 @@ class RobotRunConfig:
     env_id: str | None = None
     """A registered Gymnasium environment to train on instead of the robot maze ("any
     Gymnasium env"), e.g. "Pendulum-v1"; its action space must be a ``Box``, rescaled
-    to [-1, 1]. None: the robot maze of the settings below."""
+    to [-1, 1]. None: the robot maze of the settings below.
+
+    The defaults are tuned for the robot maze and apply to ``env_id`` too where not
+    given: ``total_steps`` 6000, ``init_steps`` 500, and for MBPO and SAC
+    ``updates_per_step`` 10 (model-free SAC at G = 10 costs about ten times SB3's
+    compute), ``init_alpha`` 0.1 (the maze's small rewards; SAC's reference 1.0) and
+    ``sac_hidden`` 128 (the reference 256). ``MBPOConfig`` warns
+    (``errors.MazeDefaultsWarning``) where ``env_id`` is set and all three of the
+    latter are left at the maze's values; the benchmarks (``experiments/
+    mbpo_benchmarks.py``) set them."""
     env_kwargs: dict = field(default_factory=dict)
     """Keyword arguments for ``gymnasium.make(env_id, ...)``."""
     termination: str | Callable = "auto"

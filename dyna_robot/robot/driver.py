@@ -135,6 +135,23 @@ def evaluation_starts(config, n: int) -> list:
     return [{"cell": cell} for cell in spread_cells(maze, n)]
 
 
+def progress_line(who: str, rows: list[dict], total_steps: int) -> str:
+    """The line printed at each evaluation: the step, the evaluation's success (where the
+    task reports one: the robot maze) and return, the updates, the seconds so far and an
+    estimate of the seconds left, at the pace of the steps since the previous evaluation
+    (a run's first steps act at random and learn nothing, so its overall pace would
+    promise too early an end)."""
+    row = rows[-1]
+    parts = [f"[{who}] step {row['step']}/{total_steps}"]
+    if not np.isnan(row["eval_success"]):
+        parts.append(f"eval success {row['eval_success']:.1f}")
+    parts += [f"return {row['eval_return']:.2f}", f"updates {row['updates']}", f"{row['wall_s']:.0f} s"]
+    if len(rows) > 1 and rows[-2]["step"] < row["step"] < total_steps:
+        pace = (row["wall_s"] - rows[-2]["wall_s"]) / (row["step"] - rows[-2]["step"])
+        parts.append(f"about {pace * (total_steps - row['step']):.0f} s left")
+    return "  ".join(parts)
+
+
 def read_metrics(path: str | Path) -> list[dict]:
     """A run's ``metrics.csv`` back as rows of numbers (empty cells and "nan" as NaN);
     ``DamagedFileError`` naming the file and line where a cell is not a number."""
@@ -295,9 +312,8 @@ def _train_locked(config, seed: int, out: Path, build, *, resume: bool, progress
         csv.writer(text).writerow([row[c] for c in columns])
         append_line(metrics_path, text.getvalue())  # on disk before a checkpoint counts it
         if progress:
-            print(f"[{label} seed {seed}] step {row['step']}/{config.total_steps}  eval success "
-                  f"{row['eval_success']:.1f}  return {row['eval_return']:.2f}  "
-                  f"updates {row['updates']}  {row['wall_s']:.0f} s", file=sys.stderr, flush=True)
+            print(progress_line(f"{label} seed {seed}", rows, config.total_steps),
+                  file=sys.stderr, flush=True)
 
     def save() -> None:
         loop["elapsed_wall"] = time.perf_counter() - started_wall
