@@ -25,7 +25,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..robot.driver import STREAMS, evaluate, summarise
+from ..robot.driver import STREAMS, evaluate, progress_line, summarise
 from ..provenance import machine
 from ..seeding import integer_seeds, spawn_streams
 from .config import MBPOConfig
@@ -92,8 +92,7 @@ def train(config: SB3SACConfig, seed: int, out_dir: str | Path, *, resume: bool 
                **evaluate(_Policy(model), config, episode_seeds)}
         rows.append(row)
         if progress:
-            print(f"[{label} seed {seed}] step {step}/{config.total_steps}  eval return "
-                  f"{row['eval_return']:.1f}", flush=True)
+            print(progress_line(f"{label} seed {seed}", rows, config.total_steps), flush=True)
 
     next_eval = [config.eval_every]
 
