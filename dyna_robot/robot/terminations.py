@@ -60,7 +60,9 @@ def maze_goal(n_rows: int, n_cols: int, goal: tuple[int, int]):
 
 
 # how config.json records a termination function: by its qualified name, since a file
-# cannot hold the function itself (``RobotRunConfig.to_dict``)
+# cannot hold the function itself (``RobotRunConfig.to_dict``). DEVIATION (our choice,
+# no reference has one): the name is not imported back -- importing a name read from a
+# file would run code from it -- so reading the config needs the function given again
 RECORDED = "function "
 
 
