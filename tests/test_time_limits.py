@@ -2,10 +2,12 @@
 MBPO, MPC, Dreamer share ``robot.world``), and a time-out is stored as non-terminal: the
 learners bootstrap from the last state of a cut trial."""
 
-import importlib
-
 import numpy as np
 import pytest
+
+import dyna_robot.dreamer.run
+import dyna_robot.mbpo.run
+import dyna_robot.mpc.run
 
 from dyna_robot.dyna import run_dyna
 from dyna_robot.mbpo import MBPOConfig, train
@@ -33,7 +35,7 @@ def test_max_episode_steps_defaults_to_the_tasks_own_limit():
 
 @pytest.mark.parametrize("agent", ["mbpo", "mpc", "dreamer"])
 def test_the_envs_time_limit_ends_training_trials_and_is_not_terminal(agent):
-    run = importlib.import_module(f"dyna_robot.{agent}.run")
+    run = {"mbpo": dyna_robot.mbpo.run, "mpc": dyna_robot.mpc.run, "dreamer": dyna_robot.dreamer.run}[agent]
     # the config's own limit (200) is longer than the env's: the env's must end the trials;
     # init_steps beyond the trials keeps every agent acting at random, cheaply
     config = run.CONFIG(**SHORT, **TINY[agent], max_episode_steps=200, init_steps=1000)
