@@ -25,7 +25,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..robot.driver import STREAMS, evaluate, summarise
+from ..robot.driver import STREAMS, evaluate, progress_line, summarise
+from ..provenance import machine
 from ..seeding import integer_seeds, spawn_streams
 from .config import MBPOConfig
 
@@ -91,8 +92,7 @@ def train(config: SB3SACConfig, seed: int, out_dir: str | Path, *, resume: bool 
                **evaluate(_Policy(model), config, episode_seeds)}
         rows.append(row)
         if progress:
-            print(f"[{label} seed {seed}] step {step}/{config.total_steps}  eval return "
-                  f"{row['eval_return']:.1f}", flush=True)
+            print(progress_line(f"{label} seed {seed}", rows, config.total_steps), flush=True)
 
     next_eval = [config.eval_every]
 
@@ -115,5 +115,6 @@ def train(config: SB3SACConfig, seed: int, out_dir: str | Path, *, resume: bool 
         writer.writerow(COLUMNS)
         writer.writerows([[r[c] for c in COLUMNS] for r in rows])
     (out / "config.json").write_text(json.dumps({"config": config.to_dict(), "seed": seed,
-                                                 "label": label}, indent=2))
+                                                 "label": label, "machines": [machine()]},
+                                                indent=2))
     return {"rows": rows, "summary": summarise(rows), "label": label, "seed": seed}

@@ -10,17 +10,21 @@ Each field names the paper's value and ours where they differ; a difference carr
 
 from __future__ import annotations
 
+import ast
+import inspect
 import re
-from dataclasses import asdict, dataclass, field, fields
-from typing import ClassVar
+import textwrap
+from dataclasses import MISSING, asdict, dataclass, field, fields, is_dataclass
+from typing import Callable, ClassVar
 
 import numpy as np
 
 from ..worlds.checks import choice, integer, number, probability
 from ..worlds.maze import dyna_maze, parse_maze, start_cells
+from ..worlds.registration import MAX_EPISODE_STEPS
 from ..worlds.robot import SHAPINGS
 from ..worlds.robot_env import STARTS, RobotMazeEnv
-from .terminations import TERMINATIONS
+from .terminations import check_termination, is_recorded, recorded_name
 
 # -- the rules of the settings: each checks (name, value) and raises a ValueError that
 # names the setting, the value and what is allowed (named so that no field hides them
@@ -114,6 +118,61 @@ def notes(name: str, value) -> None:
         raise ValueError(f"{name} must be a dict of notes, got {type(value).__name__}")
 
 
+# DEVIATION (our choice): a Gymnasium id registered without a time limit gets the
+# maze's; the evaluation loops need a bound, and the task names none
+UNLIMITED_TASK_LIMIT = MAX_EPISODE_STEPS
+
+
+def task_time_limit(env_id: str | None, env_kwargs: dict) -> int:
+    """The trial length a task gives itself: the maze's 200, or the time limit that
+    ``gymnasium.make(env_id, **env_kwargs)`` wraps the env in (read from the registry,
+    without making the env)."""
+    if env_id is None:
+        return MAX_EPISODE_STEPS
+    limit = env_kwargs.get("max_episode_steps")
+    if limit is None:
+        import gymnasium as gym
+
+        limit = gym.spec(env_id).max_episode_steps
+    return UNLIMITED_TASK_LIMIT if limit is None else int(limit)
+
+
+def field_docs(cls) -> dict[str, str]:
+    """Each setting's docstring (the string under its field in the class body, of
+    ``cls`` and the configs it extends), read from the source: Python keeps no
+    attribute docstrings at run time. Empty where the source cannot be read."""
+    docs: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        if not is_dataclass(klass):
+            continue
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
+        except (OSError, TypeError, SyntaxError):
+            continue
+        body = tree.body[0].body
+        for node, after in zip(body, body[1:]):
+            if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)
+                    and isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant)
+                    and isinstance(after.value.value, str)):
+                docs[node.target.id] = inspect.cleandoc(after.value.value)
+    return docs
+
+
+def settings_in_help(cls):
+    """Class decorator (above ``@dataclass``): append every setting, its default and its
+    docstring to the class docstring, so ``help(MBPOConfig)`` shows them."""
+    docs = field_docs(cls)
+    lines = []
+    for f in fields(cls):
+        default = (f.default_factory() if f.default is MISSING and f.default_factory is not MISSING
+                   else f.default)
+        lines.append(f"{f.name} = {default!r}")
+        lines += ["    " + line if line else "" for line in docs.get(f.name, "").splitlines()]
+    cls.__doc__ = (inspect.cleandoc(cls.__doc__ or "") + "\n\nSettings (defaults)\n"
+                   "-------------------\n" + "\n".join(lines))
+    return cls
+
+
 @dataclass
 class RobotRunConfig:
     # the run module (``train``, ``build``) of the agent these settings are for; the
@@ -127,21 +186,54 @@ class RobotRunConfig:
     init_steps: int = 500
     """Real steps with uniformly random actions before learning starts. Paper: 5000.
     DEVIATION: 500, a tenth, in proportion to the shorter run."""
-    max_episode_steps: int = 200
-    """A trial is cut (truncated, not terminal) after this many steps: the robot's
-    Gymnasium ``TimeLimit``."""
+    max_episode_steps: int | None = None
+    """A trial, training or evaluation, is cut (truncated, not terminal: learners
+    bootstrap from its last state) after this many steps. None: the task's own limit --
+    200 for the robot maze (its Gymnasium ``TimeLimit``), and for ``env_id`` the limit
+    ``gymnasium.make`` gives it (``env_kwargs["max_episode_steps"]``, else the id's
+    registered one: Pendulum-v1 200, InvertedPendulum-v5 1000, Reacher-v5 50). Read
+    when the config is made, so the config holds a number. Every trial also ends where
+    the env itself truncates it, so a value above the env's limit does not lengthen
+    its trials."""
 
     # -- the world ------------------------------------------------------------------------
     env_id: str | None = None
     """A registered Gymnasium environment to train on instead of the robot maze ("any
     Gymnasium env"), e.g. "Pendulum-v1"; its action space must be a ``Box``, rescaled
-    to [-1, 1]. None: the robot maze of the settings below."""
+    to [-1, 1]. None: the robot maze of the settings below.
+
+    The defaults are tuned for the robot maze and apply to ``env_id`` too where not
+    given: ``total_steps`` 6000, ``init_steps`` 500, and for MBPO and SAC
+    ``updates_per_step`` 10 (model-free SAC at G = 10 costs about ten times SB3's
+    compute), ``init_alpha`` 0.1 (the maze's small rewards; SAC's reference 1.0) and
+    ``sac_hidden`` 128 (the reference 256). ``MBPOConfig`` warns
+    (``errors.MazeDefaultsWarning``) where ``env_id`` is set and all three of the
+    latter are left at the maze's values; the benchmarks (``experiments/
+    mbpo_benchmarks.py``) set them."""
     env_kwargs: dict = field(default_factory=dict)
     """Keyword arguments for ``gymnasium.make(env_id, ...)``."""
-    termination: str = "auto"
+    termination: str | Callable = "auto"
     """The termination function of hypothetical branches (``robot.terminations``): "auto"
     (the robot maze's goal cell), "none" (Pendulum), "pole_angle" (InvertedPendulum),
-    "maze_goal". A Gymnasium task must name it: the model predicts states, not endings."""
+    "maze_goal", or a function of one's own. A Gymnasium task must name it: the model
+    predicts states, not endings. A named rule is checked against the env when the run
+    is built ("pole_angle" on InvertedDoublePendulum-v5 is refused).
+
+    A function is called as ``fn(next_obs)`` with a numpy float array of observations of
+    any leading shape (..., obs_dim), also where an agent holds torch tensors, and
+    returns one bool per observation (shape ...): True where that state ends the
+    episode. For example, MountainCarContinuous-v0 ends at the flag::
+
+        MBPOConfig(env_id="MountainCarContinuous-v0",
+                   termination=lambda next_obs: next_obs[..., 0] >= 0.45)
+
+    DEVIATION (our choice): the next observation only, not MBPO's ``(obs, act,
+    next_obs)``; every rule of MBPO's ``static_fns`` and of Gymnasium's MuJoCo tasks
+    reads the state reached alone. A function cannot be written to a file:
+    ``to_dict`` (config.json) records it by name, "function module.qualname", and
+    ``from_dict`` refuses that record unless the function is given again
+    (``from_dict(values, termination=fn)``), which a resume must do. The multi-seed
+    runner passes configs as JSON, so a function runs through ``train`` directly."""
     maze_map: str | None = None
     """A text map of the maze (``worlds.maze``); None: the report's Fig. 2 maze."""
     start: str = "fixed"
@@ -213,19 +305,22 @@ class RobotRunConfig:
     # what each setting may be, checked when the config is made (a bad value
     # is refused at once, not when training reaches it); an agent's config adds its own
     RULES: ClassVar[dict] = {
-        "total_steps": count(1), "init_steps": count(0), "max_episode_steps": count(1),
+        "total_steps": count(1), "init_steps": count(0),
+        "max_episode_steps": optional(count(1)),
         "maze_map": text_map, "shaping": one_of(SHAPINGS), "shaping_gamma": fraction,
         "action_noise": real(low=0.0), "p": probability_of("the probability P"),
         "gamma": fraction, "eval_every": count(1), "eval_episodes": count(1),
         "checkpoint_every": count(0), "device": torch_device, "threads": optional(count(1)),
         "extra": notes, "env_id": optional(env_name), "env_kwargs": keywords,
-        "termination": one_of(TERMINATIONS), "stop_return": optional(real()),
+        "termination": check_termination, "stop_return": optional(real()),
         "stop_evaluations": count(1), "start": one_of(STARTS),
         "eval_starts": one_of(("train", "spread")), "log_trials": flag}
 
     def __post_init__(self):
         for name, rule in self.RULES.items():
             rule(name, getattr(self, name))
+        if self.max_episode_steps is None:
+            self.max_episode_steps = task_time_limit(self.env_id, self.env_kwargs)
         # the start settings place the robot in maze cells: a Gymnasium task has none
         if self.env_id is not None:
             for name, value, default in (("start", self.start, "fixed"),
@@ -281,15 +376,36 @@ class RobotRunConfig:
         return obs_dim, act_dim
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The settings as JSON-ready values; a termination function by its recorded name
+        (``termination``'s docstring)."""
+        values = asdict(self)
+        if callable(self.termination):
+            values["termination"] = recorded_name(self.termination)
+        return values
 
     @classmethod
-    def from_dict(cls, values: dict):
+    def from_dict(cls, values: dict, **given):
+        """The config of ``values`` (a ``to_dict``), with the settings in ``given``
+        replacing theirs: a termination function recorded by name must be given again."""
+        values = {**values, **given}
         known = {f.name for f in fields(cls)}
         unknown = set(values) - known
         if unknown:
             raise ValueError(f"unknown {cls.__name__} settings: {sorted(unknown)}")
         return cls(**values)
+
+    @classmethod
+    def read_back(cls, values: dict) -> dict:
+        """Saved settings as this version writes them (a setting added since takes its
+        default, the behaviour the saved run had), to tell whether a saved run is this
+        one; a recorded termination function stays its recorded name, which the run
+        being compared records too."""
+        recorded = values.get("termination")
+        if not is_recorded(recorded):
+            return cls.from_dict(values).to_dict()
+        # any named rule stands in while the rest are read; the name is put back
+        then = cls.from_dict(values, termination="none").to_dict()
+        return {**then, "termination": recorded}
 
 
 @dataclass

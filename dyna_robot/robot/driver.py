@@ -37,6 +37,7 @@ from ..infra.checkpoint import Checkpoint
 from ..infra.no_follow import naming, open_existing, replace_with
 from ..infra.output import run_folder_lock
 from ..loop_parts import Learner, WorldModel
+from ..provenance import machine
 from ..seeding import integer_seeds, numpy_generator, spawn_streams
 from ..worlds.maze import spread_cells
 from .trials import play_one_by_one, play_side_by_side
@@ -134,6 +135,23 @@ def evaluation_starts(config, n: int) -> list:
     return [{"cell": cell} for cell in spread_cells(maze, n)]
 
 
+def progress_line(who: str, rows: list[dict], total_steps: int) -> str:
+    """The line printed at each evaluation: the step, the evaluation's success (where the
+    task reports one: the robot maze) and return, the updates, the seconds so far and an
+    estimate of the seconds left, at the pace of the steps since the previous evaluation
+    (a run's first steps act at random and learn nothing, so its overall pace would
+    promise too early an end)."""
+    row = rows[-1]
+    parts = [f"[{who}] step {row['step']}/{total_steps}"]
+    if not np.isnan(row["eval_success"]):
+        parts.append(f"eval success {row['eval_success']:.1f}")
+    parts += [f"return {row['eval_return']:.2f}", f"updates {row['updates']}", f"{row['wall_s']:.0f} s"]
+    if len(rows) > 1 and rows[-2]["step"] < row["step"] < total_steps:
+        pace = (row["wall_s"] - rows[-2]["wall_s"]) / (row["step"] - rows[-2]["step"])
+        parts.append(f"about {pace * (total_steps - row['step']):.0f} s left")
+    return "  ".join(parts)
+
+
 def read_metrics(path: str | Path) -> list[dict]:
     """A run's ``metrics.csv`` back as rows of numbers (empty cells and "nan" as NaN);
     ``DamagedFileError`` naming the file and line where a cell is not a number."""
@@ -181,6 +199,22 @@ def keep_lines(path: Path, n_lines: int) -> None:
     replace_with(path, "".join(lines[:n_lines]).encode())
 
 
+def machines_of(config_path: Path, resumed: bool) -> list[dict]:
+    """The machines a run was computed on (``provenance.machine``: versions and CPU),
+    oldest first: this one for a fresh run; a resumed run keeps those of its
+    ``config.json`` and adds this one where it differs, so a run continued elsewhere
+    says so (its numbers then mix two machines' round-off)."""
+    here = machine()
+    if not resumed:
+        return [here]
+    try:
+        before = json.loads(config_path.read_text()).get("machines", [])
+    except (OSError, ValueError, AttributeError):
+        before = []  # an older record (no machines) or none: only this one is known
+    before = [m for m in before if isinstance(m, dict)] if isinstance(before, list) else []
+    return before if here in before else before + [here]
+
+
 def _same_run(config_type):
     """Checkpoint identities match when they name the same seed and settings; a setting
     added to the config after the checkpoint was written takes its default first, which
@@ -189,7 +223,7 @@ def _same_run(config_type):
         if saved is None:
             return False
         try:
-            then = config_type.from_dict(saved["config"]).to_dict()
+            then = config_type.read_back(saved["config"])
         except (TypeError, ValueError):
             return False
         return {"config": then, "seed": saved["seed"]} == mine
@@ -202,10 +236,11 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
     """Run ``build(config, streams)``'s agent to ``config.total_steps`` real steps (or
     until ``config.solved``); return the metrics rows and a summary.
 
-    Writes ``config.json``, ``metrics.csv`` and ``checkpoint.pt`` into ``out_dir``,
-    holding the folder's lock (``infra.output.run_folder_lock``) the whole time: a second
-    writer of the same folder is refused, naming the first. A non-finite loss or
-    prediction stops the run with ``NonFiniteError``; the last good checkpoint is left as
+    Writes ``config.json`` (the settings, the seed, the label and the ``machines`` the
+    run was computed on: ``machines_of``), ``metrics.csv`` and ``checkpoint.pt`` into
+    ``out_dir``, holding the folder's lock (``infra.output.run_folder_lock``) the whole
+    time: a second writer of the same folder is refused, naming the first. A non-finite
+    loss or prediction stops the run with ``NonFiniteError``; the last good checkpoint is left as
     it was. ``config`` is a ``robot.config.RobotRunConfig``; ``trust``: resume from a
     checkpoint pickled by an older version (``infra.checkpoint``).
     """
@@ -256,7 +291,9 @@ def _train_locked(config, seed: int, out: Path, build, *, resume: bool, progress
         replace_with(trials_path, b"")
     # the file's rows are the checkpoint's, each once (none for a fresh start)
     write_metrics(metrics_path, columns, rows)
-    replace_with(out / "config.json", json.dumps({**identity, "label": label}, indent=2).encode())
+    record = {**identity, "label": label,
+              "machines": machines_of(out / "config.json", resumed=saved is not None)}
+    replace_with(out / "config.json", json.dumps(record, indent=2).encode())
     started_wall = time.perf_counter() - loop["elapsed_wall"]
     started_cpu = time.process_time() - loop["elapsed_cpu"]
 
@@ -282,9 +319,8 @@ def _train_locked(config, seed: int, out: Path, build, *, resume: bool, progress
         csv.writer(text).writerow([row[c] for c in columns])
         append_line(metrics_path, text.getvalue())  # on disk before a checkpoint counts it
         if progress:
-            print(f"[{label} seed {seed}] step {row['step']}/{config.total_steps}  eval success "
-                  f"{row['eval_success']:.1f}  return {row['eval_return']:.2f}  "
-                  f"updates {row['updates']}  {row['wall_s']:.0f} s", file=sys.stderr, flush=True)
+            print(progress_line(f"{label} seed {seed}", rows, config.total_steps),
+                  file=sys.stderr, flush=True)
 
     def save() -> None:
         loop["elapsed_wall"] = time.perf_counter() - started_wall
