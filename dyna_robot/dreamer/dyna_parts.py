@@ -204,6 +204,20 @@ class DreamerLearner(Learner):
         self._prev_action = self.behavior.actor.mode(feature)
         return self._prev_action.cpu().numpy().astype(np.float64)
 
+    def trial_memory(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """What the learner carries from one step of a trial to the next: the latent state
+        filtered so far and the action taken from it, one row per trial."""
+        return self._state, self._prev_action
+
+    def set_trial_memory(self, latent: torch.Tensor | None, action: torch.Tensor | None,
+                         n: int = 1) -> None:
+        """Carry on from ``trial_memory()``'s values; None: ``n`` trials start afresh."""
+        if latent is None:
+            self._state = self.model.world_model.rssm.initial((n,), self.device)
+            self._prev_action = torch.zeros((n, self.act_dim), device=self.device)
+        else:
+            self._state, self._prev_action = latent, action
+
     @torch.no_grad()
     def state_value(self) -> float:
         """The critic's V of the latest filtered state: the value its imagination learned for
@@ -229,7 +243,9 @@ class DreamerLearner(Learner):
     def _real_act(self, obs) -> np.ndarray:
         feature = self._filter(obs, sample=True)
         if self.real_steps < self.config.init_steps:
-            action = torch.rand((1, self.act_dim), generator=self.generator, device=self.device) * 2 - 1
+            # one row per observation (a training trial's one, the draws as before)
+            action = torch.rand((len(feature), self.act_dim), generator=self.generator,
+                                device=self.device) * 2 - 1
         else:
             action, _ = self.behavior.actor.sample(feature, self.generator)
         self._prev_action = action

@@ -26,11 +26,12 @@ def write_gif(frames, path: str | Path, fps: int = 10) -> Path:
 
 
 def record_episode(env, policy, path: str | Path, seed: int = 0, max_steps: int = 200,
-                   fps: int = 10) -> dict:
+                   fps: int = 10, options: dict | None = None) -> dict:
     """Run one episode of a Gymnasium env with ``render_mode="rgb_array"`` under
     ``policy(observation) -> action`` and write it as a GIF; returns the episode's
-    return, length and success."""
-    obs, info = env.reset(seed=seed)
+    return, length and success. ``options`` go to ``env.reset`` (the robot maze's
+    ``{"cell": (row, col)}`` start)."""
+    obs, info = env.reset(seed=seed, options=options)
     frames, total, steps = [env.render()], 0.0, 0
     for steps in range(1, max_steps + 1):
         obs, reward, terminated, truncated, info = env.step(policy(obs))

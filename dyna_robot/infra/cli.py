@@ -97,6 +97,44 @@ def _compare(args) -> int:
     return 0
 
 
+def _play(args) -> int:
+    """Score a saved robot run under the experiments' protocol (``robot.scoring``) and,
+    with --gif, render its first evaluation trial."""
+    from ..robot.policy import load
+    from ..robot.scoring import episode_seeds, evaluate
+
+    policy = load(args.run_dir, trust=args.trust_checkpoints or None)
+    scored = evaluate(policy, episodes=args.episodes, seed=args.seed)
+    n = scored["episodes"]
+    where = "from the spread cells" if scored["cells"] else "from the task's own starts"
+    success = ("no success measured (the task reports none)" if scored["success"] != scored["success"]
+               else f"success {scored['success']:.2f} ({round(scored['success'] * n)} of {n} trials "
+                    f"{where})")
+    print(f"{args.run_dir}: {policy!r}, evaluation seed {scored['seed']}: {success}, mean return "
+          f"{scored['return']:.2f}, mean steps {scored['steps']:.1f}")
+    if args.gif:
+        from .animation import record_episode
+
+        state = {"carried": None, "start": True}
+
+        def act(obs):
+            action, state["carried"] = policy.predict(obs, state=state["carried"],
+                                                      episode_start=[state["start"]])
+            state["start"] = False
+            return action
+
+        env = policy.make_env(render_mode="rgb_array")
+        options = {"cell": scored["cells"][0]} if scored["cells"] else None
+        trial = record_episode(env, act, args.gif, seed=episode_seeds(scored["seed"], n)[0],
+                               max_steps=policy.config.max_episode_steps, options=options,
+                               fps=args.fps)
+        env.close()
+        start = f" from cell {tuple(options['cell'])}" if options else ""
+        print(f"wrote {args.gif}: the first trial{start}, {trial['steps']} steps, return "
+              f"{trial['return']:.2f}, {'reached G' if trial['is_success'] else 'G not reached'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="dyna-robot", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -125,6 +163,18 @@ def main(argv: list[str] | None = None) -> int:
     page.add_argument("--check", action="store_true",
                       help="write nothing; exit 1 if the page or the README's table is stale")
     page.set_defaults(func=_report)
+    play = sub.add_parser("play", help="score a saved robot run (a folder with config.json and "
+                          "checkpoint.pt) under the experiments' protocol; --gif renders a trial")
+    play.add_argument("run_dir", help="the run's folder")
+    play.add_argument("--episodes", type=int, default=20,
+                      help="evaluation trials, from that many spread cells (default 20, the protocol's)")
+    play.add_argument("--seed", type=int, default=None,
+                      help="whose evaluation noise (default: the run's own seed, as its metrics)")
+    play.add_argument("--gif", default=None, help="write the first trial as an animated GIF here")
+    play.add_argument("--fps", type=int, default=10, help="frames per second of the GIF (default 10)")
+    play.add_argument("--trust-checkpoints", action="store_true",
+                      help="read a checkpoint pickled by an older version (it can run code)")
+    play.set_defaults(func=_play)
     args, extra = parser.parse_known_args(argv)
     if args.command == "compare":  # everything after "compare" goes to the experiment
         args.options = extra

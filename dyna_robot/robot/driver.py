@@ -8,8 +8,10 @@ nothing is in flight, it evaluates the policy, streams a row of metrics to
 buffers, generator states, counters). ``resume=True`` continues from the checkpoint: the
 interrupted trial is run again from its start, so no real transition is lost or doubled
 and the run ends at the same step count, and ``metrics.csv`` is written again from the
-checkpoint's rows (each row is on disk before the checkpoint that counts it). One run
-writes into a folder at a time: ``train_agent`` holds the folder's lock.
+checkpoint's rows (each row is on disk before the checkpoint that counts it). A resume
+may raise ``total_steps`` (and nothing else): a finished run is then trained further, from
+its last checkpoint to the new budget. One run writes into a folder at a time:
+``train_agent`` holds the folder's lock.
 
 Every random draw of a run comes from one of the independent streams of its seed
 (``seeding.spawn_streams(seed, STREAMS)``): the loop's own generator, the world's noise,
@@ -184,7 +186,11 @@ def keep_lines(path: Path, n_lines: int) -> None:
 def _same_run(config_type):
     """Checkpoint identities match when they name the same seed and settings; a setting
     added to the config after the checkpoint was written takes its default first, which
-    is the behaviour the run had (new settings default to the old behaviour)."""
+    is the behaviour the run had (new settings default to the old behaviour).
+
+    ``total_steps`` may grow: a run resumed with a larger budget continues from where its
+    checkpoint stopped (a finished run is trained further). It may not shrink: the rows
+    and the state already saved would be past the new end."""
     def same(saved: dict | None, mine: dict) -> bool:
         if saved is None:
             return False
@@ -192,7 +198,10 @@ def _same_run(config_type):
             then = config_type.from_dict(saved["config"]).to_dict()
         except (TypeError, ValueError):
             return False
-        return {"config": then, "seed": saved["seed"]} == mine
+        now = dict(mine["config"])
+        if then.get("total_steps", 0) <= now.get("total_steps", 0):
+            now["total_steps"] = then.get("total_steps")  # the one setting that may change
+        return {"config": then, "seed": saved["seed"]} == {"config": now, "seed": mine["seed"]}
     return same
 
 
@@ -249,7 +258,7 @@ def _train_locked(config, seed: int, out: Path, build, *, resume: bool, progress
         replace_with(trials_path, b"")
     # the file's rows are the checkpoint's, each once (none for a fresh start)
     write_metrics(metrics_path, columns, rows)
-    replace_with(out / "config.json", json.dumps({**identity, "label": label}, indent=2).encode())
+    replace_with(out / "config.json", json.dumps(run_record(identity, label, config), indent=2).encode())
     started_wall = time.perf_counter() - loop["elapsed_wall"]
     started_cpu = time.process_time() - loop["elapsed_cpu"]
 
@@ -312,20 +321,38 @@ def _train_locked(config, seed: int, out: Path, build, *, resume: bool, progress
     return {"rows": rows, "summary": summarise(rows), "label": label, "seed": seed}
 
 
-def load_parts(run_dir: str | Path, config, seed: int, build: Callable[[object, dict], Agent], *,
-               trust: bool | None = None) -> Agent:
-    """The agent of a finished run, its learner and world model restored from the run's
-    checkpoint (for experiments that study a trained model). The checkpoint must be this
-    run's (``config`` and ``seed``): another run's is refused before its state is read."""
+def run_record(identity: dict, label: str, config) -> dict:
+    """What a run folder's ``config.json`` holds: the run's identity (settings and seed),
+    its label, and the module of the agent that ran it (``run_module``), so that
+    ``robot.policy.load`` can rebuild the agent from the folder alone."""
+    record = {**identity, "label": label}
+    if getattr(config, "RUN_MODULE", ""):
+        record["run_module"] = config.RUN_MODULE
+    return record
+
+
+def load_saved(run_dir: str | Path, config, seed: int, build: Callable[[object, dict], Agent], *,
+               trust: bool | None = None) -> tuple[Agent, dict]:
+    """The agent of a run, its learner and world model restored from the run's checkpoint,
+    and the whole saved state (world, generators, counters and rows too). The checkpoint
+    must be this run's (``config`` and ``seed``, a larger ``total_steps`` allowed): another
+    run's is refused before its state is read."""
     identity = {"config": config.to_dict(), "seed": seed}
     saved = Checkpoint(Path(run_dir) / "checkpoint.pt", identity, same=_same_run(type(config)),
                        trust=trust).load()
     if saved is None:
-        raise FileNotFoundError(f"no checkpoint in {run_dir}: run it first")
+        raise FileNotFoundError(f"no checkpoint in {run_dir}: run it first (with checkpoint_every > 0)")
     agent = build(config, spawn_streams(seed, STREAMS))
     agent.learner.load_state_dict(saved["learner"])
     agent.model.load_state_dict(saved["model"])
-    return agent
+    return agent, saved
+
+
+def load_parts(run_dir: str | Path, config, seed: int, build: Callable[[object, dict], Agent], *,
+               trust: bool | None = None) -> Agent:
+    """The agent of a finished run, its learner and world model restored from the run's
+    checkpoint (for experiments that study a trained model); see ``load_saved``."""
+    return load_saved(run_dir, config, seed, build, trust=trust)[0]
 
 
 def summarise(rows: list[dict], threshold: float = 0.9) -> dict:

@@ -8,6 +8,20 @@ including the worker processes of a vectorised env, can then make them by id::
     env = gym.make("DynaRobot/RobotMaze-Shaped-v0")
 
 (or, without the import, ``gym.make("dyna_robot:DynaRobot/RobotMaze-Shaped-v0")``).
+
+The robot experiments' protocol by name: ``DynaRobot/RobotMaze-Train-v0`` is the world
+every robot experiment (MBPO, SAC, MPC, Dreamer from state) trains in -- the shaped world
+with random starts: each reset puts the robot, at rest, at the centre of a cell drawn
+uniformly (from the seeded generator of ``reset(seed=...)``) among the 46 cells that are
+neither obstacles nor G. ``reset(options={"cell": (row, col)})`` starts it at that cell
+instead (row 0 at the top of the Fig. 2 map, G at (0, 8), S at (2, 0)). The experiments
+evaluate from 20 fixed cells, ``worlds.maze.spread_cells(maze, 20)``::
+
+    (0, 1) (0, 3) (0, 5) (1, 1) (1, 4) (1, 6) (2, 0) (2, 4) (2, 6) (3, 0)
+    (3, 4) (3, 6) (3, 8) (4, 2) (4, 4) (4, 7) (5, 0) (5, 3) (5, 5) (5, 7)
+
+and ``robot.scoring.evaluate(policy)`` scores any policy with SB3's ``predict`` on them
+exactly as the experiments score their own runs.
 """
 
 from __future__ import annotations
@@ -23,12 +37,18 @@ MAX_EPISODE_STEPS = 200  # the robot's trials, as the robot experiments cut them
 # the command (``robot.config.RobotRunConfig``'s defaults; a test checks they agree).
 SHAPED = dict(observation="state", shaping="smooth", gamma=1.0, action_noise=0.1)
 
+# ... and as the robot experiments train in it: a random start at every reset
+# (``robot.protocol.ROBOT_PROTOCOL``'s start="random"; a test checks they agree)
+TRAIN = dict(SHAPED, start="random")
+TRAIN_ID = "DynaRobot/RobotMaze-Train-v0"
+
 ROBOT_IDS = {
     "DynaRobot/Robot-v0": dict(observation="state"),
     "DynaRobot/RobotPixels-v0": dict(observation="pixels"),
     "DynaRobot/RobotRandom-v0": dict(observation="state", p=0.8, action_noise=0.1),
     "DynaRobot/RobotPixelsRandom-v0": dict(observation="pixels", p=0.8, action_noise=0.1),
     "DynaRobot/RobotMaze-Shaped-v0": SHAPED,
+    TRAIN_ID: TRAIN,
 }
 GRID_ID = "DynaRobot/GridMaze-v0"
 

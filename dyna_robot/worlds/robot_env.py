@@ -10,7 +10,9 @@
 ``render_mode="rgb_array"`` returns a larger picture for people. Registered ids:
 ``DynaRobot/Robot-v0`` (state), ``DynaRobot/RobotPixels-v0`` (pixels), and their random
 variants ``DynaRobot/RobotRandom-v0`` / ``DynaRobot/RobotPixelsRandom-v0`` (P = 0.8, action
-noise 0.1). ``gymnasium.make`` adds a ``TimeLimit`` of 200 steps: the step limit truncates,
+noise 0.1); the robot experiments' world, ``DynaRobot/RobotMaze-Shaped-v0`` (the trials
+start at S) and ``DynaRobot/RobotMaze-Train-v0`` (random starts, as the experiments train;
+``worlds.registration`` lists the 20 cells they evaluate from). ``gymnasium.make`` adds a ``TimeLimit`` of 200 steps: the step limit truncates,
 it never terminates. ``info`` carries ``is_success`` and ``bumps`` (so far this episode).
 
 Where a trial starts: at the centre of S (``start="fixed"``, the report's), or of a cell
