@@ -326,7 +326,7 @@ def run_record(identity: dict, label: str, config) -> dict:
     its label, and the module of the agent that ran it (``run_module``), so that
     ``robot.policy.load`` can rebuild the agent from the folder alone."""
     record = {**identity, "label": label}
-    if getattr(config, "RUN_MODULE", ""):
+    if config.RUN_MODULE:  # (the base RobotRunConfig names none)
         record["run_module"] = config.RUN_MODULE
     return record
 

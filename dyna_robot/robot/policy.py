@@ -102,6 +102,8 @@ def train_further(run_dir: str | Path, total_steps: int, *, progress: bool = Tru
     if int(total_steps) < config.total_steps:
         raise ValueError(f"total_steps={total_steps} is below the run's own {config.total_steps}: "
                          "a run can be trained further, not cut back")
+    # DEVIATION (our choice, the report's runs are never extended): the run goes on from its
+    # last checkpoint with its generators, the one setting changed its budget
     longer = module.CONFIG.from_dict({**record["config"], "total_steps": int(total_steps)})
     return module.train(longer, int(record["seed"]), run_dir, resume=True, progress=progress,
                         label=record.get("label", "agent"), trust=trust)
@@ -159,6 +161,9 @@ class Policy:
         starting = (np.zeros(n, dtype=bool) if episode_start is None
                     else np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,)))
         kind = self.run_module.rsplit(".", 2)[-2]
+        # DEVIATION (our choice): MPC has no policy but its search, so ``deterministic``
+        # changes nothing there; its search draws candidates from the learner's generator
+        # as every MPC evaluation does
         if kind == "mpc":
             action, state = self._plan(batch, state, starting)
         elif kind == "dreamer":

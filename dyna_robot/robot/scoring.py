@@ -90,6 +90,9 @@ def evaluate(policy, *, episodes: int = EPISODES, seed: int | None = None, confi
     ``seed`` and ``cells`` (the start cells, in order)."""
     ours = hasattr(policy, "learner") and hasattr(policy, "config") and hasattr(policy, "seed")
     if seed is None:
+        # DEVIATION (our choice, the report scores no outside policy): a policy that is no
+        # run of ours meets the evaluation noise of a run with seed 0, the same for every
+        # such policy, so two of them are scored on the same trials
         seed = policy.seed if ours else 0
     if config is None and ours:
         config = policy.config
