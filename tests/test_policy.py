@@ -131,3 +131,22 @@ def test_play_scores_a_run_and_writes_a_gif(runs, tmp_path, capsys):
         assert image.n_frames > 2  # an animation, one frame per step
     assert cli(["play", str(tmp_path / "nothing")]) == 2
     assert "no config.json" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("agent", ["mbpo", "mpc", "dreamer"])
+def test_a_folder_that_names_no_agent_is_read_by_its_settings(runs, tmp_path, agent):
+    """Folders written before config.json named the agent's module."""
+    load(runs / agent).save(tmp_path / "old")
+    record = json.loads((tmp_path / "old" / "config.json").read_text())
+    assert record.pop("run_module") == f"dyna_robot.{agent}.run"
+    (tmp_path / "old" / "config.json").write_text(json.dumps(record))
+    assert load(tmp_path / "old").run_module == f"dyna_robot.{agent}.run"
+
+
+def test_the_package_names_load_and_evaluate_without_importing_them_first():
+    import dyna_robot
+    from dyna_robot.robot import policy, scoring
+
+    assert dyna_robot.load is policy.load and dyna_robot.evaluate is scoring.evaluate
+    with pytest.raises(AttributeError, match="no attribute 'predict'"):
+        dyna_robot.predict
