@@ -131,6 +131,11 @@ def test_play_scores_a_run_and_writes_a_gif(runs, tmp_path, capsys):
         assert image.n_frames > 2  # an animation, one frame per step
     assert cli(["play", str(tmp_path / "nothing")]) == 2
     assert "no config.json" in capsys.readouterr().err
+    kept = tmp_path / "committed"  # as a committed run folder: no checkpoint
+    kept.mkdir()
+    (kept / "config.json").write_text((runs / "mbpo" / "config.json").read_text())
+    assert cli(["play", str(kept)]) == 2
+    assert "no checkpoint.pt in" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("agent", ["mbpo", "mpc", "dreamer"])

@@ -341,7 +341,9 @@ def load_saved(run_dir: str | Path, config, seed: int, build: Callable[[object, 
     saved = Checkpoint(Path(run_dir) / "checkpoint.pt", identity, same=_same_run(type(config)),
                        trust=trust).load()
     if saved is None:
-        raise FileNotFoundError(f"no checkpoint in {run_dir}: run it first (with checkpoint_every > 0)")
+        raise FileNotFoundError(f"no checkpoint.pt in {run_dir}: the run kept none (checkpoint_every=0, "
+                                "or a committed run folder, which holds only config.json and "
+                                "metrics.csv); run it again to make one")
     agent = build(config, spawn_streams(seed, STREAMS))
     agent.learner.load_state_dict(saved["learner"])
     agent.model.load_state_dict(saved["model"])
