@@ -95,7 +95,9 @@ def train_further(run_dir: str | Path, total_steps: int, *, progress: bool = Tru
     steps (at least its own budget); returns the agent's ``train`` result. The run
     continues as it was (same settings, seed and generators), so its metrics go on from
     its rows. It is not the run that a budget of ``total_steps`` from the start would
-    have made: that run's trial at the old budget was not cut there, nor measured."""
+    have made: that run's trial at the old budget was not cut there, nor measured. A run
+    that ended early on its stop rule (``stop_return``) stops again at once: the rule
+    still holds of its rows."""
     record = read_run_record(run_dir)
     module = agent_module(record, run_dir)
     config = module.CONFIG.from_dict(record["config"])
