@@ -139,15 +139,27 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
             between_trials[gone] = False
 
     stop_diverged(all_lanes)
+    any_idle = bool(idle.any())
+
+    same_n = bool((n_hyp == n_hyp[0]).all()) if n_lanes else True
+    planning_counts = {}  # n_planning by the number of lanes, when every lane has one N
 
     def hypothetical_experiences(lanes):
         """Steps 2-5 with the world model, N[lane] times for each lane in ``lanes``."""
-        n_per_lane = n_hyp[lanes]
-        n = int(n_per_lane.max(initial=0))
-        if n == 0:
+        if len(lanes) == 0:
             return
         # how many lanes (a prefix, see `order`) still plan at hypothetical step k
-        n_planning = (n_per_lane[None, :] > np.arange(n)[:, None]).sum(axis=1)
+        if same_n:  # every lane plans N times: the same counts for every step k
+            n = int(n_hyp[0])
+            n_planning = planning_counts.get(len(lanes))
+            if n_planning is None:
+                n_planning = planning_counts[len(lanes)] = np.full(n, len(lanes), dtype=np.intp)
+        else:
+            n_per_lane = n_hyp[lanes]
+            n = int(n_per_lane.max(initial=0))
+            n_planning = (n_per_lane[None, :] > np.arange(n)[:, None]).sum(axis=1)
+        if n == 0:
+            return
         x, a = model.sample_starts(lanes, n, rng)  # step 2: random states
         if a is None and rollout_length == 1 and model.n_actions:
             # The model does not change while planning, so its answers for every action of
@@ -199,6 +211,7 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
         # truncation) or by the loop's; a cut trial's last state is not terminal
         ended = terminated | world.truncated(lanes) | (steps[lanes] >= max_steps)
         if ended.any():  # record the trial, start the next from S
+            active["stale"] = True  # a lane's trial count changed: the active lanes may too
             done = lanes[ended]
             steps_per_trial[done, trial[done]] = steps[done]
             truncated[done, trial[done]] = ~terminated[ended]
@@ -215,8 +228,14 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
                 progress(int(trial.sum()), n_lanes * n_trials)
         state[lanes] = x_next
 
+    # the lanes still running, in `order`: recomputed only when a trial ended (the loop
+    # runs ~10^5 times, most of them on an unchanged set of lanes)
+    active = {"stale": True, "lanes": order}
     while True:
-        lanes = order[(trial[order] < n_trials) & ~between_trials[order]]
+        if active["stale"]:
+            active["lanes"] = order[(trial[order] < n_trials) & ~between_trials[order]]
+            active["stale"] = False
+        lanes = active["lanes"]
         if len(lanes) == 0:
             due = order[between_trials[order]]
             if len(due) == 0:
@@ -228,15 +247,19 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
             hypothetical_experiences(due)
             between_trials[due] = False
             stop_diverged(due)
+            active["stale"] = True
             continue
-        if idle.any():
+        moving = lanes
+        if any_idle:
             still = lanes[idle[lanes]]
             idle[still] = learner.is_zero(still) & model.rewards_all_zero(still)
-        moving = lanes
-        if idle[lanes].any():
-            # idle lanes run ahead; the others wait (their results cannot depend on it)
-            moving = lanes[idle[lanes]]
-        due = moving[owes_planning[moving] & ~idle[moving]]
+            any_idle = bool(idle.any())  # once no lane is idle, none becomes idle again
+            if idle[lanes].any():
+                # idle lanes run ahead; the others wait (their results cannot depend on it)
+                moving = lanes[idle[lanes]]
+            due = moving[owes_planning[moving] & ~idle[moving]]
+        else:
+            due = moving[owes_planning[moving]]
         hypothetical_experiences(due)  # step 1: N hypothetical experiences per real one
         owes_planning[moving] = False
         real_experience(moving)

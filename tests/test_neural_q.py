@@ -92,7 +92,7 @@ def test_bad_compositions_are_errors():
 def test_cli_compare_prints_the_table(tmp_path, capsys):
     assert cli.main(["compare", "--quick", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "table model / table Q" in out and "network model (to criterion) / network Q" in out
+    assert "table model / table Q" in out and "report's network model / network Q" in out
     assert (tmp_path / "table_vs_network.json").exists()
 
 
