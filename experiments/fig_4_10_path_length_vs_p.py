@@ -2,7 +2,7 @@
 
 The §4 system (lookup-table Q-hat, network world model, the §4 schedule) in a random
 world that applies the chosen action with probability P (otherwise one of the other
-three, see ``GridWorld.applied_actions``), for P from 1 down to 0.5, 30 runs per P, both
+three, see ``GridWorld.applied_actions``), for P from 1 down to 0.5, 50 runs per P, both
 network agents of ``dyna_robot/report/neural_dyna.py``.
 
 Claims tested (report §4.3):
@@ -55,7 +55,7 @@ CLOSE = 17
 
 
 def add_arguments(parser):
-    parser.add_argument("--runs", type=int, default=None, help="runs per P (default 30; 2 with --quick)")
+    parser.add_argument("--runs", type=int, default=None, help="runs per P (default 50; 2 with --quick)")
     parser.add_argument("--trials", type=int, default=None, help="trials per run (default 8; 3 with --quick)")
 
 
@@ -218,7 +218,9 @@ def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps, n_tri
 
 
 def run(args, agents=AGENTS) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=2, full=30)
+    # 50 runs per P (30 before: "P = 1 is the worst" was inconclusive on one of three
+    # master seeds); the contrast network's runs left this script, which pays for them
+    runs = args.runs if args.runs is not None else sized(args, quick=2, full=50)
     n_trials = args.trials if args.trials is not None else sized(args, quick=3, full=8)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")

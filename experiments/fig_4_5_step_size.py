@@ -143,8 +143,15 @@ def eta_0_05_converges_adequately(curves, seed: int) -> dict:
           f"{100 * curves.median('test_miss')[I005, -1]:.1f}%")
 
 
+# 120 networks per ETA (the other §4.1-4.2 scripts: 30): at 30, all three claims were
+# inconclusive on one of three master seeds (the jump share's lower bound sat on 1%, the
+# ratio's upper bound on 0.5, the 0.05-0.1 pair's on 0); 120 halve the intervals, for
+# about 30 CPU-s more
+SEEDS = 120
+
+
 def run(args) -> dict:
-    seeds, cycles = network_scale(args)
+    seeds, cycles = network_scale(args, full_seeds=SEEDS)
     settings = [NetworkSetting(eta=e, label=f"ETA = {e:g}") for e in ETAS]
     curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
                           progress=Progress("fig_4_5 step size"))
@@ -163,7 +170,8 @@ def plot(record, path):
 EXPERIMENT = Experiment(
     name="fig_4_5_step_size", report_figure="Figs. 4.5-4.7",
     title="World-model network: step size ETA 0.001, 0.01, 0.05, 0.1", run=run, plot=plot,
-    add_arguments=add_network_arguments, minutes=0.2, doc=__doc__)
+    add_arguments=lambda parser: add_network_arguments(parser, full_seeds=SEEDS), minutes=0.6,
+    doc=__doc__)
 
 if __name__ == "__main__":
     raise SystemExit(main(EXPERIMENT))

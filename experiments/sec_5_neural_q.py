@@ -60,7 +60,7 @@ ACTIONS = ("UP", "DOWN", "RIGHT", "LEFT")
 
 
 def add_arguments(parser):
-    parser.add_argument("--runs", type=int, default=None, help="runs (default 40; 2 with --quick)")
+    parser.add_argument("--runs", type=int, default=None, help="runs (default 80; 2 with --quick)")
     parser.add_argument("--trials", type=int, default=None,
                         help=f"trials per run (default {REPORT_TRIALS}; 4 with --quick)")
     parser.add_argument("--inputs", choices=("binary", "integer"), default="binary",
@@ -282,7 +282,9 @@ def rare_actions_are_learned_slowly(updates_per_action, q, q_star, free, seed) -
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=2, full=40)
+    # 80 runs (40 before: the unlearning share and the LEFT/DOWN error difference were
+    # inconclusive on one of three master seeds)
+    runs = args.runs if args.runs is not None else sized(args, quick=2, full=80)
     n_trials = args.trials if args.trials is not None else sized(args, quick=4, full=REPORT_TRIALS)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")

@@ -95,7 +95,7 @@ CONTRAST_AGENTS = (TABLE, CONTRAST_TABLE)
 
 
 def add_arguments(parser):
-    parser.add_argument("--runs", type=int, default=None, help="runs per agent and world (default 10; 2 with --quick: an interval needs 2)")
+    parser.add_argument("--runs", type=int, default=None, help="runs per agent and world (default 20; 2 with --quick: an interval needs 2)")
     parser.add_argument("--trials", type=int, default=None, help="most trials per run (default 20; 2 with --quick)")
 
 
@@ -407,7 +407,9 @@ def a_network_q_is_slow_to_converge(results, by, seed) -> dict:
 def run_compositions(args, agents) -> tuple[dict, list, list, int, int]:
     """Every composition of ``agents`` in both worlds: (results by "label, world", summary
     rows, wall seconds per row, runs, trials)."""
-    runs = args.runs if args.runs is not None else sized(args, quick=2, full=10)
+    # 20 runs per agent and world (10 before: "a network model improves on the table" was
+    # inconclusive on one of three master seeds)
+    runs = args.runs if args.runs is not None else sized(args, quick=2, full=20)
     n_trials = args.trials if args.trials is not None else sized(args, quick=2, full=20)
     if runs < 1 or n_trials < 2:
         raise ValueError("--runs must be >= 1 and --trials >= 2")

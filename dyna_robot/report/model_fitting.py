@@ -355,17 +355,17 @@ FULL_SEEDS, FULL_CYCLES = 30, 1000
 QUICK_SEEDS, QUICK_CYCLES = 3, 60
 
 
-def add_network_arguments(parser) -> None:
+def add_network_arguments(parser, full_seeds: int = FULL_SEEDS) -> None:
     parser.add_argument("--seeds", type=int, default=None,
-                        help=f"training sets (seeds) per setting (default {FULL_SEEDS}; "
+                        help=f"training sets (seeds) per setting (default {full_seeds}; "
                              f"{QUICK_SEEDS} with --quick)")
     parser.add_argument("--cycles", type=int, default=None,
                         help=f"training cycles (default {FULL_CYCLES}; {QUICK_CYCLES} with --quick)")
 
 
-def network_scale(args, full_cycles: int = FULL_CYCLES) -> tuple[int, int]:
+def network_scale(args, full_cycles: int = FULL_CYCLES, full_seeds: int = FULL_SEEDS) -> tuple[int, int]:
     """(seeds, cycles) from the command line, with the full and --quick defaults."""
-    seeds = args.seeds if args.seeds is not None else (QUICK_SEEDS if args.quick else FULL_SEEDS)
+    seeds = args.seeds if args.seeds is not None else (QUICK_SEEDS if args.quick else full_seeds)
     cycles = args.cycles if args.cycles is not None else (
         min(QUICK_CYCLES, full_cycles) if args.quick else full_cycles)
     if seeds < 2 or cycles < 2:
