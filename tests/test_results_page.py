@@ -91,7 +91,9 @@ def test_prose_wraps_at_100_characters_and_no_table_cell_runs_past_300(path):
 
 def test_the_readme_is_short_and_shows_the_four_uses_first():
     lines = lines_of(README)
-    assert len(lines) <= 300
+    # a newcomer's page: the client section (outside agents, load/play, time limits) took it
+    # from 290 lines to about 350; past 360 the detail belongs in a docstring or the results
+    assert len(lines) <= 360
     first = "\n".join(lines[:100])
     for command in ("dyna-robot figure", "dyna-robot reproduce", "dyna-robot compare"):
         assert command in first, command
