@@ -177,6 +177,7 @@ def test_a_save_that_fails_midway_leaves_the_old_checkpoint_and_no_temporary(tmp
     assert checkpoint.load()["rows"] == [{"step": 1}]
 
 
+@pytest.mark.slow  # runs a report script in a subprocess twice: 6-10 s
 def test_a_report_run_with_a_cut_checkpoint_names_it(tmp_path):
     from dyna_robot.report.neural_dyna import TRAINED_NETWORK, build_agent
     from dyna_robot.report.run_by_trial import run_trials

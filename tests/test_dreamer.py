@@ -658,6 +658,7 @@ def test_a_killed_run_resumes_to_the_uninterrupted_run(tmp_path):
 
 # -- 9. a run from pixels, and the NaN guard --------------------------------------------------
 
+@pytest.mark.slow  # a Dreamer run from pixels: 2-4 s
 def test_a_quick_run_from_pixels_writes_finite_metrics(tmp_path):
     """A tiny pixel run trains end to end and writes metrics.csv with finite losses."""
     config = DreamerConfig(**{**TINY_RUN, "observation": "pixels", "total_steps": 100,

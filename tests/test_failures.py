@@ -92,6 +92,7 @@ def test_the_replay_reports_the_critic_at_the_failed_ends_and_what_staying_retur
     assert plain["failed_end_q"] is None and plain["succeeded_start_q"] is None
 
 
+@pytest.mark.slow  # two robot runs, with and without the trial log: 3-5 s
 def test_log_trials_keeps_each_evaluations_trials_and_changes_no_number(tmp_path):
     from dyna_robot.mbpo import train
 

@@ -36,6 +36,7 @@ def test_mpc_plans_on_pendulum(tmp_path):
     assert rows[-1]["step"] == 150 and rows[-1]["plans"] > 0
 
 
+@pytest.mark.slow  # a Dreamer run on Pendulum: 4-7 s
 def test_dreamer_learns_from_a_gymnasium_tasks_state(tmp_path):
     """Dreamer from state on Pendulum (3 numbers, 1 action) through the public train:
     the world model and actor are sized from the task's spaces and both update."""
@@ -135,6 +136,7 @@ def test_a_run_stops_once_solved_and_a_saved_run_from_before_the_setting_still_m
     assert same_spec({**old, "run_dir": "/elsewhere/run", "progress": False}, mine)  # moved
 
 
+@pytest.mark.slow  # SAC and MPC runs, two tasks: 4-7 s (test_time_limits.py: a fast non-terminal check)
 def test_a_time_out_is_stored_as_a_state_to_bootstrap_from_and_a_fall_as_terminal(tmp_path):
     """A time-out is not a terminal state. Pendulum's episodes only end by its
     200-step limit: no stored transition is terminal. InvertedPendulum's end when the pole

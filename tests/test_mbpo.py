@@ -126,6 +126,7 @@ def test_replay_buffer_ring_and_state_round_trip():
     assert copy.all()["obs"][:, 0].tolist() == buf.all()["obs"][:, 0].tolist() == [3, 4, 5, 6, 7]
 
 
+@pytest.mark.slow  # SAC learning to a threshold: 2-4 s
 def test_sac_learns_a_one_step_task():
     """Reward -(a - 0.5)^2, every step terminal: the best action is 0.5."""
     torch.manual_seed(0)

@@ -100,6 +100,7 @@ def test_batched_scoring_equals_a_loop_over_candidates():
             assert float(batched[lane, i]) == pytest.approx(total, rel=1e-5, abs=1e-6)
 
 
+@pytest.mark.slow  # an MPC run and a random one: 2-4 s
 def test_quick_mpc_run_beats_a_random_policy_on_the_corridor(tmp_path):
     settings = dict(maze_map="S...G\n", total_steps=300, init_steps=100,
                     max_episode_steps=40, ensemble_size=3, n_elites=2, model_hidden=32,

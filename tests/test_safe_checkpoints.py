@@ -177,6 +177,7 @@ def _experiment_args(name, argv):
     return experiment, parser_for(experiment).parse_args(argv)
 
 
+@pytest.mark.slow  # runs mbpo_robot over a planted pickle: 2-3 s
 def test_the_robot_experiments_do_not_resume_a_planted_pickle(tmp_path):
     """``mbpo_robot --resume``, and ``model_error_compounding``, which resumes the run
     folders it finds under ``--out`` without being asked."""

@@ -148,6 +148,7 @@ def test_failing_workers_are_reported_and_the_others_finish(tmp_path, capsys):
     assert set(load_results(tmp_path)) == {"ok-first", "ok-last"}
 
 
+@pytest.mark.slow  # two sweeps over worker processes: 2-4 s
 def test_an_interrupted_sweep_resumes_with_only_the_missing_runs(tmp_path):
     """SIGKILL the sweep process mid-way: what finished stays, its orphaned workers quit,
     and --resume reruns only the runs that had not finished."""
@@ -314,6 +315,7 @@ def test_a_scheduler_without_dask_says_how_to_install_it(tmp_path, monkeypatch):
         run_sweep(demo_runs(seeds=[0]), tmp_path, scheduler="local", progress=False)
 
 
+@pytest.mark.slow  # a Dask cluster beside local processes: 4-7 s
 def test_a_local_dask_cluster_gives_the_same_numbers_as_local_processes(tmp_path):
     distributed = pytest.importorskip("distributed", reason=DASK_REASON)
     runs = demo_runs() + [Run("boom", fn_name(failing_run), {"how": "raise"}, 7)]
@@ -328,6 +330,7 @@ def test_a_local_dask_cluster_gives_the_same_numbers_as_local_processes(tmp_path
     assert load_results(tmp_path / "dask") == load_results(tmp_path / "local")
 
 
+@pytest.mark.slow  # starts a Dask cluster and kills a worker: 6-11 s
 def test_scheduler_local_starts_its_own_cluster_and_survives_a_killed_worker(tmp_path):
     pytest.importorskip("distributed", reason=DASK_REASON)
     runs = demo_runs(seeds=[3, 4])
