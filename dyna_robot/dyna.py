@@ -46,6 +46,7 @@ from typing import Callable
 
 import numpy as np
 
+from .lane_schedule import LaneSchedule
 from .loop_parts import Learner, Rollout, World, WorldModel
 
 PLANNING_SCHEDULES = ("every_step", "after_trial")
@@ -92,76 +93,39 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
         (report §1, step 1). "after_trial": N in a planning phase when a trial ends, after
         the model's ``end_trial`` (report §4: the trial ends at the goal, the network is
         trained on the stored tuples, "then the planning routine is executed"). Lanes
-        that finish a trial wait for the others, so the phase runs for all in one batch.
+        that finish a trial wait for the others, so the phase runs for all in one batch
+        (``lane_schedule.LaneSchedule``).
     rollout_length:
         Steps of each hypothetical experience (1 in the report; k in MBPO; H in Dreamer).
         Rollouts longer than 1 need a model that samples only states.
     """
-    if planning not in PLANNING_SCHEDULES:
-        raise ValueError(f"planning must be one of {PLANNING_SCHEDULES}, got {planning!r}")
-    if n_trials < 1:
-        raise ValueError(f"n_trials must be at least 1, got {n_trials}")
-    n_lanes = learner.n_lanes
-    n_hyp = np.broadcast_to(np.asarray(n_hypothetical, dtype=np.intp), (n_lanes,)).copy()
-    if (n_hyp < 0).any():
-        raise ValueError("n_hypothetical must be >= 0")
-    if max_steps_per_trial is not None and max_steps_per_trial < 1:
-        raise ValueError(f"max_steps_per_trial must be at least 1, got {max_steps_per_trial}")
-    if rollout_length < 1:
-        raise ValueError(f"rollout_length must be at least 1, got {rollout_length}")
-    max_steps = np.iinfo(np.intp).max if max_steps_per_trial is None else max_steps_per_trial
-
-    # Lanes are visited in order of decreasing N, so the lanes still planning at
-    # hypothetical step k are always a prefix of the lane array (a cheap slice).
-    order = np.argsort(-n_hyp, kind="stable")
-    all_lanes = np.arange(n_lanes)
-    state = world.reset(all_lanes)
-    trial = np.zeros(n_lanes, dtype=np.intp)
-    steps = np.zeros(n_lanes, dtype=np.intp)
-    steps_per_trial = np.zeros((n_lanes, n_trials), dtype=np.intp)
-    truncated = np.zeros((n_lanes, n_trials), dtype=bool)
-    owes_planning = np.zeros(n_lanes, dtype=bool)  # a real step's N hypothetical ones are due
-    stopped = np.zeros((n_lanes, n_trials), dtype=bool)
-    idle = (learner.is_zero(all_lanes) & model.rewards_all_zero(all_lanes)
-            if skip_idle_planning else np.zeros(n_lanes, dtype=bool))
+    n_hyp, max_steps = _checked(learner.n_lanes, n_hypothetical, n_trials, planning,
+                                max_steps_per_trial, rollout_length)
+    fixes_actions = model.starts_fix_actions  # the starts come with their actions (tables)
+    if fixes_actions and rollout_length > 1:
+        raise ValueError("a model whose starts fix the action gives one-step experiences")
+    # the lane scheduling of a batched run (ordering by N, idle skipping, the after-trial
+    # phase): trivial for one lane, the robot agents'
+    schedule = LaneSchedule(n_hyp, n_trials, max_steps=max_steps, planning=planning,
+                            is_idle=(lambda lanes: learner.is_zero(lanes) & model.rewards_all_zero(lanes))
+                            if skip_idle_planning else None, has_diverged=learner.has_diverged)
+    state = world.reset(np.arange(learner.n_lanes))
     counts = {"real": 0, "hypothetical": 0}
-    between_trials = np.zeros(n_lanes, dtype=bool)  # "after_trial": a trial's aftermath is due
-
-    def stop_diverged(lanes):
-        """Lanes whose Q-hat is no longer finite run no more trials: NaN never becomes a
-        number again, so their trials would be random walks to the step limit, and a
-        batch waits for its slowest lane. Checked when a trial ends (and at the start)."""
-        gone = lanes[learner.has_diverged(lanes)]
-        if len(gone):
-            stopped[gone] = np.arange(n_trials)[None, :] >= trial[gone, None]
-            trial[gone] = n_trials
-            owes_planning[gone] = False
-            between_trials[gone] = False
-
-    stop_diverged(all_lanes)
-    any_idle = bool(idle.any())
-
-    same_n = bool((n_hyp == n_hyp[0]).all()) if n_lanes else True
-    planning_counts = {}  # n_planning by the number of lanes, when every lane has one N
 
     def hypothetical_experiences(lanes):
         """Steps 2-5 with the world model, N[lane] times for each lane in ``lanes``."""
-        if len(lanes) == 0:
+        n_planning = schedule.planning_counts(lanes)  # lanes still planning at step k: a prefix
+        starts = model.sample_starts(lanes, len(n_planning), rng) if len(n_planning) else None
+        if starts is None:  # nothing to imagine this time
             return
-        # how many lanes (a prefix, see `order`) still plan at hypothetical step k
-        if same_n:  # every lane plans N times: the same counts for every step k
-            n = int(n_hyp[0])
-            n_planning = planning_counts.get(len(lanes))
-            if n_planning is None:
-                n_planning = planning_counts[len(lanes)] = np.full(n, len(lanes), dtype=np.intp)
-        else:
-            n_per_lane = n_hyp[lanes]
-            n = int(n_per_lane.max(initial=0))
-            n_planning = (n_per_lane[None, :] > np.arange(n)[:, None]).sum(axis=1)
-        if n == 0:
-            return
-        x, a = model.sample_starts(lanes, n, rng)  # step 2: random states
-        if a is None and rollout_length == 1 and model.n_actions:
+        x, a = starts  # step 2: random states (and, for a table, the actions)
+        if fixes_actions:
+            # The start fixed the action too, and the model does not change while planning,
+            # so all N answers can be asked for at once (step 4); the updates (step 5) still
+            # happen one after another, each seeing the Q-hat the previous one left.
+            r, x_next, known = model.predict(lanes, x, a, rng)
+            learner.update_sequence(lanes, x, a, r, x_next, n_planning, known)  # LEARNS
+        elif rollout_length == 1 and model.n_actions:
             # The model does not change while planning, so its answers for every action of
             # the N starts can be asked for at once (step 4); the learner then chooses each
             # action (step 3) and learns from its answer (step 5) one experience after
@@ -170,99 +134,77 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
             # outcome for every action, the chosen one's used.
             r, x_next, known = model.predict_every_action(np.broadcast_to(lanes, x.shape), x, rng)
             learner.choose_and_update(lanes, x, r, x_next, known, n_planning)  # LEARNS
-        elif a is None:
-            for k, m in enumerate(n_planning.tolist()):  # Python ints: cheaper slicing
-                sub, x_k, going, rollout = lanes[:m], x[k, :m], None, Rollout()
-                for depth in range(rollout_length):  # 1 step in the report, k in MBPO
-                    a_k = learner.act(sub, x_k, hypothetical=True)  # step 3: Boltzmann (or other)
-                    r_k, x_next_k, known_k = model.predict(sub, x_k, a_k, rng)  # step 4
-                    valid = known_k if going is None else known_k & going
-                    rollout.add(x_k, a_k, r_k, x_next_k, None if valid.all() else valid)
-                    if depth + 1 < rollout_length:  # the branch goes on from x'
-                        going = valid & ~model.is_terminal(x_next_k)
-                        if not going.any():
-                            break
-                        x_k = x_next_k
-                # step 5, eq. (1), for each step of the rollout: the behaviour LEARNS
-                learner.update_rollout(sub, rollout)
-        else:
-            if rollout_length > 1:
-                raise ValueError("a model whose starts fix the action gives one-step experiences")
-            # The start fixed the action too, and the model does not change while planning,
-            # so all N answers can be asked for at once (step 4); the updates (step 5) still
-            # happen one after another, each seeing the Q-hat the previous one left.
-            r, x_next, known = model.predict(lanes, x, a, rng)
-            learner.update_sequence(lanes, x, a, r, x_next, n_planning, known)  # LEARNS
+        else:  # steps 3-5 along each rollout, 1 step in the report, k in MBPO, H in Dreamer
+            imagine_rollouts(model, learner, lanes, x, n_planning, rollout_length, rng)
         counts["hypothetical"] += int(n_planning.sum())
 
     def real_experience(lanes):
         """Steps 2-5 with the world, once for each lane in ``lanes``."""
         x = state[lanes]  # step 2: the current state
         a = learner.act(lanes, x)  # step 3
-        # step 4: the world answers
-        x_next, r, terminated = world.step(lanes, x, a, rng)
+        x_next, r, terminated = world.step(lanes, x, a, rng)  # step 4: the world answers
         learner.update(lanes, x, a, r, x_next)  # step 5, eq. (1): the behaviour LEARNS
         model.observe(lanes, x, a, r, x_next, terminated)  # the world model LEARNS
         counts["real"] += len(lanes)
-        steps[lanes] += 1
-        # owed before the trial-end check, so that a lane stopped there owes nothing
-        owes_planning[lanes] = planning == "every_step"
         # a trial ends at the goal, or cut: by the world's own time limit (Gymnasium's
         # truncation) or by the loop's; a cut trial's last state is not terminal
-        ended = terminated | world.truncated(lanes) | (steps[lanes] >= max_steps)
+        ended = terminated | world.truncated(lanes) | schedule.took_real_step(lanes)
         if ended.any():  # record the trial, start the next from S
-            active["stale"] = True  # a lane's trial count changed: the active lanes may too
             done = lanes[ended]
-            steps_per_trial[done, trial[done]] = steps[done]
-            truncated[done, trial[done]] = ~terminated[ended]
-            trial[done] += 1
-            steps[done] = 0
             x_next = x_next.copy()
             x_next[ended] = world.reset(done)
-            if planning == "after_trial":
-                between_trials[done] = True  # learning and planning once all have arrived
-            else:
+            if schedule.end_trials(done, cut=~terminated[ended]):
                 model.end_trial(done)  # the world model LEARNS from the trial (§4)
-                stop_diverged(done)
+                schedule.stop_diverged(done)
             if progress is not None:
-                progress(int(trial.sum()), n_lanes * n_trials)
+                progress(schedule.trials_done(), learner.n_lanes * n_trials)
         state[lanes] = x_next
 
-    # the lanes still running, in `order`: recomputed only when a trial ended (the loop
-    # runs ~10^5 times, most of them on an unchanged set of lanes)
-    active = {"stale": True, "lanes": order}
-    while True:
-        if active["stale"]:
-            active["lanes"] = order[(trial[order] < n_trials) & ~between_trials[order]]
-            active["stale"] = False
-        lanes = active["lanes"]
-        if len(lanes) == 0:
-            due = order[between_trials[order]]
-            if len(due) == 0:
-                break
-            # "after_trial": lanes that finished a trial wait until every lane has, then
-            # all learn from their trial and plan together, one batch (lanes are
-            # independent, so only speed changes): the report's §4 phase between trials
-            model.end_trial(due)  # the world model LEARNS from the trial (§4)
-            hypothetical_experiences(due)
-            between_trials[due] = False
-            stop_diverged(due)
-            active["stale"] = True
-            continue
-        moving = lanes
-        if any_idle:
-            still = lanes[idle[lanes]]
-            idle[still] = learner.is_zero(still) & model.rewards_all_zero(still)
-            any_idle = bool(idle.any())  # once no lane is idle, none becomes idle again
-            if idle[lanes].any():
-                # idle lanes run ahead; the others wait (their results cannot depend on it)
-                moving = lanes[idle[lanes]]
-            due = moving[owes_planning[moving] & ~idle[moving]]
-        else:
-            due = moving[owes_planning[moving]]
-        hypothetical_experiences(due)  # step 1: N hypothetical experiences per real one
-        owes_planning[moving] = False
-        real_experience(moving)
-    # the hypothetical experiences owed by each lane's very last real step
-    hypothetical_experiences(order[owes_planning[order] & ~idle[order]])
-    return DynaResult(steps_per_trial, truncated, counts["real"], counts["hypothetical"], stopped)
+    for ended, plan, act in schedule:  # step 6: go to step 1, until every lane is done
+        if ended is not None:  # "after_trial": the phase between trials (report §4)
+            model.end_trial(ended)  # the world model LEARNS from the trial
+        hypothetical_experiences(plan)  # step 1: N hypothetical experiences per real one
+        if act is not None:
+            real_experience(act)
+    return DynaResult(schedule.steps_per_trial, schedule.truncated, counts["real"],
+                      counts["hypothetical"], schedule.stopped)
+
+
+def imagine_rollouts(model: WorldModel, learner: Learner, lanes, x, n_planning, rollout_length: int,
+                     rng: np.random.Generator) -> None:
+    """Steps 3-5 of hypothetical experience k on the prefix ``lanes[:n_planning[k]]``, from
+    the starts ``x[k]``: the learner chooses (step 3), the model answers (step 4), and the
+    rollout goes on from x' while the model trusts its answer (``known``) and its
+    termination function says the branch has not ended; then the learner learns from the
+    whole rollout (step 5)."""
+    for k, m in enumerate(n_planning.tolist()):  # Python ints: cheaper slicing
+        sub, x_k, going, rollout = lanes[:m], x[k, :m], None, Rollout()
+        for depth in range(rollout_length):  # 1 step in the report, k in MBPO
+            a_k = learner.act(sub, x_k, hypothetical=True)  # step 3: Boltzmann (or other)
+            r_k, x_next_k, known_k = model.predict(sub, x_k, a_k, rng)  # step 4
+            valid = known_k if going is None else known_k & going
+            rollout.add(x_k, a_k, r_k, x_next_k, None if valid.all() else valid)
+            if depth + 1 < rollout_length:  # the branch goes on from x'
+                going = valid & ~model.is_terminal(x_next_k)
+                if not going.any():
+                    break
+                x_k = x_next_k
+        # step 5, eq. (1), for each step of the rollout: the behaviour LEARNS
+        learner.update_rollout(sub, rollout)
+
+
+def _checked(n_lanes: int, n_hypothetical, n_trials: int, planning: str,
+             max_steps_per_trial: int | None, rollout_length: int) -> tuple[np.ndarray, int]:
+    """``run_dyna``'s arguments checked: N per lane, and the step limit (none: the largest int)."""
+    if planning not in PLANNING_SCHEDULES:
+        raise ValueError(f"planning must be one of {PLANNING_SCHEDULES}, got {planning!r}")
+    if n_trials < 1:
+        raise ValueError(f"n_trials must be at least 1, got {n_trials}")
+    n_hyp = np.broadcast_to(np.asarray(n_hypothetical, dtype=np.intp), (n_lanes,)).copy()
+    if (n_hyp < 0).any():
+        raise ValueError("n_hypothetical must be >= 0")
+    if max_steps_per_trial is not None and max_steps_per_trial < 1:
+        raise ValueError(f"max_steps_per_trial must be at least 1, got {max_steps_per_trial}")
+    if rollout_length < 1:
+        raise ValueError(f"rollout_length must be at least 1, got {rollout_length}")
+    return n_hyp, np.iinfo(np.intp).max if max_steps_per_trial is None else max_steps_per_trial

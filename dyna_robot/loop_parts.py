@@ -9,10 +9,12 @@ A *lane* is one independent run. Every part holds its state for ``n_lanes`` runs
 called on an array of lane indices, so 30 seeds of an experiment cost about what one does.
 The robot agents (MBPO, MPC, Dreamer) run one lane per process.
 
-Each protocol lists what every part must do, then its optional capabilities with their
-default behaviour. A part that has a capability subclasses the protocol and overrides the
-method; the loop calls every method unconditionally, so nothing is discovered by
-``getattr`` and a reader sees each capability here, with what it means when absent:
+Each protocol is an abstract base class (as mbrl-lib's ``Model``): what every part must
+do is an ``abc.abstractmethod``, so a part that lacks one cannot be built (``TypeError``
+naming it), then come its optional capabilities with their default behaviour. A part
+subclasses its protocol and overrides the capabilities it has; the loop calls every
+method unconditionally, so nothing is discovered by ``getattr`` and a reader sees each
+capability here, with what it means when absent:
 
 ========================  =====================================================  =========================
 capability                meaning                                                default
@@ -23,6 +25,7 @@ capability                meaning                                               
 ``WorldModel.rewards_all_zero``  it has seen no reward yet (skip-idle planning)   "cannot tell": False
 ``WorldModel.n_actions``  it answers for a finite set of actions                 0: continuous actions
 ``WorldModel.predict_every_action``  answers for every action at once            ``predict`` per action
+``WorldModel.starts_fix_actions``  ``sample_starts`` gives the actions too (tables)  False: the learner chooses
 ``Learner.choose_and_update``  choose and learn N times from answers for every action  ``act``, ``update`` per step
 ``Learner.update_rollout``  learn from a whole hypothetical rollout at once       eq. (1) per step, in order
 ``Learner.update_sequence``  apply N one-step updates whose answers came at once  ``update`` N times
@@ -33,19 +36,21 @@ capability                meaning                                               
 
 from __future__ import annotations
 
+import abc
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
 
-class World(Protocol):
+class World(abc.ABC):
     """The real world (report §1, step 4, real experience)."""
 
+    @abc.abstractmethod
     def reset(self, lanes: np.ndarray) -> np.ndarray:
         """The start state S of each of these lanes (a new trial)."""
         ...
 
+    @abc.abstractmethod
     def step(self, lanes: np.ndarray, states, actions, rng: np.random.Generator):
         """Do the actions: ``(x', r, terminated)``, one entry per lane. A stateless world
         (the grid) computes from ``states``; a world with state of its own per lane (the
@@ -61,13 +66,17 @@ class World(Protocol):
         return np.zeros(len(lanes), dtype=bool)
 
 
-class WorldModel(Protocol):
+class WorldModel(abc.ABC):
     """The world model: learns from real experience, answers hypothetical questions."""
 
     # the actions it answers for are 0 .. n_actions - 1 (the report's four moves); 0: the
     # actions are continuous (MBPO, MPC and Dreamer on the robot)
     n_actions: int = 0
+    # True: ``sample_starts`` fixes the actions too (the report's tables start from a
+    # visited state-action pair), so the learner chooses none (``Learner.update_sequence``)
+    starts_fix_actions: bool = False
 
+    @abc.abstractmethod
     def observe(self, lanes: np.ndarray, states, actions, rewards, next_states,
                 terminated: np.ndarray) -> None:
         """The world model learns from one real experience of each lane ("by trial and
@@ -76,12 +85,17 @@ class WorldModel(Protocol):
         in its experience file and trains at ``end_trial``."""
         ...
 
+    @abc.abstractmethod
     def sample_starts(self, lanes: np.ndarray, n: int, rng: np.random.Generator):
         """Step 2 of N hypothetical experiences: start states ``x`` (n, lanes, ...) and,
-        for a model whose starts fix the action too (the report's tables), the actions;
-        else None and the learner chooses."""
+        for a model whose starts fix the action too (``starts_fix_actions``: the report's
+        tables), the actions; else None and the learner chooses. None instead of the pair:
+        nothing to imagine this time (a robot model before its first fit; Dreamer when no
+        update of its world model gave new posterior states), so this real step is
+        followed by no hypothetical experience."""
         ...
 
+    @abc.abstractmethod
     def predict(self, lanes: np.ndarray, states, actions, rng: np.random.Generator):
         """Step 4, hypothetical: ``(r, x', known)``; ``known`` is False where the model has
         no answer (an unvisited table entry), and that experience teaches nothing."""
@@ -126,15 +140,17 @@ class Rollout:
         self.steps.append((x, a, r, x_next, valid))
 
 
-class Learner(Protocol):
+class Learner(abc.ABC):
     """The evaluation function and its policy (report: Q-hat and the Boltzmann choice)."""
 
     n_lanes: int
 
+    @abc.abstractmethod
     def act(self, lanes: np.ndarray, states, hypothetical: bool = False):
         """Step 3: an action for each state (real, or inside a hypothetical rollout)."""
         ...
 
+    @abc.abstractmethod
     def update(self, lanes: np.ndarray, states, actions, rewards, next_states, mask=None,
                hypothetical: bool = False) -> None:
         """Step 5, eq. (1) in the report: learn from one experience per lane; ``mask``

@@ -183,6 +183,11 @@ class NeuralWorldModel(WorldModel):
         self._step[lanes] = 0
         self._train(lanes, batches)
 
+    @property
+    def starts_fix_actions(self) -> bool:
+        """The "visited_pair" start rule fixes the action (``WorldModel.starts_fix_actions``)."""
+        return self.starts.fixes_actions
+
     def sample_starts(self, lanes, n: int, rng: np.random.Generator):
         return self.starts.sample(lanes, n, rng)
 

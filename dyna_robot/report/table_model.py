@@ -38,6 +38,8 @@ class HypotheticalStarts:
         if rule not in START_RULES:
             raise ValueError(f"unknown start rule {rule!r}; choose one of {START_RULES}")
         self.rule = rule
+        # a start that is a tried pair fixes the action too; else the policy chooses it
+        self.fixes_actions = rule == "visited_pair"
         self.n_states, self.n_actions = n_states, n_actions
         if rule == "any_state":
             if candidate_states is None:
@@ -122,6 +124,11 @@ class TableModel(WorldModel):
         self._saw_reward[lanes] |= rewards != 0
         self.starts.observe(lanes, states, actions)
 
+    @property
+    def starts_fix_actions(self) -> bool:
+        """The "visited_pair" start rule fixes the action (``WorldModel.starts_fix_actions``)."""
+        return self.starts.fixes_actions
+
     def sample_starts(self, lanes, n: int, rng: np.random.Generator):
         return self.starts.sample(lanes, n, rng)
 
@@ -187,6 +194,11 @@ class PerfectModel(WorldModel):
     def observe(self, lanes, states, actions, rewards, next_states, terminated=None):
         """Nothing to learn (it is the world); only the visited states are noted."""
         self.starts.observe(lanes, states, actions)
+
+    @property
+    def starts_fix_actions(self) -> bool:
+        """The "visited_pair" start rule fixes the action (``WorldModel.starts_fix_actions``)."""
+        return self.starts.fixes_actions
 
     def sample_starts(self, lanes, n: int, rng: np.random.Generator):
         return self.starts.sample(lanes, n, rng)
