@@ -169,3 +169,34 @@ def test_rollout_length_one_is_the_reports_single_step():
     with pytest.raises(ValueError, match="rollout_length"):
         run_dyna(_LineWorld(), model, learner, n_trials=1, n_hypothetical=1,
                  rng=np.random.default_rng(0), rollout_length=0)
+
+
+class _SometimesNothingModel(_CountingModel):
+    """Has something to imagine only at every third call of ``sample_starts``; None
+    ("nothing to imagine") otherwise, as a robot model before its first fit."""
+
+    def __init__(self):
+        super().__init__()
+        self.asked = 0
+
+    def sample_starts(self, lanes, n, rng):
+        self.asked += 1
+        return super().sample_starts(lanes, n, rng) if self.asked % 3 == 0 else None
+
+
+def test_no_starts_mean_no_hypothetical_experience_this_step():
+    model, learner = _SometimesNothingModel(), _RecordingLearner()
+    result = run_dyna(_LineWorld(), model, learner, n_trials=2, n_hypothetical=1,
+                      rng=np.random.default_rng(0), skip_idle_planning=False)
+    # 5 real steps a trial, each followed by one planning call: 10 calls, 3 of them with starts
+    assert result.real_updates == 10 and model.asked == 10
+    assert len(model.seen) == 3 and len(learner.hypothetical) == 3
+    assert result.hypothetical_updates == 3  # only what was imagined is counted
+
+
+def test_a_model_whose_starts_fix_the_action_says_so_and_gets_one_step_experiences():
+    world = GridWorld()
+    model, learner, rng = textbook_agent(world, 1, seed=0)
+    assert model.starts_fix_actions and not _CountingModel().starts_fix_actions
+    with pytest.raises(ValueError, match="one-step"):
+        run_dyna(world, model, learner, n_trials=1, n_hypothetical=1, rng=rng, rollout_length=2)

@@ -8,11 +8,12 @@ import pytest
 
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.robot.failures import failure_summary, run_failures, trials_end
+from dyna_robot.robot.parts import EvaluatedPolicy
 from dyna_robot.robot.protocol import ROBOT_PROTOCOL
 from dyna_robot.worlds.maze import dyna_maze, spread_cells
 
 
-class AlwaysUp:
+class AlwaysUp(EvaluatedPolicy):
     """A policy that pushes up (towards row 0) whatever it sees; sampled: the same, so the
     two replays agree."""
 
@@ -63,29 +64,38 @@ def test_the_replay_needs_the_spread_starts():
         trials_end(AlwaysUp(), config(eval_starts="train"), seed=0)
 
 
-class TwinCritics:
-    """SAC's interface for ``critic_value``: two Q estimates of (s, a)."""
+class AlwaysUpWithCritic(AlwaysUp):
+    """``AlwaysUp`` with twin critics as SAC's: the smaller of sum(s) + sum(a), sum(s) - sum(a)."""
 
-    critic = None
-
-    def q_values(self, critic, obs, act):
-        import torch
-
-        return torch.stack([obs.sum(-1) + act.sum(-1), obs.sum(-1) - act.sum(-1)])
+    def action_value(self, obs, action=None):
+        action = self.mean_action(np.asarray(obs)[None])[0] if action is None else action
+        return min(np.sum(obs) + np.sum(action), np.sum(obs) - np.sum(action))
 
 
-def test_the_critic_value_is_the_smaller_twin_and_none_without_a_critic():
-    from dyna_robot.robot.trials import critic_value
+def test_sacs_action_value_is_the_smaller_twin_and_a_policy_without_a_critic_has_none():
+    import torch
 
-    learner = AlwaysUp()
-    assert critic_value(learner, np.ones(4), np.ones(2)) is None
-    learner.sac = TwinCritics()
-    assert critic_value(learner, np.ones(4), np.ones(2)) == pytest.approx(2.0)  # min(4 + 2, 4 - 2)
+    from dyna_robot.mbpo.sac_learner import SACLearner
+    from dyna_robot.robot.driver import STREAMS
+    from dyna_robot.robot.replay import ReplayBuffer
+    from dyna_robot.seeding import spawn_streams
+
+    assert AlwaysUp().action_value(np.ones(4), np.ones(2)) is None
+    assert AlwaysUp().state_value() is None
+    learner = SACLearner(MBPOConfig(sac_hidden=8), 4, 2, spawn_streams(0, STREAMS), ReplayBuffer(10, 4, 2),
+                         is_terminal=lambda x: np.zeros(len(x), dtype=bool))
+    obs, action = np.array([0.1, 0.2, 0.3, 0.4]), np.array([0.5, -0.5])
+    with torch.no_grad():
+        twins = learner.sac.q_values(learner.sac.critic, torch.tensor(obs[None], dtype=torch.float32),
+                                     torch.tensor(action[None], dtype=torch.float32))
+    assert twins.shape[0] == 2 and float(twins[0]) != float(twins[1])
+    assert learner.action_value(obs, action) == pytest.approx(float(twins.min()))
+    mean = learner.mean_action(obs[None])[0]
+    assert learner.action_value(obs) == pytest.approx(learner.action_value(obs, mean))  # None: the mean action
 
 
 def test_the_replay_reports_the_critic_at_the_failed_ends_and_what_staying_returns():
-    learner = AlwaysUp()
-    learner.sac = TwinCritics()
+    learner = AlwaysUpWithCritic()
     run = run_failures(learner, config(), seed=0)
     assert run["failed_end_q"] is not None and run["failed_staying_return"] < 0  # it bumps: reward < 0
     plain = run_failures(AlwaysUp(), config(), seed=0)

@@ -9,6 +9,7 @@ from gymnasium.utils.env_checker import check_env
 from dyna_robot.infra.paired import bootstrap_generator
 from dyna_robot.robot.config import RobotRunConfig
 from dyna_robot.robot.driver import evaluate
+from dyna_robot.robot.parts import EvaluatedPolicy
 from dyna_robot.robot.protocol import (ROBOT_PROTOCOL, bootstrap_interval, final_success, iqm,
                                        protocol_settings, ratio_interval, ratio_of_medians, reach,
                                        steps_or_budget, success_auc, summary, sustained_step)
@@ -130,7 +131,7 @@ def test_spread_cells_are_distinct_start_cells_the_same_every_time():
         spread_cells(MAZE, 0)
 
 
-class StandStill:
+class StandStill(EvaluatedPolicy):
     """An evaluation policy that never moves, recording where each trial starts."""
 
     def __init__(self):
@@ -165,7 +166,7 @@ def test_a_spread_evaluation_starts_each_trial_at_its_cell():
     assert started_cells(again) == spread_cells(MAZE, 8)
 
 
-class Drive:
+class Drive(EvaluatedPolicy):
     """A policy that moves: right and down, so walls, noise and shaping all count."""
 
     def new_trial(self):
@@ -369,7 +370,7 @@ def test_the_summary_holds_each_measure_with_intervals_and_one_run_has_none():
         [500.0, 700.0], [1000.0, 3000.0], seed=0)
 
 
-class Steer:
+class Steer(EvaluatedPolicy):
     """A deterministic policy of the observation: straight at G, damped, blind to walls,
     so some trials reach G early and the others run to the limit."""
 
@@ -384,6 +385,8 @@ class Steer:
 
 class SteerSideBySide(Steer):
     """The same policy, asking to play the trials side by side (as MPC does)."""
+
+    side_by_side = True
 
     def __init__(self):
         self.batches = []

@@ -3,6 +3,8 @@ their protocols, the agent packages do not import each other, the seed streams o
 different seeds are independent, and ``import dyna_robot`` registers every env id."""
 
 import ast
+import inspect
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -64,18 +66,72 @@ def test_every_part_declares_its_protocol():
     from dyna_robot.worlds import GridWorld
     from dyna_robot.worlds.robot_grid import RobotGridWorld
 
-    for cls in (GridWorld, RobotGridWorld, RobotWorld):
-        assert World in cls.__mro__, cls  # it subclasses the protocol, so it declares it
-    for cls in (TableModel, PerfectModel, NeuralWorldModel, EnsembleModel, SimulatorModel, NoModel,
-                DreamerModel):
-        assert WorldModel in cls.__mro__, cls
-    for cls in (TabularQ, NeuralQ, TableMPC, SACLearner, MPCLearner, DreamerLearner):
-        assert Learner in cls.__mro__, cls
+    from dyna_robot.mbpo.sb3_reference import _Policy
+    from dyna_robot.mpc.planners import CEM, Planner, RandomShooting
+    from dyna_robot.robot.parts import EvaluatedPolicy, RobotLearner, RobotModel
+    from dyna_robot.robot.scoring import _Predicting
+    from dyna_robot.worlds.grid import GridWorldPerLane
+
+    declared = {World: (GridWorld, GridWorldPerLane, RobotGridWorld, RobotWorld),
+                WorldModel: (TableModel, PerfectModel, NeuralWorldModel),
+                RobotModel: (EnsembleModel, SimulatorModel, NoModel, DreamerModel),
+                Learner: (TabularQ, NeuralQ, TableMPC),
+                RobotLearner: (SACLearner, MPCLearner, DreamerLearner),
+                EvaluatedPolicy: (_Predicting, _Policy),
+                Planner: (CEM, RandomShooting)}
+    for protocol, parts in declared.items():
+        for cls in parts:
+            assert protocol in cls.__mro__, cls  # it subclasses the protocol, so it declares it
+            # and it has every required method: it can be built
+            assert not inspect.isabstract(cls), (cls, cls.__abstractmethods__)
 
 
-def test_the_loop_finds_no_capability_by_getattr():
-    source = (PACKAGE / "dyna.py").read_text() + (PACKAGE / "robot" / "driver.py").read_text()
-    assert "getattr(" not in source and "stateful" not in source
+REQUIRED = {  # each protocol's required methods, as the report's loop and the robot layer call them
+    "loop_parts.World": {"reset", "step"},
+    "loop_parts.WorldModel": {"observe", "sample_starts", "predict"},
+    "loop_parts.Learner": {"act", "update"},
+    "robot.parts.EvaluatedPolicy": {"mean_action", "new_trial"},
+    "robot.parts.RobotLearner": {"act", "update", "mean_action", "new_trial", "state_dict",
+                                 "load_state_dict"},
+    "robot.parts.RobotModel": {"observe", "sample_starts", "predict", "state_dict", "load_state_dict"},
+    "mpc.planners.Planner": {"reset", "plan"},
+}
+
+
+@pytest.mark.parametrize("name", sorted(REQUIRED))
+def test_a_part_missing_a_required_method_cannot_be_built(name):
+    import importlib
+
+    module, _, cls_name = name.rpartition(".")
+    protocol = getattr(importlib.import_module(f"dyna_robot.{module}"), cls_name)
+    assert protocol.__abstractmethods__ == REQUIRED[name]
+    stub = lambda self, *args, **kwargs: None  # noqa: E731
+    for missing in REQUIRED[name]:
+        lacking = type("Lacking", (protocol,), {m: stub for m in REQUIRED[name] - {missing}})
+        with pytest.raises(TypeError, match=missing):
+            lacking()
+    type("Complete", (protocol,), {m: stub for m in REQUIRED[name]})()  # all of them: it builds
+
+
+# a capability probe: hasattr, or getattr of a name written in the source (a part's
+# optional method or attribute); getattr of a variable name (a dataclass's fields) and
+# of a dunder (a function's name, for the record) read what is there by construction
+PROBE = re.compile(r"""hasattr\(|getattr\([^,()]+,\s*["'](?!__)""")
+
+
+def test_no_capability_is_found_by_probing_in_the_loop_the_robot_layer_or_the_agents():
+    files = [PACKAGE / "dyna.py", PACKAGE / "lane_schedule.py", PACKAGE / "loop_parts.py"]
+    for folder in ("robot", "mbpo", "mpc", "dreamer"):
+        files += sorted((PACKAGE / folder).glob("*.py"))
+    assert len(files) > 30
+    for path in files:
+        source = path.read_text()
+        found = PROBE.findall(source)
+        assert not found, f"{path.relative_to(PACKAGE)} probes a capability: {found}"
+        assert "stateful" not in source
+    # the pattern catches both words
+    assert PROBE.search('hasattr(learner, "sac")') and PROBE.search("getattr(learner, 'sac', None)")
+    assert not PROBE.search("getattr(self, name)") and not PROBE.search('getattr(fn, "__module__")')
 
 
 def _generator_states(build, config, seed: int) -> list[bytes]:

@@ -27,7 +27,8 @@ import numpy as np
 import torch
 
 from ..errors import NonFiniteError
-from ..loop_parts import Learner, Rollout, WorldModel
+from ..loop_parts import Rollout
+from ..robot.parts import RobotLearner, RobotModel
 from ..seeding import numpy_generator, torch_generator
 from .behavior import ActorCritic
 from .replay import SequenceReplay, as_tensors
@@ -42,7 +43,7 @@ def action_size(config) -> int:
     return ACT_DIM if config.env_id is None else config.dimensions()[1]
 
 
-class DreamerModel(WorldModel):
+class DreamerModel(RobotModel):
     """The loop's world model: stores real steps in the sequence replay and, every
     ``train_every`` real steps (after ``init_steps``), LEARNS: one world-model update on a
     replayed batch, whose posterior states are kept as the next hypothetical starts."""
@@ -61,7 +62,9 @@ class DreamerModel(WorldModel):
         self.replay = SequenceReplay(capacity, config.obs_shape, config.obs_dtype, act_dim)
         self.observed = 0
         self._open = False  # the current episode's first observation is stored
-        self._starts = None  # posterior features of the latest update, for imagination
+        # posterior features of the latest update, the starts of the next hypothetical
+        # experience (report step 2); None: no update since the last one, nothing to imagine
+        self.next_starts: torch.Tensor | None = None
         self.last_metrics: dict = {}
 
     def observe(self, lanes, x, a, r, x_next, terminated) -> None:
@@ -74,7 +77,7 @@ class DreamerModel(WorldModel):
         self.replay.add(x_next[0], a[0], float(r[0]), False, bool(terminated[0]))
         self.observed += 1
         if self._update_due():
-            self.learn()
+            self.next_starts = self.learn()
 
     def end_trial(self, lanes) -> None:
         """The trial ended (at G or cut): the next real step opens a new episode."""
@@ -100,9 +103,9 @@ class DreamerModel(WorldModel):
             f"{wm.updates} (whose losses were: {losses}); lower model_lr (now {c.model_lr:g}) "
             f"or model_grad_clip (now {c.model_grad_clip:g})")
 
-    def learn(self) -> None:
-        """One world-model update on a replayed batch; ``imagine_starts`` of its posterior
-        states become the starts of the next hypothetical experience."""
+    def learn(self) -> torch.Tensor:
+        """One world-model update on a replayed batch; returns ``imagine_starts`` of its
+        posterior states, (starts, F): where the next hypothetical experience starts."""
         c = self.config
         self.world_model.requires_grad_(True)
         try:
@@ -116,21 +119,22 @@ class DreamerModel(WorldModel):
         flat = posterior.reshape(-1, self.world_model.rssm.feature_dim)
         count = min(c.imagine_starts, len(flat))
         pick = torch.randperm(len(flat), generator=self.generator, device=self.device)[:count]
-        self._starts = flat[pick]
+        return flat[pick]
 
     def sample_starts(self, lanes, n: int, rng):
-        """Step 2: the posterior states of the latest update, (n, 1, starts, F); none
-        when no update happened since the last hypothetical experience."""
-        features = self.world_model.rssm.feature_dim
-        if n != 1 or self._starts is None:
-            return torch.zeros((n, 1, 0, features), device=self.device), None
-        starts, self._starts = self._starts, None
-        return starts.reshape(1, 1, len(starts), features), None
+        """Step 2: the posterior states of the latest update (``next_starts``), shape
+        (1, 1, starts, F), each used once; None when no update happened since the last
+        hypothetical experience (nothing to imagine)."""
+        if n != 1:
+            raise ValueError(f"Dreamer imagines one batch of rollouts per real step, not {n}: "
+                             "run it with n_hypothetical=1")
+        starts, self.next_starts = self.next_starts, None
+        if starts is None:
+            return None
+        return starts.reshape(1, 1, len(starts), starts.shape[-1]), None
 
     def predict(self, lanes, x, a, rng):
         """Step 4: the prior's next latent state and the predicted reward, with gradients."""
-        if x.shape[-2] == 0:  # no update was due: nothing to imagine
-            return torch.zeros(tuple(x.shape[:-1])), x, np.ones(tuple(x.shape[:-1]), dtype=bool)
         try:
             next_feature, _ = self.world_model.rssm.img_step(x, a, self.generator)
         except NonFiniteLatent as error:
@@ -160,7 +164,7 @@ class DreamerModel(WorldModel):
         self.observed = int(state["observed"])
 
 
-class DreamerLearner(Learner):
+class DreamerLearner(RobotLearner):
     """The loop's learner. Real steps: filter the observation into the latent state and act
     from it (uniformly at random before ``init_steps``). Hypothetical steps: act in the
     imagined state. After each rollout of H imagined steps: the actor-critic LEARNS."""
@@ -230,8 +234,6 @@ class DreamerLearner(Learner):
         Hypothetical: a latent feature tensor of an imagined branch."""
         if not hypothetical:
             return self._real_act(x)
-        if x.shape[-2] == 0:
-            return torch.zeros(tuple(x.shape[:-1]) + (self.act_dim,), device=self.device)
         if self.config.actor_gradient == "reinforce":
             # the score function of the action taken: no gradient through the sample
             action, _ = self.behavior.actor.sample(x.detach(), self.generator)
@@ -265,8 +267,6 @@ class DreamerLearner(Learner):
     def update_rollout(self, lanes, rollout: Rollout) -> None:
         """Step 5 for an imagined rollout of H steps: the actor-critic LEARNS from its
         lambda-returns, weighting each step by the continuation head's c_t."""
-        if len(rollout.steps) == 0 or rollout.steps[0][0].shape[-2] == 0:
-            return  # no update of the world model was due: nothing was imagined
         xs, actions, rewards, next_xs, _ = zip(*rollout.steps)
         features = torch.stack(list(xs) + [next_xs[-1]])[:, 0]  # (H + 1, N, F)
         actor = self.behavior.actor

@@ -53,13 +53,16 @@ def build(config: MBPOConfig, streams: dict) -> Agent:
                               max_disagreement=config.max_disagreement)
     learner = SACLearner(config, obs_dim, act_dim, streams, real, world.is_terminal)
     n_hypothetical = 1 if config.use_model else 0
+    # only the learned ensemble is fitted and disagrees; the simulator and no model have
+    # no fit to report (their columns: 0 fits, NaN)
+    fitted = model if isinstance(model, EnsembleModel) else None
 
     def metrics() -> dict:
-        fit = model.last_fit
-        depth = np.array(model.take_disagreement())
+        fit = fitted.last_fit if fitted is not None else None
+        depth = np.array(fitted.take_disagreement() if fitted is not None else [float("nan")])
         seen = depth[np.isfinite(depth)]
         row = {"rollout_length": config.rollout_length(learner.real_steps) if n_hypothetical else 0,
-               "model_fits": model.fits,
+               "model_fits": fitted.fits if fitted is not None else 0,
                "model_holdout_mse": fit.holdout_mse if fit else float("nan"),
                "model_epochs": fit.epochs if fit else 0,
                "disagreement_first": float(seen[0]) if len(seen) else float("nan"),

@@ -20,13 +20,13 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ..loop_parts import Learner
+from ..robot.parts import RobotLearner
 from ..robot.replay import ReplayBuffer
 from ..seeding import numpy_generator, torch_generator
 from .sac import SAC
 
 
-class SACLearner(Learner):
+class SACLearner(RobotLearner):
     """The loop's learner: real and hypothetical experience go to separate buffers, and
     every real step is followed by G SAC updates on batches that mix them (``real_ratio``).
 
@@ -49,7 +49,8 @@ class SACLearner(Learner):
         self.real = real  # the real buffer, which the world model reads too
         k_max = config.rollout_max_length
         capacity = config.rollout_batch * k_max * config.epoch_length * config.model_retain_epochs
-        self.model_buffer = ReplayBuffer(capacity if config.use_model else 1, obs_dim, act_dim)
+        # the hypothetical experience, for MBPO; model-free SAC has none to keep
+        self.model_buffer = ReplayBuffer(capacity, obs_dim, act_dim) if config.use_model else None
         self.act_dim = act_dim
         self.real_steps, self.updates = 0, 0
         self.last_losses: dict = {}
@@ -84,7 +85,7 @@ class SACLearner(Learner):
             keep = np.asarray(mask).reshape(-1)
             x, a, r, x_next = x[keep], a[keep], r[keep], x_next[keep]
         terminal = self.is_terminal(x_next)
-        if hypothetical:
+        if hypothetical:  # (only MBPO, whose model_buffer exists, makes any)
             self.model_buffer.add(x, a, r, x_next, terminal)
             return
         self.real.add(x, a, r, x_next, terminal)
@@ -99,7 +100,8 @@ class SACLearner(Learner):
         """``real_ratio`` of the batch from real experience, the rest hypothetical (all
         real while the model buffer is empty, and always for model-free SAC)."""
         n = self.config.sac_batch_size
-        n_real = n if len(self.model_buffer) == 0 else int(round(n * self.config.real_ratio))
+        imagined = 0 if self.model_buffer is None else len(self.model_buffer)
+        n_real = n if imagined == 0 else int(round(n * self.config.real_ratio))
         parts = [self.real.sample(n_real, self.rng)]
         if n_real < n:
             parts.append(self.model_buffer.sample(n - n_real, self.rng))
@@ -109,10 +111,21 @@ class SACLearner(Learner):
     def new_trial(self) -> None:
         """Nothing is carried within a trial."""
 
+    @torch.no_grad()
+    def action_value(self, obs, action=None) -> float:
+        """The critic's own estimate Q(s, a), the smaller of SAC's twin critics (``action``
+        None: the mean action at ``obs``); ``robot.trials`` keeps it at a trial's start
+        and end."""
+        if action is None:
+            action = self.mean_action(np.asarray(obs)[None])[0]
+        as_tensor = lambda v: torch.as_tensor(np.asarray(v)[None], dtype=torch.float32)  # noqa: E731
+        return float(self.sac.q_values(self.sac.critic, as_tensor(obs), as_tensor(action)).min(dim=0).values)
+
     def state_dict(self) -> dict:
         return {"sac": self.sac.state_dict(), "optimizers": self.sac.optimizer_state_dict(),
                 "generator": self.generator.get_state(), "rng": self.rng.bit_generator.state,
-                "real": self.real.state_dict(), "model_buffer": self.model_buffer.state_dict(),
+                "real": self.real.state_dict(),
+                "model_buffer": None if self.model_buffer is None else self.model_buffer.state_dict(),
                 "real_steps": self.real_steps, "updates": self.updates}
 
     def load_state_dict(self, state: dict) -> None:
@@ -121,5 +134,6 @@ class SACLearner(Learner):
         self.generator.set_state(state["generator"])
         self.rng.bit_generator.state = state["rng"]
         self.real.load_state_dict(state["real"])
-        self.model_buffer.load_state_dict(state["model_buffer"])
+        if self.model_buffer is not None:  # (model-free SAC's older checkpoints kept an empty one)
+            self.model_buffer.load_state_dict(state["model_buffer"])
         self.real_steps, self.updates = int(state["real_steps"]), int(state["updates"])

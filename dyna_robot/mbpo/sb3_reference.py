@@ -26,6 +26,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..robot.driver import STREAMS, evaluate, progress_line, summarise
+from ..robot.parts import EvaluatedPolicy
 from ..provenance import machine
 from ..seeding import integer_seeds, spawn_streams
 from .config import MBPOConfig
@@ -45,7 +46,7 @@ class SB3SACConfig(MBPOConfig):
 CONFIG = SB3SACConfig
 
 
-class _Policy:
+class _Policy(EvaluatedPolicy):
     """SB3's deterministic action as the driver's ``evaluate`` asks for it."""
 
     def __init__(self, model):

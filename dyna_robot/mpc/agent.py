@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from ..errors import NonFiniteError
-from ..loop_parts import Learner
+from ..robot.parts import RobotLearner
 from ..robot.batched import BatchedMLP
 from ..robot.replay import ReplayBuffer
 from ..robot.world_models import EnsembleModel
@@ -58,11 +58,12 @@ class ValueFunction(torch.nn.Module):
         return value
 
 
-class MPCLearner(Learner):
+class MPCLearner(RobotLearner):
     """The loop's learner for MPC: ``act`` plans with the world model; ``update`` stores
     the real transition (the model part refits on it) and trains the value function."""
 
     n_lanes = 1
+    side_by_side = True  # every action is a search: an evaluation's trials search at once
 
     def __init__(self, config, obs_dim: int, act_dim: int, streams: dict, real: ReplayBuffer,
                  model: EnsembleModel, is_terminal):

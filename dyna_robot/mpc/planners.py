@@ -19,10 +19,28 @@ the same order), so a training run's plans do not depend on how evaluation is ba
 
 from __future__ import annotations
 
+import abc
+
 import torch
 
 
-class RandomShooting:
+class Planner(abc.ABC):
+    """An optimiser over action sequences, as MPC's search (``mpc.agent``) uses it."""
+
+    # True: each lane keeps its plan (``mean`` and ``std``, one row per lane) from one real
+    # step to the next, the warm start a caller may carry across calls (``robot.policy``)
+    keeps_plan: bool = False
+
+    @abc.abstractmethod
+    def reset(self, lanes: int = 1) -> None:
+        """``lanes`` new searches (trials): nothing carries over from the last ones."""
+
+    @abc.abstractmethod
+    def plan(self, score, lanes=None) -> torch.Tensor:
+        """The best sequence found in each lane: (lanes, horizon, action_dim)."""
+
+
+class RandomShooting(Planner):
     """Best of ``candidates`` uniformly random sequences."""
 
     def __init__(self, horizon: int, action_dim: int, *, candidates: int = 500,
@@ -47,8 +65,10 @@ class RandomShooting:
         return actions[torch.arange(n_lanes, device=self.device), best]
 
 
-class CEM:
+class CEM(Planner):
     """The cross-entropy method with a warm start shifted from the previous plan."""
+
+    keeps_plan = True
 
     def __init__(self, horizon: int, action_dim: int, *, candidates: int = 500,
                  iterations: int = 5, elite_fraction: float = 0.1, smoothing: float = 0.1,

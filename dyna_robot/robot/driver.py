@@ -28,7 +28,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Protocol
+from typing import Callable
 
 import numpy as np
 import torch
@@ -38,10 +38,10 @@ from ..errors import DamagedFileError, NonFiniteError
 from ..infra.checkpoint import Checkpoint
 from ..infra.no_follow import naming, open_existing, replace_with
 from ..infra.output import run_folder_lock
-from ..loop_parts import Learner, WorldModel
 from ..provenance import machine
 from ..seeding import integer_seeds, numpy_generator, spawn_streams
 from ..worlds.maze import spread_cells
+from .parts import EvaluatedPolicy, RobotLearner, RobotModel
 from .trials import play_one_by_one, play_side_by_side
 from .world import RobotWorld
 
@@ -51,40 +51,6 @@ STREAMS = ("loop", "world", "evaluation", "learner_init", "learner_act", "learne
            "model_init", "model_sample", "model_data", "simulator")
 BASE_COLUMNS = ("step", "trials", "updates", "wall_s", "cpu_s", "eval_success", "eval_return",
                 "eval_steps", "train_success", "train_return")
-
-
-class RobotLearner(Learner, Protocol):
-    """What the driver needs of a robot agent's learner, beyond the loop's ``Learner``.
-
-    Optional, read by ``robot.trials`` where a learner has them: ``new_trials(n)`` (start
-    n trials to be played side by side, MPC's), ``sac`` (a SAC whose critic gives Q(s, a)
-    at a trial's start and end) and ``state_value()`` (a state-value critic's V of the
-    latest filtered state, Dreamer's)."""
-
-    real_steps: int  # real steps learned from so far
-    updates: int  # gradient updates of its behaviour so far
-    last_losses: dict  # the latest update's losses, for the metrics
-
-    def mean_action(self, obs: np.ndarray) -> np.ndarray:
-        """The evaluation policy's action for a batch of observations."""
-        ...
-
-    def new_trial(self) -> None:
-        """A trial starts: forget what was carried within the last one (a latent state, a
-        warm-started plan)."""
-        ...
-
-    def state_dict(self) -> dict: ...
-
-    def load_state_dict(self, state: dict) -> None: ...
-
-
-class RobotModel(WorldModel, Protocol):
-    """The world model, with what a checkpoint needs."""
-
-    def state_dict(self) -> dict: ...
-
-    def load_state_dict(self, state: dict) -> None: ...
 
 
 @dataclass
@@ -101,20 +67,20 @@ class Agent:
     columns: tuple  # their names
 
 
-def evaluate(learner: RobotLearner, config, episode_seeds: list[int], details: bool = False) -> dict:
+def evaluate(learner: EvaluatedPolicy, config, episode_seeds: list[int], details: bool = False) -> dict:
     """One trial per seed with the policy's mean action; the seeds are the run's own,
     the same at every evaluation, so every evaluation of a run meets the same noise.
     With ``config.eval_starts="spread"`` trial i starts at ``spread_cells(maze, n)[i]``
     (n the number of seeds), else where the world starts it (``config.start``, drawn
     from the trial's seed). The trials are played by ``robot.trials``: side by side for
-    a learner with ``new_trials`` (MPC), else one by one.
+    a policy that plays them so (``EvaluatedPolicy.side_by_side``: MPC), else one by one.
 
     Mean return for any task; the success rate where the env reports
     ``info["is_success"]`` (the robot maze), NaN where it does not (Pendulum). With
     ``details`` (the robot maze, one by one) also ``trials``: each trial's record, where
     and how it ended (``robot.trials``)."""
     starts = evaluation_starts(config, len(episode_seeds))
-    if hasattr(learner, "new_trials"):
+    if learner.side_by_side:
         if details:
             raise ValueError("a side-by-side evaluation (MPC) keeps no trial details")
         trials = play_side_by_side(learner, config, episode_seeds, starts)

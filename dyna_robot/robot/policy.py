@@ -71,7 +71,7 @@ def agent_module(record: dict, run_dir: str | Path):
                              "of MBPO's, MPC's or Dreamer's")
         name = min(fitting)[1]
     module = importlib.import_module(name)
-    if not hasattr(module, "build"):
+    if "build" not in vars(module):  # an agent module that builds parts has a checkpoint
         raise ValueError(f"{run_dir} is a run of {name}, which keeps no checkpoint to load a "
                          "policy from (the SB3 reference runs start over)")
     return module
@@ -184,7 +184,7 @@ class Policy:
 
         planner, n = self.learner.planner, len(batch)
         self.learner.new_trials(n)  # fresh searches; then the going-on rows take their own
-        carried = state is not None and hasattr(planner, "mean")
+        carried = state is not None and planner.keeps_plan
         if carried:
             mean, std = (torch.as_tensor(np.asarray(v), dtype=planner.mean.dtype,
                                          device=planner.mean.device) for v in state)
@@ -193,7 +193,7 @@ class Policy:
             keep = torch.as_tensor(~starting, device=mean.device)
             planner.mean[keep], planner.std[keep] = mean[keep], std[keep]
         action = self.learner.mean_action(batch, trials=list(range(n)))
-        if not hasattr(planner, "mean"):
+        if not planner.keeps_plan:
             return action, None  # random shooting keeps nothing between steps
         return action, (planner.mean.cpu().numpy().copy(), planner.std.cpu().numpy().copy())
 

@@ -31,6 +31,7 @@ from ..worlds.maze import check_maze, parse_maze, spread_cells
 from .config import RobotRunConfig
 from .driver import STREAMS
 from .driver import evaluate as evaluate_learner
+from .parts import EvaluatedPolicy
 from .protocol import ROBOT_PROTOCOL
 
 EPISODES = ROBOT_PROTOCOL["eval_episodes"]  # 20
@@ -49,7 +50,7 @@ def episode_seeds(seed: int, n: int = EPISODES) -> list[int]:
     return integer_seeds(spawn_streams(int(seed), STREAMS)["evaluation"], n)
 
 
-class _Predicting:
+class _Predicting(EvaluatedPolicy):
     """An object with SB3's ``predict`` as the driver's evaluation asks for a learner:
     ``mean_action`` of a batch, ``new_trial`` where a trial starts."""
 
@@ -88,7 +89,9 @@ def evaluate(policy, *, episodes: int = EPISODES, seed: int | None = None, confi
     Returns ``success`` (the share of trials that reached G, in [0, 1]; NaN on a task
     that reports none), ``return`` and ``steps`` (means over trials), ``episodes``,
     ``seed`` and ``cells`` (the start cells, in order)."""
-    ours = hasattr(policy, "learner") and hasattr(policy, "config") and hasattr(policy, "seed")
+    from .policy import Policy  # (its checkpoint loading imports torch: only when scoring)
+
+    ours = isinstance(policy, Policy)
     if seed is None:
         # DEVIATION (our choice, the report scores no outside policy): a policy that is no
         # run of ours meets the evaluation noise of a run with seed 0, the same for every

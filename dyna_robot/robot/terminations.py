@@ -141,8 +141,10 @@ def termination_for(name, env):
     (``ValueError`` naming the rule and the env): "pole_angle" needs InvertedPendulum's
     observation of 4 numbers, "maze_goal" the robot maze, and the robot maze, which
     ends at G, refuses "none"."""
-    maze = getattr(env.unwrapped, "world", None)
-    maze = getattr(maze, "maze", None)
+    from ..worlds.robot_env import maze_world  # (imported already where the env is the maze)
+
+    world = maze_world(env)
+    maze = None if world is None else world.maze
     if callable(name):
         return as_termination(name, env)
     if name == "auto":

@@ -12,7 +12,7 @@ only, whose world has cells and counts bumps):
   (x, y in cells), ``end_speed``, ``end_action`` and ``end_push`` (the last action and
   its size), ``bumped_at_end`` (the share of the last
   ``LAST_STEPS`` steps that bumped);
-* for a learner with a critic (SAC's), ``start_q`` and ``end_q``: the critic's Q(s, a)
+* for a learner with a critic (SAC's ``action_value``), ``start_q`` and ``end_q``: the critic's Q(s, a)
   where the trial started (with the mean action) and where it ended, and
   ``staying_return``: what staying at the end is worth (its last reward, forever);
 * ``end_best_return``: the most any trial from the end can still return (``best_return``),
@@ -22,8 +22,9 @@ only, whose world has cells and counts bumps):
   and for a learner with a state-value critic (Dreamer's ``state_value``) ``start_value``,
   its V of the trial's first state: the critic's error on real experience.
 
-Trials are played one by one, or, for a learner with ``new_trials(n)`` (MPC, whose every
-action is a search), side by side: one batched call for every unfinished trial per step.
+What a policy must do, and its optional capabilities (a critic, side-by-side play), are
+declared by ``robot.parts.EvaluatedPolicy``. Trials are played one by one, or, for a
+policy with ``side_by_side`` (MPC, whose every action is a search), side by side: one batched call for every unfinished trial per step.
 Either way each trial is its own env reset with its own seed, so both give the same
 trials.
 """
@@ -33,21 +34,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..worlds.maze import cell_distances
+from .parts import EvaluatedPolicy
 
 LAST_STEPS = 20  # the window of a trial's end in which bumps are counted
-
-
-def critic_value(learner, obs, action) -> float | None:
-    """The learner's own estimate Q(s, a) (the smaller of SAC's twin critics), or None for
-    a learner without a critic."""
-    sac = getattr(learner, "sac", None)
-    if sac is None:
-        return None
-    import torch  # only learners with a critic need it
-
-    with torch.no_grad():
-        as_tensor = lambda v: torch.as_tensor(np.asarray(v)[None], dtype=torch.float32)  # noqa: E731
-        return float(sac.q_values(sac.critic, as_tensor(obs), as_tensor(action)).min(dim=0).values)
 
 
 def best_return(world) -> float:
@@ -60,7 +49,7 @@ def best_return(world) -> float:
     return float(world.goal_reward - (world.potential() if world.shaping else 0.0))
 
 
-def play_one_by_one(learner, config, episode_seeds, starts, *, sampled: bool = False,
+def play_one_by_one(learner: EvaluatedPolicy, config, episode_seeds, starts, *, sampled: bool = False,
                     details: bool = False) -> list[dict]:
     """Each trial in turn, with the policy's mean action or (``sampled``) actions drawn
     from it as in training (which draws from the learner's generator)."""
@@ -71,15 +60,14 @@ def play_one_by_one(learner, config, episode_seeds, starts, *, sampled: bool = F
     for episode_seed, start in zip(episode_seeds, starts):
         obs, _ = env.reset(seed=episode_seed, options=start)
         learner.new_trial()  # no state carried from another trial
-        start_q = (critic_value(learner, obs, learner.mean_action(obs[None])[0])
-                   if details and getattr(learner, "sac", None) is not None else None)
+        start_q = learner.action_value(obs) if details else None  # with the mean action
         total, ended, t, success = 0.0, False, 0, float("nan")
         bumps, so_far, action, reward = [], 0, np.zeros(2), 0.0
         discounted, start_value = 0.0, None
         while not ended and t < config.max_episode_steps:
             action = (learner.act(np.arange(1), obs[None])[0] if sampled
                       else learner.mean_action(obs[None])[0])
-            if details and t == 0 and hasattr(learner, "state_value"):
+            if details and t == 0:
                 start_value = learner.state_value()  # of the state the first action came from
             obs, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
@@ -100,7 +88,7 @@ def play_one_by_one(learner, config, episode_seeds, starts, *, sampled: bool = F
                 end_speed=float(np.hypot(*world.state()[2:])), end_push=float(np.hypot(*action)),
                 end_action=[float(v) for v in action],  # its direction too: into which wall
                 bumped_at_end=float(np.mean(bumps[-LAST_STEPS:])) if bumps else 0.0,
-                start_q=start_q, end_q=critic_value(learner, obs, action),
+                start_q=start_q, end_q=learner.action_value(obs, action),
                 staying_return=float(reward) / (1.0 - config.gamma),
                 start_value=start_value, discounted_return=discounted,
                 end_best_return=best_return(world))
@@ -109,7 +97,7 @@ def play_one_by_one(learner, config, episode_seeds, starts, *, sampled: bool = F
     return trials
 
 
-def play_side_by_side(learner, config, episode_seeds, starts) -> list[dict]:
+def play_side_by_side(learner: EvaluatedPolicy, config, episode_seeds, starts) -> list[dict]:
     """As ``play_one_by_one`` with the mean action, every unfinished trial's action from
     one call of ``learner.mean_action(obs, trials=...)`` per step."""
     envs = [config.make_env() for _ in episode_seeds]

@@ -76,7 +76,9 @@ class RobotWorld(World):
 
     def load_state_dict(self, state: dict) -> None:
         self.env.np_random.bit_generator.state = state["rng"]
-        world = getattr(self.env.unwrapped, "world", None)
+        from ..worlds.robot_env import maze_world  # (made already where the env is the maze)
+
+        world = maze_world(self.env)
         if world is not None:  # the robot maze draws its noise from the env's generator
             world.rng = self.env.np_random
         self.finished = [tuple(f) for f in state["finished"]]

@@ -10,14 +10,15 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ..loop_parts import WorldModel
+from .parts import RobotModel
 from ..seeding import integer_seeds, numpy_generator, torch_generator
+from ..worlds.robot_env import maze_world
 from .ensemble import ProbabilisticEnsemble
 from .replay import ReplayBuffer
 from .simulators import placer_for
 
 
-class EnsembleModel(WorldModel):
+class EnsembleModel(RobotModel):
     """The probabilistic ensemble, refitted to the real buffer every
     ``model_train_freq`` real steps; hypothetical starts are ``rollout_batch`` real
     states; answers are samples of a random elite; a branch stops at G (the world's known
@@ -60,9 +61,11 @@ class EnsembleModel(WorldModel):
 
     def sample_starts(self, lanes, n: int, rng):
         """Step 2: ``rollout_batch`` states of the real buffer per hypothetical experience,
-        shape (n, 1, batch, obs_dim); none before the first fit."""
-        batch = self.rollout_batch if self.ensemble.trained else 0
-        idx = self.rng.integers(0, max(len(self.real), 1), size=(n, 1, batch))
+        shape (n, 1, batch, obs_dim); None before the first fit (an untrained ensemble
+        would imagine noise), so the loop imagines nothing then."""
+        if not self.ensemble.trained or self.rollout_batch == 0:
+            return None
+        idx = self.rng.integers(0, len(self.real), size=(n, 1, self.rollout_batch))
         self._depth = 0
         return self.real.obs[idx].astype(np.float64), None
 
@@ -72,8 +75,6 @@ class EnsembleModel(WorldModel):
         shape = x.shape[:-1]
         obs = torch.as_tensor(x.reshape(-1, x.shape[-1]), dtype=torch.float32, device=self.device)
         act = torch.as_tensor(a.reshape(-1, a.shape[-1]), dtype=torch.float32, device=self.device)
-        if len(obs) == 0:
-            return np.zeros(shape), x.copy(), np.ones(shape, dtype=bool)
         next_obs, reward, disagreement = self.ensemble.step(obs, act, self.generator)
         disagreement = disagreement.cpu().numpy().astype(float)
         depth = min(self._depth, len(self._disagreement_sum) - 1)
@@ -111,13 +112,11 @@ class EnsembleModel(WorldModel):
         self.observed, self.fits = int(state["observed"]), int(state["fits"])
 
 
-class SimulatorModel(WorldModel):
+class SimulatorModel(RobotModel):
     """A perfect world model: the task's own simulator answers each hypothetical step from
     the predicted state (``simulators.placer_for``: the robot maze, Pendulum,
     InvertedPendulum), with the world's own noise. Starts as the ensemble's: states of the
     real buffer. Nothing to learn, nothing to disagree on."""
-
-    fits, last_fit = 0, None
 
     def __init__(self, config, streams: dict, real: ReplayBuffer, is_terminal, *,
                  rollout_batch: int):
@@ -126,15 +125,18 @@ class SimulatorModel(WorldModel):
         self.env = config.make_env()
         self.place = placer_for(self.env)
         self.env.reset(seed=integer_seeds(streams["simulator"], 1)[0])
-        self.maze = getattr(self.env.unwrapped, "world", None)  # the robot maze's pymunk world
+        self.maze = maze_world(self.env)  # the robot maze's pymunk world (None: another task)
         self.rng = numpy_generator(streams["model_data"])
 
     def observe(self, lanes, x, a, r, x_next, terminated=None) -> None:
         """Nothing to learn: the simulator is the world."""
 
     def sample_starts(self, lanes, n: int, rng):
-        batch = self.rollout_batch if len(self.real) >= max(self.config.init_steps, 1) else 0
-        idx = self.rng.integers(0, max(len(self.real), 1), size=(n, 1, batch))
+        """As the ensemble's, from ``init_steps`` real steps on (None before: the learner
+        acts at random then, as with the ensemble before its first fit)."""
+        if len(self.real) < max(self.config.init_steps, 1) or self.rollout_batch == 0:
+            return None
+        idx = self.rng.integers(0, len(self.real), size=(n, 1, self.rollout_batch))
         return self.real.obs[idx].astype(np.float64), None
 
     def predict(self, lanes, x, a, rng):
@@ -154,9 +156,6 @@ class SimulatorModel(WorldModel):
     def is_terminal(self, states) -> np.ndarray:
         return self._is_terminal(states)
 
-    def take_disagreement(self) -> list:
-        return [float("nan")]
-
     def state_dict(self) -> dict:
         return {"rng": self.rng.bit_generator.state,
                 "world_rng": self.env.unwrapped.np_random.bit_generator.state}
@@ -168,10 +167,8 @@ class SimulatorModel(WorldModel):
             self.maze.rng = self.env.unwrapped.np_random
 
 
-class NoModel(WorldModel):
+class NoModel(RobotModel):
     """The world model switched off: nothing is learned, no hypothetical experience."""
-
-    fits, last_fit = 0, None
 
     def observe(self, lanes, x, a, r, x_next, terminated=None) -> None:
         """Nothing to learn."""
@@ -181,9 +178,6 @@ class NoModel(WorldModel):
 
     def predict(self, lanes, x, a, rng):
         raise RuntimeError("model-free SAC has no world model")
-
-    def take_disagreement(self) -> list:
-        return [float("nan")]
 
     def state_dict(self) -> dict:
         return {}

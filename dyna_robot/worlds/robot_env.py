@@ -199,3 +199,10 @@ class RobotMazeEnv(gym.Env):
             return None
         x, y, _, _ = self.world.state()
         return self._render_raster.draw(x, y)
+
+
+def maze_world(env) -> RobotMaze | None:
+    """The robot maze's world (its pymunk simulation) inside ``env``, wrapped or not; None
+    for any other task (a Gymnasium one), whose env has no such world."""
+    inner = env.unwrapped
+    return inner.world if isinstance(inner, RobotMazeEnv) else None
