@@ -104,11 +104,15 @@ def run_dyna(world: World, model: WorldModel, learner: Learner, *, n_trials: int
     fixes_actions = model.starts_fix_actions  # the starts come with their actions (tables)
     if fixes_actions and rollout_length > 1:
         raise ValueError("a model whose starts fix the action gives one-step experiences")
+
+    def is_idle(lanes):  # planning provably changes nothing there (``skip_idle_planning``)
+        return learner.is_zero(lanes) & model.rewards_all_zero(lanes)
+
     # the lane scheduling of a batched run (ordering by N, idle skipping, the after-trial
     # phase): trivial for one lane, the robot agents'
     schedule = LaneSchedule(n_hyp, n_trials, max_steps=max_steps, planning=planning,
-                            is_idle=(lambda lanes: learner.is_zero(lanes) & model.rewards_all_zero(lanes))
-                            if skip_idle_planning else None, has_diverged=learner.has_diverged)
+                            is_idle=is_idle if skip_idle_planning else None,
+                            has_diverged=learner.has_diverged)
     state = world.reset(np.arange(learner.n_lanes))
     counts = {"real": 0, "hypothetical": 0}
 
