@@ -82,8 +82,10 @@ def test_sacs_action_value_is_the_smaller_twin_and_a_policy_without_a_critic_has
 
     assert AlwaysUp().action_value(np.ones(4), np.ones(2)) is None
     assert AlwaysUp().state_value() is None
-    learner = SACLearner(MBPOConfig(sac_hidden=8), 4, 2, spawn_streams(0, STREAMS), ReplayBuffer(10, 4, 2),
-                         is_terminal=lambda x: np.zeros(len(x), dtype=bool))
+    # model-free SAC (no model buffer to allocate: it has no hypothetical experience to keep)
+    learner = SACLearner(MBPOConfig(sac_hidden=8, use_model=False), 4, 2, spawn_streams(0, STREAMS),
+                         ReplayBuffer(10, 4, 2), is_terminal=lambda x: np.zeros(len(x), dtype=bool))
+    assert learner.model_buffer is None
     obs, action = np.array([0.1, 0.2, 0.3, 0.4]), np.array([0.5, -0.5])
     with torch.no_grad():
         twins = learner.sac.q_values(learner.sac.critic, torch.tensor(obs[None], dtype=torch.float32),
