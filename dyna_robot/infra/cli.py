@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import os
 import sys
 from pathlib import Path
 
@@ -12,8 +13,8 @@ from . import results_page
 from .arguments import folder
 from .checkpoint import trusting
 from .experiment import (FIGURES_DIR, QUICK_DIR, _seed, parser_for, report_user_errors,
-                         run_experiment)
-from .registry import all_experiments, load_experiment
+                         run_experiment, summary_line)
+from .registry import all_experiments, experiment_paths, load_experiment
 from .sweep import Run, add_sweep_arguments, run_sweep
 from .user_errors import EXIT_USER_ERROR
 
@@ -32,7 +33,7 @@ def _figure(args) -> int:
         raise ValueError(err.args[0]) from None
     opts = parser_for(experiment).parse_args(args.options)
     record = run_experiment(experiment, opts)
-    print(f"{experiment.name}: {record['verdict']} -- {record['evidence']}")
+    print(summary_line(experiment.name, record))
     return 0
 
 
@@ -103,7 +104,10 @@ def _compare(args) -> int:
     """Run the table-against-network comparison and print its table."""
     experiment = load_experiment("table_vs_network")
     record = run_experiment(experiment, parser_for(experiment).parse_args(args.options))
-    print(f"\n{experiment.name}: {record['verdict']}")  # the run printed the table
+    if record.get("quick"):
+        print("\n" + summary_line(experiment.name, record))  # the run printed the table
+        return 0
+    print(f"\n{experiment.name}: {record['verdict']}")
     for c in record["claims"]:
         print(f"  - {c['verdict']}: {c['claim']}")
     return 0
@@ -152,7 +156,10 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list the experiments").set_defaults(func=_list)
     fig = sub.add_parser("figure", help="run one experiment by name (options after the name "
-                         "go to the experiment, e.g. --quick --seed 3)")
+                         "go to the experiment, e.g. --quick --seed 3)",
+                         epilog="experiments: " + ", ".join(experiment_paths())
+                         + ". `dyna-robot figure NAME --help` lists NAME's own options; "
+                           "`dyna-robot list` says what each is.")
     fig.add_argument("name")
     fig.add_argument("options", nargs=argparse.REMAINDER)
     fig.set_defaults(func=_figure)
@@ -167,10 +174,19 @@ def main(argv: list[str] | None = None) -> int:
                      help="also resume checkpoints pickled by an older version (reading a "
                           "pickle can run code: only for checkpoints you made yourself)")
     add_sweep_arguments(rep)
+    # the experiments are independent runs: by default one worker per core
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    for action in rep._actions:
+        if action.dest == "jobs":
+            action.default, action.help = cores, (f"local worker processes, one experiment each "
+                                                  f"at a time (default {cores}: this machine's cores)")
     rep.set_defaults(func=_reproduce)
-    cmp_ = sub.add_parser("compare", help="lookup tables against networks: run the four "
-                          "compositions and print the table (options go to the experiment, "
-                          "e.g. --quick --runs 5)")
+    # no help of its own: `compare --help` goes to table_vs_network's parser, which lists
+    # the options compare passes on
+    cmp_ = sub.add_parser("compare", add_help=False,
+                          help="lookup tables against networks: run the four compositions "
+                          "and print the table (options go to the experiment, e.g. --quick "
+                          "--runs 5; --help lists them)")
     cmp_.set_defaults(func=_compare)
     page = sub.add_parser("report", help="write figures/README.md (every claim, verdict and "
                           "number, from the JSONs) and the README's table of experiments")

@@ -274,6 +274,15 @@ def report_user_errors(prog: str, call: Callable[[], int]) -> int:
         return EXIT_USER_ERROR
 
 
+def summary_line(name: str, record: dict) -> str:
+    """The line a run prints: its verdict and evidence; a --quick run's small settings decide
+    nothing, so it says so instead of printing a verdict."""
+    if record.get("quick"):
+        return (f"{name}: quick run, no verdict (small settings, a smoke test; run without "
+                f"--quick for the verdict)")
+    return f"{name}: {record['verdict']} -- {record['evidence']}"
+
+
 def main(experiment: Experiment, argv: list[str] | None = None) -> int:
     """Command-line entry of one experiment script."""
     args = parser_for(experiment).parse_args(argv)
@@ -281,8 +290,7 @@ def main(experiment: Experiment, argv: list[str] | None = None) -> int:
     def run() -> int:
         record = run_experiment(experiment, args)
         out = output_dir(args)
-        print(f"{experiment.name}: {record['verdict']} -- {record['evidence']} "
-              f"[{out / (experiment.name + '.png')}]")
+        print(f"{summary_line(experiment.name, record)} [{out / (experiment.name + '.png')}]")
         return 0
 
     return report_user_errors(experiment.name, run)

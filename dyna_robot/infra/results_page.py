@@ -365,10 +365,21 @@ def render_speed(others: dict) -> list[str]:
     b = others.get("bench_reproduce")
     if b:
         met = "met" if b.get("met") else "missed"
+        base = b.get("baseline")
+        if base and "scaled_cpu_s" in base:
+            said = (f"{number(b.get('total_cpu_s'), 0)} CPU-s together, and commit {base['rev']}'s "
+                    f"report group, run at the same time in a second process, "
+                    f"{number(base['total_cpu_s'], 0)} CPU-s: a ratio of {base['ratio']:.3f}. This "
+                    f"machine's speed drifts, so the target is read on the baseline's recorded idle "
+                    f"cost ({number(base['idle_cpu_s'], 0)} CPU-s): ours at that speed "
+                    f"{number(base['scaled_cpu_s'], 0)} CPU-s against a target of "
+                    f"{number(b.get('target_cpu_s'), 0)}: {met}.")
+        else:
+            said = (f"{number(b.get('total_cpu_s'), 0)} CPU-s together against a target of "
+                    f"{number(b.get('target_cpu_s'), 0)}: {met}.")
         out += wrap(f"`python experiments/bench/bench_reproduce.py` (`bench_reproduce.json`): every "
                     f"report experiment at full scale, one after another, each as a user runs it: "
-                    f"{number(b.get('total_cpu_s'), 0)} CPU-s together against a target of "
-                    f"{number(b.get('target_cpu_s'), 0)}: {met}.") + [""]
+                    + said) + [""]
         out += table(["experiment", "CPU-s"], [[k, number(v, 1)] for k, v in b.get("cpu_s", {}).items()])
         out.append("")
     g = others.get("bench_robot_group")
@@ -489,8 +500,11 @@ def render_readme_block(folder: Path = FIGURES_DIR, order: list[tuple[str, str]]
     b, g = others.get("bench_reproduce"), others.get("bench_robot_group")
     said = []
     if b:
-        said.append(f"`dyna-robot reproduce` took {minutes(b.get('total_cpu_s'))} CPU-minutes "
-                    f"(`figures/bench_reproduce.json`)")
+        base = b.get("baseline") or {}
+        cost = (f"about {minutes(base['scaled_cpu_s'])} CPU-minutes on an idle machine "
+                f"({minutes(b.get('total_cpu_s'))} measured beside a baseline on a busy one)"
+                if "scaled_cpu_s" in base else f"{minutes(b.get('total_cpu_s'))} CPU-minutes")
+        said.append(f"`dyna-robot reproduce` takes {cost} (`figures/bench_reproduce.json`)")
     if g:
         said.append(f"the robot experiments' runs {number(g.get('total_cpu_seconds', 0) / 3600, 1)} "
                     f"CPU-hours (`figures/bench_robot_group.json`)")
