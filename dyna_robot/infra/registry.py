@@ -24,8 +24,10 @@ ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sec_1_
          "sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
          "sec_4_3_model_errors", "sec_5_neural_q", "sec_5_neural_q_settings", "table_vs_network", "mpc_grid",
          "robot_world", "robot_tabular_dyna", "mbpo_benchmarks", "mbpo_robot", "mbpo_robot_sparse", "robot_collapse", "mbpo_rollout_length",
-         "model_error_compounding", "mpc_robot", "mpc_horizon", "dreamer_robot",
-         "dreamer_imagination")
+         "model_error_compounding", "mpc_robot", "mpc_horizon", "mpc_value_error", "dreamer_robot",
+         "dreamer_imagination", "dreamer_pendulum",
+         # the sensitivity group: what the report leaves open, and the package's contrast
+         "network_choices", "contrast_network")
 
 
 def _module(path: Path):
