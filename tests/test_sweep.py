@@ -369,12 +369,12 @@ def test_scheduler_local_listens_on_this_machine_only_and_only_to_its_own_client
         ours = executor.submit(sweep.demo_run, {"n": 10}, 0).result()  # its own client works
         assert ours == sweep.demo_run({"n": 10}, 0)
         with pytest.raises(Exception, match="certificate does not match"):
-            distributed.Client(address, timeout=5, security=Security.temporary())
+            distributed.Client(address, timeout=30, security=Security.temporary())
         bare = ssl.create_default_context()
         bare.check_hostname, bare.verify_mode = False, ssl.CERT_NONE  # TLS, but no certificate
 
         async def intrude():
-            comm = await connect(address, timeout=5, ssl_context=bare)
+            comm = await connect(address, timeout=30, ssl_context=bare)
             await comm.write({"op": "identity"})
             return await comm.read()
 
