@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import importlib
 
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, claim, main
 
 BLOCKS = {

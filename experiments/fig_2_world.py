@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.worlds import dyna_maze, shortest_path

@@ -33,9 +33,9 @@ import numpy as np
 
 from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q, random_walk_lengths
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra.intervals import describe
+from dyna_robot.stats.intervals import describe
 from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.tabular import ConstantGain

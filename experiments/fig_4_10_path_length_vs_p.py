@@ -38,8 +38,8 @@ from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import (MAX_STEPS, N_PLANNING, REPORT_NETWORK, REPORT_NETWORK_S4,
                                            TRAINED_NETWORK, is_ours, run_agent, training_stops)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra import intervals
-from dyna_robot.infra.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator, independent_difference
+from dyna_robot.stats import intervals
+from dyna_robot.stats.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator, independent_difference
 from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized
 from dyna_robot.worlds import GridWorldPerLane
 

@@ -26,7 +26,7 @@ import numpy as np
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
 from dyna_robot.report.neural_dyna import is_ours, POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import save, subplots
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.rules import Rule, above, claim_by_rule, sized
 from dyna_robot.report.policy_map import best_actions, draw_policy_map, policy_map_text
 from dyna_robot.worlds import GridWorld

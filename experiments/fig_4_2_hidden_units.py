@@ -23,9 +23,9 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.report.evaluation import spearman
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra.paired import bootstrap_generator, paired_difference
+from dyna_robot.stats.paired import bootstrap_generator, paired_difference
 from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                       network_scale, setting_config)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, main
-from dyna_robot.infra.paired import describe, paired_difference
+from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK

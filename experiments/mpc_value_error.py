@@ -35,7 +35,7 @@ import torch
 import json
 
 from dyna_robot.infra.experiment import Experiment, main, output_dir
-from dyna_robot.infra.paired import describe, paired_difference
+from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized

@@ -50,10 +50,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import (INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, TESTED,
                                          Experiment, Progress, claim, main)
-from dyna_robot.infra.paired import paired_difference
+from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.rules import sized

@@ -18,10 +18,10 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.report.agents import tabular_dyna_q
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import FUTURE_WORK, Experiment, Progress, claim, main
-from dyna_robot.infra.intervals import describe
-from dyna_robot.infra.paired import independent_difference
+from dyna_robot.stats.intervals import describe
+from dyna_robot.stats.paired import independent_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import all_of, below, sized
 from dyna_robot.report.policies import Boltzmann

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.animation import write_gif
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import FUTURE_WORK, Experiment, claim, main, output_dir
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.worlds import dyna_maze, shortest_path

@@ -33,8 +33,8 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra import intervals
-from dyna_robot.infra.paired import describe, paired_difference
+from dyna_robot.stats import intervals
+from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, all_of, below, claim_by_rule, sized
 from dyna_robot.report.agents import tabular_dyna_q

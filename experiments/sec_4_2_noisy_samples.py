@@ -36,9 +36,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra.paired import paired_difference
+from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,

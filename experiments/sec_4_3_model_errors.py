@@ -26,8 +26,8 @@ import numpy as np
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import is_ours, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import subplots
-from dyna_robot.infra import intervals
-from dyna_robot.infra.paired import paired_difference
+from dyna_robot.stats import intervals
+from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld
 from dyna_robot.worlds.maze import cell_distances

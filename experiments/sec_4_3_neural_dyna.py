@@ -45,8 +45,8 @@ from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.report.neural_dyna import (is_ours, LOOKUP_TABLE, MAX_STEPS, N_PLANNING, REPORT_NETWORK,
                                     REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra import intervals
-from dyna_robot.infra.paired import paired_difference
+from dyna_robot.stats import intervals
+from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.rules import Rule, Test, above, all_of, claim_by_rule, sized
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 

@@ -39,9 +39,9 @@ import numpy as np
 
 from dyna_robot.report.agents import table_model_neural_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
-from dyna_robot.infra.paired import describe, paired_difference
+from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized
 from dyna_robot.report.neural_q import (SECTION_5_GAMMA, SECTION_5_MAX_STEPS, SECTION_5_N_HYPOTHETICAL,

@@ -49,9 +49,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra.paired import describe, independent_difference, paired_difference
+from dyna_robot.stats.paired import describe, independent_difference, paired_difference
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized
 from dyna_robot.report.agents import table_model_neural_q

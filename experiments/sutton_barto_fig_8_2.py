@@ -21,8 +21,8 @@ import numpy as np
 from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.dyna import run_dyna
 from dyna_robot.infra.experiment import Experiment, main
-from dyna_robot.infra.intervals import describe
-from dyna_robot.infra.paired import LEVEL, bootstrap_generator
+from dyna_robot.stats.intervals import describe
+from dyna_robot.stats.paired import LEVEL, bootstrap_generator
 from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized
 from dyna_robot.report.policies import EpsilonGreedy
 from dyna_robot.report.tabular import ConstantGain

@@ -42,9 +42,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dyna_robot.report.agents import dyna_agent
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import FUTURE_WORK, UNTESTABLE, Experiment, Progress, claim, main
-from dyna_robot.infra.paired import independent_difference, paired_difference
+from dyna_robot.stats.paired import independent_difference, paired_difference
 from dyna_robot.report.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, above, any_of, claim_by_rule, sized

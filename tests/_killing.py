@@ -7,7 +7,7 @@ import textwrap
 
 KILLER = textwrap.dedent("""
     import os, signal, sys
-    from dyna_robot.infra.checkpoint import Checkpoint
+    from dyna_robot.store.checkpoint import Checkpoint
     from {package} import {config}, train
     original = Checkpoint.save
     calls = []

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from dyna_robot.errors import DamagedFileError
-from dyna_robot.infra.checkpoint import Checkpoint
+from dyna_robot.store.checkpoint import Checkpoint
 from dyna_robot.report.experience import TransitionLog, load_transitions, truncate_transitions
 
 torch.set_num_threads(1)

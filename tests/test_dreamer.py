@@ -21,7 +21,7 @@ from dyna_robot.dreamer.run import COLUMNS, build
 from dyna_robot.dreamer.world_model import WorldModel
 from dyna_robot.dyna import run_dyna
 from dyna_robot.errors import NonFiniteError
-from dyna_robot.infra.checkpoint import Checkpoint
+from dyna_robot.store.checkpoint import Checkpoint
 from dyna_robot.loop_parts import Rollout
 from dyna_robot.robot.driver import STREAMS
 from dyna_robot.robot.world import RobotWorld

@@ -7,7 +7,7 @@ import importlib.util
 import numpy as np
 import pytest
 
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import FUTURE_WORK, INCONCLUSIVE, NOT_REPRODUCED, PARTLY, \
     REPRODUCED, UNTESTABLE
 from dyna_robot.infra.registry import EXPERIMENTS_DIR

@@ -15,7 +15,7 @@ from dyna_robot.robot.world_models import SimulatorModel
 from dyna_robot.seeding import spawn_streams
 from dyna_robot.robot.driver import STREAMS
 from dyna_robot.robot.replay import ReplayBuffer
-from dyna_robot.infra.checkpoint import Checkpoint
+from dyna_robot.store.checkpoint import Checkpoint
 from dyna_robot.mbpo.sac import SAC
 
 from _killing import run_killed  # tests/_killing.py

@@ -43,7 +43,7 @@ def test_fig_4_1_similar_then_worse_has_two_parts():
 
 def test_fig_4_2_monotone_is_a_pooled_share_and_the_rho_helper_brackets_its_value():
     module = experiment_module("fig_4_2_hidden_units")
-    from dyna_robot.infra import intervals
+    from dyna_robot.stats import intervals
     assert module.MONOTONE.judge({"monotone": intervals.share(40, 40)}) == REPRODUCED
     assert module.MONOTONE.judge({"monotone": intervals.share(36, 40)}) == INCONCLUSIVE
     assert module.MONOTONE.judge({"monotone": intervals.share(20, 40)}) == NOT_REPRODUCED
@@ -108,7 +108,7 @@ def test_sample_size_is_a_trend_not_a_strict_fall_and_ranks_need_no_scipy():
     assert np.allclose(module.spearman_rows(sizes, y), [spearman(sizes, row) for row in y])
     # falling but for one bump on every seed (the committed 960 bump): still a clear trend
     errors = np.tile([0.83, 0.80, 0.77, 0.81, 0.73, 0.72], (10, 1)) + rng.normal(0, 0.005, (10, 6))
-    from dyna_robot.infra import intervals
+    from dyna_robot.stats import intervals
     rho = intervals.mean(module.spearman_rows(sizes, errors), seed=0)
     assert module.MORE_IS_BETTER.judge({"rho": rho}) == REPRODUCED
     assert module.MORE_IS_BETTER.judge({"rho": around(-0.2, -0.5, 0.1)}) == INCONCLUSIVE

@@ -14,10 +14,11 @@ import pytest
 import torch
 
 from dyna_robot.errors import DamagedFileError, NonFiniteError, UnsafeFileError
-from dyna_robot.infra import cli, data_state, sweep
-from dyna_robot.infra.checkpoint import Checkpoint
+from dyna_robot.infra import cli, sweep
+from dyna_robot.store import data_state
+from dyna_robot.store.checkpoint import Checkpoint
 from dyna_robot.infra.experiment import Experiment, main
-from dyna_robot.infra.no_follow import replace_with
+from dyna_robot.store.no_follow import replace_with
 from dyna_robot.infra.registry import load_experiment
 from dyna_robot.report.experience import COLUMNS, load_transitions
 

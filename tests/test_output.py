@@ -8,7 +8,7 @@ import pytest
 
 from dyna_robot.infra import cli
 from dyna_robot.infra.experiment import REPRODUCED, Experiment, claim, main
-from dyna_robot.infra.output import (OutputError, OutputLocked, output_lock, prepare_output_dir,
+from dyna_robot.store.output import (OutputError, OutputLocked, output_lock, prepare_output_dir,
                                      write_atomic)
 
 
@@ -37,7 +37,7 @@ def test_a_folder_that_cannot_be_used_is_refused_before_the_work(tmp_path, capsy
 
     def denied(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
-    monkeypatch.setattr("dyna_robot.infra.output.tempfile.TemporaryFile", denied)
+    monkeypatch.setattr("dyna_robot.store.output.tempfile.TemporaryFile", denied)
     assert main(toy(calls), ["--out", str(tmp_path / "ro")]) == 2
     err = capsys.readouterr().err
     assert "cannot write into this folder" in err and len(err.strip().splitlines()) == 1
@@ -79,7 +79,7 @@ def test_an_interrupted_write_leaves_the_old_file_whole(tmp_path, monkeypatch):
 
     def crash(src, dst):
         raise OSError(28, "No space left on device")
-    monkeypatch.setattr("dyna_robot.infra.output.os.replace", crash)
+    monkeypatch.setattr("dyna_robot.store.output.os.replace", crash)
     with pytest.raises(OSError, match="No space"):
         write_atomic(path, "new")
     assert path.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["r.json"]

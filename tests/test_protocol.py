@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from dyna_robot.infra.paired import bootstrap_generator
+from dyna_robot.stats.paired import bootstrap_generator
 from dyna_robot.robot.config import RobotRunConfig
 from dyna_robot.robot.driver import evaluate
 from dyna_robot.robot.parts import EvaluatedPolicy

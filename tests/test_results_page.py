@@ -10,7 +10,7 @@ import pytest
 
 from dyna_robot.infra import cli, results_page
 from dyna_robot.infra.experiment import FIGURES_DIR, REPO_ROOT
-from dyna_robot.infra.intervals import share
+from dyna_robot.stats.intervals import share
 from dyna_robot.infra.registry import all_experiments
 from dyna_robot.infra.rules import Rule, above, claim_by_rule
 

@@ -43,7 +43,7 @@ def test_sized_picks_the_quick_or_the_full_size():
 
 
 def test_independent_difference_separates_shifted_samples_and_not_equal_ones():
-    from dyna_robot.infra.paired import beyond_noise, describe, independent_difference
+    from dyna_robot.stats.paired import beyond_noise, describe, independent_difference
 
     rng = np.random.default_rng(0)
     a, b = rng.normal(1.0, 0.3, 12), rng.normal(0.0, 0.3, 10)
@@ -209,7 +209,7 @@ def test_mpc_value_error_measures_the_shapings_distance_and_checks_runs():
 
 # -- verdicts decided on intervals -------------------------------------------------------
 
-from dyna_robot.infra import intervals  # noqa: E402
+from dyna_robot.stats import intervals  # noqa: E402
 from dyna_robot.infra.experiment import INCONCLUSIVE, overall_verdict  # noqa: E402
 from dyna_robot.infra.rules import above, all_of, any_of, below  # noqa: E402
 

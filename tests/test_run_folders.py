@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import torch
 
-from dyna_robot.infra.checkpoint import Checkpoint
-from dyna_robot.infra.no_follow import PlantedLinkError
-from dyna_robot.infra.output import (OutputLocked, output_lock, run_folder_lock, start_afresh,
+from dyna_robot.store.checkpoint import Checkpoint
+from dyna_robot.store.no_follow import PlantedLinkError
+from dyna_robot.store.output import (OutputLocked, output_lock, run_folder_lock, start_afresh,
                                      write_atomic)
 from dyna_robot.mbpo import MBPOConfig, train
 from dyna_robot.report.experience import TransitionLog
@@ -68,7 +68,7 @@ def whole(tmp_path_factory):
 
 HOLDER = textwrap.dedent("""
     import sys
-    from dyna_robot.infra.output import run_folder_lock
+    from dyna_robot.store.output import run_folder_lock
     with run_folder_lock(sys.argv[1]):
         print("held", flush=True)
         sys.stdin.readline()

@@ -14,7 +14,7 @@ import pytest
 import torch
 
 from dyna_robot.errors import DamagedFileError, UnsafeFileError
-from dyna_robot.infra.checkpoint import TRUST_VARIABLE, Checkpoint, trusting
+from dyna_robot.store.checkpoint import TRUST_VARIABLE, Checkpoint, trusting
 
 torch.set_num_threads(1)
 

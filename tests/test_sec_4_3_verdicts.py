@@ -6,7 +6,7 @@ package's contrast network is marked as ours."""
 import numpy as np
 import pytest
 
-from dyna_robot.infra import intervals
+from dyna_robot.stats import intervals
 from dyna_robot.infra.registry import experiment_module
 
 

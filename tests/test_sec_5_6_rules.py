@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dyna_robot.infra.experiment import INCONCLUSIVE, NOT_REPRODUCED, PARTLY, REPRODUCED, overall_verdict
-from dyna_robot.infra.paired import independent_difference, paired_difference
+from dyna_robot.stats.paired import independent_difference, paired_difference
 from dyna_robot.infra.registry import experiment_module
 from dyna_robot.report.neural_model import NeuralWorldModel
 from dyna_robot.worlds import GridWorld
@@ -100,7 +100,7 @@ def test_a_slow_network_q_needs_its_interval_above_zero():
 @pytest.mark.parametrize("k, verdict", [(9, REPRODUCED), (5, INCONCLUSIVE), (1, PARTLY),
                                         (0, NOT_REPRODUCED)])
 def test_the_17_step_path_is_a_wilson_share_of_runs(k, verdict):
-    from dyna_robot.infra import intervals
+    from dyna_robot.stats import intervals
     assert S5.REACHES_17.judge({"reached": intervals.share(k, 10)}) == verdict
 
 

@@ -52,6 +52,24 @@ def test_the_robot_layer_and_the_report_core_import_no_agent_package():
             assert not bad, f"{folder}/{path.name} imports {bad}"
 
 
+# the agents' substrate and the report's core: what infra/ (the top: CLI, registry, sweep,
+# experiment, plotting of experiments) is built on, so none of it may import infra/
+CORE_FOLDERS = ("worlds", "report", "robot", "mbpo", "mpc", "dreamer")
+CORE_FILES = ("dyna.py", "loop_parts.py", "lane_schedule.py")
+
+
+def test_nothing_below_the_top_layer_imports_infra():
+    files = [PACKAGE / name for name in CORE_FILES]
+    for folder in CORE_FOLDERS:
+        files += sorted((PACKAGE / folder).glob("*.py"))
+    assert len(files) > 60
+    bad = {str(path.relative_to(PACKAGE)): sorted(m for m in _imports(path)
+                                                  if m == "dyna_robot.infra" or m.startswith("dyna_robot.infra."))
+           for path in files}
+    bad = {name: found for name, found in bad.items() if found}
+    assert not bad, f"the core imports the top layer: {bad}"
+
+
 def test_every_part_declares_its_protocol():
     from dyna_robot.dreamer.dyna_parts import DreamerLearner, DreamerModel
     from dyna_robot.mbpo.sac_learner import SACLearner

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from . import results_page
 from .arguments import folder
-from .checkpoint import trusting
+from ..store.checkpoint import trusting
 from .experiment import (FIGURES_DIR, QUICK_DIR, _seed, parser_for, report_user_errors,
                          run_experiment)
 from .registry import all_experiments, load_experiment

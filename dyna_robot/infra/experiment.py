@@ -30,8 +30,8 @@ from .. import __version__
 from ..errors import DamagedFileError
 from ..provenance import machine
 from .arguments import ExperimentParser, folder
-from .checkpoint import trusting
-from .output import output_lock, prepare_output_dir, write_atomic
+from ..store.checkpoint import trusting
+from ..store.output import output_lock, prepare_output_dir, write_atomic
 from .user_errors import EXIT_INTERRUPTED, EXIT_USER_ERROR, INTERRUPTED, is_user_error, one_line
 
 REPO_ROOT = Path(__file__).resolve().parents[2]

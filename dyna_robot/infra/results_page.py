@@ -30,7 +30,7 @@ import textwrap
 from pathlib import Path
 
 from .experiment import FIGURES_DIR, REPO_ROOT, VERDICTS
-from .output import write_atomic
+from ..store.output import write_atomic
 
 WIDTH = 100  # prose is wrapped at this many characters
 MAX_CELL = 300  # no table cell is longer

@@ -9,7 +9,7 @@ number appears once and the sentence cannot say another::
                   lambda m, tol: all(abs(r - 1) <= tol for r in m["ratios"]), tol=0.25)
 
 A test answers True, False, or None: *undecided*, where the 95% interval of a measured
-value (``infra.intervals``) straddles the threshold the report's words set. The interval
+value (``stats.intervals``) straddles the threshold the report's words set. The interval
 tests are built by the combinators, so each verdict is decided on the interval, never on
 the point value alone::
 
@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
 from .experiment import INCONCLUSIVE, NOT_REPRODUCED, PARTLY, REPRODUCED, UNTESTABLE, claim
-from .intervals import describe, is_measure, runs_to_decide
+from ..stats.intervals import describe, is_measure, runs_to_decide
 
 
 @dataclass(frozen=True)
@@ -77,7 +77,7 @@ class Test:
 def _interval(measured: Mapping, key: str) -> tuple[float, float]:
     m = measured[key]
     if not is_measure(m):
-        raise TypeError(f"{key!r} must be a measure of infra.intervals (value, interval, n), "
+        raise TypeError(f"{key!r} must be a measure of stats.intervals (value, interval, n), "
                         f"got {m!r}")
     return m["interval"]
 
@@ -208,7 +208,7 @@ def headline_measure(measured: Mapping, key: str | None = None) -> dict | None:
     checks the committed JSONs)."""
     if key is not None:
         if not is_measure(measured[key]):
-            raise TypeError(f"{key!r} is not a measure of infra.intervals")
+            raise TypeError(f"{key!r} is not a measure of stats.intervals")
         return measured[key]
     for value in measured.values():
         if is_measure(value):

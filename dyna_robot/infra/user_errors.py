@@ -19,8 +19,8 @@ from __future__ import annotations
 import errno as errno_codes
 
 from ..errors import DamagedFileError, NonFiniteError, UnsafeFileError
-from .no_follow import PlantedLinkError
-from .output import OutputError
+from ..store.no_follow import PlantedLinkError
+from ..store.output import OutputError
 
 USER_ERRORS = (OSError, ValueError, NonFiniteError)
 EXIT_USER_ERROR = 2  # argparse's status for a usage error: the same for every user error

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DamagedFileError
-from ..infra.no_follow import open_existing, replace_with
+from ..store.no_follow import open_existing, replace_with
 from ..worlds.grid import N_ACTIONS
 
 COLUMNS = ("lane", "trial", "step", "x", "y", "action", "reward", "next_x", "next_y")
@@ -55,7 +55,7 @@ class TransitionLog:
         else:
             self.rows_written = 0
             flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC
-        # never through a link planted in the file's place (``infra.no_follow``)
+        # never through a link planted in the file's place (``store.no_follow``)
         self._file = os.fdopen(open_existing(self.path, flags), "w", newline="")
         if not append:
             self._file.write(",".join(COLUMNS) + "\n")

@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from ..dyna import run_dyna
-from ..infra.checkpoint import Checkpoint
+from ..store.checkpoint import Checkpoint
 
 
 def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.random.Generator,
@@ -31,7 +31,7 @@ def run_trials(world, model, learner, *, n_trials: int, n_hypothetical, rng: np.
     ``measure(trial)`` is called after each trial (0-based) and returns a dict of arrays;
     each entry comes back stacked over trials, shape (n_trials, ...). ``checkpoint``: a
     file path; after every trial the whole state (Q-hat, model, generator, results so
-    far) is saved there (``infra.checkpoint``), and a run that finds one resumes after its
+    far) is saved there (``store.checkpoint``), and a run that finds one resumes after its
     last trial. Every part must then offer ``state_dict`` / ``load_state_dict``, and every
     random draw must come from ``rng``. ``fingerprint`` (a JSON-able dict: seed,
     settings) is saved with the state; a checkpoint with another fingerprint is refused

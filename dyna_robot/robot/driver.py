@@ -4,7 +4,7 @@ evaluation, metrics, checkpoints and a guard against non-finite numbers.
 ``train_agent`` calls ``dyna.run_dyna`` -- the very loop the lookup-table agent of report
 §3 runs -- once per trial, with the agent's three parts (``Agent``). Between trials, where
 nothing is in flight, it evaluates the policy, streams a row of metrics to
-``metrics.csv``, and saves a checkpoint (``infra.checkpoint``: networks, optimisers,
+``metrics.csv``, and saves a checkpoint (``store.checkpoint``: networks, optimisers,
 buffers, generator states, counters). ``resume=True`` continues from the checkpoint: the
 interrupted trial is run again from its start, so no real transition is lost or doubled
 and the run ends at the same step count, and ``metrics.csv`` is written again from the
@@ -35,9 +35,9 @@ import torch
 
 from ..dyna import run_dyna
 from ..errors import DamagedFileError, NonFiniteError
-from ..infra.checkpoint import Checkpoint
-from ..infra.no_follow import naming, open_existing, replace_with
-from ..infra.output import run_folder_lock
+from ..store.checkpoint import Checkpoint
+from ..store.no_follow import naming, open_existing, replace_with
+from ..store.output import run_folder_lock
 from ..provenance import machine
 from ..seeding import integer_seeds, numpy_generator, spawn_streams
 from ..worlds.maze import spread_cells
@@ -148,7 +148,7 @@ def write_metrics(path: Path, columns, rows: list[dict]) -> None:
 
 
 def append_line(path: Path, text: str) -> None:
-    """Append ``text`` to ``path`` (never through a planted link: ``infra.no_follow``),
+    """Append ``text`` to ``path`` (never through a planted link: ``store.no_follow``),
     on disk before this returns: the checkpoint saved next counts it, so it must not be
     lost in a crash that keeps the checkpoint."""
     fd = open_existing(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
@@ -213,11 +213,11 @@ def train_agent(config, seed: int, out_dir: str | Path, build: Callable[[object,
 
     Writes ``config.json`` (the settings, the seed, the label and the ``machines`` the
     run was computed on: ``machines_of``), ``metrics.csv`` and ``checkpoint.pt`` into
-    ``out_dir``, holding the folder's lock (``infra.output.run_folder_lock``) the whole
+    ``out_dir``, holding the folder's lock (``store.output.run_folder_lock``) the whole
     time: a second writer of the same folder is refused, naming the first. A non-finite
     loss or prediction stops the run with ``NonFiniteError``; the last good checkpoint is left as
     it was. ``config`` is a ``robot.config.RobotRunConfig``; ``trust``: resume from a
-    checkpoint pickled by an older version (``infra.checkpoint``).
+    checkpoint pickled by an older version (``store.checkpoint``).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..infra.experiment import FIGURES_DIR, output_dir
-from ..infra.output import start_afresh
+from ..store.output import start_afresh
 from ..infra.sweep import Run, run_sweep
 
 RUNS_DIR = FIGURES_DIR / "runs"  # the full-scale runs' folder when no --out is given

@@ -14,7 +14,7 @@ batch afresh, ``episode_start`` (one bool per row) restarts some. The actions li
 [-1, 1], the action space of ``policy.make_env()`` (a Gymnasium task's rescaled one).
 
 The run folder is the one ``robot.driver.train_agent`` writes: ``config.json`` (settings,
-seed, label, the agent's module) and ``checkpoint.pt``, data only (``infra.data_state``:
+seed, label, the agent's module) and ``checkpoint.pt``, data only (``store.data_state``:
 reading it runs no code). ``save(folder)`` writes the same three files (with
 ``metrics.csv``), so a saved policy is a run folder again: ``load`` reads it, and
 ``train_further(folder, total_steps)`` trains it on to a larger budget (the one setting a
@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DamagedFileError
-from ..infra.checkpoint import Checkpoint
-from ..infra.no_follow import replace_with
-from ..infra.output import run_folder_lock
+from ..store.checkpoint import Checkpoint
+from ..store.no_follow import replace_with
+from ..store.output import run_folder_lock
 from .driver import BASE_COLUMNS, load_saved, run_record, write_metrics
 
 # the agents whose runs keep a checkpoint, by their run module; a folder written before
@@ -80,7 +80,7 @@ def agent_module(record: dict, run_dir: str | Path):
 def load(run_dir: str | Path, *, trust: bool | None = None) -> "Policy":
     """The policy of the run in ``run_dir`` (its last checkpoint), settings and seed from
     the folder; ``trust``: read a checkpoint pickled by an older version
-    (``infra.checkpoint``)."""
+    (``store.checkpoint``)."""
     record = read_run_record(run_dir)
     module = agent_module(record, run_dir)
     config = module.CONFIG.from_dict(record["config"])

@@ -16,7 +16,7 @@ Over seeds, the interquartile mean (``iqm``) and the median, with percentile-boo
 intervals (``bootstrap_interval``, ``ratio_interval``): the statistics of rliable
 (Agarwal et al. 2021, "Deep RL at the edge of the statistical precipice"), written here in
 a few lines of numpy rather than taken as a dependency. Every resample draws from
-``infra.paired.bootstrap_generator(seed)``, the analysis stream of an experiment seed, so
+``stats.paired.bootstrap_generator(seed)``, the analysis stream of an experiment seed, so
 an interval is repeatable.
 """
 
@@ -26,7 +26,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..infra.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator
+from ..stats.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator
 from ..worlds.checks import integer, number
 
 STATISTICS = ("median", "iqm")
@@ -184,7 +184,7 @@ def bootstrap_interval(values, statistic, seed: int, n_bootstrap: int = N_BOOTST
                        level: float = LEVEL) -> dict:
     """``statistic`` ("median", "iqm" or a function of a 1-D array) of per-seed values,
     and its percentile-bootstrap interval at ``level``: the runs resampled with
-    replacement ``n_bootstrap`` times (``infra.paired``'s analysis stream of ``seed``).
+    replacement ``n_bootstrap`` times (``stats.paired``'s analysis stream of ``seed``).
     Returns {"value", "ci": [low, high], "level", "n"}."""
     x = _sample(values, "values")
     stat, level = _statistic(statistic), _check_level(level)
@@ -200,7 +200,7 @@ def ratio_interval(a, b, seed: int, statistic="median", n_bootstrap: int = N_BOO
     """statistic(a) / statistic(b) for two agents' per-seed values (for example MBPO's and
     SAC's steps to a sustained 0.9), and its percentile-bootstrap interval: each sample
     resampled on its own (the agents' runs are not paired), a's resamples first, from
-    ``infra.paired``'s analysis stream of ``seed``. The values must be >= 0 and b's
+    ``stats.paired``'s analysis stream of ``seed``. The values must be >= 0 and b's
     statistic > 0 in every resample (steps, seconds: a ratio of quantities that can be
     negative changes sign). Returns {"ratio", "ci": [low, high], "level", "n_a", "n_b"}."""
     x, y = _sample(a, "a"), _sample(b, "b")

@@ -14,7 +14,7 @@ can (a straddling interval gives the verdict ``inconclusive``).
   [0, 1] and keeps its coverage at small n and at shares near 0 or 1, where the normal
   approximation does not.
 - ``mean``: the mean of n runs, with the percentile bootstrap (runs resampled).
-- ``difference``: a paired or independent difference from ``infra.paired``, as a measure.
+- ``difference``: a paired or independent difference from ``stats.paired``, as a measure.
 - ``exact``: a number that does not vary from run to run (a property of the maze, of the
   code): its interval is the number itself, n = 1.
 - ``runs_to_decide``: how many runs the interval would need, at the observed effect, to
@@ -74,7 +74,7 @@ def mean(values, seed: int, unit: str = "", n_bootstrap: int = N_BOOTSTRAP,
 
 
 def difference(diff: dict, unit: str = "") -> dict:
-    """A difference of ``infra.paired`` (paired or independent) as a measure."""
+    """A difference of ``stats.paired`` (paired or independent) as a measure."""
     n = diff["seeds"]
     if isinstance(n, str):  # "10 and 10 independent"
         n = int(sum(int(w) for w in n.split() if w.isdigit()))

@@ -4,7 +4,7 @@ and the robot agents' runs, ``robot.driver``).
 
 A checkpoint holds the run's ``identity`` (a JSON-able dict of its seed and settings) and
 its state (Q-hat or networks, world model, buffers, generator states, counters, results
-so far) as data only (``infra.data_state``: arrays and JSON, no pickle), so a checkpoint
+so far) as data only (``store.data_state``: arrays and JSON, no pickle), so a checkpoint
 planted in a shared or downloaded run folder cannot run code when it is resumed. The
 identity is read and checked before anything else: loading one whose identity differs
 from the run's raises ``ValueError``, so a checkpoint is resumed only by the run that
@@ -18,7 +18,7 @@ is refused (``errors.UnsafeFileError``, saying how to remake it) unless it is tr
 is in the new format.
 
 A save goes to a new temporary file beside the checkpoint (never through a link planted
-there, ``infra.no_follow``), flushed to disk and renamed, so an interruption leaves the
+there, ``store.no_follow``), flushed to disk and renamed, so an interruption leaves the
 old checkpoint or the new one, never half of one.
 """
 
