@@ -42,10 +42,10 @@ from dyna_robot.dreamer.config import V3_BEHAVIOUR
 from dyna_robot.dreamer.run import QUICK
 from dyna_robot.infra.experiment import FIGURES_DIR, Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
-from dyna_robot.robot.collapse import collapse_summary
-from dyna_robot.robot.multi_seed import (band_over_seeds, columns, curve, run_agents, run_dir_of, rows_of,
-                                         seeds_of, timing_of)
-from dyna_robot.robot.protocol import protocol_settings
+from dyna_robot.analysis.collapse import collapse_summary
+from dyna_robot.analysis.curves import band_over_seeds, columns, curve, rows_of, timing_of
+from dyna_robot.infra.robot_runs import run_agents, run_dir_of, seeds_of
+from dyna_robot.robot.evaluation_protocol import protocol_settings
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 

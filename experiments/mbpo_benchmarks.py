@@ -41,9 +41,9 @@ from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK, load_run
 from dyna_robot.mbpo.sb3_reference import SB3SACConfig
 from dyna_robot.robot.driver import read_metrics
-from dyna_robot.robot.protocol import ratio_interval
-from dyna_robot.robot.multi_seed import (RUNS_DIR, columns, curve, rows_of, run_agents, run_dir_of,
-                                         seeds_of, steps_to, timing_of)
+from dyna_robot.analysis.over_seeds import ratio_interval
+from dyna_robot.analysis.curves import columns, curve, rows_of, steps_to, timing_of
+from dyna_robot.infra.robot_runs import RUNS_DIR, run_agents, run_dir_of, seeds_of
 from dyna_robot.seeding import integer_seeds, spawn_streams
 
 # DEVIATION (the paper gives no Pendulum budget): 6000 real steps for Pendulum, 15 000

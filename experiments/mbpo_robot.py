@@ -41,12 +41,14 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK, load_run
-from dyna_robot.robot.collapse import COLLAPSE_BELOW, collapse_summary
-from dyna_robot.robot.failures import run_failures
-from dyna_robot.robot.multi_seed import (columns, plot_success, run_agents, run_dir_of, seeds_of,
-                                         timing_of, with_timing)
-from dyna_robot.robot.protocol import (HOLD, SAC_SEED_FACTOR, SEEDS, THRESHOLD, describe_interval,
-                                       protocol_settings, ratio_of_medians, reach as sustained, summary)
+from dyna_robot.analysis.collapse import COLLAPSE_BELOW, collapse_summary
+from dyna_robot.analysis.failures import run_failures
+from dyna_robot.analysis.curves import columns, plot_success, timing_of, with_timing
+from dyna_robot.infra.robot_runs import run_agents, run_dir_of, seeds_of
+from dyna_robot.analysis.over_seeds import (describe_interval, ratio_of_medians, reach as sustained,
+                                            summary)
+from dyna_robot.robot.evaluation_protocol import (HOLD, SAC_SEED_FACTOR, SEEDS, THRESHOLD,
+                                                  protocol_settings)
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 

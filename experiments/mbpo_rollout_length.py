@@ -23,9 +23,11 @@ from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK
-from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of, timing_of
-from dyna_robot.robot.protocol import (SEEDS, THRESHOLD, final_success, iqm, protocol_settings,
-                                       reach as sustained, success_auc, summary)
+from dyna_robot.analysis.curves import columns, curve, rows_of, timing_of
+from dyna_robot.infra.robot_runs import run_agents, seeds_of
+from dyna_robot.analysis.over_seeds import (final_success, iqm, reach as sustained, success_auc,
+                                            summary)
+from dyna_robot.robot.evaluation_protocol import SEEDS, THRESHOLD, protocol_settings
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 

@@ -31,8 +31,9 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mbpo import MBPOConfig, train
 from dyna_robot.mbpo.run import QUICK, load_run
-from dyna_robot.robot.multi_seed import runs_dir, seeds_of, wall_distance
-from dyna_robot.robot.protocol import SEEDS, protocol_settings
+from dyna_robot.infra.robot_runs import runs_dir, seeds_of
+from dyna_robot.worlds.maze import wall_distance
+from dyna_robot.robot.evaluation_protocol import SEEDS, protocol_settings
 from dyna_robot.seeding import integer_seeds, numpy_generator, spawn_streams
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.worlds.robot import RADIUS

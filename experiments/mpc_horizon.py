@@ -23,8 +23,10 @@ from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc import MPCConfig
 from dyna_robot.mpc.run import QUICK
-from dyna_robot.robot.multi_seed import columns, curve, rows_of, run_agents, seeds_of, timing_of
-from dyna_robot.robot.protocol import SEEDS, iqm, protocol_settings, success_auc, summary
+from dyna_robot.analysis.curves import columns, curve, rows_of, timing_of
+from dyna_robot.infra.robot_runs import run_agents, seeds_of
+from dyna_robot.analysis.over_seeds import iqm, success_auc, summary
+from dyna_robot.robot.evaluation_protocol import SEEDS, protocol_settings
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 

@@ -23,10 +23,12 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc import MPCConfig
 from dyna_robot.mpc.run import QUICK
-from dyna_robot.robot.multi_seed import (columns, finished_runs_dir, plot_success, run_agents, seeds_of,
-                                         timing_of, with_timing)
-from dyna_robot.robot.protocol import (HOLD, SAC_SEED_FACTOR, SEEDS, THRESHOLD, describe_interval,
-                                       protocol_settings, ratio_of_medians, reach as sustained, summary)
+from dyna_robot.analysis.curves import columns, plot_success, timing_of, with_timing
+from dyna_robot.infra.robot_runs import finished_runs_dir, run_agents, seeds_of
+from dyna_robot.analysis.over_seeds import (describe_interval, ratio_of_medians, reach as sustained,
+                                            summary)
+from dyna_robot.robot.evaluation_protocol import (HOLD, SAC_SEED_FACTOR, SEEDS, THRESHOLD,
+                                                  protocol_settings)
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments, load_records
 

@@ -42,8 +42,8 @@ from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc.run import build, train
 from dyna_robot.report.evaluation import spearman
 from dyna_robot.robot.driver import load_parts
-from dyna_robot.robot.multi_seed import run_dir_of, seeds_of
-from dyna_robot.robot.protocol import SEEDS
+from dyna_robot.infra.robot_runs import run_dir_of, seeds_of
+from dyna_robot.robot.evaluation_protocol import SEEDS
 from dyna_robot.robot.simulators import placer_for
 
 HORIZON_RUNS = experiment_module("mpc_horizon")  # whose runs are measured

@@ -36,10 +36,10 @@ from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.infra.sweep import add_sweep_arguments, load_records
-from dyna_robot.robot.collapse import COLLAPSE_BELOW, collapse_of
-from dyna_robot.robot.failures import NEAR_G, failure_summary
-from dyna_robot.robot.multi_seed import finished_runs_dir, run_agents, run_dir_of, seeds_of
-from dyna_robot.robot.protocol import SAC_SEED_FACTOR, SEEDS, THRESHOLD
+from dyna_robot.analysis.collapse import COLLAPSE_BELOW, collapse_of
+from dyna_robot.analysis.failures import NEAR_G, failure_summary
+from dyna_robot.infra.robot_runs import finished_runs_dir, run_agents, run_dir_of, seeds_of
+from dyna_robot.robot.evaluation_protocol import SAC_SEED_FACTOR, SEEDS, THRESHOLD
 
 BASE = experiment_module("mbpo_robot")
 AGENT = "SAC, G = 1"

@@ -1,9 +1,9 @@
-"""The collapse after success: what ``robot.collapse`` counts as a fall, and
+"""The collapse after success: what ``analysis.collapse`` counts as a fall, and
 which logged quantities it sets before and at the fall."""
 
 import pytest
 
-from dyna_robot.robot.collapse import collapse_of, collapse_summary
+from dyna_robot.analysis.collapse import collapse_of, collapse_summary
 
 
 def rows_of(success, alpha=None):
@@ -55,7 +55,7 @@ def test_robot_collapse_compares_the_fall_with_the_last_evaluation_at_the_thresh
     import json
 
     from dyna_robot.infra.registry import experiment_module
-    from dyna_robot.robot.multi_seed import run_dir_of
+    from dyna_robot.infra.robot_runs import run_dir_of
 
     module = experiment_module("robot_collapse")
     args = argparse.Namespace(out=str(tmp_path), quick=False)

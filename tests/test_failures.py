@@ -1,4 +1,4 @@
-"""Where a policy's failed trials end (the collapse after success): ``robot.failures`` replays the
+"""Where a policy's failed trials end (the collapse after success): ``analysis.failures`` replays the
 spread evaluation starts and reports where the failed ones stop."""
 
 import json
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from dyna_robot.mbpo import MBPOConfig
-from dyna_robot.robot.failures import failure_summary, run_failures, trials_end
+from dyna_robot.analysis.failures import failure_summary, run_failures, trials_end
 from dyna_robot.robot.parts import EvaluatedPolicy
-from dyna_robot.robot.protocol import ROBOT_PROTOCOL
+from dyna_robot.robot.evaluation_protocol import ROBOT_PROTOCOL
 from dyna_robot.worlds.maze import dyna_maze, spread_cells
 
 

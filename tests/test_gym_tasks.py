@@ -110,7 +110,7 @@ def test_a_run_stops_once_solved_and_a_saved_run_from_before_the_setting_still_m
     """``stop_return``: the driver and the SB3 reference end a run once ``stop_evaluations``
     evaluations in a row reach it; the first of them is where the run reached it. A run
     saved before the setting existed is the same run (its default is the old behaviour)."""
-    from dyna_robot.robot.multi_seed import same_spec
+    from dyna_robot.infra.robot_runs import same_spec
 
     config = MBPOConfig(**PENDULUM, **{**QUICK, "total_steps": 1000, "eval_every": 100},
                         use_model=False, stop_return=-1e9, stop_evaluations=2)

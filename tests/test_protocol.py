@@ -10,9 +10,10 @@ from dyna_robot.stats.paired import bootstrap_generator
 from dyna_robot.robot.config import RobotRunConfig
 from dyna_robot.robot.driver import evaluate
 from dyna_robot.robot.parts import EvaluatedPolicy
-from dyna_robot.robot.protocol import (ROBOT_PROTOCOL, bootstrap_interval, final_success, iqm,
-                                       protocol_settings, ratio_interval, ratio_of_medians, reach,
-                                       steps_or_budget, success_auc, summary, sustained_step)
+from dyna_robot.analysis.over_seeds import (bootstrap_interval, final_success, iqm, ratio_interval,
+                                            ratio_of_medians, reach, steps_or_budget, success_auc,
+                                            summary, sustained_step)
+from dyna_robot.robot.evaluation_protocol import ROBOT_PROTOCOL, protocol_settings
 from dyna_robot.robot.world import RobotWorld
 from dyna_robot.worlds.maze import dyna_maze, parse_maze, spread_cells, start_cells
 from dyna_robot.worlds.robot_env import RobotMazeEnv

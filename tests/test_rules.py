@@ -117,7 +117,7 @@ def test_mbpo_robot_rules_are_untestable_when_every_run_ends_at_its_budget():
     import numpy as np
 
     from dyna_robot.infra.registry import experiment_module
-    from dyna_robot.robot.protocol import ratio_of_medians
+    from dyna_robot.analysis.over_seeds import ratio_of_medians
 
     module = experiment_module("mbpo_robot")
 

@@ -182,7 +182,7 @@ def test_the_robot_experiments_do_not_resume_a_planted_pickle(tmp_path):
     """``mbpo_robot --resume``, and ``model_error_compounding``, which resumes the run
     folders it finds under ``--out`` without being asked."""
     from dyna_robot.infra.experiment import run_experiment
-    from dyna_robot.robot.multi_seed import run_dir_of
+    from dyna_robot.infra.robot_runs import run_dir_of
 
     marker = tmp_path / "ran"
     experiment, args = _experiment_args("mbpo_robot",

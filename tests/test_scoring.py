@@ -8,7 +8,7 @@ import pytest
 
 import dyna_robot  # noqa: F401  (registers the ids)
 from dyna_robot.robot.config import RobotRunConfig
-from dyna_robot.robot.protocol import ROBOT_PROTOCOL
+from dyna_robot.robot.evaluation_protocol import ROBOT_PROTOCOL
 from dyna_robot.robot.scoring import episode_seeds, evaluate, evaluation_cells
 from dyna_robot.worlds.maze import dyna_maze, spread_cells
 from dyna_robot.worlds.registration import TRAIN_ID

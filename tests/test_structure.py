@@ -70,6 +70,15 @@ def test_nothing_below_the_top_layer_imports_infra():
     assert not bad, f"the core imports the top layer: {bad}"
 
 
+def test_the_agents_substrate_imports_no_analysis_over_runs():
+    """Analysis over runs (scoring over seeds, collapse, failures, curves) reads what the
+    agents produce, so the agents and their substrate are built without it."""
+    for folder in ("worlds", "robot", "mbpo", "mpc", "dreamer"):
+        for path in (PACKAGE / folder).glob("*.py"):
+            bad = [m for m in _imports(path) if m == "dyna_robot.analysis" or m.startswith("dyna_robot.analysis.")]
+            assert not bad, f"{folder}/{path.name} imports {bad}"
+
+
 def test_every_part_declares_its_protocol():
     from dyna_robot.dreamer.dyna_parts import DreamerLearner, DreamerModel
     from dyna_robot.mbpo.sac_learner import SACLearner

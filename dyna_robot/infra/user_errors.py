@@ -11,7 +11,7 @@ traceback is what a report of it needs, so it is left to propagate.
 
 A run that fails in a worker process of the sweep comes back as text; ``describe`` and
 ``rebuild`` carry a user-caused failure across as its class and message, so the script
-that started the sweep reports it as the same one line (``robot.multi_seed.run_agents``).
+that started the sweep reports it as the same one line (``infra.robot_runs.run_agents``).
 """
 
 from __future__ import annotations

@@ -2,4 +2,6 @@
 the pymunk robot as the loop's world (``world``), the ensemble world models (``ensemble``,
 ``batched``, ``world_models``), the buffers (``replay``), the settings every robot agent
 shares (``config``), the driver of one run with evaluation, metrics, checkpoints and the
-NaN guard (``driver``), and many seeds of many agents (``multi_seed``)."""
+NaN guard (``driver``), the evaluation protocol's settings (``evaluation_protocol``), and
+the sweep runner's entry for one run (``multi_seed``). Analysis over runs is
+``dyna_robot.analysis``."""

@@ -1,6 +1,6 @@
 """Scoring any policy the way the robot experiments score their own: ``evaluate``.
 
-The robot evaluation protocol (``robot.protocol.ROBOT_PROTOCOL``): an evaluation is 20
+The robot evaluation protocol (``evaluation_protocol.ROBOT_PROTOCOL``): an evaluation is 20
 trials with the deterministic action, trial i starting at the centre of
 ``evaluation_cells()[i]`` -- ``worlds.maze.spread_cells(maze, 20)``, the same 20 cells for
 every agent and seed -- with zero velocity, each with its own noise seed (the
@@ -32,7 +32,7 @@ from .config import RobotRunConfig
 from .driver import STREAMS
 from .driver import evaluate as evaluate_learner
 from .parts import EvaluatedPolicy
-from .protocol import ROBOT_PROTOCOL
+from .evaluation_protocol import ROBOT_PROTOCOL
 
 EPISODES = ROBOT_PROTOCOL["eval_episodes"]  # 20
 

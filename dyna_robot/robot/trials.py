@@ -1,6 +1,6 @@
 """Playing a robot policy's evaluation trials: the one place that steps the env for an
 evaluation (``driver.evaluate``) and for the replay of a finished run
-(``robot.failures``).
+(``analysis.failures``).
 
 A trial starts where the protocol says (``starts``: reset options, e.g. the spread start
 cells, or None), with its own noise seed, and runs until the env ends it or

@@ -280,3 +280,14 @@ def check_maze(maze) -> Maze:
         raise ValueError(f"maze must be a Maze or None (the report's Fig. 2 maze), "
                          f"got {type(maze).__name__}{hint}")
     return maze
+
+
+def wall_distance(maze, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Distance (cells) from points to the nearest wall or obstacle face."""
+    n_rows, n_cols = maze.shape
+    best = np.minimum.reduce([x, y, n_cols - x, n_rows - y])
+    for r, c in zip(*np.nonzero(maze.obstacles)):
+        dx = np.maximum.reduce([c - x, np.zeros_like(x), x - (c + 1)])
+        dy = np.maximum.reduce([r - y, np.zeros_like(y), y - (r + 1)])
+        best = np.minimum(best, np.hypot(dx, dy))
+    return best

@@ -38,7 +38,7 @@ MAX_EPISODE_STEPS = 200  # the robot's trials, as the robot experiments cut them
 SHAPED = dict(observation="state", shaping="smooth", gamma=1.0, action_noise=0.1)
 
 # ... and as the robot experiments train in it: a random start at every reset
-# (``robot.protocol.ROBOT_PROTOCOL``'s start="random"; a test checks they agree).
+# (``robot.evaluation_protocol.ROBOT_PROTOCOL``'s start="random"; a test checks they agree).
 # DEVIATION (our choice, the robot evaluation protocol; every trial of the report starts
 # at S): see ``RobotRunConfig.start``
 TRAIN = dict(SHAPED, start="random")

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .protocol import THRESHOLD
+from ..robot.evaluation_protocol import THRESHOLD
 
 # DEVIATION (our choice; the protocol names no bound): a fall to half the evaluation starts or
 # fewer is a collapse, well below the threshold, so evaluation noise (20 starts: one start

@@ -1,7 +1,7 @@
 """Where a robot policy's failed trials end ("the collapse after success ... is a
 finding to explain, not to hide: measure what changes when it happens").
 
-``robot.collapse`` sets the logged quantities before and at a fall; this module looks at
+``analysis.collapse`` sets the logged quantities before and at a fall; this module looks at
 the policy itself, from a run's checkpoint. It replays the protocol's evaluation trials
 (the spread start cells, ``driver.evaluate``) twice: with the policy's mean action, as the
 evaluation does, and with actions *sampled* from the policy, as training does. For each
@@ -23,8 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..seeding import integer_seeds, spawn_streams
-from .driver import evaluation_starts
-from .trials import play_one_by_one
+from ..robot.driver import evaluation_starts
+from ..robot.trials import play_one_by_one
 
 NEAR_G = 1.0  # cells: a failed trial that ends this close to G failed on the way in
 

@@ -1,6 +1,6 @@
-"""How a robot run is scored over seeds (the robot evaluation protocol): measures of one
-run's evaluation rows (``driver.train_agent``'s metrics), and intervals of those measures
-over seeds.
+"""How a robot run is scored over seeds (the robot evaluation protocol, whose settings are
+``robot.evaluation_protocol``): measures of one run's evaluation rows
+(``driver.train_agent``'s metrics), and intervals of those measures over seeds.
 
 The report measures trials to a good path, one run at a time. With many starts
 (``RobotRunConfig.start="random"``, ``eval_starts="spread"``) an evaluation's success is a
@@ -26,35 +26,14 @@ from typing import Callable
 
 import numpy as np
 
+from ..robot.evaluation_protocol import HOLD, THRESHOLD
 from ..stats.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator
 from ..worlds.checks import integer, number
 
 STATISTICS = ("median", "iqm")
 
-# -- the robot evaluation protocol, the one place it is set --------------------------------
-# "The robot experiments train with random starts and evaluate on a fixed set of >= 20
-# start positions spread over the free cells, the same for every agent and seed"
-# (the protocol's words): every agent config of mbpo_robot, mbpo_rollout_length,
-# model_error_compounding, mpc_robot and mpc_horizon takes these settings.
-ROBOT_PROTOCOL = dict(start="random", eval_starts="spread", eval_episodes=20)
-# --quick takes the same path with a few evaluation trials (a check that it runs, not a result)
-QUICK_PROTOCOL = dict(start="random", eval_starts="spread", eval_episodes=3)
-# "with >= 5 seeds per agent (more for SAC, which is cheap)": SAC at one update
-# per step runs SAC_SEED_FACTOR times as many (its first SEEDS are the other agents' seeds)
-SEEDS = 5
-SAC_SEED_FACTOR = 2
-THRESHOLD = 0.9  # "real steps to a *sustained* 0.9"
-HOLD = 2  # "the first evaluation after which it stays >= 0.9 for two more"
-
-
-def protocol_settings(quick: bool) -> dict:
-    """The protocol's settings of a robot run config: ``ROBOT_PROTOCOL``, or
-    ``QUICK_PROTOCOL`` with --quick."""
-    return dict(QUICK_PROTOCOL if quick else ROBOT_PROTOCOL)
-
-
 def _values(rows: list[dict], key: str) -> np.ndarray:
-    """``key`` of each row as floats (None as NaN, as ``multi_seed.curve`` reads it)."""
+    """``key`` of each row as floats (None as NaN, as ``curves.curve`` reads it)."""
     return np.array([np.nan if r[key] is None else r[key] for r in rows], dtype=float)
 
 
@@ -65,7 +44,7 @@ def sustained_step(rows: list[dict], threshold: float = 0.9, hold: int = 2,
     evaluation does; a run that ends before ``hold`` more evaluations exist has not shown
     that it stays (DEVIATION, our choice: the report counts trials to a good path in one
     run; a noisy rate touches a threshold by chance, so touching it is not learning it). ``hold=0`` is the
-    first evaluation at the threshold, ``multi_seed.first_reaching``'s."""
+    first evaluation at the threshold, ``curves.first_reaching``'s."""
     hold = integer("hold", hold, minimum=0)
     good = _values(rows, key) >= threshold  # NaN (no success measured) is never good
     for i in range(len(rows) - hold):
@@ -77,7 +56,7 @@ def sustained_step(rows: list[dict], threshold: float = 0.9, hold: int = 2,
 def steps_or_budget(rows: list[dict], total_steps: int, threshold: float = 0.9, hold: int = 2,
                     key: str = "eval_success") -> tuple[float, bool]:
     """(steps, reached): ``sustained_step``, or ``total_steps`` for a run that never
-    sustained the threshold -- a lower bound on its steps, as ``multi_seed.steps_to``
+    sustained the threshold -- a lower bound on its steps, as ``curves.steps_to``
     counts a run that never reached it. Medians and IQMs over seeds of these values are
     then lower bounds too where any run is unreached."""
     step = sustained_step(rows, threshold, hold, key)
@@ -87,7 +66,7 @@ def steps_or_budget(rows: list[dict], total_steps: int, threshold: float = 0.9, 
 def reach(rows_per_seed: list[list[dict]], total_steps: int, threshold: float = THRESHOLD,
           hold: int = HOLD, x: str = "step") -> tuple[np.ndarray, np.ndarray]:
     """Per seed: ``x`` at the sustained evaluation (``sustained_step``) and whether it was
-    sustained, as ``multi_seed.steps_to`` gives them for the first evaluation at the
+    sustained, as ``curves.steps_to`` gives them for the first evaluation at the
     threshold. A run that never sustains it counts its budget ``total_steps``
     (``steps_or_budget``), or, for another ``x`` (gradient "updates"), its last row's
     value: lower bounds both."""
@@ -105,7 +84,7 @@ def success_auc(rows: list[dict], total_steps: int, key: str = "eval_success") -
     """The area under the success curve over the run's budget, divided by
     ``total_steps`` (so in [0, 1]): each evaluation's value holds until the next, the last
     one's until ``total_steps`` (a run stopped once solved keeps its last value, as
-    ``multi_seed.curve(hold_to=...)`` draws it). Before the first evaluation nothing is
+    ``curves.curve(hold_to=...)`` draws it). Before the first evaluation nothing is
     measured and nothing is counted (the driver evaluates at step 0, so nothing is lost).
     NaN where any evaluation measured no success (a task without ``is_success``)."""
     total_steps = number("total_steps", total_steps, low=0.0, low_open=True)
