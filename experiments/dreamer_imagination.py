@@ -41,7 +41,7 @@ from dyna_robot.dreamer.networks import image_target
 from dyna_robot.dreamer.frames import decode_frames, encode_frames
 from dyna_robot.dreamer.replay import FIELDS, as_tensors, random_replay
 from dyna_robot.dreamer.run import QUICK
-from dyna_robot.dreamer.world_model import WorldModel
+from dyna_robot.dreamer.world_model import RSSMWorldModel as WorldModel  # the RSSM world model
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.infra.plotting import PALETTE, save, subplots

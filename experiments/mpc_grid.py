@@ -23,7 +23,7 @@ import numpy as np
 from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.report.evaluation import spearman
 from dyna_robot.infra.experiment import Experiment, main
-from dyna_robot.mpc.grid import TableMPC
+from dyna_robot.mpc.table_mpc import TableMPC
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.report.policies import EpsilonGreedy

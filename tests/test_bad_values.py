@@ -18,7 +18,7 @@ from dyna_robot.dreamer import DreamerConfig, train
 from dyna_robot.dreamer.dyna_parts import ACT_DIM
 from dyna_robot.dreamer.replay import as_tensors, random_replay
 from dyna_robot.dreamer.rssm import RSSM
-from dyna_robot.dreamer.world_model import WorldModel
+from dyna_robot.dreamer.world_model import RSSMWorldModel
 from dyna_robot.errors import NonFiniteError
 from dyna_robot.mbpo.config import MBPOConfig
 from dyna_robot.mbpo.run import QUICK as MBPO_QUICK
@@ -304,7 +304,7 @@ def test_non_finite_logits_raise_non_finite_error_in_the_rssm():
 
 def test_a_non_finite_world_model_loss_names_the_term():
     config = DreamerConfig(**TINY)
-    model = WorldModel(config, ACT_DIM, torch.Generator().manual_seed(0))
+    model = RSSMWorldModel(config, ACT_DIM, torch.Generator().manual_seed(0))
     replay = random_replay(config, 40, np.random.SeedSequence(0))
     batch = as_tensors(replay.sample(config.batch_size, config.seq_len, np.random.default_rng(0)), "cpu")
     with torch.no_grad():

@@ -18,7 +18,7 @@ from dyna_robot.dreamer.replay import SequenceReplay
 from dyna_robot.dreamer.rssm import RSSM
 from dyna_robot.dreamer.replay import random_replay
 from dyna_robot.dreamer.run import COLUMNS, build
-from dyna_robot.dreamer.world_model import WorldModel
+from dyna_robot.dreamer.world_model import RSSMWorldModel
 from dyna_robot.dyna import run_dyna
 from dyna_robot.errors import NonFiniteError
 from dyna_robot.store.checkpoint import Checkpoint
@@ -445,7 +445,7 @@ def test_the_world_model_beats_copying_the_last_frame_and_the_mean_reward():
                            classes=8, hidden=64, layers=1, batch_size=16, seq_len=16,
                            reward_bins=41, model_lr=1e-3)
     train_data, test_data = _collect(config, 0, 3000), _collect(config, 1, 600)
-    model = WorldModel(config, ACT_DIM, torch.Generator().manual_seed(0))
+    model = RSSMWorldModel(config, ACT_DIM, torch.Generator().manual_seed(0))
     g, rng = torch.Generator().manual_seed(1), np.random.default_rng(2)
     first = None
     for _ in range(300):
@@ -598,9 +598,9 @@ def test_the_init_generator_fixes_every_weight():
     """Networks built from the same init generator are identical whatever the global torch RNG state."""
     config = DreamerConfig(**TINY)
     torch.manual_seed(0)
-    a = WorldModel(config, ACT_DIM, torch.Generator().manual_seed(0)).state_dict()
+    a = RSSMWorldModel(config, ACT_DIM, torch.Generator().manual_seed(0)).state_dict()
     torch.manual_seed(1)
-    b = WorldModel(config, ACT_DIM, torch.Generator().manual_seed(0)).state_dict()
+    b = RSSMWorldModel(config, ACT_DIM, torch.Generator().manual_seed(0)).state_dict()
     differ = [name for name in a if not torch.equal(a[name], b[name])]
     assert differ == [], f"weights not drawn from the init generator: {differ}"
     torch.manual_seed(0)
@@ -681,7 +681,7 @@ def test_a_quick_run_from_pixels_writes_finite_metrics(tmp_path):
 
 def test_a_non_finite_loss_stops_the_run_naming_the_step(tmp_path, monkeypatch):
     """A NaN world-model loss raises NonFiniteError naming the real step and keeps the last checkpoint."""
-    original = WorldModel.loss
+    original = RSSMWorldModel.loss
     calls = {"n": 0}
 
     def poisoned(self, batch, generator):
@@ -691,7 +691,7 @@ def test_a_non_finite_loss_stops_the_run_naming_the_step(tmp_path, monkeypatch):
             loss = loss * float("nan")
         return loss, metrics, features
 
-    monkeypatch.setattr(WorldModel, "loss", poisoned)
+    monkeypatch.setattr(RSSMWorldModel, "loss", poisoned)
     config = DreamerConfig(**{**TINY_RUN, "total_steps": 120, "checkpoint_every": 50})
     # updates follow real steps 50, 51, ...: the 20th comes after real step 69
     with pytest.raises(NonFiniteError, match=r"world model's loss is nan.* at real step 69 \(seed 0\)"):
@@ -770,7 +770,7 @@ def test_a_frame_of_the_mazes_aspect_is_read_by_a_cnn_of_its_shape():
     for bad in ((32, 44), (24, 24), (32, 4)):
         with pytest.raises(ValueError):
             ConvEncoder(bad, 4)
-    model = WorldModel(DreamerConfig(**TINY, observation="pixels", frame="fit"), ACT_DIM,
+    model = RSSMWorldModel(DreamerConfig(**TINY, observation="pixels", frame="fit"), ACT_DIM,
                        torch.Generator().manual_seed(0))
     batch = {"obs": torch.randint(0, 256, (2, 4, 16, 24, 3), dtype=torch.uint8),
              "action": torch.zeros(2, 4, ACT_DIM), "reward": torch.zeros(2, 4),

@@ -115,7 +115,7 @@ def test_quick_mpc_run_beats_a_random_policy_on_the_corridor(tmp_path):
 
 # -- the grid world's exhaustive search ------------------------------------------------
 from dyna_robot.report.agents import tabular_dyna_q  # noqa: E402
-from dyna_robot.mpc.grid import TableMPC  # noqa: E402
+from dyna_robot.mpc.table_mpc import TableMPC  # noqa: E402
 from dyna_robot.report.policies import EpsilonGreedy  # noqa: E402
 from dyna_robot.report.tabular import ConstantGain  # noqa: E402
 from dyna_robot.worlds import GridWorld  # noqa: E402

@@ -83,7 +83,7 @@ def test_every_part_declares_its_protocol():
     from dyna_robot.dreamer.dyna_parts import DreamerLearner, DreamerModel
     from dyna_robot.mbpo.sac_learner import SACLearner
     from dyna_robot.mpc.agent import MPCLearner
-    from dyna_robot.mpc.grid import TableMPC
+    from dyna_robot.mpc.table_mpc import TableMPC
     from dyna_robot.report.neural_model import NeuralWorldModel
     from dyna_robot.report.neural_q import NeuralQ
     from dyna_robot.report.table_model import PerfectModel, TableModel

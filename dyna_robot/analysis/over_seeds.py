@@ -28,7 +28,7 @@ import numpy as np
 
 from ..robot.evaluation_protocol import HOLD, THRESHOLD
 from ..stats.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator
-from ..worlds.checks import integer, number
+from ..worlds.validation import integer, number
 
 STATISTICS = ("median", "iqm")
 

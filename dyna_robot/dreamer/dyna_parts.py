@@ -33,7 +33,7 @@ from ..seeding import numpy_generator, torch_generator
 from .behavior import ActorCritic
 from .replay import SequenceReplay, as_tensors
 from .rssm import NonFiniteLatent
-from .world_model import WorldModel as RSSMWorldModel
+from .world_model import RSSMWorldModel
 
 ACT_DIM = 2  # the robot maze's; a Gymnasium task's is read from its action space
 

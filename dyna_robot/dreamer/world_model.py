@@ -24,7 +24,10 @@ from .networks import ConvDecoder, ConvEncoder, image_target, init_weights, mlp
 from .rssm import RSSM
 
 
-class WorldModel(nn.Module):
+class RSSMWorldModel(nn.Module):
+    """Dreamer's networks as one module (the RSSM, encoder, decoder, reward and continue
+    heads); the loop's ``RobotModel`` over it is ``dyna_parts.DreamerModel``."""
+
     def __init__(self, config, act_dim: int, generator: torch.Generator):
         super().__init__()
         self.config = config

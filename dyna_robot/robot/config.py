@@ -19,7 +19,7 @@ from typing import Callable, ClassVar
 
 import numpy as np
 
-from ..worlds.checks import choice, integer, number, probability
+from ..worlds.validation import choice, integer, number, probability
 from ..worlds.maze import dyna_maze, parse_maze, start_cells
 from ..worlds.registration import MAX_EPISODE_STEPS
 from ..worlds.robot import SHAPINGS

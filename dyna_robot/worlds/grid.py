@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..loop_parts import World
-from .checks import number, probability
+from .validation import number, probability
 from .maze import Maze, check_maze
 
 # report §3: "The robot can move UP, DOWN, RIGHT, or LEFT" -- in that order.

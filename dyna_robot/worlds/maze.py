@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .checks import integer
+from .validation import integer
 
 # report Fig. 2: start S at (2, 0), goal G at (0, 8), seven obstacles; 14 steps S -> G.
 DYNA_MAZE = """\

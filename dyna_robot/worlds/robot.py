@@ -32,7 +32,7 @@ import math
 import numpy as np
 import pymunk
 
-from .checks import choice, integer, number, probability
+from .validation import choice, integer, number, probability
 from .maze import Maze, cell_distances, check_maze, continuous_distances, parse_maze
 
 RADIUS = 0.3  # the robot's radius, in cells

@@ -27,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .checks import choice, integer, number
+from .validation import choice, integer, number
 from .maze import Maze, check_start_cell, dyna_maze, parse_maze, start_cells
 from .registration import MAX_EPISODE_STEPS  # noqa: F401  (the ids' trial length)
 from .robot import RADIUS, RobotMaze

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..loop_parts import World
-from .checks import integer
+from .validation import integer
 from .grid import MOVES, N_ACTIONS, GridWorld
 from .maze import Maze, check_maze
 from .robot import RobotMaze
