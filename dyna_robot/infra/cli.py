@@ -11,7 +11,7 @@ from pathlib import Path
 
 from . import results_page
 from .arguments import folder
-from .checkpoint import trusting
+from ..store.checkpoint import trusting
 from .experiment import (FIGURES_DIR, QUICK_DIR, _seed, parser_for, report_user_errors,
                          run_experiment, summary_line)
 from .registry import all_experiments, experiment_paths, load_experiment
