@@ -26,7 +26,7 @@ committed results (the same world, protocol and seeds).
 The collapse after success ("diagnose ... from the logged quantities"):
 ``series.<agent>.collapse`` sets the actor's entropy, V3's return scale, the critic's
 loss, the imagined return and the critic's error on real trials before a fall beside at
-it (``robot.collapse``). The contrast is a third agent from state with the first
+it (``analysis.collapse``). The contrast is a third agent from state with the first
 Dreamer settings (step sizes 1e-4, the slow critic as the returns' target), on the
 same seeds; claim 3 (ours) says which falls and why.
 """
@@ -63,7 +63,7 @@ KEYS = ("step", "updates", "eval_success", "eval_return", "train_success",
 # sizes 1e-4, the slow critic as the returns' target), from state, the rest as
 # "Dreamer, state"
 FORMER = "Dreamer, state, first settings"
-# what is set before a fall beside at it (robot.collapse): Dreamer's own logged quantities
+# what is set before a fall beside at it (analysis.collapse): Dreamer's own logged quantities
 DREAMER_QUANTITIES = ("entropy", "return_scale", "critic_loss", "imagined_return", "critic_error",
                       "train_return", "train_success", "model_loss")
 

@@ -6,22 +6,22 @@ probabilistic networks, and SAC takes G updates on batches that are 5 % real. Ba
 the same SAC with the model switched off, at one update per real step, and at MBPO's G
 updates per step (so that the update ratio alone is not mistaken for the model's gift).
 The world: the report's Fig. 2 maze as the continuous robot, with distance shaping and a
-little action noise. The robot evaluation protocol (``robot.protocol.ROBOT_PROTOCOL``): each
+little action noise. The robot evaluation protocol (``robot.evaluation_protocol.ROBOT_PROTOCOL``): each
 training trial starts in a random free cell; every 500 real steps the policy's mean
 action is evaluated from 20 fixed start cells spread over the maze, the same for every
 agent and seed, and success = the share of them that reach G within 200 steps. A run is
 scored by its real steps to a *sustained* 0.9 (the first evaluation after which success
 stays >= 0.9 for two more; a run that never sustains it counts its budget, a lower
 bound), the area under its success curve and its final success; over seeds by the median
-and IQM with bootstrap 95 % intervals (``robot.protocol.summary``, in each agent's
+and IQM with bootstrap 95 % intervals (``analysis.over_seeds.summary``, in each agent's
 ``series``). 5 seeds per agent, 10 for SAC at one update per step (cheap).
 
 The collapse after success ("measure what changes when it happens"): per agent,
 ``series.<agent>.collapse`` sets the logged quantities (temperature, entropy, critic
 loss, training success, model error) before and at each run's first fall from 0.9 to 0.5
-or under (``robot.collapse``), and ``collapsed_at_end`` replays every run that ends
+or under (``analysis.collapse``), and ``collapsed_at_end`` replays every run that ends
 fallen from its final checkpoint, with the mean and with sampled actions, and says where
-its failed trials end (``robot.failures``).
+its failed trials end (``analysis.failures``).
 
 Claims tested (MBPO's and the background notes', not the report's):
 1. the model saves real experience: MBPO sustains a success rate of 0.9 with at most a
@@ -220,7 +220,7 @@ def the_learned_model_limits_mbpo(reach, mbpo, oracle) -> dict:
 def where_collapsed_runs_fail(args, experiment, label, config, seeds, rows_per_seed) -> dict:
     """The collapse after success, from the policy: each run that reached the threshold and
     ends at ``COLLAPSE_BELOW`` or under is replayed from its final checkpoint
-    (``robot.failures``): success with the mean action and with sampled actions, and
+    (``analysis.failures``): success with the mean action and with sampled actions, and
     where its failed trials end. Runs without a checkpoint (a copy of the committed
     folders) are skipped and counted."""
     out, missing = {}, 0

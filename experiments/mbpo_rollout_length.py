@@ -6,9 +6,9 @@ number of hypothetical transitions per real step is the same for every k (400 =
 branches x k), so only how far the branches reach changes, not how much imagined
 experience the learner gets.
 
-Runs under the robot evaluation protocol (``robot.protocol.ROBOT_PROTOCOL``: random training
+Runs under the robot evaluation protocol (``robot.evaluation_protocol.ROBOT_PROTOCOL``: random training
 starts, 20 spread evaluation starts), 5 seeds per k; each k is scored by the area under
-its success curve (``robot.protocol.success_auc``), summarised over seeds by the IQM.
+its success curve (``analysis.over_seeds.success_auc``), summarised over seeds by the IQM.
 
 Claim tested (MBPO's): short rollouts (k about 5) beat long ones, because model errors
 compound along a branch.
@@ -47,7 +47,7 @@ def add_arguments(parser):
 # "Reproduced" needs an effect beyond seed noise (the verdict rules): the k
 # runs share their seeds, so k = 5 against the longest k is a paired difference of the
 # areas under the success curves, with a paired-seed majority and a bootstrap interval
-# that excludes 0 (``infra.paired``). Made stricter before the protocol run was read (the
+# that excludes 0 (``stats.paired``). Made stricter before the protocol run was read (the
 # old rule compared the IQMs alone).
 SHORT_BEATS_LONG = Rule(
     reproduced=Test("k = 5 beats the longest k beyond seed noise (a paired-seed majority and a 95% "

@@ -3,7 +3,7 @@ wrong, and whether the ensemble knows (the background notes: "errors compound",
 "contacts are where a smooth model is wrong", ensembles as an uncertainty signal).
 
 The ensembles are those ``mbpo_robot``'s MBPO runs end with, one per seed (5, under
-the robot evaluation protocol, ``robot.protocol.ROBOT_PROTOCOL``; a run is continued or made first
+the robot evaluation protocol, ``robot.evaluation_protocol.ROBOT_PROTOCOL``; a run is continued or made first
 if its checkpoint is not here). For each, held-out real trajectories are then recorded
 in a fresh world (other seeds) with uniformly random actions from random start cells,
 like the robot's first 500 steps (the trained policy reaches G in about 40 steps, too

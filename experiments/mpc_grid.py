@@ -7,7 +7,7 @@ a lookup-table model learned by trial and error, Q-hat learned by eq. (1) from r
 
 * Q-learning: no model used (N = 0, no search);
 * MPC, k = 1 .. 5: at each real step all 4^k action sequences are scored through the
-  model, bootstrapped by Q-hat at their end (``dyna_robot/mpc/grid.py``); N = 0;
+  model, bootstrapped by Q-hat at their end (``dyna_robot/mpc/table_mpc.py``); N = 0;
 * Dyna-Q, N = 50: the report's way -- no search, 50 hypothetical experiences per real step.
 
 Claim tested (ours): planning at decision time speeds learning more the further it looks

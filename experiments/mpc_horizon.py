@@ -5,9 +5,9 @@ CEM-MPC of ``mpc_robot`` with horizon k in {1, 5, 10, 20, 50}, each once as plai
 (the sum of k predicted rewards) and once adding gamma^k V(s_k), a value function learned
 by TD(0) from the real transitions.
 
-Runs under the robot evaluation protocol (``robot.protocol.ROBOT_PROTOCOL``: random training
+Runs under the robot evaluation protocol (``robot.evaluation_protocol.ROBOT_PROTOCOL``: random training
 starts, 20 spread evaluation starts), 5 seeds per setting; each setting is scored by the
-area under its success curve (``robot.protocol.success_auc``), summarised over seeds by
+area under its success curve (``analysis.over_seeds.success_auc``), summarised over seeds by
 the IQM.
 
 Claim tested (the notes'): long horizons plan on compounding model error, and a short
@@ -48,7 +48,7 @@ def add_arguments(parser):
 # "Reproduced" needs effects beyond seed noise (the verdict rules): the
 # settings share their seeds, so each comparison is a paired difference of the areas
 # under the success curves, with a paired-seed majority and a bootstrap interval that
-# excludes 0 (``infra.paired``). Made paired before the protocol run (the old rule
+# excludes 0 (``stats.paired``). Made paired before the protocol run (the old rule
 # compared the IQMs alone). "At least as good as every plain horizon": not worse than the
 # best plain one beyond noise.
 LONG_WORSE_SHORT_BOOTSTRAP_BETTER = Rule(

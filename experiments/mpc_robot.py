@@ -7,7 +7,7 @@ steps as in MBPO (refitted every 250 steps). MBPO and SAC are the runs of
 ``mbpo_robot`` (same seeds, same world), read from ``runs/mbpo_robot/`` in the output
 folder, or else from ``figures/runs/mbpo_robot/``.
 
-Runs under the robot evaluation protocol (``robot.protocol.ROBOT_PROTOCOL``: random training
+Runs under the robot evaluation protocol (``robot.evaluation_protocol.ROBOT_PROTOCOL``: random training
 starts, 20 spread evaluation starts), 5 seeds per planner; only mbpo_robot's runs of the
 same protocol are read (10 seeds of SAC, 5 of MBPO).
 

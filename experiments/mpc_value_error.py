@@ -123,7 +123,7 @@ def value_against_distance(learner, config) -> dict:
 
 
 # "Beyond seed noise" as in every claim of the project: a majority of seeds and a
-# bootstrap interval of the mean over seeds that excludes 0 (``infra.paired``, the slopes
+# bootstrap interval of the mean over seeds that excludes 0 (``stats.paired``, the slopes
 # against 0).
 BOOTSTRAP_CANCELS_SHAPING = Rule(
     reproduced=Test("V rises with the distance to G beyond seed noise at every horizon measured",

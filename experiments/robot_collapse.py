@@ -12,7 +12,7 @@ same numbers: checked against ``mbpo_robot``'s runs where they are here) with
 the cell, its distance to G, the speed, the push, the bumps, and the critic's Q(s, a) at
 the start and at the end beside the most a trial from there can still return.
 
-At each run's first fall (``robot.collapse``) it compares the fall's evaluation with the
+At each run's first fall (``analysis.collapse``) it compares the fall's evaluation with the
 last one before it at the threshold. Claims tested (ours: hypotheses, the first from the
 one replay ``mbpo_robot`` made, of MBPO's seed 1; the second and third written after a
 first look at these runs' falls, so they are descriptions checked on every run, not

@@ -115,7 +115,7 @@ def relative_drop(start, end) -> np.ndarray:
 
 # -- the claims, each with its rule ---------------------------------------------------------
 #
-# Every verdict is decided on a 95% interval over the runs (``infra.intervals``):
+# Every verdict is decided on a 95% interval over the runs (``stats.intervals``):
 # reproduced only where the interval clears the threshold, not reproduced where it lies
 # wholly on the other side, inconclusive where it straddles it.
 

@@ -130,7 +130,7 @@ def churn(greedy_actions, states) -> np.ndarray:
 
 # -- the claims, each with its rule ---------------------------------------------------------
 #
-# Every verdict is decided on a 95% interval (``infra.intervals``): reproduced only where
+# Every verdict is decided on a 95% interval (``stats.intervals``): reproduced only where
 # the interval clears the threshold, not reproduced where it lies wholly on the other
 # side, inconclusive where it straddles it. Settings with binary inputs run as lanes of
 # one batch and integer inputs in another, so two settings are compared as independent

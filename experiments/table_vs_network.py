@@ -194,7 +194,7 @@ def table_text(rows, wall_s=None) -> str:
 
 # -- the claims, each with its rule ---------------------------------------------------------
 #
-# Every verdict is decided on a 95% interval over runs (``infra.intervals``): reproduced
+# Every verdict is decided on a 95% interval over runs (``stats.intervals``): reproduced
 # only where the interval clears the threshold, not reproduced where it lies wholly on
 # the other side, inconclusive where it straddles it. The runs of two agents draw from
 # streams of their own, so agents are compared as independent samples; a network's
