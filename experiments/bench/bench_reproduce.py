@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import resource
 import subprocess
 import sys
@@ -31,6 +30,7 @@ import tempfile
 from pathlib import Path
 
 from dyna_robot import __version__
+from dyna_robot.provenance import machine
 from dyna_robot.infra.experiment import FIGURES_DIR
 from dyna_robot.infra.registry import all_experiments, experiment_paths
 
@@ -83,9 +83,8 @@ def main() -> int:
     paths = experiment_paths()
     names = [e.name for e in all_experiments() if e.group == "report"]
     rows, total = {}, 0.0
-    baseline: dict = {}
-    # RUSAGE_CHILDREN counts every waited-for child of this process, the baseline's too:
-    # the baseline runs in a process of its own, so its children are not counted here
+    # RUSAGE_CHILDREN counts the children this process has waited for: the baseline's
+    # process is waited for only after our experiments, so its CPU never enters theirs
     worker = None
     if args.baseline is not None:
         worker = subprocess.Popen([sys.executable, __file__, "--baseline-only", args.baseline],
@@ -104,7 +103,7 @@ def main() -> int:
     print(f"{'all report experiments':28s} {total:7.1f} CPU-s  (target <= {TARGET_CPU_S:.0f}: "
           f"{'met' if met else 'MISSED'})")
     record = {"cpu_s": rows, "total_cpu_s": round(total, 2), "target_cpu_s": TARGET_CPU_S,
-              "met": met, "machine": platform.platform(), "version": __version__}
+              "met": met, "machine": machine(), "version": __version__}
     if worker is not None:
         stdout, _ = worker.communicate()
         if worker.returncode != 0:
