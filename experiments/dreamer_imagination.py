@@ -43,7 +43,7 @@ from dyna_robot.dreamer.replay import FIELDS, as_tensors, random_replay
 from dyna_robot.dreamer.run import QUICK
 from dyna_robot.dreamer.world_model import RSSMWorldModel as WorldModel  # the RSSM world model
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized, sized_arg
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.seeding import numpy_generator, spawn_streams, torch_generator
 
@@ -285,7 +285,7 @@ def run(args) -> dict:
     train_steps, test_steps = sized(args, quick=(400, 200), full=(6000, 1500))
     # 4500 updates (the first Dreamer settings' run: 3000), about 26 CPU-minutes; at 600 the decoder
     # drew no robot yet, at 1500 a blurred one that lagged the real robot
-    updates = args.updates if args.updates is not None else sized(args, quick=20, full=4500)
+    updates = sized_arg(args, "updates", quick=20, full=4500)
     torch.set_num_threads(1)
     # (a stream added at the end leaves the others' draws as they were)
     streams = spawn_streams(args.seed, ("train_replay", "test_replay", "model_init", "model_sample",

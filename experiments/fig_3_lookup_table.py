@@ -36,7 +36,7 @@ from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q, random_
 from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats.intervals import describe
-from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized, sized_arg
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials as run_dyna_by_trial
@@ -257,12 +257,10 @@ def optimal_expected_steps(world, gamma=GAMMA) -> float:
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=6, full=30)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=8, full=30)
+    runs = sized_arg(args, "runs", quick=6, full=30, least=2)
+    n_trials = sized_arg(args, "trials", quick=8, full=30, least=3)
     literal_runs = sized(args, quick=3, full=10) if args.runs is None else max(2, runs // 3)
     literal_trials = sized(args, quick=3, full=LITERAL_TRIALS)
-    if runs < 2 or n_trials < 3:
-        raise ValueError("--runs must be >= 2 and --trials >= 3")
     rng = np.random.default_rng(args.seed)
     optimum = shortest_path_length(dyna_maze())
     worlds = {"deterministic": GridWorld(), "random": GridWorld(p=P_RANDOM)}

@@ -40,7 +40,7 @@ from dyna_robot.report.neural_dyna import (MAX_STEPS, N_PLANNING, REPORT_NETWORK
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.stats import intervals
 from dyna_robot.stats.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator, independent_difference
-from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized, sized_arg
 from dyna_robot.worlds import GridWorldPerLane
 
 P_VALUES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5)
@@ -220,10 +220,8 @@ def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps, n_tri
 def run(args, agents=AGENTS) -> dict:
     # 50 runs per P (30 before: "P = 1 is the worst" was inconclusive on one of three
     # master seeds); the contrast network's runs left this script, which pays for them
-    runs = args.runs if args.runs is not None else sized(args, quick=2, full=50)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=3, full=8)
-    if runs < 1 or n_trials < 2:
-        raise ValueError("--runs must be >= 1 and --trials >= 2")
+    runs = sized_arg(args, "runs", quick=2, full=50, least=1)
+    n_trials = sized_arg(args, "trials", quick=3, full=8, least=2)
     ps = sized(args, quick=QUICK_P, full=P_VALUES)
     rng = np.random.default_rng(args.seed)
     series, claims = {}, []

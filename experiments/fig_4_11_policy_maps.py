@@ -27,7 +27,7 @@ from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim,
 from dyna_robot.report.neural_dyna import is_ours, POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.stats import intervals
-from dyna_robot.infra.rules import Rule, above, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, claim_by_rule, sized_arg
 from dyna_robot.report.policy_map import best_actions, draw_policy_map, policy_map_text
 from dyna_robot.worlds import GridWorld
 
@@ -90,9 +90,7 @@ def the_policy_leads_to_g_after_5_trials(label, greedy5, ours=False) -> dict:
 
 
 def run(args, agents=AGENTS) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=3, full=RUNS)
-    if runs < 1:
-        raise ValueError("--runs must be >= 1")
+    runs = sized_arg(args, "runs", quick=3, full=RUNS, least=1)
     world = GridWorld(p=1.0, bump_reward=-1.0)
     rng = np.random.default_rng(args.seed)
     free = world.nonterminal_states

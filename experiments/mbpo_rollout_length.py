@@ -20,7 +20,7 @@ import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.stats.paired import describe, paired_difference
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized, sized_arg
 from dyna_robot.mbpo import MBPOConfig
 from dyna_robot.mbpo.run import QUICK
 from dyna_robot.analysis.curves import columns, curve, rows_of, timing_of
@@ -82,7 +82,7 @@ def short_rollouts_beat_long_ones(rows, auc, mean_auc, final, lengths, budget, s
 def run(args) -> dict:
     seeds = seeds_of(args, full=SEEDS)
     base = {**sized(args, quick=dict(QUICK), full={}), **protocol_settings(args.quick)}
-    steps = args.steps if args.steps is not None else sized(args, quick=200, full=3000)
+    steps = sized_arg(args, "steps", quick=200, full=3000)
     lengths = sized(args, quick=(1, 5, 20), full=LENGTHS)
     per_step = sized(args, quick=40, full=TRANSITIONS_PER_STEP)
     configs = {f"k = {k}": MBPOConfig(**{**base, "total_steps": steps, "device": args.device,

@@ -28,7 +28,7 @@ import torch
 
 from dyna_robot.report.evaluation import spearman
 from dyna_robot.infra.experiment import Experiment, main
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized, sized_arg
 from dyna_robot.mbpo import MBPOConfig, train
 from dyna_robot.mbpo.run import QUICK, load_run
 from dyna_robot.infra.robot_runs import runs_dir, seeds_of
@@ -182,7 +182,7 @@ def disagreement_predicts_error(errors, spreads) -> dict:
 def run(args) -> dict:
     base = sized(args, quick=dict(QUICK), full={})
     steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
-    n_traj = args.trajectories if args.trajectories is not None else sized(args, quick=4, full=40)
+    n_traj = sized_arg(args, "trajectories", quick=4, full=40)
     # mbpo_robot's MBPO settings, the protocol's included, so its runs are these runs
     config = MBPOConfig(**{**base, **protocol_settings(args.quick), "total_steps": steps})
     seeds = seeds_of(args, full=SEEDS)  # mbpo_robot's MBPO seeds

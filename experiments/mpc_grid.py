@@ -25,7 +25,7 @@ from dyna_robot.report.evaluation import spearman
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.mpc.table_mpc import TableMPC
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized, sized_arg
 from dyna_robot.report.policies import EpsilonGreedy
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials
@@ -67,10 +67,8 @@ def planning_further_ahead_speeds_learning(series, horizons, n_trials) -> dict:
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=4, full=30)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=4, full=20)
-    if runs < 1 or n_trials < 2:
-        raise ValueError("--runs must be >= 1 and --trials >= 2")
+    runs = sized_arg(args, "runs", quick=4, full=30, least=1)
+    n_trials = sized_arg(args, "trials", quick=4, full=20, least=2)
     horizons = sized(args, quick=(1, 2, 3), full=(1, 2, 3, 4, 5))
     world = GridWorld()
     rng = np.random.default_rng(args.seed)

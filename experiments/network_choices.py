@@ -56,7 +56,7 @@ from dyna_robot.infra.experiment import (INCONCLUSIVE, NOT_REPRODUCED, REPRODUCE
 from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.registry import experiment_module
-from dyna_robot.infra.rules import sized
+from dyna_robot.infra.rules import sized, sized_arg
 from dyna_robot.report.encodings import TARGET_CODES
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                              network_scale)
@@ -266,9 +266,7 @@ def _interval_text(c: dict) -> str:
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=QUICK_RUNS, full=RUNS)
-    if runs < 1:
-        raise ValueError("--runs must be >= 1")
+    runs = sized_arg(args, "runs", quick=QUICK_RUNS, full=RUNS, least=1)
     seeds, cycles = network_scale(args)
     world = GridWorld(p=1.0, bump_reward=-1.0)  # §4.1: walls and obstacles give -1
     # the §4.3 system under every setting and schedule

@@ -23,7 +23,7 @@ from dyna_robot.infra.experiment import FUTURE_WORK, Experiment, Progress, claim
 from dyna_robot.stats.intervals import describe
 from dyna_robot.stats.paired import independent_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import all_of, below, sized
+from dyna_robot.infra.rules import all_of, below, sized_arg
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials
@@ -77,10 +77,8 @@ def the_robot_is_learned_as_the_grid(series, robot, n_trials, optimum, seed) -> 
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=2, full=10)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=3, full=20)
-    if runs < 2 or n_trials < 2:
-        raise ValueError("--runs must be >= 2 and --trials >= 2")
+    runs = sized_arg(args, "runs", quick=2, full=10, least=2)
+    n_trials = sized_arg(args, "trials", quick=3, full=20, least=2)
     rng = np.random.default_rng(args.seed)
     optimum = shortest_path_length(dyna_maze())
     worlds = {"grid world": GridWorld(), "pymunk robot": RobotGridWorld(runs, seed=args.seed)}

@@ -36,7 +36,7 @@ from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats import intervals
 from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import Rule, all_of, below, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, all_of, below, claim_by_rule, sized_arg
 from dyna_robot.report.agents import tabular_dyna_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
 from dyna_robot.report.policies import Boltzmann
@@ -155,10 +155,8 @@ def the_gain_sequence_settles(movement, moves, still_falling, paths) -> dict:
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=4, full=30)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=6, full=30)
-    if runs < 2 or n_trials < 4:
-        raise ValueError("--runs must be >= 2 and --trials >= 4")
+    runs = sized_arg(args, "runs", quick=4, full=30, least=2)
+    n_trials = sized_arg(args, "trials", quick=6, full=30, least=4)
     world = GridWorld(p=P_RANDOM)
     q_star = optimal_q(world, GAMMA, p=P_RANDOM)
     checkpoints = (n_trials // 3, 2 * n_trials // 3, n_trials)

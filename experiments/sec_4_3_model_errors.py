@@ -28,7 +28,7 @@ from dyna_robot.report.neural_dyna import is_ours, REPORT_NETWORK, REPORT_NETWOR
 from dyna_robot.infra.plotting import subplots
 from dyna_robot.stats import intervals
 from dyna_robot.stats.paired import paired_difference
-from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized_arg
 from dyna_robot.worlds import GridWorld
 from dyna_robot.worlds.maze import cell_distances
 
@@ -97,9 +97,7 @@ def the_model_is_corrected_where_it_matters(label, on_path, off_path, seed, ours
 
 
 def run(args, agents=AGENTS) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=3, full=100)
-    if runs < 1:
-        raise ValueError("--runs must be >= 1")
+    runs = sized_arg(args, "runs", quick=3, full=100, least=1)
     world = GridWorld(p=1.0, bump_reward=-1.0)
     rng = np.random.default_rng(args.seed)
     states = world.nonterminal_states

@@ -47,7 +47,7 @@ from dyna_robot.report.neural_dyna import (is_ours, LOOKUP_TABLE, MAX_STEPS, N_P
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.stats import intervals
 from dyna_robot.stats.paired import paired_difference
-from dyna_robot.infra.rules import Rule, Test, above, all_of, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, Test, above, all_of, claim_by_rule, sized_arg
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 # the report's network under its own §4 procedure comes last, so the shared generator
@@ -232,10 +232,8 @@ def story_claims(name: str, steps: np.ndarray, m: dict, always_moves_share: floa
 
 
 def run(args, agents=AGENTS) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=4, full=RUNS)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=4, full=10)
-    if runs < 1 or n_trials < 3:
-        raise ValueError("--runs must be >= 1 and --trials >= 3")
+    runs = sized_arg(args, "runs", quick=4, full=RUNS, least=1)
+    n_trials = sized_arg(args, "trials", quick=4, full=10, least=3)
     world = GridWorld(p=1.0, bump_reward=-1.0)  # §4.1: walls and obstacles give -1
     rng = np.random.default_rng(args.seed)
     series, claims = {}, []

@@ -43,7 +43,7 @@ from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
 from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized_arg
 from dyna_robot.report.neural_q import (SECTION_5_GAMMA, SECTION_5_MAX_STEPS, SECTION_5_N_HYPOTHETICAL,
                                         SECTION_5_TEMPERATURE)
 from dyna_robot.report.policies import Boltzmann
@@ -284,10 +284,8 @@ def rare_actions_are_learned_slowly(updates_per_action, q, q_star, free, seed) -
 def run(args) -> dict:
     # 80 runs (40 before: the unlearning share and the LEFT/DOWN error difference were
     # inconclusive on one of three master seeds)
-    runs = args.runs if args.runs is not None else sized(args, quick=2, full=80)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=4, full=REPORT_TRIALS)
-    if runs < 1 or n_trials < 2:
-        raise ValueError("--runs must be >= 1 and --trials >= 2")
+    runs = sized_arg(args, "runs", quick=2, full=80, least=1)
+    n_trials = sized_arg(args, "trials", quick=4, full=REPORT_TRIALS, least=2)
     world = GridWorld(p=1.0)  # §3: reward 1 at G, 0 otherwise
     rng = np.random.default_rng(args.seed)
     model, learner = table_model_neural_q(world, runs, policy=POLICY, gamma=GAMMA, rng=rng,

@@ -53,7 +53,7 @@ from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats.paired import describe, independent_difference, paired_difference
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized, sized_arg
 from dyna_robot.report.agents import table_model_neural_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
 from dyna_robot.report.neural_q import (SECTION_5_GAMMA as GAMMA, SECTION_5_MAX_STEPS as MAX_STEPS,
@@ -208,10 +208,8 @@ def states_near_g_stabilise(diff, near, far, right, p_near, p_far, seed) -> dict
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=2, full=10)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=6, full=60)
-    if runs < 2 or n_trials < 4:
-        raise ValueError("--runs must be >= 2 and --trials >= 4")
+    runs = sized_arg(args, "runs", quick=2, full=10, least=2)
+    n_trials = sized_arg(args, "trials", quick=6, full=60, least=4)
     settings = sized(args, quick=QUICK_SETTINGS, full=SETTINGS)
     world = GridWorld(p=1.0)  # §3/§5: reward 1 at G, 0 otherwise
     streams = np.random.SeedSequence(args.seed).spawn(2)  # binary batch, integer batch

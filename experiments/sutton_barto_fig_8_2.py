@@ -23,7 +23,7 @@ from dyna_robot.dyna import run_dyna
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.stats.intervals import describe
 from dyna_robot.stats.paired import LEVEL, bootstrap_generator
-from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized_arg
 from dyna_robot.report.policies import EpsilonGreedy
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.worlds import GridWorld
@@ -131,9 +131,9 @@ def differences(steps_by_n: dict, seed: int, n_bootstrap: int = 2000) -> dict:
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=5, full=30)
-    if runs < 1 or args.episodes < 1:
-        raise ValueError("--runs and --episodes must be at least 1")
+    runs = sized_arg(args, "runs", quick=5, full=30, least=1)
+    if args.episodes < 1:
+        raise ValueError("--episodes must be at least 1")
     rng = np.random.default_rng(args.seed)
     world = GridWorld()
     n_hypothetical = np.repeat(PLANNING_STEPS, runs)  # all runs of all n in one batch

@@ -47,7 +47,7 @@ from dyna_robot.infra.experiment import FUTURE_WORK, UNTESTABLE, Experiment, Pro
 from dyna_robot.stats.paired import independent_difference, paired_difference
 from dyna_robot.report.neural_dyna import BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import Rule, above, any_of, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, any_of, claim_by_rule, sized_arg
 from dyna_robot.seeding import numpy_generator, spawn_streams
 from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials
@@ -409,10 +409,8 @@ def run_compositions(args, agents) -> tuple[dict, list, list, int, int]:
     rows, wall seconds per row, runs, trials)."""
     # 20 runs per agent and world (10 before: "a network model improves on the table" was
     # inconclusive on one of three master seeds)
-    runs = args.runs if args.runs is not None else sized(args, quick=2, full=20)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=2, full=20)
-    if runs < 1 or n_trials < 2:
-        raise ValueError("--runs must be >= 1 and --trials >= 2")
+    runs = sized_arg(args, "runs", quick=2, full=20, least=1)
+    n_trials = sized_arg(args, "trials", quick=2, full=20, least=2)
     worlds = (("P=1", 1.0), (f"P={P_RANDOM:g}", P_RANDOM))
     # each (world, agent) draws from its own stream of the seed, keyed by its label, so
     # adding or removing an agent or a world changes no other one's numbers

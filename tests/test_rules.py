@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dyna_robot.infra.experiment import NOT_REPRODUCED, PARTLY, REPRODUCED
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized, sized_arg
 
 RULE = Rule(
     reproduced=Test("the drop is >= {big:.0%} and above the control's",
@@ -40,6 +40,19 @@ def test_sized_picks_the_quick_or_the_full_size():
     assert sized(Args, quick=3, full=30) == 3
     Args.quick = False
     assert sized(Args, quick=3, full=30) == 30
+
+
+def test_sized_arg_takes_the_command_line_value_else_the_sized_default():
+    from argparse import Namespace
+    assert sized_arg(Namespace(quick=True, runs=None), "runs", quick=2, full=40) == 2
+    assert sized_arg(Namespace(quick=False, runs=None), "runs", quick=2, full=40) == 40
+    assert sized_arg(Namespace(quick=True, runs=7), "runs", quick=2, full=40, least=2) == 7
+
+
+def test_sized_arg_refuses_a_value_below_its_least_naming_the_flag():
+    from argparse import Namespace
+    with pytest.raises(ValueError, match="--n-trials must be at least 3, got 2"):
+        sized_arg(Namespace(quick=False, n_trials=2), "n_trials", quick=4, full=10, least=3)
 
 
 def test_independent_difference_separates_shifted_samples_and_not_equal_ones():

@@ -220,3 +220,17 @@ def sized(args, *, quick, full):
     """The experiment's size: ``quick`` with --quick (a check that it runs), else
     ``full`` (the committed full-scale run)."""
     return quick if args.quick else full
+
+
+def sized_arg(args, name: str, *, quick, full, least: int | None = None):
+    """A sized count of the command line: ``args.<name>`` where it was given, else the
+    :func:`sized` default (``quick`` with --quick, else ``full``); below ``least`` it is
+    refused with a ValueError naming the flag (the experiment's statistics need that
+    many runs or trials)."""
+    value = getattr(args, name)
+    if value is None:
+        value = sized(args, quick=quick, full=full)
+    if least is not None and value < least:
+        flag = "--" + name.replace("_", "-")
+        raise ValueError(f"{flag} must be at least {least}, got {value}")
+    return value
