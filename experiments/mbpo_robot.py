@@ -64,6 +64,17 @@ def add_arguments(parser):
     add_sweep_arguments(parser)
 
 
+# the compared agents' names (``agents``'s keys), by which ``compare`` picks them
+MBPO = "MBPO"
+ORACLE = "MBPO, simulator as model"
+SAC_1 = "SAC, G = 1"
+
+
+def sac_at(g: int) -> str:
+    """The name of the model-free SAC at MBPO's ``g`` updates per real step."""
+    return f"SAC, G = {g}"
+
+
 def agents(args, world: dict | None = None, simulator: bool = True) -> dict[str, MBPOConfig]:
     """The compared agents, in the robot world with ``world``'s settings changed (none:
     the shaped world of this experiment); ``simulator``: with MBPO on the simulator."""
@@ -71,15 +82,15 @@ def agents(args, world: dict | None = None, simulator: bool = True) -> dict[str,
     steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
     common = {**base, **protocol_settings(args.quick), "device": args.device, **(world or {})}
     g = MBPOConfig(**common).updates_per_step
-    oracle = {"MBPO, simulator as model": MBPOConfig(**{**common, "world_model": "simulator",
-                                                        "total_steps": max(steps // 2, 1),
-                                                        "rollout_batch": sized(args, quick=16, full=100)})}
+    oracle = {ORACLE: MBPOConfig(**{**common, "world_model": "simulator",
+                                   "total_steps": max(steps // 2, 1),
+                                   "rollout_batch": sized(args, quick=16, full=100)})}
     return {
-        "MBPO": MBPOConfig(**{**common, "total_steps": steps}),
+        MBPO: MBPOConfig(**{**common, "total_steps": steps}),
         **(oracle if simulator else {}),
-        f"SAC, G = {g}": MBPOConfig(**{**common, "total_steps": steps, "use_model": False}),
-        "SAC, G = 1": MBPOConfig(**{**common, "use_model": False, "updates_per_step": 1,
-                                    "total_steps": steps + sized(args, quick=100, full=10_000)}),
+        sac_at(g): MBPOConfig(**{**common, "total_steps": steps, "use_model": False}),
+        SAC_1: MBPOConfig(**{**common, "use_model": False, "updates_per_step": 1,
+                               "total_steps": steps + sized(args, quick=100, full=10_000)}),
     }
 
 
@@ -246,9 +257,8 @@ def compare(args, experiment: str, configs: dict[str, MBPOConfig]) -> dict:
     """Run ``configs`` (``agents``'s, with or without the simulator run) under the protocol
     and decide the claims; the runs go to ``runs/<experiment>``."""
     seeds = seeds_of(args, full=SEEDS)
-    labels = list(configs)
-    mbpo, sac_g, sac_1 = labels[0], labels[-2], labels[-1]
-    oracle = labels[1] if len(labels) == 4 else None
+    mbpo, sac_g, sac_1 = MBPO, sac_at(configs[MBPO].updates_per_step), SAC_1
+    oracle = ORACLE if ORACLE in configs else None
     # "more for SAC, which is cheap"; the others' seeds are its first ones
     seeds_per_agent = {label: seeds for label in configs}
     seeds_per_agent[sac_1] = seeds_of(args, full=SEEDS, times=SAC_SEED_FACTOR)

@@ -42,7 +42,7 @@ from dyna_robot.infra.robot_runs import finished_runs_dir, run_agents, run_dir_o
 from dyna_robot.robot.evaluation_protocol import SAC_SEED_FACTOR, SEEDS, THRESHOLD
 
 BASE = experiment_module("mbpo_robot")
-AGENT = "SAC, G = 1"
+AGENT = BASE.SAC_1
 # DEVIATION (our rule): "one place" = the most common end cell of the failed trials holds
 # at least half of them; a claim holds when it holds in a majority of the falls
 ONE_PLACE = 0.5

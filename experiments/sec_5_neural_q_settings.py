@@ -85,8 +85,9 @@ SETTINGS = (DEFAULT,
             QSetting("5 hidden", hidden=5), QSetting("20 hidden", hidden=20),
             QSetting("MOM 0", momentum=0.0), QSetting("MOM 0.9", momentum=0.9),
             QSetting("integer inputs", inputs="integer"))
-QUICK_SETTINGS = (SETTINGS[0], SETTINGS[2], SETTINGS[-1])
 LARGE_ETA = "eta 0.2"  # claim 1's contrast to eta 0.05
+SETTING_NAMED = {setting.label: setting for setting in SETTINGS}
+QUICK_SETTINGS = tuple(SETTING_NAMED[label] for label in (DEFAULT.label, LARGE_ETA, "integer inputs"))
 
 
 def add_arguments(parser):
@@ -289,7 +290,7 @@ def plot(record, path):
         ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
         ax.set_title(name, fontsize=9)
     ax = axes[0, 2]
-    d = series[labels[0]]
+    d = series[DEFAULT.label]
     for j, (key, name) in enumerate((("churn_near_G", "near G"), ("churn_free_space", "free space"))):
         v = np.asarray(d[key], dtype=float)
         ax.scatter(np.full(len(v), j) + np.linspace(-0.1, 0.1, len(v)), v, color=PALETTE[j], label=name)
