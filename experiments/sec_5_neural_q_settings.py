@@ -53,7 +53,7 @@ from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats.paired import describe, independent_difference, paired_difference
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized
+from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized, sized_arg
 from dyna_robot.report.agents import table_model_neural_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
 from dyna_robot.report.neural_q import (SECTION_5_GAMMA as GAMMA, SECTION_5_MAX_STEPS as MAX_STEPS,
@@ -85,8 +85,9 @@ SETTINGS = (DEFAULT,
             QSetting("5 hidden", hidden=5), QSetting("20 hidden", hidden=20),
             QSetting("MOM 0", momentum=0.0), QSetting("MOM 0.9", momentum=0.9),
             QSetting("integer inputs", inputs="integer"))
-QUICK_SETTINGS = (SETTINGS[0], SETTINGS[2], SETTINGS[-1])
 LARGE_ETA = "eta 0.2"  # claim 1's contrast to eta 0.05
+SETTING_NAMED = {setting.label: setting for setting in SETTINGS}
+QUICK_SETTINGS = tuple(SETTING_NAMED[label] for label in (DEFAULT.label, LARGE_ETA, "integer inputs"))
 
 
 def add_arguments(parser):
@@ -208,10 +209,8 @@ def states_near_g_stabilise(diff, near, far, right, p_near, p_far, seed) -> dict
 
 
 def run(args) -> dict:
-    runs = args.runs if args.runs is not None else sized(args, quick=2, full=10)
-    n_trials = args.trials if args.trials is not None else sized(args, quick=6, full=60)
-    if runs < 2 or n_trials < 4:
-        raise ValueError("--runs must be >= 2 and --trials >= 4")
+    runs = sized_arg(args, "runs", quick=2, full=10, least=2)
+    n_trials = sized_arg(args, "trials", quick=6, full=60, least=4)
     settings = sized(args, quick=QUICK_SETTINGS, full=SETTINGS)
     world = GridWorld(p=1.0)  # §3/§5: reward 1 at G, 0 otherwise
     streams = np.random.SeedSequence(args.seed).spawn(2)  # binary batch, integer batch
@@ -291,7 +290,7 @@ def plot(record, path):
         ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
         ax.set_title(name, fontsize=9)
     ax = axes[0, 2]
-    d = series[labels[0]]
+    d = series[DEFAULT.label]
     for j, (key, name) in enumerate((("churn_near_G", "near G"), ("churn_free_space", "free space"))):
         v = np.asarray(d[key], dtype=float)
         ax.scatter(np.full(len(v), j) + np.linspace(-0.1, 0.1, len(v)), v, color=PALETTE[j], label=name)
