@@ -143,3 +143,21 @@ def test_model_errors_decide_on_paired_differences_over_runs():
     e = rng.normal(0, 0.05, 30)
     wobble = np.vstack([start, *(start * 0.8 + e - e.mean() for _ in range(4))])
     assert verdict(falls, wobble) == "inconclusive"
+
+
+@pytest.mark.parametrize("name", ["sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p",
+                                  "fig_4_11_policy_maps", "sec_4_3_model_errors", "table_vs_network"])
+def test_no_report_experiment_runs_the_contrast_network(name):
+    """The contrast network (never run by the report) lives in contrast_network only: a report
+    script's own agents leave it out, and its CONTRAST_AGENTS hold it for contrast_network."""
+    module = experiment_module(name)
+    from dyna_robot.report.neural_dyna import TRAINED_NETWORK
+
+    def is_contrast(agent):
+        return getattr(agent, "label", None) == TRAINED_NETWORK.label or (
+            getattr(agent, "network_model", {}).get("hidden") == list(TRAINED_NETWORK.hidden)
+            or getattr(agent, "network_model", {}).get("hidden") == TRAINED_NETWORK.hidden)
+
+    assert not any(is_contrast(a) for a in module.AGENTS)
+    assert any(is_contrast(a) for a in module.CONTRAST_AGENTS)
+    assert experiment_module("contrast_network").SOURCES.count(name) == 1

@@ -36,9 +36,16 @@ from dyna_robot.infra.registry import all_experiments, experiment_paths
 
 TARGET_CPU_S = 600.0
 ROOT = Path(__file__).resolve().parents[2]
-# report-group CPU-s recorded on an idle machine, by commit: c1000cb's 827 CPU-s is the
-# figure the verdict-interval work set its 600 CPU-s target against
-IDLE_BASELINES = {"c1000cb": 827.15}
+# commits whose own figures/bench_reproduce.json was measured on an idle machine (their
+# commit messages say so): c1000cb's is the cost the 600 CPU-s target was set against
+IDLE_BASELINES = ("c1000cb",)
+
+
+def recorded_cpu_s(rev: str) -> float:
+    """The report group's CPU-s that commit ``rev`` recorded in its bench_reproduce.json."""
+    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:figures/bench_reproduce.json"],
+                          check=True, capture_output=True, text=True).stdout
+    return float(json.loads(text)["total_cpu_s"])
 
 
 def child_cpu_seconds(cmd: list[str], env: dict | None = None) -> float:
@@ -113,8 +120,8 @@ def main() -> int:
         record["baseline"] = {"rev": args.baseline, "total_cpu_s": round(base, 2),
                               "ratio": round(ratio, 3)}
         print(f"{'baseline ' + args.baseline:28s} {base:7.1f} CPU-s  (ours / baseline = {ratio:.3f})")
-        idle = next((v for k, v in IDLE_BASELINES.items() if args.baseline.startswith(k)), None)
-        if idle is not None:
+        if any(args.baseline.startswith(k) for k in IDLE_BASELINES):
+            idle = recorded_cpu_s(args.baseline)
             scaled = ratio * idle
             record["baseline"].update(idle_cpu_s=idle, scaled_cpu_s=round(scaled, 1))
             record["met"] = met = scaled <= TARGET_CPU_S
