@@ -194,3 +194,24 @@ def test_a_lane_that_diverges_mid_run_stops_when_its_trial_ends():
     first = stopped[1].argmax()
     assert stopped[1, first:].all() and (result.steps_per_trial[1, first:] == 0).all()
     assert not stopped[0].any() and (result.steps_per_trial[0] > 0).all()
+
+
+@pytest.mark.parametrize("temperature", [0.05, 1.0])
+def test_the_compiled_choice_draws_what_the_policy_draws(temperature):
+    """NeuralQ.act (Q-hat(x, .) and the Boltzmann choice in one compiled call) takes the
+    same uniform draws and gives the same actions as Boltzmann.choose on Q-hat(x, .)."""
+    import copy
+
+    from dyna_robot.worlds import GridWorld
+
+    world = GridWorld(p=1.0)
+    policy = Boltzmann(temperature)
+    _, learner = table_model_neural_q(world, 6, policy=policy, gamma=0.9,
+                                      rng=np.random.default_rng(3), inputs="binary")
+    lanes = np.repeat(np.arange(6), 50)
+    states = np.random.default_rng(4).integers(0, world.n_states, len(lanes))
+    twin = copy.deepcopy(learner.rng)
+    expected = policy.choose(learner.values(lanes, states), twin)
+    assert np.array_equal(learner.act(lanes, states), expected)
+    assert learner.rng.random() == twin.random()  # the same number of draws taken
+    assert len(set(expected.tolist())) > 1  # not one action throughout
