@@ -14,6 +14,10 @@ Claims tested (report §4.3):
    a negative reward. ... This 'false' teaching, increases the initial walk of the robot.
    The increase in the initial walk, increases the number of training samples shown to
    the network, which improves the world model."
+4. (§4) "a neural network should be able to model a world which is stochastic ... [our
+   experiments] demonstrate the ability of neural networks to perform adequately ... in
+   the case of a stochastic world": at P = 0.8 the greedy path after the last trial is
+   near-optimal (<= 17 steps) in more than half of the runs.
 Claim 1 is judged on the figure's own quantity, path length (the steps of the last
 trial): P = 1 against each other P, a difference of means over independent runs with its
 bootstrap 95% interval. Convergence (claim 2) is measured by the trials until the greedy
@@ -34,9 +38,10 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.report.evaluation import spearman
-from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
 from dyna_robot.report.neural_dyna import (MAX_STEPS, N_PLANNING, REPORT_NETWORK, REPORT_NETWORK_S4,
-                                           TRAINED_NETWORK, is_ours, run_agent, training_stops)
+                                           TRAINED_NETWORK, is_ours, naming_choices, run_agent,
+                                           training_stops)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.stats import intervals
 from dyna_robot.stats.paired import LEVEL, N_BOOTSTRAP, bootstrap_generator, independent_difference
@@ -208,13 +213,41 @@ def noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, model_e
         measure="rho_walk", role="ours" if ours else None)
 
 
-def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps, n_trials: int,
-                 seed: int, ours: bool = False) -> list[dict]:
-    """The three claims for one network agent."""
+# report §4: "a neural network should be able to model a world which is stochastic. We
+# have designed experiments that demonstrate the ability of neural networks to perform
+# adequately ... in the case of a stochastic world." Read at P = 0.8 (the random world of
+# the package's other stochastic checks): the greedy path after the last trial, followed
+# in the deterministic maze, takes <= CLOSE steps in more than half of the runs (Wilson).
+# DEVIATION: "adequately" as the near-optimal share of the §4.3 claims is ours.
+ADEQUATE_P = 0.8
+ADEQUATE = Rule(above("close", 0.5, f"at P = {ADEQUATE_P:g} the greedy path after the last "
+                                    f"trial takes <= {CLOSE} steps in more than "
+                                    "{threshold:.0%} of the runs"))
+
+
+def adequate_in_a_stochastic_world(name, ps, final_greedy, n_trials, ours=False) -> dict:
+    """4. The network world model performs adequately in a stochastic world (P = 0.8)."""
+    text = (f"{'(ours) ' * ours}{name}: the network world model performs adequately in a "
+            f"stochastic world (P = {ADEQUATE_P:g}).")
+    shares = ", ".join(f"P {p:g}: {100 * np.mean(g <= CLOSE):.0f}%" for p, g in zip(ps, final_greedy))
+    evidence = (f"greedy path after trial {n_trials} <= {CLOSE} steps (followed in the "
+                f"deterministic maze) in {shares} of the runs")
+    if ADEQUATE_P not in ps:
+        return claim(text, UNTESTABLE, evidence + f"; P = {ADEQUATE_P:g} was not run",
+                     role="ours" if ours else None)
+    close = final_greedy[list(ps).index(ADEQUATE_P)] <= CLOSE
+    return claim_by_rule(text, ADEQUATE, {"close": intervals.share(close)}, evidence,
+                         role="ours" if ours else None)
+
+
+def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps, final_greedy,
+                 n_trials: int, seed: int, ours: bool = False) -> list[dict]:
+    """The four claims for one network agent."""
     return [the_deterministic_world_is_the_worst(name, ps, last_steps, conv, n_trials, seed, ours),
             noise_helps_to_converge(name, ps, conv, n_trials, seed, ours),
             noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, model_error,
-                                                           seed, ours)]
+                                                           seed, ours),
+            adequate_in_a_stochastic_world(name, ps, final_greedy, n_trials, ours)]
 
 
 def run(args, agents=AGENTS) -> dict:
@@ -226,7 +259,7 @@ def run(args, agents=AGENTS) -> dict:
     rng = np.random.default_rng(args.seed)
     series, claims = {}, []
     for agent in agents:
-        entry, conv, walks, errors, last = {"short": agent.short}, [], [], [], []
+        entry, conv, walks, errors, last, final = {"short": agent.short}, [], [], [], [], []
         # every P as lanes of one batch (lane = P index * runs + run), each lane with its P
         world = GridWorldPerLane(np.repeat(ps, runs), bump_reward=-1.0)
         result = run_agent(agent, world, runs * len(ps), n_trials, rng,
@@ -237,6 +270,7 @@ def run(args, agents=AGENTS) -> dict:
             conv.append(trials_to_converge(m["greedy_path"][:, lanes]))
             walks.append(result["steps"][lanes, 0])
             last.append(result["steps"][lanes, -1])
+            final.append(m["greedy_path"][-1, lanes])
             errors.append(m["wrong_share"][0][lanes])
             stops = (training_stops(result["training_log"], lanes)
                      if "training_log" in result else None)
@@ -247,8 +281,8 @@ def run(args, agents=AGENTS) -> dict:
                                    "model_wrong_share_after_trial_1": errors[-1],
                                    "training_stops": stops}
         series[agent.label] = entry
-        claims += agent_claims(agent.label, ps, conv, walks, errors, last, n_trials, args.seed,
-                               ours=is_ours(agent))
+        claims += naming_choices(agent, agent_claims(agent.label, ps, conv, walks, errors, last,
+                                                     final, n_trials, args.seed, ours=is_ours(agent)))
     return {"series": series, "claims": claims,
             "config": {"P": list(ps), "runs": runs, "trials": n_trials, "close": CLOSE,
                        "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,

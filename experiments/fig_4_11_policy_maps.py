@@ -14,6 +14,9 @@ Claims tested (read from the report's printouts, Fig. 4.11):
    the share's Wilson 95% interval (inconclusive where it straddles one half), over 60
    runs per agent (30 before: a share near 70% was reproduced on one master seed and
    inconclusive on another).
+3. After 2 trials most free cells have a preferred action: the report's map of 2 trials
+   shows one in 33 of the 46 free cells (or 45, the next map, if each caption names the
+   map below it); tested as a mean share above one half.
 The package's contrast network (trained to criterion), which the report never ran, runs
 through this script's ``run`` in ``experiments/contrast_network.py``, outside `dyna-robot
 reproduce`: no verdict here rests on it.
@@ -24,7 +27,8 @@ from __future__ import annotations
 import numpy as np
 
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
-from dyna_robot.report.neural_dyna import is_ours, POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent
+from dyna_robot.report.neural_dyna import (is_ours, POLICY, REPORT_NETWORK, REPORT_NETWORK_S4, TRAINED_NETWORK,
+                                           naming_choices, run_agent)
 from dyna_robot.infra.plotting import save, subplots
 from dyna_robot.stats import intervals
 from dyna_robot.infra.rules import Rule, above, claim_by_rule, sized_arg
@@ -89,6 +93,29 @@ def the_policy_leads_to_g_after_5_trials(label, greedy5, ours=False) -> dict:
         role="ours" if ours else None)
 
 
+# report Fig. 4.11, the map "After 2 trials": whichever way the captions are read (the
+# map above or below each), the map of 2 trials shows a best action in most free cells --
+# 33 of the 46 (72%) in the map above "After 2 trials.", 45 (98%) in the one below it.
+# DEVIATION: read as: the mean over runs of the share of free cells (G left out) with a
+# best action after trial 2 is above one half (bootstrap interval).
+MOST_DECIDED_AFTER_2 = Rule(above("decided", 0.5, "after 2 trials a mean of more than "
+                                  "{threshold:.0%} of the free cells have a best action"))
+
+
+def most_cells_have_a_best_action_after_2_trials(label, decided2, seed, ours=False) -> dict:
+    """3. After 2 trials most free cells have a preferred action."""
+    text = f"{'(ours) ' * ours}{label}: after 2 trials most free cells have a preferred action."
+    evidence = (f"after trial 2 a median {100 * np.median(decided2):.0f}% of the free cells have a "
+                f"best action (lowest run {100 * decided2.min():.0f}%); the report's maps: 33 of "
+                f"46 above the caption 'After 2 trials.', 45 below it")
+    if len(decided2) < 2:
+        return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs: no interval",
+                     role="ours" if ours else None)
+    return claim_by_rule(text, MOST_DECIDED_AFTER_2,
+                         {"decided": intervals.mean(decided2, seed, unit="share of free cells")},
+                         evidence, role="ours" if ours else None)
+
+
 def run(args, agents=AGENTS) -> dict:
     runs = sized_arg(args, "runs", quick=3, full=RUNS, least=1)
     world = GridWorld(p=1.0, bump_reward=-1.0)
@@ -104,12 +131,16 @@ def run(args, agents=AGENTS) -> dict:
         for title, text in maps.items():
             print(f"\n{agent.label}, run 1, {title}:\n{text}")
         decided = np.array([best_actions(q[0, lane], POLICY)[2][free].mean() for lane in range(runs)])
+        decided2 = np.array([best_actions(q[1, lane], POLICY)[2][free].mean() for lane in range(runs)])
         greedy5 = result["measures"]["greedy_path"][max(SHOWN) - 1]
         ours = is_ours(agent)
-        claims += [no_preferred_action_after_trial_1(agent.label, decided, args.seed, ours),
-                   the_policy_leads_to_g_after_5_trials(agent.label, greedy5, ours)]
+        claims += naming_choices(agent, [
+                   no_preferred_action_after_trial_1(agent.label, decided, args.seed, ours),
+                   the_policy_leads_to_g_after_5_trials(agent.label, greedy5, ours),
+                   most_cells_have_a_best_action_after_2_trials(agent.label, decided2, args.seed, ours)])
         series[agent.label] = {"short": agent.short, "maps_run_1": maps, "q_run_1": q[[t - 1 for t in SHOWN], 0],
-                               "decided_after_trial_1": decided, "greedy_path_after_5": greedy5}
+                               "decided_after_trial_1": decided, "decided_after_trial_2": decided2,
+                               "greedy_path_after_5": greedy5}
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "shown_trials": list(SHOWN), "temperature": POLICY.temperature,
                        "agents": [vars(a) for a in agents]}}

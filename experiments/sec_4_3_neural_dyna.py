@@ -17,6 +17,8 @@ Claims tested (report §4.3), for each network agent over 100 runs:
    correcting").
 3. "the second 'real world' trial is usually longer than the previous trail,"
 4. "however the third trial is usually optimum, or close to optimum."
+5. (§4.2) "the system is self correcting with respect to sample size": a short first walk
+   gives a worse model after trial 1, and the later trials take that dependence away.
 "Usually" is read as "in more than half of the runs", decided on the share's Wilson 95%
 interval: wholly above one half, reproduced; wholly below, not reproduced; straddling it,
 inconclusive. "Close to optimum" is our threshold, at most 17 steps (the optimum is 14);
@@ -41,13 +43,13 @@ from pathlib import Path
 
 import numpy as np
 
-from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
 from dyna_robot.report.neural_dyna import (is_ours, LOOKUP_TABLE, MAX_STEPS, N_PLANNING, REPORT_NETWORK,
-                                    REPORT_NETWORK_S4, TRAINED_NETWORK, run_agent)
+                                    REPORT_NETWORK_S4, TRAINED_NETWORK, naming_choices, run_agent)
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.stats import intervals
 from dyna_robot.stats.paired import paired_difference
-from dyna_robot.infra.rules import Rule, Test, above, all_of, claim_by_rule, sized_arg
+from dyna_robot.infra.rules import Rule, Test, above, all_of, below, claim_by_rule, sized_arg
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 # the report's network under its own §4 procedure comes last, so the shared generator
@@ -222,6 +224,10 @@ def the_third_trial_is_close_to_optimal(name, steps, ours=False) -> dict:
         role=_role(ours))
 
 
+# the four §4.3 claims by the names the sensitivity record (network_choices) gives them
+STORY_KEYS = ("oblivious", "self-correcting", "trial 2 longer", "trial 3 near-optimal")
+
+
 def story_claims(name: str, steps: np.ndarray, m: dict, always_moves_share: float, seed: int,
                  ours: bool = False) -> list[dict]:
     """The four §4.3 claims for one network agent."""
@@ -229,6 +235,50 @@ def story_claims(name: str, steps: np.ndarray, m: dict, always_moves_share: floa
             the_second_trial_corrects_the_model(name, m, seed, ours),
             the_second_trial_is_longer(name, steps, ours),
             the_third_trial_is_close_to_optimal(name, steps, ours)]
+
+
+# report §4.2: "the number of samples shown to the network is determined by the (initially
+# random) walk of robot. The number of samples has ranged from 120 to 3360. It will be
+# shown later that the system is self correcting with respect to sample size." Read as: a
+# short first walk (few samples) gives a worse model after trial 1 -- the rank correlation
+# over runs of the first walk's length with the model's wrong share after trial 1 is below
+# 0 -- and the later trials correct it: the correlation after the last trial is weaker
+# (|rho| after trial 1 minus |rho| after the last trial, on the same runs, above 0). DEVIATION: the report gives
+# no measure; partly where only the first part holds.
+SAMPLE_SIZE_CORRECTED = Rule(
+    reproduced=all_of(
+        below("rho_1", 0.0, "after trial 1 the model is worse the shorter the first walk (rank "
+                            "correlation below {threshold})"),
+        above("weakening", 0.0, "the later trials correct it: the correlation after the last "
+                                "trial is weaker (|rho after trial 1| - |rho after the last| "
+                                "above {threshold})")),
+    partly=below("rho_1", 0.0, "the first walk's length matters after trial 1 (rank "
+                               "correlation below {threshold})"))
+
+
+def self_correcting_with_respect_to_sample_size(name, steps, m, seed, ours=False) -> dict:
+    """5. The system is self-correcting with respect to sample size."""
+    first_walk, wrong = steps[:, 0].astype(float), m["wrong_share"]  # wrong: (trials, runs)
+    tuples = np.cumsum(steps, axis=1)  # the experience file after each trial
+    text = _named(f"{name}: the system is self-correcting with respect to sample size (the "
+                  "first walk's samples, 120 to 3360 in the report).", ours)
+    evidence = (f"first walk (the first training set) {int(first_walk.min())} to "
+                f"{int(first_walk.max())} samples, median {np.median(first_walk):.0f} (the "
+                f"report: 120 to 3360); the experience file after the last trial "
+                f"{int(tuples[:, -1].min())} to {int(tuples[:, -1].max())}; the model's wrong "
+                f"share median {100 * np.median(wrong[0]):.0f}% after trial 1, "
+                f"{100 * np.median(wrong[-1]):.0f}% after trial {wrong.shape[0]}")
+    if len(first_walk) < 3:
+        return claim(text, UNTESTABLE, evidence + "; fewer than 3 runs: no interval", role=_role(ours))
+    measured = {"rho_1": intervals.rank_correlation(first_walk, wrong[0], seed),
+                "weakening": intervals.rank_correlation_weakening(first_walk, wrong[0], wrong[-1],
+                                                                  seed)}
+    rho_last = intervals.rank_correlation(first_walk, wrong[-1], seed)
+    return claim_by_rule(text, SAMPLE_SIZE_CORRECTED, measured,
+                         evidence + f"; rank correlation of the first walk's length with the wrong "
+                         f"share after trial 1 {intervals.describe(measured['rho_1'])}, after trial "
+                         f"{wrong.shape[0]} {intervals.describe(rho_last)}", measure="rho_1",
+                         role=_role(ours))
 
 
 def run(args, agents=AGENTS) -> dict:
@@ -265,8 +315,12 @@ def run(args, agents=AGENTS) -> dict:
             if "training_stops" in result:  # what ended each cyclic training
                 entry["training_stops"] = result["training_stops"]
             always = float(world.bumps[world.nonterminal_states].mean())
-            claims += story_claims(agent.label, result["steps"], m, always, args.seed,
-                                    ours=is_ours(agent))
+            story = story_claims(agent.label, result["steps"], m, always, args.seed,
+                                 ours=is_ours(agent))
+            for key, c in zip(STORY_KEYS, story):  # how network_choices names each
+                c["claim_key"] = key
+            claims += naming_choices(agent, story + [self_correcting_with_respect_to_sample_size(
+                agent.label, result["steps"], m, args.seed, ours=is_ours(agent))])
         series[agent.label] = entry
     return {"series": series, "claims": claims,
             "config": {"runs": runs, "trials": n_trials, "planning_per_trial": N_PLANNING,

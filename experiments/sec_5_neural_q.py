@@ -4,14 +4,19 @@ The report's network: one hidden layer of sigmoid units, a linear output, inputs
 a_k) binary-coded, eta = 0.05 with momentum, gamma = 0.9, trained by backpropagation
 towards r + gamma max_b Q-hat(x_{k+1}, b); actions by the Boltzmann distribution; many
 hypothetical steps per real step (``dyna_robot/report/neural_q.py``). Its final screen, after
-161 trials and about 4 hours on a Sun workstation: a 17-step path (the optimum is 14),
-"the algorithm only fails to improve since the DOWN action from the start state has not
-been learned yet."
+161 trials and about 4 hours on a Sun workstation: a 17-step path, "the algorithm only
+fails to improve since the DOWN action from the start state has not been learned yet."
+
+The start cell: the screen draws the robot "O" at row 3, column 0 of the Fig. 2 maze, and
+from there the optimum is 13 steps (leaving DOWN or RIGHT) and the route over the top
+(leaving UP) exactly 17; from Fig. 2's S at (2, 0) no bump-free path has 17 steps. The §5
+runs here start at (3, 0) (``report.neural_q.SECTION_5_START``).
 
 Claims tested (report §5):
-1. The outcome: "a shortest path of 17 steps has been achieved" within 161 trials, DOWN
-   from the start not learned (in this package's maze DOWN and RIGHT tie as first moves
-   from S, so "DOWN not learned" costs nothing here; what is tested is the 17 steps).
+1. The outcome: "a shortest path of 17 steps has been achieved" within 161 trials.
+1b. "the algorithm only fails to improve since the DOWN action from the start state has
+   not been learned yet": in the runs that end above the optimum, DOWN is not the greedy
+   action at S.
 2. "when a reward is received, the weights are largely increased for the corresponding
    action and subsequent recalls from the net will reflect the reinforcement of that
    action, whatever the state is." Measured as how much more that action's value rises
@@ -20,6 +25,12 @@ Claims tested (report §5):
    net 'unlearns' all that was previously learned."
 4. "actions like LEFT and DOWN are rarely experienced and the network can't learn how
    good they are ... as fast as it learns RIGHT and UP actions."
+5. "the other states in 'free-space' randomly changed their evaluation and most promising
+   action along time and converged after a considerable amount of iterations": the churn
+   of the greedy action in free space falls from the first third of the trials to the
+   last, to below 5% a trial.
+6. The final screen's numbers: the best action's probability 0.99 next to G and 0.32-0.58
+   in free space (with the package's temperature 0.05; the report gives none).
 Claims 2 and 3 are measured by probes on copies of the networks (one rewarded update,
 on the untrained networks and on those after trials 1, 2, 4, ... and the last; 500
 updates in states far from the goal); claim 4 by the updates each action received and
@@ -45,12 +56,12 @@ from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized_arg
 from dyna_robot.report.neural_q import (SECTION_5_GAMMA, SECTION_5_MAX_STEPS, SECTION_5_N_HYPOTHETICAL,
-                                        SECTION_5_TEMPERATURE)
+                                        SECTION_5_TEMPERATURE, section_5_world)
 from dyna_robot.report.policies import Boltzmann
-from dyna_robot.report.policy_map import draw_policy_map, policy_map_text
+from dyna_robot.report.policy_map import best_actions, draw_policy_map, policy_map_text
 from dyna_robot.report.run_by_trial import run_trials
-from dyna_robot.worlds import DOWN, LEFT, RIGHT, UP, GridWorld
-from dyna_robot.worlds.maze import cell_distances
+from dyna_robot.worlds import DOWN, LEFT, RIGHT, UP
+from dyna_robot.worlds.maze import cell_distances, shortest_path_length
 
 GAMMA, TEMPERATURE, N_HYPOTHETICAL, MAX_STEPS = (SECTION_5_GAMMA, SECTION_5_TEMPERATURE,
                                                  SECTION_5_N_HYPOTHETICAL, SECTION_5_MAX_STEPS)
@@ -134,29 +145,58 @@ REACHES_17 = Rule(
 def the_outcome_is_a_17_step_path(world, shortest, greedy, q, q_star) -> dict:
     """1. The outcome after the report's 161 trials: a shortest path so far of 17 steps."""
     runs, n_trials = shortest.shape
+    optimum = shortest_path_length(world.maze)
     reached = shortest <= REPORT_PATH
     first = np.where(reached.any(axis=1), reached.argmax(axis=1) + 1, n_trials + 1)
     median_first = float(np.median(first))
     when = ("the wall-clock seconds to it (this machine's) are in runtime.measured"
             if median_first <= n_trials else "never reached")
-    best_at_start = np.flatnonzero(q_star[world.start_state] >= q_star[world.start_state].max() - 1e-12)
-    greedy_start = q[:, world.start_state].argmax(axis=1)
     greedy_ok = np.isfinite(greedy[-1])
     return claim_by_rule(
         f"Within {REPORT_TRIALS} trials a shortest path (so far) of {REPORT_PATH} steps is "
-        "achieved (optimum 14); the algorithm fails to improve because DOWN from S is not "
-        "learned yet.",
+        f"achieved (from the §5 start {world.maze.start}, optimum {optimum}).",
         REACHES_17, {"reached": intervals.share(reached[:, -1])},
         f"shortest trial so far after {n_trials} trials: median {np.median(shortest[:, -1]):.0f} "
-        f"steps ({int(reached[:, -1].sum())} of {runs} runs <= {REPORT_PATH}); first trial with a "
+        f"steps ({int(reached[:, -1].sum())} of {runs} runs <= {REPORT_PATH}, "
+        f"{int(np.sum(shortest[:, -1] <= optimum))} at the optimum {optimum}); first trial with a "
         f"path <= {REPORT_PATH}: median {median_first:.0f}, {when} (the report: {REPORT_TRIALS} "
         f"trials, about 4 hours); but the greedy policy after the last trial reaches G in only "
         f"{int(greedy_ok.sum())} of {runs} runs (median path {np.median(greedy[-1]):.0f}): the "
-        f"Boltzmann choice escapes loops that the greedy one does not. Greedy action at S: "
-        + ", ".join(f"{ACTIONS[a]} {100 * np.mean(greedy_start == a):.0f}%" for a in range(4))
-        + "; in this maze the optimal first moves are "
-        + " and ".join(ACTIONS[a] for a in best_at_start)
-        + " (they tie), so 'DOWN not learned' is no failure here")
+        f"Boltzmann choice escapes loops that the greedy one does not")
+
+
+# report §5: "the algorithm only fails to improve since the DOWN action from the start
+# state has not been learned yet". From (3, 0) DOWN and RIGHT both begin a 13-step path
+# and UP the 17-step route over the top. DEVIATION: the report's one run read as typical:
+# among the runs whose shortest trial so far is above the optimum after the last trial,
+# DOWN is not the greedy action at S in more than half (Wilson interval over those runs).
+DOWN_NOT_LEARNED = Rule(above("not_down", 0.5, "in more than {threshold:.0%} of the runs that "
+                                               "end above the optimum, DOWN is not the greedy "
+                                               "action at S"))
+
+
+def down_from_the_start_is_not_learned(world, shortest, q, q_star) -> dict:
+    """1b. The runs that fail to improve have not learned DOWN from S."""
+    optimum = shortest_path_length(world.maze)
+    text = ("The algorithm fails to improve (above the optimum) because DOWN from the start "
+            "state has not been learned yet.")
+    s = world.start_state
+    greedy_start = q[:, s].argmax(axis=1)
+    above_optimum = shortest[:, -1] > optimum
+    best = [ACTIONS[a] for a in np.flatnonzero(q_star[s] >= q_star[s].max() - 1e-12)]
+    evidence = (f"{int(above_optimum.sum())} of {len(above_optimum)} runs end above the optimum "
+                f"{optimum}; the greedy action at S in them: "
+                + ", ".join(f"{ACTIONS[a]} {int(np.sum(greedy_start[above_optimum] == a))}"
+                            for a in range(4))
+                + f"; in the runs at the optimum: "
+                + ", ".join(f"{ACTIONS[a]} {int(np.sum(greedy_start[~above_optimum] == a))}"
+                            for a in range(4))
+                + f" (optimal first moves from {world.maze.start}: {' and '.join(best)})")
+    if above_optimum.sum() < 2:
+        return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs end above the optimum: "
+                                                  "nothing fails to improve")
+    return claim_by_rule(text, DOWN_NOT_LEARNED,
+                         {"not_down": intervals.share(greedy_start[above_optimum] != DOWN)}, evidence)
 
 
 # report §5: "when a reward is received, the weights are largely increased for the
@@ -281,12 +321,93 @@ def rare_actions_are_learned_slowly(updates_per_action, q, q_star, free, seed) -
                          f"{describe(slower)}", measure="slower")
 
 
+# report §5: "the other states in 'free-space' randomly changed their evaluation and most
+# promising action along time and converged after a considerable amount of iterations".
+# The churn of a run: the share of free-space states (>= FAR steps from G) whose greedy
+# action changes from one trial to the next. DEVIATION: "converged" read as: the churn
+# falls from the first third of the trials to the last (paired over runs) and the last
+# third's is below CONVERGED a trial (mean over runs); partly where it falls but not so far.
+FAR, CONVERGED = 5, 0.05
+FREE_SPACE_CONVERGES = Rule(
+    reproduced=all_of(
+        below("fall", 0.0, "the churn in free space falls from the first third of the trials "
+                           "to the last (paired difference below {threshold:g})"),
+        below("late", CONVERGED, "the last third's churn is below {threshold:.0%} a trial")),
+    partly=below("fall", 0.0, "it falls (paired difference below {threshold:g}), not below "
+                              f"{CONVERGED:.0%}"))
+
+
+def churn_by_third(greedy_actions, states) -> np.ndarray:
+    """Per run, the churn of the greedy action over ``states`` in each third of the trials:
+    (3, runs). ``greedy_actions`` is (trials, runs, states)."""
+    changed = np.diff(greedy_actions[:, :, states], axis=0) != 0  # (trials - 1, runs, states)
+    return np.stack([part.mean(axis=(0, 2)) for part in np.array_split(changed, 3)])
+
+
+def free_space_converges_eventually(thirds, seed) -> dict:
+    """5. Free-space states keep changing their best action, then converge."""
+    text = ("States in free space randomly change their most promising action along time and "
+            "converge after a considerable number of iterations.")
+    evidence = (f"churn of the greedy action over the states >= {FAR} steps from G, per third "
+                f"of the trials (median over runs): "
+                + ", ".join(f"{100 * np.median(t):.1f}%" for t in thirds))
+    if thirds.shape[1] < 2:
+        return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs: no interval")
+    fall = paired_difference(thirds[2], thirds[0], seed)
+    measured = {"fall": intervals.difference(fall, unit="churn, last third minus first third"),
+                "late": intervals.mean(thirds[2], seed, unit="churn a trial, last third")}
+    return claim_by_rule(text, FREE_SPACE_CONVERGES, measured,
+                         evidence + f"; last minus first third {describe(fall)}", measure="fall")
+
+
+# report §5, the final screen: "the values of the probability of the best action for each
+# state": 0.99 in the cell below G (where UP enters G) and 0.32-0.58 in the states off G's
+# column. With the package's Boltzmann temperature (0.05; the report gives none) on the
+# final Q-hat. DEVIATION: read as: the mean over runs of the probability below G above
+# 0.9, and the mean over runs of the free-space median (>= FAR steps from G) inside the
+# screen's 0.32-0.58; partly where one of the two holds.
+SCREEN_NEXT_TO_G, SCREEN_FREE_SPACE = 0.9, (0.32, 0.58)
+SCREEN_PROBABILITIES = Rule(
+    reproduced=all_of(
+        above("next_to_G", SCREEN_NEXT_TO_G, "the best action's probability below G is above "
+                                              "{threshold:g}"),
+        above("free_space", SCREEN_FREE_SPACE[0], "in free space above {threshold:g}"),
+        below("free_space", SCREEN_FREE_SPACE[1], "and below {threshold:g}")),
+    partly=any_of(above("next_to_G", SCREEN_NEXT_TO_G, "below G"),
+                  all_of(above("free_space", SCREEN_FREE_SPACE[0], "free space above"),
+                         below("free_space", SCREEN_FREE_SPACE[1], "and below")),
+                  sentence="one of the two"))
+
+
+def the_final_screen_probabilities(world, q, seed) -> dict:
+    """6. The screen's numbers: ~0.99 next to G, 0.32-0.58 in free space."""
+    text = ("After convergence the best action's probability is about 0.99 next to G and "
+            "0.32-0.58 in free space (the final screen).")
+    _, probability, _ = best_actions(q, POLICY)  # (runs, states)
+    s_pre = world.goal_state + world.maze.shape[1]
+    free = world.nonterminal_states
+    dist = cell_distances(world.maze, world.maze.goal).ravel()
+    far = free[dist[free] >= FAR]
+    next_to_g, free_space = probability[:, s_pre], np.median(probability[:, far], axis=1)
+    evidence = (f"the Boltzmann (temperature {TEMPERATURE}) probability of the greedy action "
+                f"after the last trial, below G: median {np.median(next_to_g):.2f} (range "
+                f"{next_to_g.min():.2f}-{next_to_g.max():.2f}); median over the states >= {FAR} "
+                f"steps from G: median over runs {np.median(free_space):.2f} (range "
+                f"{free_space.min():.2f}-{free_space.max():.2f}); the report's screen 0.99 and "
+                f"0.32-0.58, at a temperature it does not give")
+    if len(next_to_g) < 2:
+        return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs: no interval")
+    measured = {"next_to_G": intervals.mean(next_to_g, seed, unit="probability of the best action"),
+                "free_space": intervals.mean(free_space, seed, unit="probability of the best action")}
+    return claim_by_rule(text, SCREEN_PROBABILITIES, measured, evidence, measure="free_space")
+
+
 def run(args) -> dict:
     # 80 runs (40 before: the unlearning share and the LEFT/DOWN error difference were
     # inconclusive on one of three master seeds)
     runs = sized_arg(args, "runs", quick=2, full=80, least=1)
     n_trials = sized_arg(args, "trials", quick=4, full=REPORT_TRIALS, least=2)
-    world = GridWorld(p=1.0)  # §3: reward 1 at G, 0 otherwise
+    world = section_5_world()  # the Fig. 2 maze from (3, 0); §3's rewards
     rng = np.random.default_rng(args.seed)
     model, learner = table_model_neural_q(world, runs, policy=POLICY, gamma=GAMMA, rng=rng,
                                           inputs=args.inputs)
@@ -302,7 +423,8 @@ def run(args) -> dict:
             early["net"] = learner.net.select(np.arange(runs))
         if t + 1 in checkpoints:
             during[t + 1] = learner.net.select(np.arange(runs))
-        return {"greedy": greedy_path_lengths(world, learner.greedy_actions()),
+        greedy = learner.greedy_actions()
+        return {"greedy": greedy_path_lengths(world, greedy), "greedy_actions": greedy,
                 "wall": np.array(time.perf_counter() - t0)}
 
     t0 = time.perf_counter()
@@ -329,17 +451,23 @@ def run(args) -> dict:
     probe_rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(1)[0])
     drops = [unlearn_probe(learner, early["net"].select([k]), far, probe_rng) for k in range(runs)]
     control = [unlearn_probe(learner, early["net"].select([k]), free, probe_rng) for k in range(runs)]
+    far_states = free[dist[free] >= FAR]
+    thirds = churn_by_third(m["greedy_actions"], far_states)
     claims = [the_outcome_is_a_17_step_path(world, shortest, m["greedy"], q, q_star),
+              down_from_the_start_is_not_learned(world, shortest, q, q_star),
               a_reward_raises_the_action_everywhere(spread_initial, spread_trained, checkpoints,
                                                     args.seed),
               a_walk_far_from_the_goal_unlearns(drops, control, args.seed),
-              rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free, args.seed)]
+              rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free, args.seed),
+              free_space_converges_eventually(thirds, args.seed),
+              the_final_screen_probabilities(world, q, args.seed)]
     screen = (policy_map_text(world, q[0], POLICY) + f"\n\nShortest Path so far = "
               f"{shortest[0, -1]:.0f} steps\n\nReal Steps = {steps[0, -1]}\n\nTotal Trials = {n_trials}")
     print("\nrun 1, the report's final screen:\n" + screen)
     return {"series": {"steps": steps, "truncated": result["truncated"], "shortest_so_far": shortest,
                        "greedy_path": m["greedy"].T, "q_run_1": q[0], "final_screen_run_1": screen,
                        "updates_per_action": learner.updates_per_action,
+                       "free_space_churn_by_third": thirds.T,
                        "reward_spread": {"untrained": spread_initial,
                                          **{f"after trial {c}": v for c, v in zip(checkpoints, spread_trained)}},
                        "unlearning_drop": {"far from G": relative_drop(*np.array(drops).T),
@@ -350,11 +478,11 @@ def run(args) -> dict:
             "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "temperature": TEMPERATURE,
                        "n_hypothetical": N_HYPOTHETICAL, "max_steps_per_trial": MAX_STEPS,
                        "hidden": learner.net.sizes[1], "eta": 0.05, "momentum": 0.5,
-                       "inputs": args.inputs}}
+                       "inputs": args.inputs, "start": list(world.maze.start)}}
 
 
 def plot(record, path):
-    world = GridWorld(p=1.0)
+    world = section_5_world()
     s = record["series"]
     fig, axes = subplots(1, 2, width=13.0, height=4.5)
     steps = np.asarray(s["steps"], dtype=float)
@@ -364,7 +492,8 @@ def plot(record, path):
     lo, hi = np.percentile(steps, [25, 75], axis=0)
     band(ax, trials, np.median(steps, axis=0), lo, hi, "steps per trial", PALETTE[0])
     ax.plot(trials, np.median(shortest, axis=0), color=PALETTE[1], label="shortest trial so far (median)")
-    ax.axhline(14, color="0.3", ls=":", lw=1, label="optimum (14)")
+    optimum = shortest_path_length(world.maze)
+    ax.axhline(optimum, color="0.3", ls=":", lw=1, label=f"optimum from {world.maze.start} ({optimum})")
     ax.axhline(REPORT_PATH, color=PALETTE[2], ls="--", lw=1, label=f"report: {REPORT_PATH} after {REPORT_TRIALS} trials")
     ax.set_yscale("log")
     ax.set_xlabel("trial")

@@ -34,8 +34,10 @@ Claims tested, each decided on a 95% interval over runs:
    ... the other states in free-space randomly changed their evaluation and most
    promising action along time" (the default setting): less churn near G than in free
    space, and right actions near G.
-The hidden-unit and momentum sweeps are reported (figure, JSON) without a verdict: the
-report states no result for them.
+4. §6: the network Q-hat is "hard to tune": most of the one-at-a-time changes from the
+   final setting move the outcome (|Q-hat - Q*| at the end) decisively.
+The hidden-unit and momentum sweeps have no verdict of their own: the report states no
+result for them; they count in claim 4.
 
 DEVIATION (the report is silent): 60 trials per run (the report's screen is after 161;
 the settings are compared, not the final path), 10 runs per setting; the rest as in
@@ -50,7 +52,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from dyna_robot.stats import intervals
-from dyna_robot.infra.experiment import Experiment, Progress, main
+from dyna_robot.infra.experiment import (INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, Experiment, Progress,
+                                         claim, main)
 from dyna_robot.stats.paired import describe, independent_difference, paired_difference
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized, sized_arg
@@ -58,11 +61,10 @@ from dyna_robot.report.agents import table_model_neural_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
 from dyna_robot.report.neural_q import (SECTION_5_GAMMA as GAMMA, SECTION_5_MAX_STEPS as MAX_STEPS,
                                         SECTION_5_N_HYPOTHETICAL as N_HYPOTHETICAL,
-                                        SECTION_5_TEMPERATURE)
+                                        SECTION_5_TEMPERATURE, section_5_world)
 from dyna_robot.report.policies import Boltzmann
 from dyna_robot.report.policy_map import best_actions
 from dyna_robot.report.run_by_trial import run_trials
-from dyna_robot.worlds import GridWorld
 from dyna_robot.worlds.maze import cell_distances
 
 POLICY = Boltzmann(SECTION_5_TEMPERATURE)  # the §5 agent of sec_5_neural_q.py
@@ -208,11 +210,55 @@ def states_near_g_stabilise(diff, near, far, right, p_near, p_far, seed) -> dict
         f"{p_far:.2f} (the report's screen: 0.99 next to G, 0.32-0.58 elsewhere)")
 
 
+# report §6: "Q function implementation using a neural net, even though hard to tune and
+# slow to converge". DEVIATION: "hard to tune" read as: the outcome is sensitive to the
+# settings the report says it tried (eta, hidden units, momentum, input coding). For each
+# one-at-a-time change, the difference of its mean |Q-hat - Q*| at the end from the final
+# setting's (independent runs, 95% interval): it *moves* the outcome where the interval
+# excludes 0 or where most of its runs diverge; it *leaves* it where the interval lies
+# within +-NO_EFFECT of the final setting's mean. Reproduced if at least half of the
+# changes move it; not reproduced if more than half leave it; else inconclusive.
+NO_EFFECT = 0.1  # of the final setting's mean error
+
+
+def hard_to_tune(default_error, changes, seed) -> dict:
+    """4. Most one-at-a-time changes move the outcome. ``changes`` maps a setting's label
+    to (its finite |Q-hat - Q*| per run, its diverged share)."""
+    text = "The network Q-hat is hard to tune: its outcome is sensitive to its settings."
+    margin = NO_EFFECT * float(np.mean(default_error))
+    moves, leaves, parts = 0, 0, []
+    for label, (error, diverged) in changes.items():
+        if diverged > 0.5 or len(error) < 2:
+            moves += diverged > 0.5
+            parts.append(f"{label}: {100 * diverged:.0f}% of runs diverged")
+            continue
+        diff = intervals.difference(independent_difference(error, default_error, seed),
+                                    unit="|Q-hat - Q*|, setting minus final")
+        lo, hi = diff["interval"]
+        moved, left = lo > 0 or hi < 0, -margin < lo and hi < margin
+        moves, leaves = moves + moved, leaves + left
+        parts.append(f"{label}: {diff['value']:+.3f} [{lo:+.3f}, {hi:+.3f}] "
+                     + ("moves" if moved else "leaves" if left else "undecided"))
+    half = len(changes) / 2
+    verdict = REPRODUCED if moves >= half else NOT_REPRODUCED if leaves > half else INCONCLUSIVE
+    return claim(text, verdict,
+                 f"mean |Q-hat - Q*| at the end, final setting {np.mean(default_error):.3f}; each "
+                 f"change minus it: " + "; ".join(parts) + f"; {moves} of {len(changes)} changes "
+                 f"move it, {leaves} leave it (within +-{margin:.3f}, {NO_EFFECT:.0%} of the final "
+                 f"setting's mean); rule: reproduced if at least half move it, not reproduced if "
+                 f"more than half leave it, else inconclusive",
+                 measure={"value": moves / len(changes),
+                          "interval": [moves / len(changes), 1 - leaves / len(changes)],
+                          "n": len(changes), "method": "count bounds (the undecided changes "
+                                                      "counted either way)",
+                          "unit": "share of the changes that move the outcome"})
+
+
 def run(args) -> dict:
     runs = sized_arg(args, "runs", quick=2, full=10, least=2)
     n_trials = sized_arg(args, "trials", quick=6, full=60, least=4)
     settings = sized(args, quick=QUICK_SETTINGS, full=SETTINGS)
-    world = GridWorld(p=1.0)  # §3/§5: reward 1 at G, 0 otherwise
+    world = section_5_world()  # the Fig. 2 maze from the §5 start (3, 0); §3's rewards
     streams = np.random.SeedSequence(args.seed).spawn(2)  # binary batch, integer batch
     results = {}
     for coding, stream in zip(("binary", "integer"), streams):
@@ -265,6 +311,10 @@ def run(args) -> dict:
         d["churn_near_G"][kept], d["churn_free_space"][kept], d["right_near_G"],
         float(np.median(d["best_probability_near_G"])), float(np.median(d["best_probability_free_space"])),
         args.seed))
+    changes = {label: (finite(summary[label]["q_error"]), summary[label]["diverged_runs"] / runs)
+               for label in summary if label != DEFAULT.label}
+    if changes:
+        claims.append(hard_to_tune(finite(d["q_error"]), changes, args.seed))
     series = {label: {"greedy_path": results[label]["greedy_path"].T, "steps": results[label]["steps"],
                       **{k: v for k, v in summary[label].items() if k != "setting"}}
               for label in summary}

@@ -229,7 +229,43 @@ def describe_measure(c: dict) -> str | None:
     return text
 
 
-def render_claim(i: int, c: dict) -> list[str]:
+def choice_dependence(c: dict, sensitivity: dict | None) -> list[tuple[str, str]]:
+    """What a network claim's verdict rests on beyond the report's words: the package's
+    settings of the choices the report leaves open (``unreported_choices``), and, where the
+    sensitivity record (``network_choices.json``) measured the claim (``claim_key``), the
+    settings under which its verdict differs."""
+    choices = c.get("unreported_choices")
+    if not choices:
+        return []
+    items = [("Rests on", "choices the report leaves open, at the package's settings: "
+              + "; ".join(f"{name}: {value}" for name, value in choices.items()))]
+    key = c.get("claim_key")
+    if not sensitivity or key is None:
+        return items
+    schedule = next((name for name, label in sensitivity.get("schedules", {}).items()
+                     if c["claim"].startswith(f"{label}:")), None)
+    if schedule is None:
+        return items
+    base, changes = None, []
+    for choice, entry in sensitivity.get("choices", {}).items():
+        for setting in entry.get("settings", {}).values():
+            got = setting["schedules"][schedule]["claims"][key]
+            if setting.get("default"):
+                base, n = got["verdict"], got.get("n")
+            elif got.get("differs from default", "same") != "same":
+                changes.append(f"the {choice}: **{got['verdict']}** with {setting['label']}"
+                               + (" (to or from inconclusive)"
+                                  if got["differs from default"] == "undecided" else ""))
+    if base is None:
+        return items
+    where = f"[network_choices](#{anchor('network_choices')}), {n} runs per setting"
+    items.append(("Depends on", (f"{'; '.join(changes)} -- against {base} at the package's "
+                                 f"settings ({where})") if changes else
+                  f"none of the four choices: {base} under every setting ({where})"))
+    return items
+
+
+def render_claim(i: int, c: dict, sensitivity: dict | None = None) -> list[str]:
     role = c.get("role")
     head = f"**Claim {i}**" + (f" ({ROLE_WORDS.get(role, role)})" if role else "")
     out = [f"{head}: **{c['verdict']}**", ""]
@@ -237,7 +273,7 @@ def render_claim(i: int, c: dict) -> list[str]:
     out.append("")
     prose, rule = split_evidence(c)
     measured = describe_measure(c)
-    items = []
+    items = choice_dependence(c, sensitivity)
     if measured:
         items.append(("Measured", measured))
     if c.get("runs_to_decide") is not None:
@@ -268,7 +304,7 @@ def cpu_seconds(name: str, record: dict, others: dict) -> tuple[float | None, st
 
 
 def render_experiment(name: str, record: dict, others: dict, deviations: list[dict],
-                      folder: Path) -> list[str]:
+                      folder: Path, sensitivity: dict | None = None) -> list[str]:
     cpu, source = cpu_seconds(name, record, others)
     out = [f"### {name}", ""]
     facts = (f"**{record.get('report_figure', '—')}** · {record.get('title', '')} · verdict "
@@ -285,7 +321,7 @@ def render_experiment(name: str, record: dict, others: dict, deviations: list[di
         links = ", ".join(f"[{d['name']}]({_deviations_link(folder)}#{d['anchor']})" for d in bearing)
         out += wrap(f"Deviations that bear on it: {links}.") + [""]
     for i, c in enumerate(record["claims"], 1):
-        out += render_claim(i, c)
+        out += render_claim(i, c, sensitivity)
     return out
 
 
@@ -481,7 +517,8 @@ def render(folder: Path = FIGURES_DIR, order: list[tuple[str, str]] | None = Non
             links = ", ".join(f"[{d['name']}]({link}#{d['anchor']})" for d in common)
             out += wrap(f"Deviations that bear on {EVERY[group]}: {links}.") + [""]
         for name, record in items:
-            out += render_experiment(name, record, others, deviations, folder)
+            out += render_experiment(name, record, others, deviations, folder,
+                                     (records.get("network_choices") or {}).get("sensitivity"))
     if "verdict_stability" in others:
         out += render_stability(others["verdict_stability"])
     out += render_speed(others)

@@ -159,3 +159,33 @@ def run_agent(setting: AgentSetting, world, n_lanes: int, n_trials: int, rng: np
     if isinstance(model, NeuralWorldModel):  # the experience file is closed (the table has none)
         model.close()
     return result
+
+
+# The names of the network's choices the report leaves open, as
+# ``experiments/network_choices.py`` measures them, and how each setting reads.
+_UNITS = {"tanh": "tanh units, targets -1/+1", "logistic": "logistic units, targets 0/1",
+          "logistic_0.1_0.9": "logistic units, targets 0.1/0.9"}
+_INPUTS = {"unit": "analog inputs in [0, 1]", "bipolar": "analog inputs in [-1, 1]",
+           "raw": "the raw cell indices"}
+
+
+def unreported_choices(setting: AgentSetting) -> dict[str, str] | None:
+    """What a network agent's verdicts rest on beyond the report's words: the package's
+    setting of each choice the report leaves open (None for the lookup-table model). A
+    claim about the agent carries it, so its verdict is never called the report's network's
+    without naming them."""
+    if setting.model != "network":
+        return None
+    return {"unit function": _UNITS.get(setting.units, setting.units),
+            "analog input scaling": _INPUTS.get(setting.input_scale, setting.input_scale),
+            "initial weights": f"uniform in +-{setting.init_range:g}",
+            "momentum between trainings": setting.momentum_between}
+
+
+def naming_choices(setting: AgentSetting, claims: list[dict]) -> list[dict]:
+    """``claims`` about the agent ``setting``, each marked with its ``unreported_choices``."""
+    choices = unreported_choices(setting)
+    if choices is not None:
+        for c in claims:
+            c["unreported_choices"] = choices
+    return claims

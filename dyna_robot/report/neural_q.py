@@ -19,9 +19,12 @@ as in the lookup table, rather than the network's output for G).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..loop_parts import Learner
+from ..worlds import GridWorld, dyna_maze
 from . import neural_q_kernel
 from .encodings import Representation
 from .mlp import BackpropNetwork
@@ -33,6 +36,21 @@ INPUT_CODES = ("binary", "integer")
 # DEVIATION (the report is silent): Boltzmann temperature 0.05, N = 20 hypothetical
 # experiences per real step, a trial cut off after 4000 real steps.
 SECTION_5_GAMMA, SECTION_5_TEMPERATURE, SECTION_5_N_HYPOTHETICAL, SECTION_5_MAX_STEPS = 0.9, 0.05, 20, 4000
+
+# report §5, the final screen: the Fig. 2 maze with the robot "O" at row 3, column 0 (the row
+# with the column-2 obstacle and no column-7 obstacle), and "a shortest path of 17 steps ...
+# the DOWN action from the start state has not been learned yet". From (3, 0) the optimum is
+# 13 steps (leaving DOWN or RIGHT) and the route over the top (leaving UP) is exactly 17;
+# from Fig. 2's S at (2, 0) no bump-free path has odd length. So the §5 program started at
+# (3, 0). DEVIATION (a reading of the screen; "Real Steps = 4" leaves room for the O being
+# the robot mid-trial): the §5 experiments start at (3, 0); §3-§4 keep Fig. 2's S.
+SECTION_5_START = (3, 0)
+
+
+def section_5_world(p: float = 1.0):
+    """The §5 world: the Fig. 2 maze started at ``SECTION_5_START``, reward 1 at G and 0
+    otherwise (§3's rewards, whose lookup table is the world model of §5)."""
+    return GridWorld(replace(dyna_maze(), start=SECTION_5_START), p=p)
 
 
 class NeuralQ(Learner):

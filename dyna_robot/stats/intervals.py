@@ -15,6 +15,9 @@ can (a straddling interval gives the verdict ``inconclusive``).
   approximation does not.
 - ``mean``: the mean of n runs, with the percentile bootstrap (runs resampled).
 - ``difference``: a paired or independent difference from ``stats.paired``, as a measure.
+- ``rank_correlation``, ``rank_correlation_weakening``: Spearman's rank correlation of
+  two measures over runs, and how much weaker it is with another measure on the same runs
+  (the percentile bootstrap, runs resampled, re-ranked in every resample).
 - ``exact``: a number that does not vary from run to run (a property of the maze, of the
   code): its interval is the number itself, n = 1.
 - ``runs_to_decide``: how many runs the interval would need, at the observed effect, to
@@ -81,6 +84,68 @@ def difference(diff: dict, unit: str = "") -> dict:
     method = "paired bootstrap" if diff.get("paired", True) else "independent bootstrap"
     return {"value": float(diff["mean"]), "interval": [float(x) for x in diff["ci"]], "n": int(n),
             "method": method, "unit": unit, "higher": diff["higher"], "lower": diff["lower"]}
+
+
+def _average_ranks(values: np.ndarray) -> np.ndarray:
+    """Ranks along the last axis, ties given their average rank (1-based)."""
+    below = (values[..., :, None] > values[..., None, :]).sum(axis=-1)
+    ties = (values[..., :, None] == values[..., None, :]).sum(axis=-1)
+    return below + (ties + 1) / 2.0
+
+
+def _spearman_rows(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Spearman's correlation of each row pair of ``x`` and ``y`` (0 where one is constant)."""
+    rx, ry = _average_ranks(x), _average_ranks(y)
+    rx, ry = rx - rx.mean(axis=-1, keepdims=True), ry - ry.mean(axis=-1, keepdims=True)
+    norm = np.sqrt((rx ** 2).sum(axis=-1) * (ry ** 2).sum(axis=-1))
+    return np.divide((rx * ry).sum(axis=-1), norm, out=np.zeros(norm.shape), where=norm > 0)
+
+
+def _bootstrap_spearman(x, ys, seed: int, n_bootstrap: int, chunk: int = 500) -> np.ndarray:
+    """(n_bootstrap, len(ys)) correlations of x with each of ``ys``, runs resampled
+    together (the same resample for every y)."""
+    rng = bootstrap_generator(seed)
+    out = []
+    for start in range(0, n_bootstrap, chunk):
+        index = rng.integers(0, x.size, size=(min(chunk, n_bootstrap - start), x.size))
+        out.append(np.stack([_spearman_rows(x[index], y[index]) for y in ys], axis=1))
+    return np.concatenate(out)
+
+
+def _paired_runs(*arrays) -> list[np.ndarray]:
+    arrays = [np.asarray(a, dtype=float).ravel() for a in arrays]
+    if len({a.size for a in arrays}) != 1:
+        raise ValueError(f"a rank correlation needs one value per run in each measure, got "
+                         f"{[a.size for a in arrays]}")
+    if arrays[0].size < 3:
+        raise ValueError(f"a rank correlation's interval needs at least 3 runs, got {arrays[0].size}")
+    return arrays
+
+
+def rank_correlation(x, y, seed: int, unit: str = "Spearman's rank correlation",
+                     n_bootstrap: int = N_BOOTSTRAP, level: float = LEVEL) -> dict:
+    """Spearman's rank correlation of ``x`` and ``y`` over runs, with the percentile
+    bootstrap interval (runs resampled, from the analysis stream of ``seed``)."""
+    x, y = _paired_runs(x, y)
+    boot = _bootstrap_spearman(x, [y], seed, n_bootstrap)[:, 0]
+    low, high = np.quantile(boot, [(1 - level) / 2, (1 + level) / 2])
+    return {"value": float(_spearman_rows(x, y)), "interval": [float(low), float(high)],
+            "n": int(x.size), "method": "bootstrap", "unit": unit}
+
+
+def rank_correlation_weakening(x, y_before, y_after, seed: int,
+                               unit: str = "|rho before| - |rho after|",
+                               n_bootstrap: int = N_BOOTSTRAP, level: float = LEVEL) -> dict:
+    """|rho(x, y_before)| - |rho(x, y_after)| on the same runs (above 0: the dependence on
+    x weakens), with the percentile bootstrap interval (each resample of runs used for both
+    correlations)."""
+    x, y_before, y_after = _paired_runs(x, y_before, y_after)
+    boot = _bootstrap_spearman(x, [y_before, y_after], seed, n_bootstrap)
+    weakening = np.abs(boot[:, 0]) - np.abs(boot[:, 1])
+    low, high = np.quantile(weakening, [(1 - level) / 2, (1 + level) / 2])
+    value = float(abs(_spearman_rows(x, y_before)) - abs(_spearman_rows(x, y_after)))
+    return {"value": value, "interval": [float(low), float(high)], "n": int(x.size),
+            "method": "paired bootstrap", "unit": unit}
 
 
 def exact(value: float, unit: str = "", why: str = "deterministic") -> dict:
