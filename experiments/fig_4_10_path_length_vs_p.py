@@ -70,6 +70,96 @@ def trials_to_converge(greedy: np.ndarray) -> np.ndarray:
     return np.where(ok.any(axis=0), ok.argmax(axis=0) + 1, greedy.shape[0] + 1)
 
 
+def run(args, agents=AGENTS) -> dict:
+    # 50 runs per P (30 before: "P = 1 is the worst" was inconclusive on one of three
+    # master seeds); the contrast network's runs left this script, which pays for them
+    runs = sized_arg(args, "runs", quick=2, full=50, least=1)
+    n_trials = sized_arg(args, "trials", quick=3, full=8, least=2)
+    ps = sized(args, quick=QUICK_P, full=P_VALUES)
+    rng = np.random.default_rng(args.seed)
+    series, claims = {}, []
+    for agent in agents:
+        entry, conv, walks, errors, last, final = {"short": agent.short}, [], [], [], [], []
+        # every P as lanes of one batch (lane = P index * runs + run), each lane with its P
+        world = GridWorldPerLane(np.repeat(ps, runs), bump_reward=-1.0)
+        result = run_agent(agent, world, runs * len(ps), n_trials, rng,
+                           progress=Progress(f"fig_4_10 {agent.short}, every P"))
+        m = result["measures"]
+        for i, p in enumerate(ps):
+            lanes = np.arange(i * runs, (i + 1) * runs)
+            conv.append(trials_to_converge(m["greedy_path"][:, lanes]))
+            walks.append(result["steps"][lanes, 0])
+            last.append(result["steps"][lanes, -1])
+            final.append(m["greedy_path"][-1, lanes])
+            errors.append(m["wrong_share"][0][lanes])
+            stops = (training_stops(result["training_log"], lanes)
+                     if "training_log" in result else None)
+            entry[f"P = {p:g}"] = {"steps": result["steps"][lanes],
+                                   "truncated": result["truncated"][lanes],
+                                   "greedy_path": m["greedy_path"][:, lanes].T,
+                                   "trials_to_converge": conv[-1],
+                                   "model_wrong_share_after_trial_1": errors[-1],
+                                   "training_stops": stops}
+        series[agent.label] = entry
+        claims += naming_choices(agent, agent_claims(agent.label, ps, conv, walks, errors, last,
+                                                     final, n_trials, args.seed, ours=is_ours(agent)))
+    return {"series": series, "claims": claims,
+            "config": {"P": list(ps), "runs": runs, "trials": n_trials, "close": CLOSE,
+                       "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,
+                       "agents": [vars(a) for a in agents]}}
+
+
+def plot(record, path):
+    """Top row: each agent's path length per trial, one curve per P. Bottom row: the
+    quantity the report plots, path length (the last trial) against P; the trials until
+    the greedy path is near-optimal; and the report's explanation (first walk, model
+    error after trial 1)."""
+    series = record["series"]
+    ps = record["config"]["P"]
+    cols = max(len(series), 3)
+    fig, axes = subplots(2, cols, width=5.2 * cols, height=8.0)
+    for ax in axes[0, len(series):]:
+        ax.set_axis_off()
+    ax2 = axes[1, 2].twinx()  # model error on a second axis
+    for j, (label, entry) in enumerate(series.items()):
+        ax = axes[0, j]
+        short = entry.get("short", label[:20])
+        for color, p in zip(PALETTE, ps):
+            steps = np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)
+            trials = np.arange(1, steps.shape[1] + 1)
+            lo, hi = np.percentile(steps, [25, 75], axis=0)
+            band(ax, trials, np.median(steps, axis=0), lo, hi, f"P = {p:g}", color)
+        ax.set_yscale("log")
+        ax.set_xlabel("trial")
+        ax.set_ylabel("steps (path length)")
+        ax.set_title(short, fontsize=9)
+        ax.legend(fontsize=7)
+        last = [np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)[:, -1] for p in ps]
+        conv = [np.asarray(entry[f"P = {p:g}"]["trials_to_converge"], dtype=float) for p in ps]
+        err = [np.asarray(entry[f"P = {p:g}"]["model_wrong_share_after_trial_1"]) for p in ps]
+        walk = [np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)[:, 0] for p in ps]
+        band(axes[1, 0], ps, [np.median(v) for v in last], [np.percentile(v, 25) for v in last],
+             [np.percentile(v, 75) for v in last], short, PALETTE[j])
+        band(axes[1, 1], ps, [np.median(c) for c in conv], [np.percentile(c, 25) for c in conv],
+             [np.percentile(c, 75) for c in conv], short, PALETTE[j])
+        axes[1, 2].plot(ps, [np.median(w) for w in walk], "o-", color=PALETTE[j], label=short)
+        ax2.plot(ps, [100 * np.median(e) for e in err], "s--", color=PALETTE[j], alpha=0.6)
+    axes[1, 0].set_yscale("log")
+    axes[1, 0].set_ylabel("steps in the last trial")
+    axes[1, 0].set_title("path length against P (the report's Fig. 4.10)")
+    axes[1, 1].set_title(f"trials until the greedy path is <= {record['config']['close']} steps")
+    axes[1, 2].set_ylabel("median first walk (steps), circles")
+    ax2.set_ylabel("model wrong after trial 1 (%), squares")
+    axes[1, 2].set_title("the explanation: first walk and model error")
+    for ax in axes[1, :3]:
+        ax.set_xlabel("P")
+        ax.legend(fontsize=7)
+    runs = record["config"]["runs"]
+    fig.suptitle(f"Fig. 4.10: path length against P ({runs} runs per P; line: median, band: 25-75%)",
+                 fontsize=10)
+    save(fig, path)
+
+
 # -- the claims, each with its rule ---------------------------------------------------------
 
 def rank_correlation(groups, values, seed: int, n_bootstrap: int = N_BOOTSTRAP) -> dict:
@@ -248,96 +338,6 @@ def agent_claims(name: str, ps, conv, first_walk, model_error, last_steps, final
             noise_lengthens_the_walk_and_betters_the_model(name, ps, first_walk, model_error,
                                                            seed, ours),
             adequate_in_a_stochastic_world(name, ps, final_greedy, n_trials, ours)]
-
-
-def run(args, agents=AGENTS) -> dict:
-    # 50 runs per P (30 before: "P = 1 is the worst" was inconclusive on one of three
-    # master seeds); the contrast network's runs left this script, which pays for them
-    runs = sized_arg(args, "runs", quick=2, full=50, least=1)
-    n_trials = sized_arg(args, "trials", quick=3, full=8, least=2)
-    ps = sized(args, quick=QUICK_P, full=P_VALUES)
-    rng = np.random.default_rng(args.seed)
-    series, claims = {}, []
-    for agent in agents:
-        entry, conv, walks, errors, last, final = {"short": agent.short}, [], [], [], [], []
-        # every P as lanes of one batch (lane = P index * runs + run), each lane with its P
-        world = GridWorldPerLane(np.repeat(ps, runs), bump_reward=-1.0)
-        result = run_agent(agent, world, runs * len(ps), n_trials, rng,
-                           progress=Progress(f"fig_4_10 {agent.short}, every P"))
-        m = result["measures"]
-        for i, p in enumerate(ps):
-            lanes = np.arange(i * runs, (i + 1) * runs)
-            conv.append(trials_to_converge(m["greedy_path"][:, lanes]))
-            walks.append(result["steps"][lanes, 0])
-            last.append(result["steps"][lanes, -1])
-            final.append(m["greedy_path"][-1, lanes])
-            errors.append(m["wrong_share"][0][lanes])
-            stops = (training_stops(result["training_log"], lanes)
-                     if "training_log" in result else None)
-            entry[f"P = {p:g}"] = {"steps": result["steps"][lanes],
-                                   "truncated": result["truncated"][lanes],
-                                   "greedy_path": m["greedy_path"][:, lanes].T,
-                                   "trials_to_converge": conv[-1],
-                                   "model_wrong_share_after_trial_1": errors[-1],
-                                   "training_stops": stops}
-        series[agent.label] = entry
-        claims += naming_choices(agent, agent_claims(agent.label, ps, conv, walks, errors, last,
-                                                     final, n_trials, args.seed, ours=is_ours(agent)))
-    return {"series": series, "claims": claims,
-            "config": {"P": list(ps), "runs": runs, "trials": n_trials, "close": CLOSE,
-                       "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,
-                       "agents": [vars(a) for a in agents]}}
-
-
-def plot(record, path):
-    """Top row: each agent's path length per trial, one curve per P. Bottom row: the
-    quantity the report plots, path length (the last trial) against P; the trials until
-    the greedy path is near-optimal; and the report's explanation (first walk, model
-    error after trial 1)."""
-    series = record["series"]
-    ps = record["config"]["P"]
-    cols = max(len(series), 3)
-    fig, axes = subplots(2, cols, width=5.2 * cols, height=8.0)
-    for ax in axes[0, len(series):]:
-        ax.set_axis_off()
-    ax2 = axes[1, 2].twinx()  # model error on a second axis
-    for j, (label, entry) in enumerate(series.items()):
-        ax = axes[0, j]
-        short = entry.get("short", label[:20])
-        for color, p in zip(PALETTE, ps):
-            steps = np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)
-            trials = np.arange(1, steps.shape[1] + 1)
-            lo, hi = np.percentile(steps, [25, 75], axis=0)
-            band(ax, trials, np.median(steps, axis=0), lo, hi, f"P = {p:g}", color)
-        ax.set_yscale("log")
-        ax.set_xlabel("trial")
-        ax.set_ylabel("steps (path length)")
-        ax.set_title(short, fontsize=9)
-        ax.legend(fontsize=7)
-        last = [np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)[:, -1] for p in ps]
-        conv = [np.asarray(entry[f"P = {p:g}"]["trials_to_converge"], dtype=float) for p in ps]
-        err = [np.asarray(entry[f"P = {p:g}"]["model_wrong_share_after_trial_1"]) for p in ps]
-        walk = [np.asarray(entry[f"P = {p:g}"]["steps"], dtype=float)[:, 0] for p in ps]
-        band(axes[1, 0], ps, [np.median(v) for v in last], [np.percentile(v, 25) for v in last],
-             [np.percentile(v, 75) for v in last], short, PALETTE[j])
-        band(axes[1, 1], ps, [np.median(c) for c in conv], [np.percentile(c, 25) for c in conv],
-             [np.percentile(c, 75) for c in conv], short, PALETTE[j])
-        axes[1, 2].plot(ps, [np.median(w) for w in walk], "o-", color=PALETTE[j], label=short)
-        ax2.plot(ps, [100 * np.median(e) for e in err], "s--", color=PALETTE[j], alpha=0.6)
-    axes[1, 0].set_yscale("log")
-    axes[1, 0].set_ylabel("steps in the last trial")
-    axes[1, 0].set_title("path length against P (the report's Fig. 4.10)")
-    axes[1, 1].set_title(f"trials until the greedy path is <= {record['config']['close']} steps")
-    axes[1, 2].set_ylabel("median first walk (steps), circles")
-    ax2.set_ylabel("model wrong after trial 1 (%), squares")
-    axes[1, 2].set_title("the explanation: first walk and model error")
-    for ax in axes[1, :3]:
-        ax.set_xlabel("P")
-        ax.legend(fontsize=7)
-    runs = record["config"]["runs"]
-    fig.suptitle(f"Fig. 4.10: path length against P ({runs} runs per P; line: median, band: 25-75%)",
-                 fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

@@ -52,6 +52,50 @@ def add_arguments(parser):
     parser.add_argument("--runs", type=int, default=None, help=f"runs per agent (default {RUNS}; 3 with --quick)")
 
 
+def run(args, agents=AGENTS) -> dict:
+    runs = sized_arg(args, "runs", quick=3, full=RUNS, least=1)
+    world = GridWorld(p=1.0, bump_reward=-1.0)
+    rng = np.random.default_rng(args.seed)
+    free = world.nonterminal_states
+    series, claims = {}, []
+    for agent in agents:
+        result = run_agent(agent, world, runs, max(SHOWN), rng,
+                           progress=Progress(f"fig_4_11 {agent.short}"))
+        q = result["measures"]["q"]  # (trials, lanes, states, actions)
+        maps = {f"after {t} trial{'s' * (t > 1)}": policy_map_text(world, q[t - 1, 0], POLICY)
+                for t in SHOWN}
+        for title, text in maps.items():
+            print(f"\n{agent.label}, run 1, {title}:\n{text}")
+        decided = np.array([best_actions(q[0, lane], POLICY)[2][free].mean() for lane in range(runs)])
+        decided2 = np.array([best_actions(q[1, lane], POLICY)[2][free].mean() for lane in range(runs)])
+        greedy5 = result["measures"]["greedy_path"][max(SHOWN) - 1]
+        ours = is_ours(agent)
+        claims += naming_choices(agent, [
+                   no_preferred_action_after_trial_1(agent.label, decided, args.seed, ours),
+                   the_policy_leads_to_g_after_5_trials(agent.label, greedy5, ours),
+                   most_cells_have_a_best_action_after_2_trials(agent.label, decided2, args.seed, ours)])
+        series[agent.label] = {"short": agent.short, "maps_run_1": maps, "q_run_1": q[[t - 1 for t in SHOWN], 0],
+                               "decided_after_trial_1": decided, "decided_after_trial_2": decided2,
+                               "greedy_path_after_5": greedy5}
+    return {"series": series, "claims": claims,
+            "config": {"runs": runs, "shown_trials": list(SHOWN), "temperature": POLICY.temperature,
+                       "agents": [vars(a) for a in agents]}}
+
+
+def plot(record, path):
+    world = GridWorld(p=1.0, bump_reward=-1.0)
+    series = record["series"]
+    fig, axes = subplots(len(series), len(SHOWN), width=13.0, height=3.6 * len(series))
+    for i, (label, entry) in enumerate(series.items()):
+        for j, t in enumerate(SHOWN):
+            q = np.asarray(entry["q_run_1"][j], dtype=float)
+            draw_policy_map(axes[i, j], world, q, POLICY,
+                            f"{entry['short']}: run 1, after {t} trial{'s' * (t > 1)}")
+    fig.suptitle("Fig. 4.11: probability (%) and letter of the best action; * = no best action "
+                 "yet; green square = S", fontsize=10)
+    save(fig, path)
+
+
 # -- the claims, each with its rule ---------------------------------------------------------
 
 # Why the first map has no verdict: the report's printout "After 1 trial" is five rows of
@@ -114,50 +158,6 @@ def most_cells_have_a_best_action_after_2_trials(label, decided2, seed, ours=Fal
     return claim_by_rule(text, MOST_DECIDED_AFTER_2,
                          {"decided": intervals.mean(decided2, seed, unit="share of free cells")},
                          evidence, role="ours" if ours else None)
-
-
-def run(args, agents=AGENTS) -> dict:
-    runs = sized_arg(args, "runs", quick=3, full=RUNS, least=1)
-    world = GridWorld(p=1.0, bump_reward=-1.0)
-    rng = np.random.default_rng(args.seed)
-    free = world.nonterminal_states
-    series, claims = {}, []
-    for agent in agents:
-        result = run_agent(agent, world, runs, max(SHOWN), rng,
-                           progress=Progress(f"fig_4_11 {agent.short}"))
-        q = result["measures"]["q"]  # (trials, lanes, states, actions)
-        maps = {f"after {t} trial{'s' * (t > 1)}": policy_map_text(world, q[t - 1, 0], POLICY)
-                for t in SHOWN}
-        for title, text in maps.items():
-            print(f"\n{agent.label}, run 1, {title}:\n{text}")
-        decided = np.array([best_actions(q[0, lane], POLICY)[2][free].mean() for lane in range(runs)])
-        decided2 = np.array([best_actions(q[1, lane], POLICY)[2][free].mean() for lane in range(runs)])
-        greedy5 = result["measures"]["greedy_path"][max(SHOWN) - 1]
-        ours = is_ours(agent)
-        claims += naming_choices(agent, [
-                   no_preferred_action_after_trial_1(agent.label, decided, args.seed, ours),
-                   the_policy_leads_to_g_after_5_trials(agent.label, greedy5, ours),
-                   most_cells_have_a_best_action_after_2_trials(agent.label, decided2, args.seed, ours)])
-        series[agent.label] = {"short": agent.short, "maps_run_1": maps, "q_run_1": q[[t - 1 for t in SHOWN], 0],
-                               "decided_after_trial_1": decided, "decided_after_trial_2": decided2,
-                               "greedy_path_after_5": greedy5}
-    return {"series": series, "claims": claims,
-            "config": {"runs": runs, "shown_trials": list(SHOWN), "temperature": POLICY.temperature,
-                       "agents": [vars(a) for a in agents]}}
-
-
-def plot(record, path):
-    world = GridWorld(p=1.0, bump_reward=-1.0)
-    series = record["series"]
-    fig, axes = subplots(len(series), len(SHOWN), width=13.0, height=3.6 * len(series))
-    for i, (label, entry) in enumerate(series.items()):
-        for j, t in enumerate(SHOWN):
-            q = np.asarray(entry["q_run_1"][j], dtype=float)
-            draw_policy_map(axes[i, j], world, q, POLICY,
-                            f"{entry['short']}: run 1, after {t} trial{'s' * (t > 1)}")
-    fig.suptitle("Fig. 4.11: probability (%) and letter of the best action; * = no best action "
-                 "yet; green square = S", fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

@@ -72,6 +72,86 @@ def add_arguments(parser):
                              "running the same command again resumes an interrupted run")
 
 
+def run(args, agents=AGENTS) -> dict:
+    runs = sized_arg(args, "runs", quick=4, full=RUNS, least=1)
+    n_trials = sized_arg(args, "trials", quick=4, full=10, least=3)
+    world = GridWorld(p=1.0, bump_reward=-1.0)  # §4.1: walls and obstacles give -1
+    rng = np.random.default_rng(args.seed)
+    series, claims = {}, []
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = Path(args.checkpoint_dir) if args.checkpoint_dir else Path(scratch)
+        folder.mkdir(parents=True, exist_ok=True)
+        results = {}
+        for agent in agents:  # the experience file of report §4, and a state per trial
+            stem = re.sub(r"[^a-z0-9]+", "_", agent.short)
+            checkpoint = folder / f"{stem}.npz" if args.checkpoint_dir else None
+            experience = folder / f"{stem}_experience.csv" if agent.model == "network" else None
+            results[agent.label] = run_agent(agent, world, runs, n_trials, rng,
+                                             checkpoint=checkpoint, experience_path=experience,
+                                             fingerprint={"seed": args.seed, "trials": n_trials,
+                                                          "agents": [a.label for a in agents]},
+                                             progress=Progress(f"sec_4_3 {agent.short}"))
+    for agent in agents:
+        result = results[agent.label]
+        m = result["measures"]
+        entry = {"steps": result["steps"], "truncated": result["truncated"],
+                 "greedy_path": m["greedy_path"].T}
+        if agent.model == "network":
+            # bumps in trial t at pairs the model before trial t (untrained for t = 1)
+            # answered wrongly
+            before = np.concatenate([m["untrained_wrong"][:1], m["wrong"][:-1]])
+            m["ignored_bumps"] = (m["bumps"] * before).sum(axis=(2, 3))
+            entry["model_wrong_share"] = m["wrong_share"].T
+            entry["bumps_the_model_ignored"] = m["ignored_bumps"].T
+            if "training_stops" in result:  # what ended each cyclic training
+                entry["training_stops"] = result["training_stops"]
+            always = float(world.bumps[world.nonterminal_states].mean())
+            story = story_claims(agent.label, result["steps"], m, always, args.seed,
+                                 ours=is_ours(agent))
+            for key, c in zip(STORY_KEYS, story):  # how network_choices names each
+                c["claim_key"] = key
+            claims += naming_choices(agent, story + [self_correcting_with_respect_to_sample_size(
+                agent.label, result["steps"], m, args.seed, ours=is_ours(agent))])
+        series[agent.label] = entry
+    return {"series": series, "claims": claims,
+            "config": {"runs": runs, "trials": n_trials, "planning_per_trial": N_PLANNING,
+                       "max_steps_per_trial": MAX_STEPS, "optimum": shortest_path_length(dyna_maze()),
+                       "agents": [vars(a) for a in agents], "world": "Fig. 2 maze, P = 1, bump -1"}}
+
+
+def plot(record, path):
+    series = record["series"]
+    short = {a["label"]: a["short"] for a in record["config"]["agents"]}  # legend names
+    fig, axes = subplots(1, 3, width=15.0, height=4.4)
+    for color, (label, s) in zip(PALETTE, series.items()):
+        label = short.get(label, label)
+        for ax, key in ((axes[0, 0], "steps"), (axes[0, 1], "greedy_path")):
+            v = np.asarray([[np.nan if x is None else x for x in row] for row in s[key]], dtype=float)
+            v = np.where(np.isfinite(v), v, MAX_STEPS)  # a looping greedy path drawn at the cap
+            trials = np.arange(1, v.shape[1] + 1)
+            lo, hi = np.nanpercentile(v, [25, 75], axis=0)
+            band(ax, trials, np.nanmedian(v, axis=0), lo, hi, label, color)
+        if "model_wrong_share" in s:
+            v = np.asarray(s["model_wrong_share"], dtype=float)
+            trials = np.arange(1, v.shape[1] + 1)
+            lo, hi = np.percentile(v, [25, 75], axis=0)
+            band(axes[0, 2], trials, np.median(v, axis=0), lo, hi, label, color)
+    optimum = record["config"]["optimum"]
+    for ax, title in ((axes[0, 0], "steps per trial"),
+                      (axes[0, 1], "greedy path S -> G after the trial (looping: drawn at the cap)")):
+        ax.axhline(optimum, color="0.3", ls=":", lw=1)
+        ax.set_yscale("log")
+        ax.set_xlabel("trial")
+        ax.set_title(title, fontsize=9)
+    axes[0, 2].set_title("share of (state, action) pairs the network answers wrongly", fontsize=9)
+    axes[0, 2].set_xlabel("trial")
+    axes[0, 0].legend(fontsize=7, loc="upper right")
+    runs = len(next(iter(series.values()))["steps"])
+    fig.suptitle(f"§4.3: the neural world model in the Dyna loop ({runs} runs each; line: median, "
+                 "band: 25-75%)", fontsize=10)
+    save(fig, path)
+
+
 # -- the claims, each with its rule ---------------------------------------------------------
 
 def _named(name: str, ours: bool) -> str:
@@ -279,86 +359,6 @@ def self_correcting_with_respect_to_sample_size(name, steps, m, seed, ours=False
                          f"share after trial 1 {intervals.describe(measured['rho_1'])}, after trial "
                          f"{wrong.shape[0]} {intervals.describe(rho_last)}", measure="rho_1",
                          role=_role(ours))
-
-
-def run(args, agents=AGENTS) -> dict:
-    runs = sized_arg(args, "runs", quick=4, full=RUNS, least=1)
-    n_trials = sized_arg(args, "trials", quick=4, full=10, least=3)
-    world = GridWorld(p=1.0, bump_reward=-1.0)  # §4.1: walls and obstacles give -1
-    rng = np.random.default_rng(args.seed)
-    series, claims = {}, []
-    with tempfile.TemporaryDirectory() as scratch:
-        folder = Path(args.checkpoint_dir) if args.checkpoint_dir else Path(scratch)
-        folder.mkdir(parents=True, exist_ok=True)
-        results = {}
-        for agent in agents:  # the experience file of report §4, and a state per trial
-            stem = re.sub(r"[^a-z0-9]+", "_", agent.short)
-            checkpoint = folder / f"{stem}.npz" if args.checkpoint_dir else None
-            experience = folder / f"{stem}_experience.csv" if agent.model == "network" else None
-            results[agent.label] = run_agent(agent, world, runs, n_trials, rng,
-                                             checkpoint=checkpoint, experience_path=experience,
-                                             fingerprint={"seed": args.seed, "trials": n_trials,
-                                                          "agents": [a.label for a in agents]},
-                                             progress=Progress(f"sec_4_3 {agent.short}"))
-    for agent in agents:
-        result = results[agent.label]
-        m = result["measures"]
-        entry = {"steps": result["steps"], "truncated": result["truncated"],
-                 "greedy_path": m["greedy_path"].T}
-        if agent.model == "network":
-            # bumps in trial t at pairs the model before trial t (untrained for t = 1)
-            # answered wrongly
-            before = np.concatenate([m["untrained_wrong"][:1], m["wrong"][:-1]])
-            m["ignored_bumps"] = (m["bumps"] * before).sum(axis=(2, 3))
-            entry["model_wrong_share"] = m["wrong_share"].T
-            entry["bumps_the_model_ignored"] = m["ignored_bumps"].T
-            if "training_stops" in result:  # what ended each cyclic training
-                entry["training_stops"] = result["training_stops"]
-            always = float(world.bumps[world.nonterminal_states].mean())
-            story = story_claims(agent.label, result["steps"], m, always, args.seed,
-                                 ours=is_ours(agent))
-            for key, c in zip(STORY_KEYS, story):  # how network_choices names each
-                c["claim_key"] = key
-            claims += naming_choices(agent, story + [self_correcting_with_respect_to_sample_size(
-                agent.label, result["steps"], m, args.seed, ours=is_ours(agent))])
-        series[agent.label] = entry
-    return {"series": series, "claims": claims,
-            "config": {"runs": runs, "trials": n_trials, "planning_per_trial": N_PLANNING,
-                       "max_steps_per_trial": MAX_STEPS, "optimum": shortest_path_length(dyna_maze()),
-                       "agents": [vars(a) for a in agents], "world": "Fig. 2 maze, P = 1, bump -1"}}
-
-
-def plot(record, path):
-    series = record["series"]
-    short = {a["label"]: a["short"] for a in record["config"]["agents"]}  # legend names
-    fig, axes = subplots(1, 3, width=15.0, height=4.4)
-    for color, (label, s) in zip(PALETTE, series.items()):
-        label = short.get(label, label)
-        for ax, key in ((axes[0, 0], "steps"), (axes[0, 1], "greedy_path")):
-            v = np.asarray([[np.nan if x is None else x for x in row] for row in s[key]], dtype=float)
-            v = np.where(np.isfinite(v), v, MAX_STEPS)  # a looping greedy path drawn at the cap
-            trials = np.arange(1, v.shape[1] + 1)
-            lo, hi = np.nanpercentile(v, [25, 75], axis=0)
-            band(ax, trials, np.nanmedian(v, axis=0), lo, hi, label, color)
-        if "model_wrong_share" in s:
-            v = np.asarray(s["model_wrong_share"], dtype=float)
-            trials = np.arange(1, v.shape[1] + 1)
-            lo, hi = np.percentile(v, [25, 75], axis=0)
-            band(axes[0, 2], trials, np.median(v, axis=0), lo, hi, label, color)
-    optimum = record["config"]["optimum"]
-    for ax, title in ((axes[0, 0], "steps per trial"),
-                      (axes[0, 1], "greedy path S -> G after the trial (looping: drawn at the cap)")):
-        ax.axhline(optimum, color="0.3", ls=":", lw=1)
-        ax.set_yscale("log")
-        ax.set_xlabel("trial")
-        ax.set_title(title, fontsize=9)
-    axes[0, 2].set_title("share of (state, action) pairs the network answers wrongly", fontsize=9)
-    axes[0, 2].set_xlabel("trial")
-    axes[0, 0].legend(fontsize=7, loc="upper right")
-    runs = len(next(iter(series.values()))["steps"])
-    fig.suptitle(f"§4.3: the neural world model in the Dyna loop ({runs} runs each; line: median, "
-                 "band: 25-75%)", fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

@@ -124,6 +124,110 @@ def relative_drop(start, end) -> np.ndarray:
     return np.where(start != 0, (start - end) / np.where(start != 0, np.abs(start), 1.0), 0.0)
 
 
+def run(args) -> dict:
+    # 80 runs (40 before: the unlearning share and the LEFT/DOWN error difference were
+    # inconclusive on one of three master seeds)
+    runs = sized_arg(args, "runs", quick=2, full=80, least=1)
+    n_trials = sized_arg(args, "trials", quick=4, full=REPORT_TRIALS, least=2)
+    world = section_5_world()  # the Fig. 2 maze from (3, 0); §3's rewards
+    rng = np.random.default_rng(args.seed)
+    model, learner = table_model_neural_q(world, runs, policy=POLICY, gamma=GAMMA, rng=rng,
+                                          inputs=args.inputs)
+    initial = learner.net.select(np.arange(runs))
+    early = {}  # the networks right after trial 1 (the first reward), for the unlearning probe
+    # the networks during and after training, for claim 2's probe: after trials 1, 2, 4, ...
+    # and the last
+    checkpoints = sorted({2 ** k for k in range(20) if 2 ** k < n_trials} | {n_trials})
+    during = {}
+
+    def measure(t):
+        if t == 0:
+            early["net"] = learner.net.select(np.arange(runs))
+        if t + 1 in checkpoints:
+            during[t + 1] = learner.net.select(np.arange(runs))
+        greedy = learner.greedy_actions()
+        return {"greedy": greedy_path_lengths(world, greedy), "greedy_actions": greedy,
+                "wall": np.array(time.perf_counter() - t0)}
+
+    t0 = time.perf_counter()
+    result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_HYPOTHETICAL,
+                        rng=rng, max_steps_per_trial=MAX_STEPS, measure=measure,
+                        progress=Progress("sec_5 neural Q"))
+    steps, m = result["steps"], result["measures"]
+    shortest = np.minimum.accumulate(np.where(result["truncated"], np.inf, steps), axis=1)
+    q, q_star = learner.q, optimal_q(world, GAMMA)
+    free = world.nonterminal_states
+    s_pre = world.goal_state + world.maze.shape[1]
+    # the probes of claim 2: one rewarded update on copies of the untrained and the
+    # trained networks
+    codes = learner.input_codes
+    spread_initial = [reward_probe(initial.select([k]), codes, free, s_pre) for k in range(runs)]
+    spread_trained = [[reward_probe(during[c].select([k]), codes, free, s_pre) for k in range(runs)]
+                      for c in checkpoints]
+    # the probes of claim 3: the networks right after the first reward, 500 reward-0
+    # updates far from G against 500 anywhere (a control)
+    dist = cell_distances(world.maze, world.maze.goal).ravel()
+    far = free[dist[free] >= 8]
+    # the probes' own stream: a child of the run's seed, independent of the run's draws
+    # and of every other seed's (not seed + 1, which is the next seed's run)
+    probe_rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(1)[0])
+    drops = [unlearn_probe(learner, early["net"].select([k]), far, probe_rng) for k in range(runs)]
+    control = [unlearn_probe(learner, early["net"].select([k]), free, probe_rng) for k in range(runs)]
+    far_states = free[dist[free] >= FAR]
+    thirds = churn_by_third(m["greedy_actions"], far_states)
+    claims = [the_outcome_is_a_17_step_path(world, shortest, m["greedy"], q, q_star),
+              down_from_the_start_is_not_learned(world, shortest, q, q_star),
+              a_reward_raises_the_action_everywhere(spread_initial, spread_trained, checkpoints,
+                                                    args.seed),
+              a_walk_far_from_the_goal_unlearns(drops, control, args.seed),
+              rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free, args.seed),
+              free_space_converges_eventually(thirds, args.seed),
+              the_final_screen_probabilities(world, q, args.seed)]
+    screen = (policy_map_text(world, q[0], POLICY) + f"\n\nShortest Path so far = "
+              f"{shortest[0, -1]:.0f} steps\n\nReal Steps = {steps[0, -1]}\n\nTotal Trials = {n_trials}")
+    print("\nrun 1, the report's final screen:\n" + screen)
+    return {"series": {"steps": steps, "truncated": result["truncated"], "shortest_so_far": shortest,
+                       "greedy_path": m["greedy"].T, "q_run_1": q[0], "final_screen_run_1": screen,
+                       "updates_per_action": learner.updates_per_action,
+                       "free_space_churn_by_third": thirds.T,
+                       "reward_spread": {"untrained": spread_initial,
+                                         **{f"after trial {c}": v for c, v in zip(checkpoints, spread_trained)}},
+                       "unlearning_drop": {"far from G": relative_drop(*np.array(drops).T),
+                                           "random states": relative_drop(*np.array(control).T)},
+                       "unlearning_q_before_after": {"far from G": drops, "random states": control}},
+            "claims": claims,
+            "timing": {"wall_s_after_each_trial": m["wall"]},  # all runs together, this machine
+            "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "temperature": TEMPERATURE,
+                       "n_hypothetical": N_HYPOTHETICAL, "max_steps_per_trial": MAX_STEPS,
+                       "hidden": learner.net.sizes[1], "eta": 0.05, "momentum": 0.5,
+                       "inputs": args.inputs, "start": list(world.maze.start)}}
+
+
+def plot(record, path):
+    world = section_5_world()
+    s = record["series"]
+    fig, axes = subplots(1, 2, width=13.0, height=4.5)
+    steps = np.asarray(s["steps"], dtype=float)
+    shortest = np.asarray([[np.inf if v is None else v for v in row] for row in s["shortest_so_far"]])
+    trials = np.arange(1, steps.shape[1] + 1)
+    ax = axes[0, 0]
+    lo, hi = np.percentile(steps, [25, 75], axis=0)
+    band(ax, trials, np.median(steps, axis=0), lo, hi, "steps per trial", PALETTE[0])
+    ax.plot(trials, np.median(shortest, axis=0), color=PALETTE[1], label="shortest trial so far (median)")
+    optimum = shortest_path_length(world.maze)
+    ax.axhline(optimum, color="0.3", ls=":", lw=1, label=f"optimum from {world.maze.start} ({optimum})")
+    ax.axhline(REPORT_PATH, color=PALETTE[2], ls="--", lw=1, label=f"report: {REPORT_PATH} after {REPORT_TRIALS} trials")
+    ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_title(f"§5: neural Q-hat, lookup-table model ({steps.shape[0]} runs; band 25-75%)")
+    ax.legend(fontsize=7)
+    lines = s["final_screen_run_1"].split("\n\n")[1:]
+    draw_policy_map(axes[0, 1], world, np.asarray(s["q_run_1"], dtype=float), POLICY,
+                    "run 1, the report's final screen: " + "; ".join(lines))
+    axes[0, 1].title.set_fontsize(8)
+    save(fig, path)
+
+
 # -- the claims, each with its rule ---------------------------------------------------------
 #
 # Every verdict is decided on a 95% interval over the runs (``stats.intervals``):
@@ -400,110 +504,6 @@ def the_final_screen_probabilities(world, q, seed) -> dict:
     measured = {"next_to_G": intervals.mean(next_to_g, seed, unit="probability of the best action"),
                 "free_space": intervals.mean(free_space, seed, unit="probability of the best action")}
     return claim_by_rule(text, SCREEN_PROBABILITIES, measured, evidence, measure="free_space")
-
-
-def run(args) -> dict:
-    # 80 runs (40 before: the unlearning share and the LEFT/DOWN error difference were
-    # inconclusive on one of three master seeds)
-    runs = sized_arg(args, "runs", quick=2, full=80, least=1)
-    n_trials = sized_arg(args, "trials", quick=4, full=REPORT_TRIALS, least=2)
-    world = section_5_world()  # the Fig. 2 maze from (3, 0); §3's rewards
-    rng = np.random.default_rng(args.seed)
-    model, learner = table_model_neural_q(world, runs, policy=POLICY, gamma=GAMMA, rng=rng,
-                                          inputs=args.inputs)
-    initial = learner.net.select(np.arange(runs))
-    early = {}  # the networks right after trial 1 (the first reward), for the unlearning probe
-    # the networks during and after training, for claim 2's probe: after trials 1, 2, 4, ...
-    # and the last
-    checkpoints = sorted({2 ** k for k in range(20) if 2 ** k < n_trials} | {n_trials})
-    during = {}
-
-    def measure(t):
-        if t == 0:
-            early["net"] = learner.net.select(np.arange(runs))
-        if t + 1 in checkpoints:
-            during[t + 1] = learner.net.select(np.arange(runs))
-        greedy = learner.greedy_actions()
-        return {"greedy": greedy_path_lengths(world, greedy), "greedy_actions": greedy,
-                "wall": np.array(time.perf_counter() - t0)}
-
-    t0 = time.perf_counter()
-    result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_HYPOTHETICAL,
-                        rng=rng, max_steps_per_trial=MAX_STEPS, measure=measure,
-                        progress=Progress("sec_5 neural Q"))
-    steps, m = result["steps"], result["measures"]
-    shortest = np.minimum.accumulate(np.where(result["truncated"], np.inf, steps), axis=1)
-    q, q_star = learner.q, optimal_q(world, GAMMA)
-    free = world.nonterminal_states
-    s_pre = world.goal_state + world.maze.shape[1]
-    # the probes of claim 2: one rewarded update on copies of the untrained and the
-    # trained networks
-    codes = learner.input_codes
-    spread_initial = [reward_probe(initial.select([k]), codes, free, s_pre) for k in range(runs)]
-    spread_trained = [[reward_probe(during[c].select([k]), codes, free, s_pre) for k in range(runs)]
-                      for c in checkpoints]
-    # the probes of claim 3: the networks right after the first reward, 500 reward-0
-    # updates far from G against 500 anywhere (a control)
-    dist = cell_distances(world.maze, world.maze.goal).ravel()
-    far = free[dist[free] >= 8]
-    # the probes' own stream: a child of the run's seed, independent of the run's draws
-    # and of every other seed's (not seed + 1, which is the next seed's run)
-    probe_rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(1)[0])
-    drops = [unlearn_probe(learner, early["net"].select([k]), far, probe_rng) for k in range(runs)]
-    control = [unlearn_probe(learner, early["net"].select([k]), free, probe_rng) for k in range(runs)]
-    far_states = free[dist[free] >= FAR]
-    thirds = churn_by_third(m["greedy_actions"], far_states)
-    claims = [the_outcome_is_a_17_step_path(world, shortest, m["greedy"], q, q_star),
-              down_from_the_start_is_not_learned(world, shortest, q, q_star),
-              a_reward_raises_the_action_everywhere(spread_initial, spread_trained, checkpoints,
-                                                    args.seed),
-              a_walk_far_from_the_goal_unlearns(drops, control, args.seed),
-              rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free, args.seed),
-              free_space_converges_eventually(thirds, args.seed),
-              the_final_screen_probabilities(world, q, args.seed)]
-    screen = (policy_map_text(world, q[0], POLICY) + f"\n\nShortest Path so far = "
-              f"{shortest[0, -1]:.0f} steps\n\nReal Steps = {steps[0, -1]}\n\nTotal Trials = {n_trials}")
-    print("\nrun 1, the report's final screen:\n" + screen)
-    return {"series": {"steps": steps, "truncated": result["truncated"], "shortest_so_far": shortest,
-                       "greedy_path": m["greedy"].T, "q_run_1": q[0], "final_screen_run_1": screen,
-                       "updates_per_action": learner.updates_per_action,
-                       "free_space_churn_by_third": thirds.T,
-                       "reward_spread": {"untrained": spread_initial,
-                                         **{f"after trial {c}": v for c, v in zip(checkpoints, spread_trained)}},
-                       "unlearning_drop": {"far from G": relative_drop(*np.array(drops).T),
-                                           "random states": relative_drop(*np.array(control).T)},
-                       "unlearning_q_before_after": {"far from G": drops, "random states": control}},
-            "claims": claims,
-            "timing": {"wall_s_after_each_trial": m["wall"]},  # all runs together, this machine
-            "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "temperature": TEMPERATURE,
-                       "n_hypothetical": N_HYPOTHETICAL, "max_steps_per_trial": MAX_STEPS,
-                       "hidden": learner.net.sizes[1], "eta": 0.05, "momentum": 0.5,
-                       "inputs": args.inputs, "start": list(world.maze.start)}}
-
-
-def plot(record, path):
-    world = section_5_world()
-    s = record["series"]
-    fig, axes = subplots(1, 2, width=13.0, height=4.5)
-    steps = np.asarray(s["steps"], dtype=float)
-    shortest = np.asarray([[np.inf if v is None else v for v in row] for row in s["shortest_so_far"]])
-    trials = np.arange(1, steps.shape[1] + 1)
-    ax = axes[0, 0]
-    lo, hi = np.percentile(steps, [25, 75], axis=0)
-    band(ax, trials, np.median(steps, axis=0), lo, hi, "steps per trial", PALETTE[0])
-    ax.plot(trials, np.median(shortest, axis=0), color=PALETTE[1], label="shortest trial so far (median)")
-    optimum = shortest_path_length(world.maze)
-    ax.axhline(optimum, color="0.3", ls=":", lw=1, label=f"optimum from {world.maze.start} ({optimum})")
-    ax.axhline(REPORT_PATH, color=PALETTE[2], ls="--", lw=1, label=f"report: {REPORT_PATH} after {REPORT_TRIALS} trials")
-    ax.set_yscale("log")
-    ax.set_xlabel("trial")
-    ax.set_title(f"§5: neural Q-hat, lookup-table model ({steps.shape[0]} runs; band 25-75%)")
-    ax.legend(fontsize=7)
-    lines = s["final_screen_run_1"].split("\n\n")[1:]
-    draw_policy_map(axes[0, 1], world, np.asarray(s["q_run_1"], dtype=float), POLICY,
-                    "run 1, the report's final screen: " + "; ".join(lines))
-    axes[0, 1].title.set_fontsize(8)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

@@ -131,6 +131,104 @@ def churn(greedy_actions, states) -> np.ndarray:
     return (np.diff(late, axis=0) != 0).mean(axis=(0, 2))
 
 
+def run(args) -> dict:
+    runs = sized_arg(args, "runs", quick=2, full=10, least=2)
+    n_trials = sized_arg(args, "trials", quick=6, full=60, least=4)
+    settings = sized(args, quick=QUICK_SETTINGS, full=SETTINGS)
+    world = section_5_world()  # the Fig. 2 maze from the §5 start (3, 0); §3's rewards
+    streams = np.random.SeedSequence(args.seed).spawn(2)  # binary batch, integer batch
+    results = {}
+    for coding, stream in zip(("binary", "integer"), streams):
+        group = [s for s in settings if s.inputs == coding]
+        if group:
+            results.update(run_batch(world, group, runs, n_trials, np.random.default_rng(stream),
+                                     Progress(f"sec_5 settings, {coding} inputs")))
+    free = world.nonterminal_states
+    dist = cell_distances(world.maze, world.maze.goal).ravel()
+    near, far = free[dist[free] <= NEAR], free[dist[free] >= FAR]
+    q_star = optimal_q(world, GAMMA)
+    right_actions = q_star >= q_star.max(axis=1, keepdims=True) - 1e-9
+    summary = {}
+    for s in settings:
+        r = results[s.label]
+        q = r["q"]
+        # a run whose Q-hat is no longer finite has diverged: its greedy actions (argmax of
+        # NaN) mean nothing, so its measures are NaN and it is counted instead
+        diverged = ~np.isfinite(q).all(axis=(1, 2))
+        final_greedy = r["greedy_actions"][-1]
+        _, probability, _ = best_actions(np.nan_to_num(q), POLICY)
+        measures = {
+            "churn": churn(r["greedy_actions"], free), "churn_near_G": churn(r["greedy_actions"], near),
+            "churn_free_space": churn(r["greedy_actions"], far),
+            "q_error": np.abs(q[:, free] - q_star[free]).mean(axis=(1, 2)),
+            "right_near_G": right_actions[near, final_greedy[:, near]].mean(axis=1),
+            "best_probability_near_G": np.median(probability[:, near], axis=1),
+            "best_probability_free_space": np.median(probability[:, far], axis=1)}
+        summary[s.label] = {**{k: np.where(diverged, np.nan, v) for k, v in measures.items()},
+                            "final_greedy_path": np.where(diverged, np.inf, r["greedy_path"][-1]),
+                            "diverged_runs": int(diverged.sum()), "setting": vars(s)}
+    d = summary[DEFAULT.label]
+    finite = lambda v: np.asarray(v)[np.isfinite(v)]  # noqa: E731  (diverged runs left out)
+    claims = []
+    if LARGE_ETA in summary:
+        large = summary[LARGE_ETA]
+        claims.append(small_eta_prevents_oscillations(
+            independent_difference(finite(d["churn"]), finite(large["churn"]), args.seed),
+            finite(d["churn"]), finite(large["churn"]), large["diverged_runs"]))
+    integer = next((s.label for s in settings if s.inputs == "integer"), None)
+    if integer is not None:
+        i = summary[integer]
+        claims.append(binary_inputs_beat_integers(
+            independent_difference(finite(d["q_error"]), finite(i["q_error"]), args.seed),
+            finite(d["q_error"]), finite(i["q_error"]), d["final_greedy_path"],
+            i["final_greedy_path"]))
+    kept = np.isfinite(d["churn_near_G"]) & np.isfinite(d["churn_free_space"])  # not diverged
+    claims.append(states_near_g_stabilise(
+        paired_difference(d["churn_near_G"][kept], d["churn_free_space"][kept], args.seed),
+        d["churn_near_G"][kept], d["churn_free_space"][kept], d["right_near_G"],
+        float(np.median(d["best_probability_near_G"])), float(np.median(d["best_probability_free_space"])),
+        args.seed))
+    changes = {label: (finite(summary[label]["q_error"]), summary[label]["diverged_runs"] / runs)
+               for label in summary if label != DEFAULT.label}
+    if changes:
+        claims.append(hard_to_tune(finite(d["q_error"]), changes, args.seed))
+    series = {label: {"greedy_path": results[label]["greedy_path"].T, "steps": results[label]["steps"],
+                      **{k: v for k, v in summary[label].items() if k != "setting"}}
+              for label in summary}
+    return {"series": series, "claims": claims,
+            "config": {"runs": runs, "trials": n_trials, "settings": [vars(s) for s in settings],
+                       "gamma": GAMMA, "n_hypothetical": N_HYPOTHETICAL,
+                       "max_steps_per_trial": MAX_STEPS, "temperature": POLICY.temperature,
+                       "near_G": NEAR, "free_space": FAR}}
+
+
+def plot(record, path):
+    series = record["series"]
+    labels = list(series)
+    fig, axes = subplots(1, 3, width=15.0, height=4.6)
+    x = np.arange(len(labels))
+    for ax, key, name in ((axes[0, 0], "churn", "churn of the greedy action (2nd half)"),
+                          (axes[0, 1], "q_error", "mean |Q-hat - Q*| at the end")):
+        values = [np.asarray(series[k][key], dtype=float) for k in labels]
+        ax.boxplot([v[np.isfinite(v)] if np.isfinite(v).any() else [np.nan] for v in values],
+                   positions=x, widths=0.6)
+        names = [f"{k} ({series[k]['diverged_runs']} diverged)" if series[k]["diverged_runs"] else k
+                 for k in labels]
+        ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
+        ax.set_title(name, fontsize=9)
+    ax = axes[0, 2]
+    d = series[DEFAULT.label]
+    for j, (key, name) in enumerate((("churn_near_G", "near G"), ("churn_free_space", "free space"))):
+        v = np.asarray(d[key], dtype=float)
+        ax.scatter(np.full(len(v), j) + np.linspace(-0.1, 0.1, len(v)), v, color=PALETTE[j], label=name)
+    ax.set_xticks([0, 1], ["near G (<= 2 steps)", "free space (>= 5)"])
+    ax.set_title("default setting: churn by distance to G (one dot per run)", fontsize=9)
+    cfg = record["config"]
+    fig.suptitle(f"§5: neural Q-hat settings, one changed at a time ({cfg['runs']} runs x "
+                 f"{cfg['trials']} trials each; boxes: runs)", fontsize=10)
+    save(fig, path)
+
+
 # -- the claims, each with its rule ---------------------------------------------------------
 #
 # Every verdict is decided on a 95% interval (``stats.intervals``): reproduced only where
@@ -252,104 +350,6 @@ def hard_to_tune(default_error, changes, seed) -> dict:
                           "n": len(changes), "method": "count bounds (the undecided changes "
                                                       "counted either way)",
                           "unit": "share of the changes that move the outcome"})
-
-
-def run(args) -> dict:
-    runs = sized_arg(args, "runs", quick=2, full=10, least=2)
-    n_trials = sized_arg(args, "trials", quick=6, full=60, least=4)
-    settings = sized(args, quick=QUICK_SETTINGS, full=SETTINGS)
-    world = section_5_world()  # the Fig. 2 maze from the §5 start (3, 0); §3's rewards
-    streams = np.random.SeedSequence(args.seed).spawn(2)  # binary batch, integer batch
-    results = {}
-    for coding, stream in zip(("binary", "integer"), streams):
-        group = [s for s in settings if s.inputs == coding]
-        if group:
-            results.update(run_batch(world, group, runs, n_trials, np.random.default_rng(stream),
-                                     Progress(f"sec_5 settings, {coding} inputs")))
-    free = world.nonterminal_states
-    dist = cell_distances(world.maze, world.maze.goal).ravel()
-    near, far = free[dist[free] <= NEAR], free[dist[free] >= FAR]
-    q_star = optimal_q(world, GAMMA)
-    right_actions = q_star >= q_star.max(axis=1, keepdims=True) - 1e-9
-    summary = {}
-    for s in settings:
-        r = results[s.label]
-        q = r["q"]
-        # a run whose Q-hat is no longer finite has diverged: its greedy actions (argmax of
-        # NaN) mean nothing, so its measures are NaN and it is counted instead
-        diverged = ~np.isfinite(q).all(axis=(1, 2))
-        final_greedy = r["greedy_actions"][-1]
-        _, probability, _ = best_actions(np.nan_to_num(q), POLICY)
-        measures = {
-            "churn": churn(r["greedy_actions"], free), "churn_near_G": churn(r["greedy_actions"], near),
-            "churn_free_space": churn(r["greedy_actions"], far),
-            "q_error": np.abs(q[:, free] - q_star[free]).mean(axis=(1, 2)),
-            "right_near_G": right_actions[near, final_greedy[:, near]].mean(axis=1),
-            "best_probability_near_G": np.median(probability[:, near], axis=1),
-            "best_probability_free_space": np.median(probability[:, far], axis=1)}
-        summary[s.label] = {**{k: np.where(diverged, np.nan, v) for k, v in measures.items()},
-                            "final_greedy_path": np.where(diverged, np.inf, r["greedy_path"][-1]),
-                            "diverged_runs": int(diverged.sum()), "setting": vars(s)}
-    d = summary[DEFAULT.label]
-    finite = lambda v: np.asarray(v)[np.isfinite(v)]  # noqa: E731  (diverged runs left out)
-    claims = []
-    if LARGE_ETA in summary:
-        large = summary[LARGE_ETA]
-        claims.append(small_eta_prevents_oscillations(
-            independent_difference(finite(d["churn"]), finite(large["churn"]), args.seed),
-            finite(d["churn"]), finite(large["churn"]), large["diverged_runs"]))
-    integer = next((s.label for s in settings if s.inputs == "integer"), None)
-    if integer is not None:
-        i = summary[integer]
-        claims.append(binary_inputs_beat_integers(
-            independent_difference(finite(d["q_error"]), finite(i["q_error"]), args.seed),
-            finite(d["q_error"]), finite(i["q_error"]), d["final_greedy_path"],
-            i["final_greedy_path"]))
-    kept = np.isfinite(d["churn_near_G"]) & np.isfinite(d["churn_free_space"])  # not diverged
-    claims.append(states_near_g_stabilise(
-        paired_difference(d["churn_near_G"][kept], d["churn_free_space"][kept], args.seed),
-        d["churn_near_G"][kept], d["churn_free_space"][kept], d["right_near_G"],
-        float(np.median(d["best_probability_near_G"])), float(np.median(d["best_probability_free_space"])),
-        args.seed))
-    changes = {label: (finite(summary[label]["q_error"]), summary[label]["diverged_runs"] / runs)
-               for label in summary if label != DEFAULT.label}
-    if changes:
-        claims.append(hard_to_tune(finite(d["q_error"]), changes, args.seed))
-    series = {label: {"greedy_path": results[label]["greedy_path"].T, "steps": results[label]["steps"],
-                      **{k: v for k, v in summary[label].items() if k != "setting"}}
-              for label in summary}
-    return {"series": series, "claims": claims,
-            "config": {"runs": runs, "trials": n_trials, "settings": [vars(s) for s in settings],
-                       "gamma": GAMMA, "n_hypothetical": N_HYPOTHETICAL,
-                       "max_steps_per_trial": MAX_STEPS, "temperature": POLICY.temperature,
-                       "near_G": NEAR, "free_space": FAR}}
-
-
-def plot(record, path):
-    series = record["series"]
-    labels = list(series)
-    fig, axes = subplots(1, 3, width=15.0, height=4.6)
-    x = np.arange(len(labels))
-    for ax, key, name in ((axes[0, 0], "churn", "churn of the greedy action (2nd half)"),
-                          (axes[0, 1], "q_error", "mean |Q-hat - Q*| at the end")):
-        values = [np.asarray(series[k][key], dtype=float) for k in labels]
-        ax.boxplot([v[np.isfinite(v)] if np.isfinite(v).any() else [np.nan] for v in values],
-                   positions=x, widths=0.6)
-        names = [f"{k} ({series[k]['diverged_runs']} diverged)" if series[k]["diverged_runs"] else k
-                 for k in labels]
-        ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
-        ax.set_title(name, fontsize=9)
-    ax = axes[0, 2]
-    d = series[DEFAULT.label]
-    for j, (key, name) in enumerate((("churn_near_G", "near G"), ("churn_free_space", "free space"))):
-        v = np.asarray(d[key], dtype=float)
-        ax.scatter(np.full(len(v), j) + np.linspace(-0.1, 0.1, len(v)), v, color=PALETTE[j], label=name)
-    ax.set_xticks([0, 1], ["near G (<= 2 steps)", "free space (>= 5)"])
-    ax.set_title("default setting: churn by distance to G (one dot per run)", fontsize=9)
-    cfg = record["config"]
-    fig.suptitle(f"§5: neural Q-hat settings, one changed at a time ({cfg['runs']} runs x "
-                 f"{cfg['trials']} trials each; boxes: runs)", fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

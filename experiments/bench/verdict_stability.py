@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import tempfile
 import time
@@ -102,6 +103,29 @@ def print_table(table: dict, stream=sys.stdout) -> None:
           f"goal {'met' if table['met'] else 'MISSED'}", file=stream)
 
 
+def rerun_some(names: list[str], seed: int, folder: Path, jobs: int) -> int:
+    """``dyna-robot figure NAME --seed SEED --out FOLDER`` for each name, ``jobs`` at a
+    time, each in a process of its own; the first failure's exit code, else 0."""
+    folder.mkdir(parents=True, exist_ok=True)
+    waiting, running, code = list(names), [], 0
+    while waiting or running:
+        while waiting and len(running) < max(1, jobs):
+            name = waiting.pop(0)
+            print(f"master seed {seed}: dyna-robot figure {name} --seed {seed} --out {folder}",
+                  flush=True)
+            running.append((name, subprocess.Popen(
+                [sys.executable, "-m", "dyna_robot.infra.cli", "figure", name, "--seed", str(seed),
+                 "--out", str(folder)], stdout=subprocess.DEVNULL)))
+        time.sleep(1.0)
+        for name, proc in list(running):
+            if proc.poll() is not None:
+                running.remove((name, proc))
+                if proc.returncode != 0:
+                    print(f"{name} --seed {seed} failed (exit {proc.returncode})", file=sys.stderr)
+                    code = code or proc.returncode
+    return code
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2],
@@ -111,12 +135,21 @@ def main(argv: list[str] | None = None) -> int:
                         help="keep each seed's figures in KEEP/seed_S/ (default: a temporary folder)")
     parser.add_argument("--reference", type=Path, default=FIGURES_DIR,
                         help="folder of the master seed 0 records (default figures/)")
+    parser.add_argument("--only", nargs="+", default=None, metavar="NAME",
+                        help="rerun only these report experiments into KEEP/seed_S/ (each by "
+                             "`dyna-robot figure NAME --seed S`), keeping the other records "
+                             "there: after a change to those experiments alone")
     parser.add_argument("--tabulate", action="store_true",
                         help="run nothing: tabulate the records already in KEEP/seed_S/ "
                              "(a finished run's --keep folder)")
     args = parser.parse_args(argv)
     if args.tabulate and args.keep is None:
         parser.error("--tabulate reads the records of --keep: name the folder")
+    if args.only and args.keep is None:
+        parser.error("--only reruns some records inside --keep's folders: name the folder")
+    unknown = sorted(set(args.only or ()) - set(report_names()))
+    if unknown:
+        parser.error(f"--only: not report experiments: {', '.join(unknown)}")
     if 0 in args.seeds:
         parser.error("seed 0 is the committed figures' (read from --reference); name others")
     names = report_names()
@@ -131,6 +164,12 @@ def main(argv: list[str] | None = None) -> int:
         for seed in args.seeds:
             folder = base / f"seed_{seed}"
             if args.tabulate:
+                records[seed] = read_records(folder, names)
+                continue
+            if args.only:
+                code = rerun_some(args.only, seed, folder, args.jobs)
+                if code != 0:
+                    return code
                 records[seed] = read_records(folder, names)
                 continue
             print(f"master seed {seed}: dyna-robot reproduce --seed {seed} --out {folder}",
