@@ -210,6 +210,21 @@ def test_verdict_stability_counts_flips_and_excuses_only_inconclusive_ones():
     assert same["met"] and same["stable_share"] == 1.0
 
 
+def test_verdict_stability_only_needs_a_kept_folder_and_report_experiments(tmp_path, capsys):
+    import importlib.util
+
+    path = EXPERIMENTS_DIR / "bench" / "verdict_stability.py"
+    spec = importlib.util.spec_from_file_location("verdict_stability", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    with pytest.raises(SystemExit):
+        bench.main(["--only", "fig_2_world"])  # no --keep: nothing to keep the others in
+    assert "--keep" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        bench.main(["--only", "mbpo_robot", "--keep", str(tmp_path)])  # not a report experiment
+    assert "mbpo_robot" in capsys.readouterr().err
+
+
 def test_every_committed_verdict_is_one_of_the_vocabulary():
     """reproduced, partly, not reproduced, inconclusive, untestable, or future work, built:
     for every committed record and every claim in it."""
