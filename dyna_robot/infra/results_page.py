@@ -241,6 +241,8 @@ def choice_dependence(c: dict, sensitivity: dict | None) -> list[tuple[str, str]
               + "; ".join(f"{name}: {value}" for name, value in choices.items()))]
     key = c.get("claim_key")
     if not sensitivity or key is None:
+        items[0] = (items[0][0], items[0][1] + " (the sensitivity record, network_choices, "
+                    "measures the §4.3 claims under other settings, not this one)")
         return items
     schedule = next((name for name, label in sensitivity.get("schedules", {}).items()
                      if c["claim"].startswith(f"{label}:")), None)
