@@ -74,3 +74,26 @@ class EpsilonGreedy:
         explore = u[..., n_actions] < self.epsilon
         random_action = (u[..., n_actions + 1] * n_actions).astype(np.intp)
         return np.where(explore, random_action, greedy)
+
+
+@dataclass(frozen=True)
+class Greedy:
+    """report §1: "Deterministically selecting the action that maximizes Q-hat" -- argmax_a
+    Q(x, a), with ties among equal maxima broken uniformly at random.
+
+    DEVIATION: the report gives no tie-break. A fixed one (the lowest action, UP) walks from
+    S into the top wall and stays there while Q-hat is all 0 (a bump keeps every value 0), so ties
+    are broken at random from the run's generator, by inverse-CDF sampling with one uniform
+    per row as ``Boltzmann.choose``: where every value ties (all of Q-hat at the start) the
+    two policies take the same action from the same draw, and this is Boltzmann's limit
+    as the temperature falls to 0.
+    """
+
+    def probabilities(self, q: np.ndarray) -> np.ndarray:
+        best = q == np.maximum.reduce(q, axis=-1, keepdims=True)
+        return best / np.add.reduce(best, axis=-1, keepdims=True)
+
+    def choose(self, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        cumulative = np.add.accumulate(self.probabilities(q), axis=-1)
+        u = rng.random(q.shape[:-1] + (1,))
+        return np.minimum(np.add.reduce(cumulative <= u, axis=-1), q.shape[-1] - 1)
