@@ -150,7 +150,7 @@ def limit_determinism(world) -> float:
 
 def run(args) -> dict:
     runs = sized_arg(args, "runs", quick=4, full=30, least=2)
-    n_trials = sized_arg(args, "trials", quick=8, full=20, least=4)
+    n_trials = sized_arg(args, "trials", quick=8, full=20, least=3)
     world = GridWorld(p=1.0)  # the Fig. 2 maze, deterministic
     optimum = shortest_path_length(dyna_maze())
     series = {name: run_policy(world, policy, runs, n_trials, args.seed,
