@@ -1,7 +1,7 @@
-"""Report §1-2: the policy's randomness -- stochastic at first, then deterministic; greedy
+"""Report §1: the policy's randomness -- stochastic at first, then deterministic; the greedy
 choice stuck in local minima where the Boltzmann choice escapes.
 
-The report says of the policy (§1, read with the proposed work of §2):
+The report says of the policy, in its §1 ("Introduction and Statement of the Problem"):
 
 (i) "At the beginning of program execution the policy is stochastic and through learning
     progressively becomes deterministic", and of the Boltzmann choice: "As time progresses
@@ -31,7 +31,7 @@ or less deterministic is Q-hat: the differences between its values at a state.
     shortest (14 steps) in every one of the last trials; greedy against Boltzmann on the
     paired share of stuck runs and the paired final path length.
 
-Settings where the report is silent (DEVIATION, rows in the README's table): the greedy
+Settings where the report is silent (DEVIATION, rows in figures/DEVIATIONS.md): the greedy
 tie-break, the step cap per trial, 30 runs of 20 trials, the windows of trials compared
 ("the last trials": the last 5; "the middle": the 5 around trial 10), 0.9 as
 "deterministic".
@@ -203,7 +203,7 @@ def plot(record, path):
     for ax in axes[0]:
         ax.set_xlabel("trial")
         ax.legend(fontsize=7)
-    fig.suptitle(f"§1-2: the Fig. 3 agent's choice, Boltzmann T = {cfg['temperature']:g} against "
+    fig.suptitle(f"§1: the Fig. 3 agent's choice, Boltzmann T = {cfg['temperature']:g} against "
                  f"greedy ({cfg['runs']} paired runs, N = {cfg['n_hypothetical']}, P = 1)",
                  fontsize=10)
     save(fig, path)
@@ -297,7 +297,8 @@ def greedy_gets_stuck_where_boltzmann_escapes(series, w, optimum, n_states, seed
     escaped = {name: int(((p[:, early] > optimum) & (p[:, -1] == optimum)).sum())
                for name, p in paths.items()}
     optimal_early = {name: int((p[:, early] == optimum).sum()) for name, p in paths.items()}
-    frozen = int((np.diff(paths["greedy"][:, early:], axis=1) == 0).all(axis=1).sum())
+    after = paths["greedy"][:, early:]
+    frozen = int((after[:, 1:] == after[:, :-1]).all(axis=1).sum())  # a loop equals a loop
     n_runs, n_trials = paths["greedy"].shape
     steps = {name: np.asarray(s["steps"])[:, 0] for name, s in series.items()}
     return claim_by_rule(
@@ -322,7 +323,7 @@ def greedy_gets_stuck_where_boltzmann_escapes(series, w, optimum, n_states, seed
 
 
 EXPERIMENT = Experiment(
-    name="sec_2_policy", report_figure="§2", group="report",
+    name="sec_2_policy", report_figure="§1, the policy (no figure)", group="report",
     title="The policy's randomness: stochastic to deterministic; greedy against Boltzmann",
     run=run, plot=plot, add_arguments=add_arguments, minutes=0.1, doc=__doc__)
 

@@ -1,4 +1,4 @@
-"""The §1-2 policy experiment (``experiments/sec_2_policy.py``): the greedy choice takes the
+"""The §1 policy experiment (``experiments/sec_2_policy.py``): the greedy choice takes the
 argmax with random ties, the determinism measure reads 1/4 for equal values and 1 for a
 dominant one and counts only real steps, the rules decide on intervals, and a small run
 writes decided claims and repeats itself under one seed."""
@@ -92,8 +92,9 @@ def test_becomes_deterministic_needs_a_rise_at_each_stage_and_a_high_level():
 
 def test_stuck_where_boltzmann_escapes_is_decided_on_the_paired_differences():
     rule = sec2.STUCK_WHERE_BOLTZMANN_ESCAPES
-    assert rule.judge({"stuck": around(0.25, 0.1, 0.4), "longer": around(1.2, 0.7, 1.8)}) == REPRODUCED
-    assert rule.judge({"stuck": around(0.25, 0.1, 0.4), "longer": around(-0.5, -1, -0.1)}) == PARTLY
+    stuck = around(0.25, 0.1, 0.4)
+    assert rule.judge({"stuck": stuck, "longer": around(1.2, 0.7, 1.8)}) == REPRODUCED
+    assert rule.judge({"stuck": stuck, "longer": around(-0.5, -1, -0.1)}) == PARTLY
     assert rule.judge({"stuck": around(-0.2, -0.4, -0.1), "longer": around(-1, -2, -0.5)}) \
         == NOT_REPRODUCED
     assert rule.judge({"stuck": around(0.1, -0.05, 0.3), "longer": around(0.5, -0.1, 1.0)}) \
