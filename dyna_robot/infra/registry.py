@@ -17,7 +17,7 @@ from .experiment import REPO_ROOT, Experiment
 EXPERIMENTS_DIR = REPO_ROOT / "experiments"
 
 # The order `dyna-robot reproduce` runs them in: the report's own figure order.
-ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sec_2_policy", "sec_1_gain", "sutton_barto_fig_8_2",
+ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sec_1_policy", "sec_1_gain", "sutton_barto_fig_8_2",
          "fig_4_1_representations", "fig_4_2_hidden_units", "fig_4_5_step_size",
          "fig_4_8_momentum", "sec_4_2_hidden_layers", "sec_4_2_sample_size",
          "sec_4_2_noisy_samples",

@@ -154,7 +154,7 @@ def run(args) -> dict:
     world = GridWorld(p=1.0)  # the Fig. 2 maze, deterministic
     optimum = shortest_path_length(dyna_maze())
     series = {name: run_policy(world, policy, runs, n_trials, args.seed,
-                               Progress(f"sec_2 policy, {name}"))
+                               Progress(f"sec_1 policy, {name}"))
               for name, policy in POLICIES.items()}
     w = windows(n_trials)
     limit = limit_determinism(world)
@@ -323,7 +323,7 @@ def greedy_gets_stuck_where_boltzmann_escapes(series, w, optimum, n_states, seed
 
 
 EXPERIMENT = Experiment(
-    name="sec_2_policy", report_figure="§1, the policy (no figure)", group="report",
+    name="sec_1_policy", report_figure="§1, the policy (no figure)", group="report",
     title="The policy's randomness: stochastic to deterministic; greedy against Boltzmann",
     run=run, plot=plot, add_arguments=add_arguments, minutes=0.1, doc=__doc__)
 

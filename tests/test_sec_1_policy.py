@@ -1,4 +1,4 @@
-"""The §1 policy experiment (``experiments/sec_2_policy.py``): the greedy choice takes the
+"""The §1 policy experiment (``experiments/sec_1_policy.py``): the greedy choice takes the
 argmax with random ties, the determinism measure reads 1/4 for equal values and 1 for a
 dominant one and counts only real steps, the rules decide on intervals, and a small run
 writes decided claims and repeats itself under one seed."""
@@ -16,8 +16,8 @@ from dyna_robot.report.tabular import ConstantGain, TabularQ
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("sec_2_policy_under_test",
-                                                  EXPERIMENTS_DIR / "sec_2_policy.py")
+    spec = importlib.util.spec_from_file_location("sec_1_policy_under_test",
+                                                  EXPERIMENTS_DIR / "sec_1_policy.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -111,7 +111,7 @@ def test_a_small_run_writes_decided_claims_on_common_random_numbers():
     # trial 1 is the same walk under both policies (common random numbers)
     assert np.array_equal(record["series"]["greedy"]["steps"][:, 0],
                           record["series"]["Boltzmann"]["steps"][:, 0])
-    assert ORDER.index("sec_2_policy") == ORDER.index("fig_3_lookup_table") + 1
+    assert ORDER.index("sec_1_policy") == ORDER.index("fig_3_lookup_table") + 1
 
 
 @pytest.mark.parametrize("policy", ["Boltzmann", "greedy"])
