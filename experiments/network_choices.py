@@ -54,17 +54,14 @@ from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import (INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, TESTED,
                                          Experiment, Progress, claim, main)
 from dyna_robot.stats.paired import paired_difference
+from dyna_robot.infra.neural_dyna_claims import story_claims
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.rules import sized, sized_arg
 from dyna_robot.report.encodings import TARGET_CODES
 from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
                                              network_scale)
 from dyna_robot.report.neural_dyna import REPORT_NETWORK, REPORT_NETWORK_S4, run_agent
 from dyna_robot.worlds import GridWorld
-
-# the §4.3 claims' rules and functions, from their own script (not copied)
-SEC_4_3 = experiment_module("sec_4_3_neural_dyna")
 
 # the choices, each an option of ``AgentSetting`` / ``NetworkSetting`` with its settings;
 # the first setting of each is the package's (the default every other setting is compared to)
@@ -140,7 +137,7 @@ def story(agent, world, runs: int, seed: int, label: str):
     before = np.concatenate([m["untrained_wrong"][:1], m["wrong"][:-1]])
     m["ignored_bumps"] = (m["bumps"] * before).sum(axis=(2, 3))
     always = float(world.bumps[world.nonterminal_states].mean())
-    claims = SEC_4_3.story_claims(agent.label, result["steps"], m, always, seed)
+    claims = story_claims(agent.label, result["steps"], m, always, seed)
     extra = {"model wrong after trial 1": intervals.mean(m["wrong_share"][0], seed,
                                                           unit="share of pairs")
              if runs >= 2 else intervals.exact(float(m["wrong_share"][0].mean()),

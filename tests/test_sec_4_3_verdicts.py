@@ -7,12 +7,20 @@ import numpy as np
 import pytest
 
 from dyna_robot.stats import intervals
+from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.registry import experiment_module
 
 
 @pytest.fixture(scope="module")
 def dyna():
     return experiment_module("sec_4_3_neural_dyna")
+
+
+@pytest.fixture(scope="module")
+def claims():
+    """The §4.3 claims and their rules, which sec_4_3_neural_dyna and network_choices share."""
+    from dyna_robot.infra import neural_dyna_claims
+    return neural_dyna_claims
 
 
 @pytest.fixture(scope="module")
@@ -31,10 +39,10 @@ def steps_with(trial_2_longer: int, trial_3_close: int, runs: int = 30) -> np.nd
 
 @pytest.mark.parametrize("k, verdict", [(25, "reproduced"), (14, "inconclusive"),
                                         (16, "inconclusive"), (5, "not reproduced")])
-def test_usually_is_a_share_whose_wilson_interval_clears_one_half(dyna, k, verdict):
+def test_usually_is_a_share_whose_wilson_interval_clears_one_half(claims, k, verdict):
     steps = steps_with(k, k)
-    assert dyna.the_second_trial_is_longer("x", steps)["verdict"] == verdict
-    record = dyna.the_third_trial_is_close_to_optimal("x", steps)
+    assert claims.the_second_trial_is_longer("x", steps)["verdict"] == verdict
+    record = claims.the_third_trial_is_close_to_optimal("x", steps)
     assert record["verdict"] == verdict and record["n"] == 30
     low, high = intervals.wilson(k, 30)
     assert record["interval"] == pytest.approx([low, high])
@@ -42,15 +50,17 @@ def test_usually_is_a_share_whose_wilson_interval_clears_one_half(dyna, k, verdi
         assert "runs_to_decide" in record
 
 
-def test_the_contrast_networks_claims_are_ours(dyna):
-    record = dyna.the_third_trial_is_close_to_optimal("net", steps_with(25, 25), ours=True)
+def test_the_contrast_networks_claims_are_ours(claims):
+    from dyna_robot.report.neural_dyna import REPORT_NETWORK_S4, TRAINED_NETWORK, is_ours
+
+    record = claims.the_third_trial_is_close_to_optimal("net", steps_with(25, 25), ours=True)
     assert record["role"] == "ours" and record["claim"].startswith("(ours) net")
-    assert "role" not in dyna.the_third_trial_is_close_to_optimal("net", steps_with(25, 25))
-    assert dyna.is_ours(dyna.TRAINED_NETWORK) and not dyna.is_ours(dyna.REPORT_NETWORK_S4)
+    assert "role" not in claims.the_third_trial_is_close_to_optimal("net", steps_with(25, 25))
+    assert is_ours(TRAINED_NETWORK) and not is_ours(REPORT_NETWORK_S4)
 
 
-def test_oblivious_needs_a_model_better_than_always_moves(dyna):
-    rule = dyna.oblivious_rule(0.24)
+def test_oblivious_needs_a_model_better_than_always_moves(claims):
+    rule = claims.oblivious_rule(0.24)
     repeated = intervals.share(25, 30)
     better = intervals.mean(np.full(30, 0.20) + np.linspace(-0.01, 0.01, 30), seed=0)
     no_better = intervals.mean(np.full(30, 0.25), seed=0)
@@ -62,16 +72,16 @@ def test_oblivious_needs_a_model_better_than_always_moves(dyna):
     assert rule.judge({"repeated": intervals.share(3, 30), "hit": repeated, "wrong": better}) == "partly"
 
 
-def test_self_correcting_is_a_paired_difference_over_runs(dyna):
-    rule = dyna.SELF_CORRECTING
+def test_self_correcting_is_a_paired_difference_over_runs(claims):
+    rule = claims.SELF_CORRECTING
     rng = np.random.default_rng(0)
     there = rng.uniform(0.6, 0.9, 30)
     big = {"runs": 30, "there": intervals.mean(there, 0),
-           "more": intervals.difference(dyna.paired_difference(there, there - 0.4, 0))}
+           "more": intervals.difference(paired_difference(there, there - 0.4, 0))}
     assert rule.judge(big) == "reproduced"
     noise = rng.normal(0, 0.1, 30)
     small = {"runs": 30, "there": intervals.mean(there * 0.3, 0),
-             "more": intervals.difference(dyna.paired_difference(there * 0.3, there * 0.3 + noise, 0))}
+             "more": intervals.difference(paired_difference(there * 0.3, there * 0.3 + noise, 0))}
     assert rule.judge(small) == "inconclusive"
     assert rule.judge({**small, "runs": 1}) == "untestable"
 
