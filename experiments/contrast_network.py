@@ -20,8 +20,7 @@ own questions:
 * ``table_vs_network``: the contrast network answers untried pairs better than "the
   robot always moves", and it improves on the lookup table.
 
-Each source script's ``run(args, agents=CONTRAST_AGENTS)`` (``table_vs_network``: its
-``run_compositions`` and ``contrast_claims``) makes the runs, with the source's run
+Each source script's ``run(args, agents=CONTRAST_AGENTS)`` makes the runs, with the source's run
 counts, rules and seeds; every claim is marked "(ours)". The JSON's ``series`` and
 ``config`` hold each source's record under its name; the figure is the §4.3 one for the
 contrast network, with one more PNG per other source (``contrast_network_<source>.png``).
@@ -36,7 +35,7 @@ import argparse
 from pathlib import Path
 
 from dyna_robot.infra.experiment import Experiment, main
-from dyna_robot.infra.registry import experiment_module
+from dyna_robot.infra.registry import contrast_agents, experiment
 
 SOURCES = ("sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
            "sec_4_3_model_errors", "table_vs_network")
@@ -51,13 +50,7 @@ def source_args(args) -> argparse.Namespace:
 
 def run_source(name: str, args) -> dict:
     """One source script's record for the contrast network alone."""
-    module = experiment_module(name)
-    sub = source_args(args)
-    if name == "table_vs_network":  # the contrast network beside the table model
-        results, rows, wall_s, runs, n_trials = module.run_compositions(sub, module.CONTRAST_AGENTS)
-        return module.record_of(sub, module.CONTRAST_AGENTS, results, rows, wall_s, runs, n_trials,
-                                module.contrast_claims(results, args.seed))
-    return module.run(sub, agents=module.CONTRAST_AGENTS)
+    return experiment(name).run(source_args(args), agents=contrast_agents(name))
 
 
 def run(args) -> dict:
@@ -82,7 +75,7 @@ def plot(record, path):
             continue
         sub = {"series": record["series"][name], "config": record["config"]["sources"][name]}
         target = path if name == SOURCES[0] else path.with_name(f"{path.stem}_{name}{path.suffix}")
-        experiment_module(name).plot(sub, target)
+        experiment(name).plot(sub, target)
 
 
 EXPERIMENT = Experiment(

@@ -27,19 +27,18 @@ from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.config import V3_BEHAVIOUR
 from dyna_robot.dreamer.run import QUICK
 from dyna_robot.infra.experiment import FIGURES_DIR, Experiment, main
+from dyna_robot.infra.benchmark_tasks import EVAL_EPISODES, TASKS, steps_to_threshold as benchmark_steps
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.infra.sweep import add_sweep_arguments
 from dyna_robot.analysis.curves import TIMING_KEYS, band_over_seeds, columns, rows_of, timing_of
 from dyna_robot.infra.robot_runs import run_agents, seeds_of
 
 TASK = "Pendulum-v1"
-BENCHMARKS = experiment_module("mbpo_benchmarks")
-THRESHOLD = BENCHMARKS.TASKS[TASK]["threshold"]
+THRESHOLD = TASKS[TASK]["threshold"]
 # mbpo_benchmarks' own task settings and evaluation, so that the curves compare step for step
-TASK_SETTINGS = {"env_id": TASK, "eval_episodes": BENCHMARKS.EVAL_EPISODES,
-                 **{k: v for k, v in BENCHMARKS.TASKS[TASK].items() if k != "threshold"}}
+TASK_SETTINGS = {"env_id": TASK, "eval_episodes": EVAL_EPISODES,
+                 **{k: v for k, v in TASKS[TASK].items() if k != "threshold"}}
 SEEDS = 3
 LABEL = "Dreamer (V3 behaviour), state"
 REFERENCE = ("SAC, G = 1", "SB3 SAC, G = 1", "MBPO")
@@ -80,7 +79,7 @@ def sac_reference() -> dict:
 def steps_to_threshold(runs: list[dict]) -> tuple[np.ndarray, np.ndarray]:
     """Per run (a ``columns`` dict): ``mbpo_benchmarks``'s measure, the real steps at the
     first evaluation with mean return >= THRESHOLD and whether it got there."""
-    return BENCHMARKS.steps_to_threshold([rows_of(r) for r in runs], THRESHOLD)
+    return benchmark_steps([rows_of(r) for r in runs], THRESHOLD)
 
 
 # DEVIATION (our rule for "a budget where SAC solves it"): SAC (G = 1) solves it in

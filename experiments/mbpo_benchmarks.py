@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from dyna_robot.infra.benchmark_tasks import EVAL_EPISODES, TASKS, steps_to_threshold
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
@@ -42,21 +43,10 @@ from dyna_robot.mbpo.run import QUICK, load_run
 from dyna_robot.mbpo.sb3_reference import SB3SACConfig
 from dyna_robot.robot.driver import read_metrics
 from dyna_robot.analysis.over_seeds import ratio_interval
-from dyna_robot.analysis.curves import columns, curve, rows_of, steps_to, timing_of
+from dyna_robot.analysis.curves import columns, curve, rows_of, timing_of
 from dyna_robot.infra.robot_runs import RUNS_DIR, run_agents, run_dir_of, seeds_of
 from dyna_robot.seeding import integer_seeds, spawn_streams
 
-# DEVIATION (the paper gives no Pendulum budget): 6000 real steps for Pendulum, 15 000
-# for InvertedPendulum (the paper's curve spans 15 epochs of 1000 steps).
-# DEVIATION (compute): an InvertedPendulum run stops once three evaluations in a row
-# reach 1000 (``stop_return``): its steps to the threshold are unchanged, its curve is
-# drawn at its last value from there.
-TASKS = {
-    "Pendulum-v1": dict(termination="none", threshold=-200.0, total_steps=6000,
-                        max_episode_steps=200, eval_every=500),
-    "InvertedPendulum-v5": dict(termination="pole_angle", threshold=1000.0, total_steps=15000,
-                                max_episode_steps=1000, eval_every=500, stop_return=1000.0),
-}
 QUICK_TASKS = ("Pendulum-v1",)
 SAC = dict(sac_hidden=256, sac_layers=2, sac_lr=3e-4, sac_batch_size=256, tau=0.005,
            gamma=0.99, init_alpha=1.0, init_steps=500)
@@ -80,7 +70,6 @@ ABLATION_AGENTS = ("MBPO, simulator as model", ENTROPY_ABLATION)
 # target (-0.05) while SAC keeps its default -|A| = -1. This ablation is MBPO with SAC's
 # target, on the simulator ablation's seeds and stop rule, so that the model's gain is not
 # mistaken for (or hidden by) a temperature choice.
-EVAL_EPISODES = 5
 
 
 def add_arguments(parser):
@@ -115,12 +104,6 @@ def agents_for(task: str, args) -> dict:
             extra=extra)
     chosen = getattr(args, "agents", None) or AGENTS
     return {label: config for label, config in every.items() if label in chosen}
-
-
-def steps_to_threshold(rows_per_seed, threshold: float):
-    """Per seed: real steps at the first evaluation with mean return >= threshold, and
-    whether it got there (if not: the run's last step, a lower bound)."""
-    return steps_to(rows_per_seed, threshold, key="eval_return")
 
 
 def _interval(a, b) -> str:

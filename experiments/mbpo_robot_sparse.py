@@ -21,9 +21,8 @@ alone; samples, not compute.
 from __future__ import annotations
 
 from dyna_robot.infra.experiment import Experiment, main
-from dyna_robot.infra.registry import experiment_module
+from dyna_robot.infra.mbpo_comparison import add_arguments, agents, compare, plot
 
-BASE = experiment_module("mbpo_robot")
 # DEVIATION (our variant, "the reward only at G"): no shaping; the bump's
 # reward and everything else as mbpo_robot's world
 WORLD = {"shaping": False}
@@ -31,7 +30,7 @@ WHERE = "With the reward only at G (no shaping): "
 
 
 def run(args) -> dict:
-    record = BASE.compare(args, "mbpo_robot_sparse", BASE.agents(args, world=WORLD, simulator=False))
+    record = compare(args, "mbpo_robot_sparse", agents(args, world=WORLD, simulator=False))
     for claim in record["claims"]:
         claim["claim"] = WHERE + claim["claim"][0].lower() + claim["claim"][1:]
     return record
@@ -40,7 +39,7 @@ def run(args) -> dict:
 EXPERIMENT = Experiment(
     name="mbpo_robot_sparse", report_figure="— (MBPO)", group="robot",
     title="MBPO against model-free SAC on the robot with the reward only at G",
-    run=run, plot=BASE.plot, add_arguments=BASE.add_arguments, minutes=90,
+    run=run, plot=plot, add_arguments=add_arguments, minutes=90,
     doc=__doc__)
 
 if __name__ == "__main__":

@@ -20,20 +20,14 @@ import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.stats.paired import describe, paired_difference
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
-from dyna_robot.mpc import MPCConfig
-from dyna_robot.mpc.run import QUICK
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.analysis.curves import columns, curve, rows_of, timing_of
+from dyna_robot.infra.mpc_horizons import horizon_configs
 from dyna_robot.infra.robot_runs import run_agents, seeds_of
 from dyna_robot.analysis.over_seeds import iqm, success_auc, summary
-from dyna_robot.robot.evaluation_protocol import SEEDS, protocol_settings
+from dyna_robot.robot.evaluation_protocol import SEEDS
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
-
-HORIZONS = (1, 5, 10, 20, 50)
-# (its evaluation trials are the protocol's 20; they were 5 before the protocol)
-MPC = dict(planner="cem", model_hidden=64, model_layers=3)
-
 
 def add_arguments(parser):
     parser.add_argument("--seeds", type=int, default=None,
@@ -103,18 +97,6 @@ def bootstrap_effect(mean_success, horizons, seed) -> dict:
         return {}
     return {f"k = {k}": paired_difference(mean_success[f"k = {k}, V"], mean_success[f"k = {k}"], seed)
             for k in horizons}
-
-
-def horizon_configs(args) -> tuple[dict, dict]:
-    """The run settings shared by every setting, and each setting's ``MPCConfig`` by its
-    label ("k = 5", "k = 5, V"): what the runs are (``mpc_value_error`` reuses them)."""
-    base = {**MPC, **sized(args, quick=dict(QUICK, total_steps=150), full={}),
-            **protocol_settings(args.quick), "device": args.device}
-    horizons = sized(args, quick=(1, 5), full=HORIZONS)
-    base["total_steps"] = args.steps if args.steps is not None else (base.get("total_steps") or 2000)
-    configs = {f"k = {k}{', V' if v else ''}": MPCConfig(**{**base, "horizon": k, "value_bootstrap": v})
-               for k in horizons for v in (False, True)}
-    return base, configs
 
 
 def run(args) -> dict:

@@ -37,7 +37,7 @@ import json
 from dyna_robot.infra.experiment import Experiment, main, output_dir
 from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.registry import experiment_module
+from dyna_robot.infra.mpc_horizons import horizon_configs
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc.run import build, train
 from dyna_robot.report.evaluation import spearman
@@ -46,7 +46,6 @@ from dyna_robot.infra.robot_runs import run_dir_of, seeds_of
 from dyna_robot.robot.evaluation_protocol import SEEDS
 from dyna_robot.robot.simulators import placer_for
 
-HORIZON_RUNS = experiment_module("mpc_horizon")  # whose runs are measured
 HORIZONS = (5, 10)  # the shortest horizon above 1 (the claim's) and the best plain one
 SCATTER_POINTS = 400  # states per run drawn in the figure (every state is measured)
 
@@ -153,7 +152,7 @@ def the_bootstrap_cancels_the_shaping(slopes: dict, gamma: float, seed: int) -> 
 
 def run(args) -> dict:
     seeds = seeds_of(args, full=SEEDS)
-    _, configs = HORIZON_RUNS.horizon_configs(args)  # mpc_horizon's runs, to the setting
+    _, configs = horizon_configs(args)  # mpc_horizon's runs, to the setting
     horizons = sized(args, quick=(5,), full=HORIZONS)
     series, slopes = {}, {}
     horizon_runs = committed_horizon_runs(args, seeds)

@@ -33,7 +33,7 @@ import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.registry import experiment_module
+from dyna_robot.infra.mbpo_comparison import SAC_1, agents
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.infra.sweep import add_sweep_arguments, load_records
 from dyna_robot.analysis.collapse import COLLAPSE_BELOW, collapse_of
@@ -41,8 +41,7 @@ from dyna_robot.analysis.failures import NEAR_G, failure_summary
 from dyna_robot.infra.robot_runs import finished_runs_dir, run_agents, run_dir_of, seeds_of
 from dyna_robot.robot.evaluation_protocol import SAC_SEED_FACTOR, SEEDS, THRESHOLD
 
-BASE = experiment_module("mbpo_robot")
-AGENT = BASE.SAC_1
+AGENT = SAC_1
 # DEVIATION (our rule): "one place" = the most common end cell of the failed trials holds
 # at least half of them; a claim holds when it holds in a majority of the falls
 ONE_PLACE = 0.5
@@ -125,7 +124,7 @@ OVER_VALUED = Rule(
 
 def run(args) -> dict:
     seeds = seeds_of(args, full=SEEDS, times=SAC_SEED_FACTOR)
-    config = BASE.agents(args)[AGENT]
+    config = agents(args)[AGENT]
     config = type(config).from_dict({**config.to_dict(), "log_trials": True})
     rows = run_agents("robot_collapse", {AGENT: config}, seeds, args, args.quick)[AGENT]
     falls = [f for f in (at_the_fall(args, s, r) for s, r in zip(seeds, rows)) if f is not None]

@@ -444,15 +444,18 @@ def contrast_claims(results, seed) -> list[dict]:
             the_contrast_network_improves_on_the_table(results, seed)]
 
 
-def run(args) -> dict:
-    results, rows, wall_s, runs, n_trials = run_compositions(args, AGENTS)
+def run(args, agents=AGENTS) -> dict:
+    results, rows, wall_s, runs, n_trials = run_compositions(args, agents)
+    if agents == CONTRAST_AGENTS:  # the contrast network beside the table model (contrast_network)
+        return record_of(args, agents, results, rows, wall_s, runs, n_trials,
+                         contrast_claims(results, args.seed))
     print("\n" + table_text(rows, wall_s))
     by = {(r["agent"], r["world"]): r for r in rows}
     claims = [generalization_occurs(results, args.seed),
               a_network_model_improves_on_the_table(results, rows, args.seed),
               both_networks_solve_the_maze(results, by),
               a_network_q_is_slow_to_converge(results, by, args.seed)]
-    return record_of(args, AGENTS, results, rows, wall_s, runs, n_trials, claims)
+    return record_of(args, agents, results, rows, wall_s, runs, n_trials, claims)
 
 
 def plot(record, path):

@@ -129,10 +129,8 @@ def test_mpc_horizon_rule_is_paired_over_seeds():
 def test_mbpo_robot_rules_are_untestable_when_every_run_ends_at_its_budget():
     import numpy as np
 
-    from dyna_robot.infra.registry import experiment_module
     from dyna_robot.analysis.over_seeds import ratio_of_medians
-
-    module = experiment_module("mbpo_robot")
+    from dyna_robot.infra import mbpo_comparison as module
 
     def verdicts(mbpo_steps, mbpo_hit, sac_steps, sac_hit):
         reach = {"MBPO": (np.asarray(mbpo_steps, float), np.asarray(mbpo_hit)),

@@ -64,6 +64,26 @@ def load_experiment(name: str) -> Experiment:
     return _load(paths[name])
 
 
+def experiment(name: str) -> Experiment:
+    """The experiment named ``name`` (its ``run`` and ``plot``), for a script that composes
+    experiments (``contrast_network`` runs five report scripts on their own questions), as
+    ``dyna-robot reproduce`` does."""
+    return load_experiment(name)
+
+
+def contrast_agents(name: str) -> tuple:
+    """The agents the experiment ``name`` declares (``CONTRAST_AGENTS``) for the package's
+    contrast network, which its own ``run(args, agents=...)`` runs in ``contrast_network``
+    (outside `dyna-robot reproduce`); refused where it declares none."""
+    paths = experiment_paths()
+    if name not in paths:
+        raise KeyError(f"no experiment named {name!r}")
+    agents = getattr(_module(paths[name]), "CONTRAST_AGENTS", None)
+    if agents is None:
+        raise TypeError(f"{paths[name]} declares no CONTRAST_AGENTS for the contrast network")
+    return tuple(agents)
+
+
 def experiment_module(name: str):
     """An experiment script as a module, for a variant that reuses its parts (the
     scripts are files, not a package: this is how one imports another)."""
