@@ -31,7 +31,8 @@ from dyna_robot.infra.benchmark_tasks import EVAL_EPISODES, TASKS, steps_to_thre
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.infra.sweep import add_sweep_arguments
-from dyna_robot.analysis.curves import TIMING_KEYS, band_over_seeds, columns, rows_of, timing_of
+from dyna_robot.analysis.curves import TIMING_KEYS, columns, rows_of, timing_of
+from dyna_robot.infra.run_curves import band_over_seeds
 from dyna_robot.infra.robot_runs import run_agents, seeds_of
 
 TASK = "Pendulum-v1"

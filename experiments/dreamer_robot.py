@@ -43,7 +43,8 @@ from dyna_robot.dreamer.run import QUICK
 from dyna_robot.infra.experiment import FIGURES_DIR, Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.analysis.collapse import collapse_summary
-from dyna_robot.analysis.curves import band_over_seeds, columns, curve, rows_of, timing_of
+from dyna_robot.analysis.curves import columns, curve, rows_of, timing_of
+from dyna_robot.infra.run_curves import band_over_seeds
 from dyna_robot.infra.robot_runs import run_agents, run_dir_of, seeds_of
 from dyna_robot.robot.evaluation_protocol import protocol_settings
 from dyna_robot.infra.plotting import PALETTE, save, subplots

@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from dyna_robot.infra.network_fitting import (add_network_arguments, error_curve_panels, network_scale,
+                                              setting_config)
 from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule
-from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
-                                      network_scale, setting_config)
-from dyna_robot.infra.plotting import error_curve_panels
+from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 
 ETAS = (0.001, 0.01, 0.05, 0.1)
 JUMP = 0.10  # a training error more than 10% above the previous cycle's is a jump

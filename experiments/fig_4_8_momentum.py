@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from dyna_robot.infra.network_fitting import (add_network_arguments, error_curve_panels, network_scale,
+                                              setting_config)
 from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.rules import Rule, above, all_of, claim_by_rule
-from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
-                                      network_scale, setting_config)
-from dyna_robot.infra.plotting import error_curve_panels
+from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 
 MOMENTA = (0.0, 0.1, 0.5, 0.9)
 

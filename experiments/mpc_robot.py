@@ -23,7 +23,8 @@ from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.mpc import MPCConfig
 from dyna_robot.mpc.run import QUICK
-from dyna_robot.analysis.curves import columns, plot_success, timing_of, with_timing
+from dyna_robot.analysis.curves import columns, timing_of, with_timing
+from dyna_robot.infra.run_curves import plot_success
 from dyna_robot.infra.robot_runs import finished_runs_dir, run_agents, seeds_of
 from dyna_robot.analysis.over_seeds import (describe_interval, ratio_of_medians, reach as sustained,
                                             summary)

@@ -50,6 +50,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from dyna_robot.infra.network_fitting import add_network_arguments, network_scale
 from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import (INCONCLUSIVE, NOT_REPRODUCED, REPRODUCED, TESTED,
                                          Experiment, Progress, claim, main)
@@ -58,8 +59,7 @@ from dyna_robot.infra.neural_dyna_claims import story_claims
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.rules import sized, sized_arg
 from dyna_robot.report.encodings import TARGET_CODES
-from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
-                                             network_scale)
+from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 from dyna_robot.report.neural_dyna import REPORT_NETWORK, REPORT_NETWORK_S4, run_agent
 from dyna_robot.worlds import GridWorld
 

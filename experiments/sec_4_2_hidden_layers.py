@@ -25,13 +25,13 @@ import time
 
 import numpy as np
 
+from dyna_robot.infra.network_fitting import (add_network_arguments, error_curve_panels, network_scale,
+                                              setting_config)
 from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized
-from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
-                                      network_scale, setting_config)
-from dyna_robot.infra.plotting import error_curve_panels
+from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 
 LAYERS = ((5,), (5, 5))
 # the timed trainings: each repetition trains both networks once, on fresh walks of its own

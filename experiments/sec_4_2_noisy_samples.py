@@ -36,13 +36,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from dyna_robot.infra.network_fitting import add_network_arguments, network_scale, setting_config
 from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule, sized
-from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
-                                             network_scale, setting_config)
+from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 
 P_VALUES = (1.0, 0.9, 0.8, 0.7)
 QUICK_P = (1.0, 0.8)

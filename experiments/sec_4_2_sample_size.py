@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from dyna_robot.infra.network_fitting import add_network_arguments, network_scale, setting_config
 from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized
-from dyna_robot.report.model_fitting import (NetworkSetting, add_network_arguments, fit_networks,
-                                      network_scale, setting_config)
+from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 
 SAMPLE_SIZES = (120, 240, 480, 960, 1920, 3360)

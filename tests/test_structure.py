@@ -52,9 +52,10 @@ def test_the_robot_layer_and_the_report_core_import_no_agent_package():
             assert not bad, f"{folder}/{path.name} imports {bad}"
 
 
-# the agents' substrate and the report's core: what infra/ (the top: CLI, registry, sweep,
-# experiment, plotting of experiments) is built on, so none of it may import infra/
-CORE_FOLDERS = ("worlds", "report", "robot", "mbpo", "mpc", "dreamer")
+# the agents' substrate, the report's core and the analysis over runs: what infra/ (the top:
+# CLI, registry, sweep, experiment, plotting of experiments) is built on, so none of it may
+# import infra/
+CORE_FOLDERS = ("worlds", "report", "robot", "mbpo", "mpc", "dreamer", "analysis")
 CORE_FILES = ("dyna.py", "loop_parts.py", "lane_schedule.py")
 
 

@@ -1,7 +1,6 @@
 """Learning curves of robot runs summarised over seeds: each run's rows on a common grid
 (``curve``), steps to a threshold, the rows as the JSON's columns and back, the runs'
-measured times kept apart from their numbers, and the curves drawn as mean and min-max
-bands over seeds."""
+measured times kept apart from their numbers (``infra.run_curves`` draws them)."""
 
 from __future__ import annotations
 
@@ -40,19 +39,6 @@ def steps_to(rows_per_seed, threshold: float = 0.9, x: str = "step", key: str = 
     return np.array(values), np.array(reached)
 
 
-def band_over_seeds(ax, runs: list[dict], key: str, label: str, color: str, x: str = "step") -> None:
-    """The runs' ``key`` (each a ``columns`` dict) against ``x``: the mean over seeds as a
-    line, their min-max as a band, where any seed measured it (no loss before the first
-    update, no finished training trial at step 0)."""
-    from ..infra.plotting import band  # plotting only where a figure is drawn
-
-    grid, values = curve([rows_of(r) for r in runs], key, x=x)
-    measured = np.isfinite(values).any(axis=0)
-    grid, values = grid[measured], values[:, measured]
-    band(ax, grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0), np.nanmax(values, axis=0),
-         f"{label} ({len(runs)} seeds)", color)
-
-
 def columns(rows_per_seed: list[list[dict]], keys) -> list[dict]:
     """Each run's rows as columns, {key: [value per row]}: how the JSON stores a curve."""
     return [{k: [r[k] for r in rows] for k in keys} for rows in rows_per_seed]
@@ -84,23 +70,3 @@ def with_timing(record: dict) -> dict:
 def rows_of(run_columns: dict) -> list[dict]:
     """The inverse of ``columns`` for one run."""
     return [dict(zip(run_columns, values)) for values in zip(*run_columns.values())]
-
-
-def plot_success(axes, series: dict, threshold: float, xs=("step", "cpu_s")) -> None:
-    """Evaluation success against each of ``xs`` (one axis each), per agent: the mean over
-    seeds as a line, min-max as a band."""
-    from ..infra.plotting import PALETTE, band
-
-    labels = {"step": "real environment steps", "cpu_s": "CPU seconds"}
-    for color, (label, s) in zip(PALETTE * 2, series.items()):
-        runs = [rows_of(r) for r in s["runs"]]
-        for ax, x in zip(axes, xs):
-            grid, values = curve(runs, "eval_success", x=x)
-            band(ax, grid, np.nanmean(values, axis=0), np.nanmin(values, axis=0),
-                 np.nanmax(values, axis=0), f"{label} ({len(runs)} seeds)", color)
-    for ax, x in zip(axes, xs):
-        ax.axhline(threshold, color="0.3", ls=":", lw=1)
-        ax.set_xlabel(labels.get(x, x))
-        ax.set_ylabel("evaluation success rate")
-        ax.set_ylim(-0.03, 1.03)
-    axes[0].legend(loc="lower right", fontsize=8)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis.collapse import COLLAPSE_BELOW, collapse_summary
-from ..analysis.curves import columns, plot_success, timing_of, with_timing
+from ..analysis.curves import columns, timing_of, with_timing
 from ..analysis.failures import run_failures
 from ..analysis.over_seeds import describe_interval, ratio_of_medians, reach as sustained, summary
 from ..mbpo import MBPOConfig
@@ -19,6 +19,7 @@ from ..robot.evaluation_protocol import HOLD, SAC_SEED_FACTOR, SEEDS, THRESHOLD,
 from .plotting import save, subplots
 from .robot_runs import run_agents, run_dir_of, seeds_of
 from .rules import Rule, Test, claim_by_rule, sized
+from .run_curves import plot_success
 from .sweep import add_sweep_arguments
 
 

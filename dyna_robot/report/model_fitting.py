@@ -344,35 +344,3 @@ def _fit_group(world, settings, setting_rows, n_seeds, n_cycles, rng, walks, tes
         record(cycle)
         if progress is not None:
             progress(cycle, n_cycles)
-
-
-# -- what the §4.2 experiment scripts share --------------------------------------------
-# DEVIATION: the report does not say how many cycles its plots span or how many runs
-# they average; we train 1000 cycles (100 000 pattern presentations at SAMPLES = 100)
-# on 30 seeds (at 10, the intervals of several §4.1-4.2 claims straddled their thresholds
-# and their verdicts changed with the master seed).
-FULL_SEEDS, FULL_CYCLES = 30, 1000
-QUICK_SEEDS, QUICK_CYCLES = 3, 60
-
-
-def add_network_arguments(parser, full_seeds: int = FULL_SEEDS) -> None:
-    parser.add_argument("--seeds", type=int, default=None,
-                        help=f"training sets (seeds) per setting (default {full_seeds}; "
-                             f"{QUICK_SEEDS} with --quick)")
-    parser.add_argument("--cycles", type=int, default=None,
-                        help=f"training cycles (default {FULL_CYCLES}; {QUICK_CYCLES} with --quick)")
-
-
-def network_scale(args, full_cycles: int = FULL_CYCLES, full_seeds: int = FULL_SEEDS) -> tuple[int, int]:
-    """(seeds, cycles) from the command line, with the full and --quick defaults."""
-    seeds = args.seeds if args.seeds is not None else (QUICK_SEEDS if args.quick else full_seeds)
-    cycles = args.cycles if args.cycles is not None else (
-        min(QUICK_CYCLES, full_cycles) if args.quick else full_cycles)
-    if seeds < 2 or cycles < 2:
-        raise ValueError(f"--seeds and --cycles must be >= 2, got {seeds}, {cycles}")
-    return seeds, cycles
-
-
-def setting_config(settings: list[NetworkSetting], seeds: int, cycles: int) -> dict:
-    return {"settings": [vars(s) for s in settings], "seeds": seeds, "cycles": cycles,
-            "test_samples": N_TEST, "world": "Fig. 2 maze, P = 1, goal reward +1, bump reward -1"}
