@@ -205,78 +205,6 @@ def imagination_errors(model, generator, config, train, held, device) -> dict:
             "open_loop_reward_mse": float(((predicted_reward - held["reward"][:, CONTEXT:]) ** 2).mean())}
 
 
-# -- the claims, each with its rule ---------------------------------------------------------
-
-BEATS_COPY = Rule(
-    reproduced=Test("the model is below the copy at both",
-                    lambda m: all(m["model"][k] < m["copy"][k] for k in m["model"])),
-    partly=Test("at one", lambda m: any(m["model"][k] < m["copy"][k] for k in m["model"])))
-
-
-def imagination_beats_copying(e, n_windows, updates) -> dict:
-    """1. The open-loop prediction beats copying the last frame."""
-    model_error, copy_error = e["model_error"], e["copy_error"]
-    return claim_by_rule(
-        "The world model's open-loop prediction beats copying the last context frame at "
-        "k = 5 and k = 15 on held-out data.", BEATS_COPY,
-        {"model": {k: model_error[k - 1] for k in CHECK_K}, "copy": {k: copy_error[k - 1] for k in CHECK_K}},
-        "mean squared pixel error (0-1 units) at k = 5: model "
-        f"{model_error[4]:.5f}, copy {copy_error[4]:.5f}; at k = 15: model "
-        f"{model_error[14]:.5f}, copy {copy_error[14]:.5f}; {n_windows} held-out "
-        f"windows, {CONTEXT} context frames, {updates} updates")
-
-
-def _moves_the_robot(m, k) -> bool:
-    """At k, the model is below copy-last and the mean frame on the robot's pixels, and
-    below the mean frame over the whole frame."""
-    return bool(m["model, robot"][k] < m["copy, robot"][k]
-                and m["model, robot"][k] < m["mean frame, robot"][k]
-                and m["model"][k] < m["mean frame"][k])
-
-
-MOVES_THE_ROBOT = Rule(
-    reproduced=Test("at both k, on the robot's pixels the model is below the copy and the "
-                    "mean frame, and over the whole frame below the mean frame",
-                    lambda m: all(_moves_the_robot(m, k) for k in m["model"])),
-    partly=Test("all three at one k", lambda m: any(_moves_the_robot(m, k) for k in m["model"])))
-
-
-def imagination_moves_the_robot(e) -> dict:
-    """2. (ours) On the robot's pixels the open loop beats copying and the mean
-    frame; over the whole frame it beats the mean frame."""
-    model_error, mean_error, robot_error = e["model_error"], e["mean_error"], e["robot_error"]
-    return claim_by_rule(
-        "(ours) On the robot's pixels the open-loop prediction beats both copying the last "
-        "context frame and the training data's mean frame at k = 5 and k = 15, and over the "
-        "whole frame it beats the mean frame: the latent dynamics move the robot.",
-        MOVES_THE_ROBOT,
-        {name: {k: values[k - 1] for k in CHECK_K}
-         for name, values in (("model, robot", robot_error["model"]),
-                              ("copy, robot", robot_error["copy"]),
-                              ("mean frame, robot", robot_error["mean frame"]),
-                              ("model", model_error), ("mean frame", mean_error))},
-        "mean squared error on the pixels where the robot is (0-1 units), k = 5: model "
-        f"{robot_error['model'][4]:.4f}, copy {robot_error['copy'][4]:.4f}, mean frame "
-        f"{robot_error['mean frame'][4]:.4f}; k = 15: model {robot_error['model'][14]:.4f}, copy "
-        f"{robot_error['copy'][14]:.4f}, mean frame {robot_error['mean frame'][14]:.4f}; over the "
-        f"whole frame the model's error is {model_error[4]:.5f} (k = 5) and "
-        f"{model_error[14]:.5f} (k = 15), the mean frame's {mean_error[4]:.5f} and "
-        f"{mean_error[14]:.5f}")
-
-
-REWARD_HEAD = Rule(Test("below the mean's", lambda m: m["model"] < m["mean"]))
-
-
-def the_reward_head_beats_the_mean(e) -> dict:
-    """3. The reward head beats the training mean reward."""
-    return claim_by_rule(
-        "The reward head predicts held-out rewards better than the training mean reward.",
-        REWARD_HEAD, {"model": e["reward_mse"], "mean": e["mean_reward_mse"]},
-        f"reward MSE on filtered held-out states {e['reward_mse']:.4f} against "
-        f"{e['mean_reward_mse']:.4f} for the mean ({e['mean_reward']:.3f}); open loop (imagined "
-        f"from the context) {e['open_loop_reward_mse']:.4f}")
-
-
 def run(args) -> dict:
     base = {**sized(args, quick=dict(QUICK), full={}), "device": args.device}
     config = DreamerConfig(**{**base, "observation": "pixels", "frame": args.frame,
@@ -398,6 +326,78 @@ def plot(record, path):
         axes[i + 1, 0].set_ylabel(f"{u} upd.", fontsize=7)
     fig.suptitle("Reconstructions (filtered, held out) during training", fontsize=9)
     save(fig, path.with_name(path.stem + "_reconstructions.png"))
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
+BEATS_COPY = Rule(
+    reproduced=Test("the model is below the copy at both",
+                    lambda m: all(m["model"][k] < m["copy"][k] for k in m["model"])),
+    partly=Test("at one", lambda m: any(m["model"][k] < m["copy"][k] for k in m["model"])))
+
+
+def imagination_beats_copying(e, n_windows, updates) -> dict:
+    """1. The open-loop prediction beats copying the last frame."""
+    model_error, copy_error = e["model_error"], e["copy_error"]
+    return claim_by_rule(
+        "The world model's open-loop prediction beats copying the last context frame at "
+        "k = 5 and k = 15 on held-out data.", BEATS_COPY,
+        {"model": {k: model_error[k - 1] for k in CHECK_K}, "copy": {k: copy_error[k - 1] for k in CHECK_K}},
+        "mean squared pixel error (0-1 units) at k = 5: model "
+        f"{model_error[4]:.5f}, copy {copy_error[4]:.5f}; at k = 15: model "
+        f"{model_error[14]:.5f}, copy {copy_error[14]:.5f}; {n_windows} held-out "
+        f"windows, {CONTEXT} context frames, {updates} updates")
+
+
+def _moves_the_robot(m, k) -> bool:
+    """At k, the model is below copy-last and the mean frame on the robot's pixels, and
+    below the mean frame over the whole frame."""
+    return bool(m["model, robot"][k] < m["copy, robot"][k]
+                and m["model, robot"][k] < m["mean frame, robot"][k]
+                and m["model"][k] < m["mean frame"][k])
+
+
+MOVES_THE_ROBOT = Rule(
+    reproduced=Test("at both k, on the robot's pixels the model is below the copy and the "
+                    "mean frame, and over the whole frame below the mean frame",
+                    lambda m: all(_moves_the_robot(m, k) for k in m["model"])),
+    partly=Test("all three at one k", lambda m: any(_moves_the_robot(m, k) for k in m["model"])))
+
+
+def imagination_moves_the_robot(e) -> dict:
+    """2. (ours) On the robot's pixels the open loop beats copying and the mean
+    frame; over the whole frame it beats the mean frame."""
+    model_error, mean_error, robot_error = e["model_error"], e["mean_error"], e["robot_error"]
+    return claim_by_rule(
+        "(ours) On the robot's pixels the open-loop prediction beats both copying the last "
+        "context frame and the training data's mean frame at k = 5 and k = 15, and over the "
+        "whole frame it beats the mean frame: the latent dynamics move the robot.",
+        MOVES_THE_ROBOT,
+        {name: {k: values[k - 1] for k in CHECK_K}
+         for name, values in (("model, robot", robot_error["model"]),
+                              ("copy, robot", robot_error["copy"]),
+                              ("mean frame, robot", robot_error["mean frame"]),
+                              ("model", model_error), ("mean frame", mean_error))},
+        "mean squared error on the pixels where the robot is (0-1 units), k = 5: model "
+        f"{robot_error['model'][4]:.4f}, copy {robot_error['copy'][4]:.4f}, mean frame "
+        f"{robot_error['mean frame'][4]:.4f}; k = 15: model {robot_error['model'][14]:.4f}, copy "
+        f"{robot_error['copy'][14]:.4f}, mean frame {robot_error['mean frame'][14]:.4f}; over the "
+        f"whole frame the model's error is {model_error[4]:.5f} (k = 5) and "
+        f"{model_error[14]:.5f} (k = 15), the mean frame's {mean_error[4]:.5f} and "
+        f"{mean_error[14]:.5f}")
+
+
+REWARD_HEAD = Rule(Test("below the mean's", lambda m: m["model"] < m["mean"]))
+
+
+def the_reward_head_beats_the_mean(e) -> dict:
+    """3. The reward head beats the training mean reward."""
+    return claim_by_rule(
+        "The reward head predicts held-out rewards better than the training mean reward.",
+        REWARD_HEAD, {"model": e["reward_mse"], "mean": e["mean_reward_mse"]},
+        f"reward MSE on filtered held-out states {e['reward_mse']:.4f} against "
+        f"{e['mean_reward_mse']:.4f} for the mean ({e['mean_reward']:.3f}); open loop (imagined "
+        f"from the context) {e['open_loop_reward_mse']:.4f}")
 
 
 EXPERIMENT = Experiment(

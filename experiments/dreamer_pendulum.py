@@ -77,6 +77,41 @@ def sac_reference() -> dict:
             for label, s in series.items() if label in REFERENCE}
 
 
+def run(args) -> dict:
+    config = agent(args)
+    seeds = seeds_of(args, full=SEEDS)
+    rows = run_agents("dreamer_pendulum", {LABEL: config}, seeds, args, args.quick)
+    runs = columns(rows[LABEL], KEYS)
+    reference = sac_reference()
+    claims = [dreamer_solves_pendulum(runs, reference, config.total_steps)]
+    return {"series": {"dreamer": {LABEL: {"seeds": seeds, "runs": runs}}, "reference": reference},
+            "claims": claims, "timing": timing_of(rows),
+            "config": {"agents": {LABEL: config.to_dict()}, "seeds": seeds, "task": TASK,
+                       "threshold": THRESHOLD, "v3_behaviour": dict(V3_BEHAVIOUR),
+                       "runs_dir": "runs/dreamer_pendulum"}}
+
+
+def plot(record, path):
+    fig, axes = subplots(1, 2, width=11.0, height=4.0)
+    axes = axes[0]
+    dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
+    colors = dict(zip(list(dreamer) + list(reference), PALETTE))
+    for label, s in {**dreamer, **reference}.items():
+        band_over_seeds(axes[0], s["runs"], "eval_return", label, colors[label])
+    axes[0].axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
+    axes[0].set_xlabel("real environment steps")
+    axes[0].set_ylabel("evaluation return (mean of 5 episodes)")
+    axes[0].set_title(f"{record['config']['task']} (band: min-max over seeds)", fontsize=9)
+    for label, s in dreamer.items():
+        band_over_seeds(axes[1], s["runs"], "imagined_return", f"{label}, imagined lambda-return at s_0", colors[label])
+        band_over_seeds(axes[1], s["runs"], "return_scale", f"{label}, return scale S", PALETTE[-1])
+    axes[1].set_xlabel("real environment steps")
+    axes[1].set_title("Imagination: the lambda-return at s_0 and V3's scale S", fontsize=9)
+    for ax in axes:
+        ax.legend(fontsize=7)
+    save(fig, path)
+
+
 def steps_to_threshold(runs: list[dict]) -> tuple[np.ndarray, np.ndarray]:
     """Per run (a ``columns`` dict): ``mbpo_benchmarks``'s measure, the real steps at the
     first evaluation with mean return >= THRESHOLD and whether it got there."""
@@ -115,41 +150,6 @@ def dreamer_solves_pendulum(runs, reference, budget) -> dict:
         + ", ".join(f"{s:.0f}" + ("" if h else "+ (never)") for s, h in zip(steps, hit))
         + f" ({int(hit.sum())} of {len(hit)} seeds, median {np.median(steps):.0f}); mean of the last "
         f"three evaluations per seed: {', '.join(f'{f:.0f}' for f in finals)}; {sac_text}")
-
-
-def run(args) -> dict:
-    config = agent(args)
-    seeds = seeds_of(args, full=SEEDS)
-    rows = run_agents("dreamer_pendulum", {LABEL: config}, seeds, args, args.quick)
-    runs = columns(rows[LABEL], KEYS)
-    reference = sac_reference()
-    claims = [dreamer_solves_pendulum(runs, reference, config.total_steps)]
-    return {"series": {"dreamer": {LABEL: {"seeds": seeds, "runs": runs}}, "reference": reference},
-            "claims": claims, "timing": timing_of(rows),
-            "config": {"agents": {LABEL: config.to_dict()}, "seeds": seeds, "task": TASK,
-                       "threshold": THRESHOLD, "v3_behaviour": dict(V3_BEHAVIOUR),
-                       "runs_dir": "runs/dreamer_pendulum"}}
-
-
-def plot(record, path):
-    fig, axes = subplots(1, 2, width=11.0, height=4.0)
-    axes = axes[0]
-    dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
-    colors = dict(zip(list(dreamer) + list(reference), PALETTE))
-    for label, s in {**dreamer, **reference}.items():
-        band_over_seeds(axes[0], s["runs"], "eval_return", label, colors[label])
-    axes[0].axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
-    axes[0].set_xlabel("real environment steps")
-    axes[0].set_ylabel("evaluation return (mean of 5 episodes)")
-    axes[0].set_title(f"{record['config']['task']} (band: min-max over seeds)", fontsize=9)
-    for label, s in dreamer.items():
-        band_over_seeds(axes[1], s["runs"], "imagined_return", f"{label}, imagined lambda-return at s_0", colors[label])
-        band_over_seeds(axes[1], s["runs"], "return_scale", f"{label}, return scale S", PALETTE[-1])
-    axes[1].set_xlabel("real environment steps")
-    axes[1].set_title("Imagination: the lambda-return at s_0 and V3's scale S", fontsize=9)
-    for ax in axes:
-        ax.legend(fontsize=7)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

@@ -144,6 +144,71 @@ def with_critic_error(args, label, seeds, rows_per_seed) -> list[list[dict]]:
     return out
 
 
+def run(args) -> dict:
+    configs = agents(args)
+    seeds = seeds_of(args, full=SEEDS)
+    rows = run_agents("dreamer_robot", configs, seeds, args, args.quick)
+    rows = {label: with_critic_error(args, label, seeds, v) for label, v in rows.items()}
+    claims = [dreamer_keeps_the_target(label, config, rows[label])
+              for label, config in configs.items() if label != FORMER]
+    series = {label: {"seeds": seeds, "runs": columns(v, KEYS),
+                      # the collapse after success, from Dreamer's logged quantities
+                      "collapse": collapse_summary(v, quantities=DREAMER_QUANTITIES)}
+              for label, v in rows.items()}
+    if FORMER in series and "Dreamer, state" in series:
+        claims.append(v3_keeps_what_the_first_settings_lose(series))
+    return {"series": {"dreamer": series, "reference": mbpo_reference()}, "claims": claims,
+            "timing": timing_of(rows),
+            "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
+                       "eval_episodes": next(iter(configs.values())).eval_episodes,
+                       "targets": TARGETS, "sustained_over_last": LAST,
+                       "budget_cpu_hours": BUDGET_CPU_HOURS, "v3_behaviour": dict(V3_BEHAVIOUR),
+                       "runs_dir": "runs/dreamer_robot"}}
+
+
+def plot(record, path):
+    # a third, empty row holds the legends: inside, six curves leave no free corner
+    fig, axes = subplots(3, 2, width=11.0, height=8.6, gridspec_kw={"height_ratios": [1, 1, 0.16]})
+    dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
+    colors = dict(zip(list(dreamer) + list(reference), PALETTE * 2))
+    for label, s in {**dreamer, **reference}.items():
+        band_over_seeds(axes[0, 0], s["runs"], "eval_success", label, colors[label])
+    for label, s in dreamer.items():
+        band_over_seeds(axes[0, 1], s["runs"], "critic_error", label, colors[label])
+        band_over_seeds(axes[1, 0], s["runs"], "eval_return", label, colors[label])
+        grid, values = curve([rows_of(r) for r in s["runs"]], "train_return")
+        measured = np.isfinite(values).any(axis=0)  # no finished training trial at step 0
+        grid, values = grid[measured], values[:, measured]
+        axes[1, 0].plot(grid, np.nanmean(values, axis=0), color=colors[label], ls="--", lw=1)
+        band_over_seeds(axes[1, 1], s["runs"], "recon_loss", label, colors[label])
+    axes[0, 0].set_ylabel("evaluation success rate")
+    axes[0, 0].set_ylim(-0.03, 1.03)
+    for target in record["config"]["targets"].values():
+        axes[0, 0].axhline(target, color="0.3", ls=":", lw=1)
+    axes[0, 1].axhline(0.0, color="0.3", ls=":", lw=1)
+    axes[0, 1].set_ylabel("critic's V(start) - discounted return")
+    longest = max(max(r["step"]) for s in dreamer.values() for r in s["runs"])
+    axes[0, 0].set_xlim(0, longest)  # SAC at G = 1 ran longer; the comparison is over Dreamer's steps
+    axes[0, 0].set_xlabel("real environment steps")
+    axes[0, 0].set_title("Against real experience (band: min-max over seeds)", fontsize=9)
+    axes[0, 1].set_xlabel("real environment steps")
+    axes[0, 1].set_title("The critic on the evaluation's real trials (median over the 20)", fontsize=9)
+    axes[1, 0].set_xlabel("real environment steps")
+    axes[1, 0].set_ylabel("return per trial")
+    axes[1, 1].set_xlabel("real environment steps")
+    axes[1, 1].set_ylabel("reconstruction loss")
+    axes[1, 1].set_yscale("log")
+    axes[1, 0].set_title("solid: evaluation (band: min-max); dashed: training (last 10 trials)",
+                         fontsize=9)
+    handles, labels = axes[0, 0].get_legend_handles_labels()  # every agent, one colour each
+    for ax in axes[2]:
+        ax.remove()
+    legend = fig.add_subplot(axes[0, 0].get_gridspec()[2, :])
+    legend.axis("off")
+    legend.legend(handles, labels, loc="center", ncol=3, fontsize=8, frameon=False)
+    save(fig, path)
+
+
 # -- the claims (one per observation), with their rule -------------------------------------
 
 def sustained(rows) -> float:
@@ -214,71 +279,6 @@ def v3_keeps_what_the_first_settings_lose(series) -> dict:
         f"{fmt(error['median_before'])} before the fall and {fmt(error['median_at'])} at it, higher "
         f"in {error['rose_in']} of {error['of']} falls; V3's settings: {v3['collapsed']} of the "
         f"{v3['reached']} that reached 0.9 fell")
-
-
-def run(args) -> dict:
-    configs = agents(args)
-    seeds = seeds_of(args, full=SEEDS)
-    rows = run_agents("dreamer_robot", configs, seeds, args, args.quick)
-    rows = {label: with_critic_error(args, label, seeds, v) for label, v in rows.items()}
-    claims = [dreamer_keeps_the_target(label, config, rows[label])
-              for label, config in configs.items() if label != FORMER]
-    series = {label: {"seeds": seeds, "runs": columns(v, KEYS),
-                      # the collapse after success, from Dreamer's logged quantities
-                      "collapse": collapse_summary(v, quantities=DREAMER_QUANTITIES)}
-              for label, v in rows.items()}
-    if FORMER in series and "Dreamer, state" in series:
-        claims.append(v3_keeps_what_the_first_settings_lose(series))
-    return {"series": {"dreamer": series, "reference": mbpo_reference()}, "claims": claims,
-            "timing": timing_of(rows),
-            "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
-                       "eval_episodes": next(iter(configs.values())).eval_episodes,
-                       "targets": TARGETS, "sustained_over_last": LAST,
-                       "budget_cpu_hours": BUDGET_CPU_HOURS, "v3_behaviour": dict(V3_BEHAVIOUR),
-                       "runs_dir": "runs/dreamer_robot"}}
-
-
-def plot(record, path):
-    # a third, empty row holds the legends: inside, six curves leave no free corner
-    fig, axes = subplots(3, 2, width=11.0, height=8.6, gridspec_kw={"height_ratios": [1, 1, 0.16]})
-    dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
-    colors = dict(zip(list(dreamer) + list(reference), PALETTE * 2))
-    for label, s in {**dreamer, **reference}.items():
-        band_over_seeds(axes[0, 0], s["runs"], "eval_success", label, colors[label])
-    for label, s in dreamer.items():
-        band_over_seeds(axes[0, 1], s["runs"], "critic_error", label, colors[label])
-        band_over_seeds(axes[1, 0], s["runs"], "eval_return", label, colors[label])
-        grid, values = curve([rows_of(r) for r in s["runs"]], "train_return")
-        measured = np.isfinite(values).any(axis=0)  # no finished training trial at step 0
-        grid, values = grid[measured], values[:, measured]
-        axes[1, 0].plot(grid, np.nanmean(values, axis=0), color=colors[label], ls="--", lw=1)
-        band_over_seeds(axes[1, 1], s["runs"], "recon_loss", label, colors[label])
-    axes[0, 0].set_ylabel("evaluation success rate")
-    axes[0, 0].set_ylim(-0.03, 1.03)
-    for target in record["config"]["targets"].values():
-        axes[0, 0].axhline(target, color="0.3", ls=":", lw=1)
-    axes[0, 1].axhline(0.0, color="0.3", ls=":", lw=1)
-    axes[0, 1].set_ylabel("critic's V(start) - discounted return")
-    longest = max(max(r["step"]) for s in dreamer.values() for r in s["runs"])
-    axes[0, 0].set_xlim(0, longest)  # SAC at G = 1 ran longer; the comparison is over Dreamer's steps
-    axes[0, 0].set_xlabel("real environment steps")
-    axes[0, 0].set_title("Against real experience (band: min-max over seeds)", fontsize=9)
-    axes[0, 1].set_xlabel("real environment steps")
-    axes[0, 1].set_title("The critic on the evaluation's real trials (median over the 20)", fontsize=9)
-    axes[1, 0].set_xlabel("real environment steps")
-    axes[1, 0].set_ylabel("return per trial")
-    axes[1, 1].set_xlabel("real environment steps")
-    axes[1, 1].set_ylabel("reconstruction loss")
-    axes[1, 1].set_yscale("log")
-    axes[1, 0].set_title("solid: evaluation (band: min-max); dashed: training (last 10 trials)",
-                         fontsize=9)
-    handles, labels = axes[0, 0].get_legend_handles_labels()  # every agent, one colour each
-    for ax in axes[2]:
-        ax.remove()
-    legend = fig.add_subplot(axes[0, 0].get_gridspec()[2, :])
-    legend.axis("off")
-    legend.legend(handles, labels, loc="center", ncol=3, fontsize=8, frameon=False)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

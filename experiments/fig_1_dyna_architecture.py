@@ -32,39 +32,6 @@ ARROWS = [
 ]
 
 
-def resolves(dotted: str) -> bool:
-    """Whether ``module.Name`` exists in dyna_robot (so the diagram names real code)."""
-    module, _, name = dotted.rpartition(".")
-    try:
-        return hasattr(importlib.import_module(f"dyna_robot.{module}"), name)
-    except ImportError:
-        return False
-
-
-# -- the structural check -------------------------------------------------------------------
-#
-# The report's Fig. 1 is a diagram ("Dyna architecture", reprinted from Sutton 1990): it
-# makes no claim a run could test, so its verdict is "untestable". What is checked is the
-# code's structure -- every block names a class of the package -- and a missing one is an
-# error, not a verdict: the diagram would name code that is not there.
-
-
-def three_components_around_the_world(names) -> dict:
-    """Dyna's three components around the world (report §1): a structural check."""
-    missing = [n for n in names if not resolves(n)]
-    if missing:
-        raise RuntimeError(f"Fig. 1 names code that does not exist: {', '.join(missing)}")
-    return claim(
-        "Dyna has three main components -- world model, policy and evaluation function -- "
-        "around the world (report §1); Q-learning stands in for policy plus evaluation.",
-        UNTESTABLE,
-        "the report's Fig. 1 is a diagram and makes no testable claim; the structure check "
-        f"passed: each block is named by the class implementing it, and all {len(names)} names "
-        f"({', '.join(names)}) exist in the package",
-        measure=intervals.exact(len(names), unit="names that exist", why="the code's structure"),
-        role="structural check")
-
-
 def run(args) -> dict:
     names = [n.split(" (")[0] for _, _, code in BLOCKS.values() for n in code.split(" / ")]
     return {
@@ -96,6 +63,39 @@ def plot(record: dict, path):
     ax.set_ylim(-0.05, 1.0)
     ax.set_title("Fig. 1: the Dyna architecture, as the code names it (loop: dyna.run_dyna)")
     save(fig, path)
+
+
+# -- the structural check -------------------------------------------------------------------
+def resolves(dotted: str) -> bool:
+    """Whether ``module.Name`` exists in dyna_robot (so the diagram names real code)."""
+    module, _, name = dotted.rpartition(".")
+    try:
+        return hasattr(importlib.import_module(f"dyna_robot.{module}"), name)
+    except ImportError:
+        return False
+
+
+#
+# The report's Fig. 1 is a diagram ("Dyna architecture", reprinted from Sutton 1990): it
+# makes no claim a run could test, so its verdict is "untestable". What is checked is the
+# code's structure -- every block names a class of the package -- and a missing one is an
+# error, not a verdict: the diagram would name code that is not there.
+
+
+def three_components_around_the_world(names) -> dict:
+    """Dyna's three components around the world (report §1): a structural check."""
+    missing = [n for n in names if not resolves(n)]
+    if missing:
+        raise RuntimeError(f"Fig. 1 names code that does not exist: {', '.join(missing)}")
+    return claim(
+        "Dyna has three main components -- world model, policy and evaluation function -- "
+        "around the world (report §1); Q-learning stands in for policy plus evaluation.",
+        UNTESTABLE,
+        "the report's Fig. 1 is a diagram and makes no testable claim; the structure check "
+        f"passed: each block is named by the class implementing it, and all {len(names)} names "
+        f"({', '.join(names)}) exist in the package",
+        measure=intervals.exact(len(names), unit="names that exist", why="the code's structure"),
+        role="structural check")
 
 
 EXPERIMENT = Experiment(

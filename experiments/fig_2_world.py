@@ -18,32 +18,6 @@ from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.worlds import dyna_maze, shortest_path
 
 
-# -- the claim, with its rule ---------------------------------------------------------------
-
-# report, Fig. 2's caption: "Simple world for a navigation problem. Reprinted from [1]"
-# (Sutton 1990), and §3: "The robot can move UP, DOWN, RIGHT, or LEFT, within the confines
-# of the world shown in figure 2". The facts are deterministic (the map is read from
-# worlds.maze), so the shortest path is an exact measure: n = 1, its own interval.
-SUTTON_MAZE = Rule(Test(
-    "the shortest path is {steps} steps, the grid {shape[0]} x {shape[1]}, S at {start}, G at "
-    "{goal} and the obstacles are {obstacles}",
-    lambda m, steps, shape, start, goal, obstacles: m["steps"]["value"] == steps and m["shape"] == shape
-    and m["start"] == start and m["goal"] == goal and sorted(m["obstacles"]) == sorted(obstacles),
-    steps=14, shape=(6, 9), start=(2, 0), goal=(0, 8),
-    obstacles=[[1, 2], [2, 2], [3, 2], [0, 7], [1, 7], [2, 7], [4, 5]]))
-
-
-def the_world_is_suttons_maze(maze, path, obstacles) -> dict:
-    """The world is Sutton's 6 x 9 Dyna maze."""
-    return claim_by_rule(
-        "The world of Fig. 2 is Sutton's 6 x 9 Dyna maze, 14 steps from S to G.",
-        SUTTON_MAZE, {"steps": intervals.exact(len(path) - 1, unit="steps", why="breadth-first search of the map"),
-                      "shape": maze.shape, "start": maze.start,
-                      "goal": maze.goal, "obstacles": obstacles},
-        f"{maze.shape[0]} x {maze.shape[1]} grid, S at {maze.start}, G at {maze.goal}, "
-        f"{len(obstacles)} obstacles, breadth-first shortest path {len(path) - 1} steps")
-
-
 def run(args) -> dict:
     maze = dyna_maze()
     path = shortest_path(maze)
@@ -88,6 +62,32 @@ def plot(record: dict, path):
     ax.set_title("Fig. 2: the robot's world (actions UP, DOWN, RIGHT, LEFT)")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=1)
     save(fig, path)
+
+
+# -- the claim, with its rule ---------------------------------------------------------------
+
+# report, Fig. 2's caption: "Simple world for a navigation problem. Reprinted from [1]"
+# (Sutton 1990), and §3: "The robot can move UP, DOWN, RIGHT, or LEFT, within the confines
+# of the world shown in figure 2". The facts are deterministic (the map is read from
+# worlds.maze), so the shortest path is an exact measure: n = 1, its own interval.
+SUTTON_MAZE = Rule(Test(
+    "the shortest path is {steps} steps, the grid {shape[0]} x {shape[1]}, S at {start}, G at "
+    "{goal} and the obstacles are {obstacles}",
+    lambda m, steps, shape, start, goal, obstacles: m["steps"]["value"] == steps and m["shape"] == shape
+    and m["start"] == start and m["goal"] == goal and sorted(m["obstacles"]) == sorted(obstacles),
+    steps=14, shape=(6, 9), start=(2, 0), goal=(0, 8),
+    obstacles=[[1, 2], [2, 2], [3, 2], [0, 7], [1, 7], [2, 7], [4, 5]]))
+
+
+def the_world_is_suttons_maze(maze, path, obstacles) -> dict:
+    """The world is Sutton's 6 x 9 Dyna maze."""
+    return claim_by_rule(
+        "The world of Fig. 2 is Sutton's 6 x 9 Dyna maze, 14 steps from S to G.",
+        SUTTON_MAZE, {"steps": intervals.exact(len(path) - 1, unit="steps", why="breadth-first search of the map"),
+                      "shape": maze.shape, "start": maze.start,
+                      "goal": maze.goal, "obstacles": obstacles},
+        f"{maze.shape[0]} x {maze.shape[1]} grid, S at {maze.start}, G at {maze.goal}, "
+        f"{len(obstacles)} obstacles, breadth-first shortest path {len(path) - 1} steps")
 
 
 EXPERIMENT = Experiment(

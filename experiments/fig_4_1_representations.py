@@ -41,6 +41,28 @@ LABELS = {1: "rep. 1: 3 analog in, 3 analog out",
           2: "rep. 2: 9 binary in, 9 binary out",
           3: "rep. 3 ('Network 1'): 9 binary in, 2 out",
           4: "rep. 4 ('Network 2'): 3 analog in, 2 out"}
+
+
+def run(args) -> dict:
+    seeds, cycles = network_scale(args)
+    settings = [NetworkSetting(representation=r, label=LABELS[r]) for r in (1, 2, 3, 4)]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("fig_4_1 representations"))
+    claims = [binary_inputs_train_better(curves, args.seed),
+              the_test_error_is_similar_then_worse_for_binary(curves, cycles, args.seed),
+              two_outputs_are_better(curves, args.seed),
+              wide_outputs_compare_the_same_way(curves, args.seed)]
+    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
+            "claims": claims}
+
+
+def plot(record, path):
+    error_curve_panels(record, path, "Fig. 4.1: the four representations of §4.1 (5 hidden, "
+                       "SAMPLES = 100)", legend_title="representation")
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
 R1, R2, R3, R4 = range(4)  # rows of the curves: representations 1 to 4
 
 
@@ -60,8 +82,6 @@ def within(key: str, tolerance: float, what: str):
 def paired(a, b, seed, unit):
     return intervals.difference(paired_difference(a, b, seed), unit=unit)
 
-
-# -- the claims, each with its rule ---------------------------------------------------------
 
 # report §4.1: "As can be seen from figure 4.1, training error is smaller for binary inputs."
 BINARY_TRAINS_BETTER = Rule(below("3 - 4", 0, "rep. 3 ends with a lower training error than rep. "
@@ -174,24 +194,6 @@ def wide_outputs_compare_the_same_way(curves, seed: int) -> dict:
         f"{100 * np.median(final[R2]):.0f}% against {100 * np.median(final[R4]):.0f}% and "
         f"{100 * np.median(final[R3]):.0f}% (medians)",
         measure="wide - narrow")
-
-
-def run(args) -> dict:
-    seeds, cycles = network_scale(args)
-    settings = [NetworkSetting(representation=r, label=LABELS[r]) for r in (1, 2, 3, 4)]
-    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
-                          progress=Progress("fig_4_1 representations"))
-    claims = [binary_inputs_train_better(curves, args.seed),
-              the_test_error_is_similar_then_worse_for_binary(curves, cycles, args.seed),
-              two_outputs_are_better(curves, args.seed),
-              wide_outputs_compare_the_same_way(curves, args.seed)]
-    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
-            "claims": claims}
-
-
-def plot(record, path):
-    error_curve_panels(record, path, "Fig. 4.1: the four representations of §4.1 (5 hidden, "
-                       "SAMPLES = 100)", legend_title="representation")
 
 
 EXPERIMENT = Experiment(

@@ -32,6 +32,28 @@ from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_
 from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 
 HIDDEN_UNITS = (3, 5, 10, 30)
+
+
+def run(args) -> dict:
+    seeds, cycles = network_scale(args)
+    settings = [NetworkSetting(hidden=(h,), label=f"HIDDEN = {h}") for h in HIDDEN_UNITS]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("fig_4_2 hidden units"))
+    claims = [the_training_error_falls_monotonically(curves, args.seed),
+              the_test_error_rises_late_for_3_and_30(curves, args.seed),
+              three_units_are_not_enough(curves, args.seed),
+              saturation_explains_the_rise(curves, seeds, cycles, args.seed)]
+    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
+            "claims": claims}
+
+
+def plot(record, path):
+    error_curve_panels(record, path, "Figs. 4.2-4.4: hidden units (SAMPLES = 100, ETA = 0.05, "
+                       "MOM = 0.5)", legend_title="hidden units")
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
 # DEVIATION: a network's training error counts as monotone if it never rises more than 2%
 # above its running minimum (pattern-by-pattern training wiggles; the report gives no
 # tolerance)
@@ -43,8 +65,6 @@ LATE_RISE = 0.05
 def paired(a, b, seed, unit):
     return intervals.difference(paired_difference(a, b, seed), unit=unit)
 
-
-# -- the claims, each with its rule ---------------------------------------------------------
 
 # report §4.2: "In all cases, the training error is monotonically decreasing as expected."
 # DEVIATION: "in all cases" is read as at least 80% of the networks of the four sizes,
@@ -198,24 +218,6 @@ def saturation_explains_the_rise(curves, seeds, cycles, seed: int) -> dict:
             f"{h} hidden: RMS weight {rms[i, 0]:.2f} -> {rms[i, -1]:.2f}, saturated "
             f"{100 * sat[i, -1]:.0f}%" for i, h in enumerate(HIDDEN_UNITS)),
         measure="saturation")
-
-
-def run(args) -> dict:
-    seeds, cycles = network_scale(args)
-    settings = [NetworkSetting(hidden=(h,), label=f"HIDDEN = {h}") for h in HIDDEN_UNITS]
-    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
-                          progress=Progress("fig_4_2 hidden units"))
-    claims = [the_training_error_falls_monotonically(curves, args.seed),
-              the_test_error_rises_late_for_3_and_30(curves, args.seed),
-              three_units_are_not_enough(curves, args.seed),
-              saturation_explains_the_rise(curves, seeds, cycles, args.seed)]
-    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
-            "claims": claims}
-
-
-def plot(record, path):
-    error_curve_panels(record, path, "Figs. 4.2-4.4: hidden units (SAMPLES = 100, ETA = 0.05, "
-                       "MOM = 0.5)", legend_title="hidden units")
 
 
 EXPERIMENT = Experiment(

@@ -30,6 +30,34 @@ from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule
 from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 
 ETAS = (0.001, 0.01, 0.05, 0.1)
+
+
+# 120 networks per ETA (the other §4.1-4.2 scripts: 30): at 30, all three claims were
+# inconclusive on one of three master seeds (the jump share's lower bound sat on 1%, the
+# ratio's upper bound on 0.5, the 0.05-0.1 pair's on 0); 120 halve the intervals, for
+# about 30 CPU-s more
+SEEDS = 120
+
+
+def run(args) -> dict:
+    seeds, cycles = network_scale(args, full_seeds=SEEDS)
+    settings = [NetworkSetting(eta=e, label=f"ETA = {e:g}") for e in ETAS]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("fig_4_5 step size"))
+    claims = [larger_steps_learn_faster(curves, args.seed),
+              eta_0_1_behaves_strangely(curves, seeds, args.seed),
+              eta_0_05_converges_adequately(curves, args.seed)]
+    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
+            "claims": claims}
+
+
+def plot(record, path):
+    error_curve_panels(record, path, "Figs. 4.5-4.7: step size ETA (5 hidden, SAMPLES = 100, "
+                       "MOM = 0.5)", legend_title="step size")
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
 JUMP = 0.10  # a training error more than 10% above the previous cycle's is a jump
 I01, I005 = ETAS.index(0.1), ETAS.index(0.05)
 PAIRS = tuple(zip(ETAS[:-1], ETAS[1:]))  # neighbouring step sizes, smaller first
@@ -38,8 +66,6 @@ PAIRS = tuple(zip(ETAS[:-1], ETAS[1:]))  # neighbouring step sizes, smaller firs
 def pair_key(small, large) -> str:
     return f"ETA {small:g} - {large:g}"
 
-
-# -- the claims, each with its rule ---------------------------------------------------------
 
 # report §4.2: "As expected, the training error decreases more quickly for larger step size."
 FASTER = Rule(
@@ -141,30 +167,6 @@ def eta_0_05_converges_adequately(curves, seed: int) -> dict:
           f"ends below half the constant output's on {int(np.sum(ratio < 0.5))} of {len(ratio)} "
           f"networks; final test miss ETA 0.05: "
           f"{100 * curves.median('test_miss')[I005, -1]:.1f}%")
-
-
-# 120 networks per ETA (the other §4.1-4.2 scripts: 30): at 30, all three claims were
-# inconclusive on one of three master seeds (the jump share's lower bound sat on 1%, the
-# ratio's upper bound on 0.5, the 0.05-0.1 pair's on 0); 120 halve the intervals, for
-# about 30 CPU-s more
-SEEDS = 120
-
-
-def run(args) -> dict:
-    seeds, cycles = network_scale(args, full_seeds=SEEDS)
-    settings = [NetworkSetting(eta=e, label=f"ETA = {e:g}") for e in ETAS]
-    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
-                          progress=Progress("fig_4_5 step size"))
-    claims = [larger_steps_learn_faster(curves, args.seed),
-              eta_0_1_behaves_strangely(curves, seeds, args.seed),
-              eta_0_05_converges_adequately(curves, args.seed)]
-    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
-            "claims": claims}
-
-
-def plot(record, path):
-    error_curve_panels(record, path, "Figs. 4.5-4.7: step size ETA (5 hidden, SAMPLES = 100, "
-                       "MOM = 0.5)", legend_title="step size")
 
 
 EXPERIMENT = Experiment(

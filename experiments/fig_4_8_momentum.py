@@ -30,14 +30,30 @@ from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
 MOMENTA = (0.0, 0.1, 0.5, 0.9)
 
 
+def run(args) -> dict:
+    seeds, cycles = network_scale(args)
+    settings = [NetworkSetting(momentum=m, label=f"MOM = {m:g}") for m in MOMENTA]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("fig_4_8 momentum"))
+    claims = [momentum_speeds_up_convergence(curves, args.seed),
+              large_momentum_does_not_converge(curves, seeds, args.seed)]
+    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
+            "claims": claims}
+
+
+def plot(record, path):
+    error_curve_panels(record, path, "Figs. 4.8-4.9: momentum MOM (5 hidden, SAMPLES = 100, "
+                       "ETA = 0.05)", legend_title="momentum")
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
 def reach_cycles(curve, level):
     """Per network (rows), the first cycle its curve is at or below ``level``; a network
     that never gets there counts as the last cycle (censored: it is at least that slow)."""
     reached = curve <= level
     return np.where(reached.any(axis=-1), np.argmax(reached, axis=-1), curve.shape[-1] - 1)
 
-
-# -- the claims, each with its rule ---------------------------------------------------------
 
 # report §4.2: "For no momentum the network converges very slowly. As momentum increases
 # the convergence of the network increases." Two parts: reproduced if both neighbouring
@@ -105,22 +121,6 @@ def large_momentum_does_not_converge(curves, seeds, seed: int) -> dict:
         f"{intervals.describe(measured['MOM 0.9 - 0.5'], 3)}; final test miss " + ", ".join(
             f"MOM {m:g}: {100 * t:.1f}%" for m, t in zip(MOMENTA, curves.median("test_miss")[:, -1])),
         measure="ratio 0.9")
-
-
-def run(args) -> dict:
-    seeds, cycles = network_scale(args)
-    settings = [NetworkSetting(momentum=m, label=f"MOM = {m:g}") for m in MOMENTA]
-    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
-                          progress=Progress("fig_4_8 momentum"))
-    claims = [momentum_speeds_up_convergence(curves, args.seed),
-              large_momentum_does_not_converge(curves, seeds, args.seed)]
-    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
-            "claims": claims}
-
-
-def plot(record, path):
-    error_curve_panels(record, path, "Figs. 4.8-4.9: momentum MOM (5 hidden, SAMPLES = 100, "
-                       "ETA = 0.05)", legend_title="momentum")
 
 
 EXPERIMENT = Experiment(

@@ -106,84 +106,6 @@ def agents_for(task: str, args) -> dict:
     return {label: config for label, config in every.items() if label in chosen}
 
 
-def _interval(a, b) -> str:
-    """The ratio of medians' 95% bootstrap interval (each agent's runs resampled on their
-    own), for the evidence: the seed-to-seed spread of the claim's ratio."""
-    if len(a) < 2 or len(b) < 2:
-        return "no interval (one run)"
-    low, high = ratio_interval(a, b, seed=0)["ci"]
-    return f"95% interval {low:.2f} to {high:.2f}"
-
-
-def _describe(steps, reached) -> str:
-    return (f"median {np.median(steps):.0f} real steps ({int(reached.sum())}/{len(reached)} "
-            f"seeds got there{'' if reached.all() else '; the others count their whole budget'})")
-
-
-SAC_MATCHES_SB3 = Rule(
-    reproduced=Test("on every task our SAC's median steps to the threshold are within "
-                    "{ratio}x of SB3's, both reaching it in most seeds",
-                    lambda m, ratio: all(t["ours_ok"] and t["sb3_ok"] and 1 / ratio <= t["ratio"] <= ratio
-                                         for t in m.values()), ratio=1.5),
-    partly=Test("on some task", lambda m, ratio: any(t["ours_ok"] and t["sb3_ok"]
-                                                    and 1 / ratio <= t["ratio"] <= ratio
-                                                    for t in m.values()), ratio=1.5))
-
-
-def _missing(reach, labels) -> str | None:
-    """The agents a claim compares that were not run (``--agents``)."""
-    gone = sorted({label for r in reach.values() for label in labels if label not in r})
-    return ", ".join(gone) or None
-
-
-def not_run(text, missing) -> dict:
-    from dyna_robot.infra.experiment import UNTESTABLE, claim
-    return claim(text, UNTESTABLE, f"not run here ({missing}; see --agents)")
-
-
-def our_sac_learns_as_sb3s(reach) -> dict:
-    text = ("(ours) The package's SAC learns as Stable-Baselines3's SAC does at the same "
-            "settings.")
-    if missing := _missing(reach, ("SAC, G = 1", "SB3 SAC, G = 1")):
-        return not_run(text, missing)
-    measured, parts = {}, []
-    for task, r in reach.items():
-        (ours, ours_hit), (sb3, sb3_hit) = r["SAC, G = 1"], r["SB3 SAC, G = 1"]
-        ratio = float(np.median(ours) / max(np.median(sb3), 1))
-        measured[task] = {"ratio": ratio, "ours_ok": ours_hit.mean() > 0.5, "sb3_ok": sb3_hit.mean() > 0.5}
-        parts.append(f"{task}: ours {_describe(ours, ours_hit)}, SB3 {_describe(sb3, sb3_hit)}, "
-                     f"ratio {ratio:.2f} ({_interval(ours, sb3)})")
-    return claim_by_rule(text, SAC_MATCHES_SB3, measured, "; ".join(parts))
-
-
-# DEVIATION (our rule; the paper gives no test): the point ratio of medians decides the
-# size of the gain, its bootstrap interval (below 1) that there is a gain beyond seed noise
-MBPO_IS_FASTER = Rule(
-    reproduced=Test("on every task MBPO's median steps to the threshold are <= 1/{factor} of "
-                    "SAC's (G = 1), the ratio's 95% interval below 1, MBPO reaching it in most seeds",
-                    lambda m, factor: all(t["mbpo_ok"] and t["ratio"] <= 1 / factor and t["below_1"]
-                                          for t in m.values()), factor=3),
-    partly=Test("on some task", lambda m, factor: any(
-        t["mbpo_ok"] and t["ratio"] <= 1 / factor and t["below_1"] for t in m.values()), factor=3))
-
-
-def mbpo_needs_fewer_real_steps(reach) -> dict:
-    text = ("MBPO reaches the threshold return in at least 3x fewer real steps than SAC "
-            "(Janner et al. 2019).")
-    if missing := _missing(reach, ("MBPO", "SAC, G = 1")):
-        return not_run(text, missing)
-    measured, parts = {}, []
-    for task, r in reach.items():
-        (mbpo, mbpo_hit), (sac, sac_hit) = r["MBPO"], r["SAC, G = 1"]
-        ratio = float(np.median(mbpo) / max(np.median(sac), 1))
-        below_1 = len(mbpo) > 1 and len(sac) > 1 and ratio_interval(mbpo, sac, seed=0)["ci"][1] < 1
-        measured[task] = {"ratio": ratio, "mbpo_ok": mbpo_hit.mean() > 0.5, "below_1": below_1}
-        g10 = f", SAC (G = 10) {_describe(*r['SAC, G = 10'])}" if "SAC, G = 10" in r else ""
-        parts.append(f"{task}: MBPO {_describe(mbpo, mbpo_hit)}, SAC (G = 1) {_describe(sac, sac_hit)}"
-                     f"{g10}; MBPO / SAC {ratio:.2f} ({_interval(mbpo, sac)})")
-    return claim_by_rule(text, MBPO_IS_FASTER, measured, "; ".join(parts))
-
-
 # MBPO's Pendulum runs of commit 51381d7, made with the ensemble's old fit rule: each fit
 # measured its epochs against the weights it started from and kept those when no epoch
 # beat them by 1 % (``robot.ensemble``; the MBPO reference measures a fit's epochs
@@ -371,6 +293,84 @@ def plot(record, path):
             ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(0.42, 0.5))
     fig.suptitle("MBPO and SAC against SB3's SAC (median, band: min-max over seeds)", fontsize=10)
     save(fig, path)
+
+
+def _interval(a, b) -> str:
+    """The ratio of medians' 95% bootstrap interval (each agent's runs resampled on their
+    own), for the evidence: the seed-to-seed spread of the claim's ratio."""
+    if len(a) < 2 or len(b) < 2:
+        return "no interval (one run)"
+    low, high = ratio_interval(a, b, seed=0)["ci"]
+    return f"95% interval {low:.2f} to {high:.2f}"
+
+
+def _describe(steps, reached) -> str:
+    return (f"median {np.median(steps):.0f} real steps ({int(reached.sum())}/{len(reached)} "
+            f"seeds got there{'' if reached.all() else '; the others count their whole budget'})")
+
+
+SAC_MATCHES_SB3 = Rule(
+    reproduced=Test("on every task our SAC's median steps to the threshold are within "
+                    "{ratio}x of SB3's, both reaching it in most seeds",
+                    lambda m, ratio: all(t["ours_ok"] and t["sb3_ok"] and 1 / ratio <= t["ratio"] <= ratio
+                                         for t in m.values()), ratio=1.5),
+    partly=Test("on some task", lambda m, ratio: any(t["ours_ok"] and t["sb3_ok"]
+                                                    and 1 / ratio <= t["ratio"] <= ratio
+                                                    for t in m.values()), ratio=1.5))
+
+
+def _missing(reach, labels) -> str | None:
+    """The agents a claim compares that were not run (``--agents``)."""
+    gone = sorted({label for r in reach.values() for label in labels if label not in r})
+    return ", ".join(gone) or None
+
+
+def not_run(text, missing) -> dict:
+    from dyna_robot.infra.experiment import UNTESTABLE, claim
+    return claim(text, UNTESTABLE, f"not run here ({missing}; see --agents)")
+
+
+def our_sac_learns_as_sb3s(reach) -> dict:
+    text = ("(ours) The package's SAC learns as Stable-Baselines3's SAC does at the same "
+            "settings.")
+    if missing := _missing(reach, ("SAC, G = 1", "SB3 SAC, G = 1")):
+        return not_run(text, missing)
+    measured, parts = {}, []
+    for task, r in reach.items():
+        (ours, ours_hit), (sb3, sb3_hit) = r["SAC, G = 1"], r["SB3 SAC, G = 1"]
+        ratio = float(np.median(ours) / max(np.median(sb3), 1))
+        measured[task] = {"ratio": ratio, "ours_ok": ours_hit.mean() > 0.5, "sb3_ok": sb3_hit.mean() > 0.5}
+        parts.append(f"{task}: ours {_describe(ours, ours_hit)}, SB3 {_describe(sb3, sb3_hit)}, "
+                     f"ratio {ratio:.2f} ({_interval(ours, sb3)})")
+    return claim_by_rule(text, SAC_MATCHES_SB3, measured, "; ".join(parts))
+
+
+# DEVIATION (our rule; the paper gives no test): the point ratio of medians decides the
+# size of the gain, its bootstrap interval (below 1) that there is a gain beyond seed noise
+MBPO_IS_FASTER = Rule(
+    reproduced=Test("on every task MBPO's median steps to the threshold are <= 1/{factor} of "
+                    "SAC's (G = 1), the ratio's 95% interval below 1, MBPO reaching it in most seeds",
+                    lambda m, factor: all(t["mbpo_ok"] and t["ratio"] <= 1 / factor and t["below_1"]
+                                          for t in m.values()), factor=3),
+    partly=Test("on some task", lambda m, factor: any(
+        t["mbpo_ok"] and t["ratio"] <= 1 / factor and t["below_1"] for t in m.values()), factor=3))
+
+
+def mbpo_needs_fewer_real_steps(reach) -> dict:
+    text = ("MBPO reaches the threshold return in at least 3x fewer real steps than SAC "
+            "(Janner et al. 2019).")
+    if missing := _missing(reach, ("MBPO", "SAC, G = 1")):
+        return not_run(text, missing)
+    measured, parts = {}, []
+    for task, r in reach.items():
+        (mbpo, mbpo_hit), (sac, sac_hit) = r["MBPO"], r["SAC, G = 1"]
+        ratio = float(np.median(mbpo) / max(np.median(sac), 1))
+        below_1 = len(mbpo) > 1 and len(sac) > 1 and ratio_interval(mbpo, sac, seed=0)["ci"][1] < 1
+        measured[task] = {"ratio": ratio, "mbpo_ok": mbpo_hit.mean() > 0.5, "below_1": below_1}
+        g10 = f", SAC (G = 10) {_describe(*r['SAC, G = 10'])}" if "SAC, G = 10" in r else ""
+        parts.append(f"{task}: MBPO {_describe(mbpo, mbpo_hit)}, SAC (G = 1) {_describe(sac, sac_hit)}"
+                     f"{g10}; MBPO / SAC {ratio:.2f} ({_interval(mbpo, sac)})")
+    return claim_by_rule(text, MBPO_IS_FASTER, measured, "; ".join(parts))
 
 
 EXPERIMENT = Experiment(

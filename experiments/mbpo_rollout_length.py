@@ -42,43 +42,6 @@ def add_arguments(parser):
     add_sweep_arguments(parser)
 
 
-# -- the claim, with its rule ---------------------------------------------------------------
-
-# "Reproduced" needs an effect beyond seed noise (the verdict rules): the k
-# runs share their seeds, so k = 5 against the longest k is a paired difference of the
-# areas under the success curves, with a paired-seed majority and a bootstrap interval
-# that excludes 0 (``stats.paired``). Made stricter before the protocol run was read (the
-# old rule compared the IQMs alone).
-SHORT_BEATS_LONG = Rule(
-    reproduced=Test("k = 5 beats the longest k beyond seed noise (a paired-seed majority and a 95% "
-                    "interval of the paired difference above 0) and a short k (k in {short}) is best",
-                    lambda m, short: m["beyond_noise"] and m["best_k"] in short, short=(1, 5)),
-    partly=Test("k = 5 beats the longest k beyond seed noise, but a long k is best",
-                lambda m: m["beyond_noise"]),
-    untestable=Test("a single seed (no paired interval)", lambda m: m["single"]))
-
-
-def short_rollouts_beat_long_ones(rows, auc, mean_auc, final, lengths, budget, seed) -> dict:
-    """Short rollouts beat long ones (``auc``: each k's area under the success curve per
-    seed, the seeds in the same order for every k; ``mean_auc``: their IQM)."""
-    reach = {label: sustained(v, budget) for label, v in rows.items()}
-    best = max(mean_auc, key=mean_auc.get)
-    longest = f"k = {lengths[-1]}"
-    single = len(auc["k = 5"]) < 2
-    diff = None if single else paired_difference(auc["k = 5"], auc[longest], seed)
-    evidence = "; ".join(
-        f"{label}: mean success over the run (IQM over seeds) {mean_auc[label]:.2f}, final "
-        f"{', '.join(f'{x:.2f}' for x in final[label])}, steps to a sustained {THRESHOLD}: "
-        + ", ".join(f"{s:.0f}" + ("" if h else "+") for s, h in zip(*reach[label]))
-        for label in rows)
-    return claim_by_rule(
-        "Short model rollouts (k about 5) beat long ones, because model errors compound.",
-        SHORT_BEATS_LONG, {"beyond_noise": not single and diff["higher"] > 0.5 and diff["ci"][0] > 0,
-                           "best_k": int(best.removeprefix("k = ")), "single": single},
-        f"{evidence} ('+': never sustained it, its budget); best k by mean success: {best}; k = 5 against "
-        f"{longest}: " + ("one seed" if single else describe(diff)))
-
-
 def run(args) -> dict:
     seeds = seeds_of(args, full=SEEDS)
     base = {**sized(args, quick=dict(QUICK), full={}), **protocol_settings(args.quick)}
@@ -131,6 +94,43 @@ def plot(record, path):
     ax.set_title(f"{record['config']['transitions_per_step']} hypothetical transitions per real "
                  "step for every k", fontsize=9)
     save(fig, path)
+
+
+# -- the claim, with its rule ---------------------------------------------------------------
+
+# "Reproduced" needs an effect beyond seed noise (the verdict rules): the k
+# runs share their seeds, so k = 5 against the longest k is a paired difference of the
+# areas under the success curves, with a paired-seed majority and a bootstrap interval
+# that excludes 0 (``stats.paired``). Made stricter before the protocol run was read (the
+# old rule compared the IQMs alone).
+SHORT_BEATS_LONG = Rule(
+    reproduced=Test("k = 5 beats the longest k beyond seed noise (a paired-seed majority and a 95% "
+                    "interval of the paired difference above 0) and a short k (k in {short}) is best",
+                    lambda m, short: m["beyond_noise"] and m["best_k"] in short, short=(1, 5)),
+    partly=Test("k = 5 beats the longest k beyond seed noise, but a long k is best",
+                lambda m: m["beyond_noise"]),
+    untestable=Test("a single seed (no paired interval)", lambda m: m["single"]))
+
+
+def short_rollouts_beat_long_ones(rows, auc, mean_auc, final, lengths, budget, seed) -> dict:
+    """Short rollouts beat long ones (``auc``: each k's area under the success curve per
+    seed, the seeds in the same order for every k; ``mean_auc``: their IQM)."""
+    reach = {label: sustained(v, budget) for label, v in rows.items()}
+    best = max(mean_auc, key=mean_auc.get)
+    longest = f"k = {lengths[-1]}"
+    single = len(auc["k = 5"]) < 2
+    diff = None if single else paired_difference(auc["k = 5"], auc[longest], seed)
+    evidence = "; ".join(
+        f"{label}: mean success over the run (IQM over seeds) {mean_auc[label]:.2f}, final "
+        f"{', '.join(f'{x:.2f}' for x in final[label])}, steps to a sustained {THRESHOLD}: "
+        + ", ".join(f"{s:.0f}" + ("" if h else "+") for s, h in zip(*reach[label]))
+        for label in rows)
+    return claim_by_rule(
+        "Short model rollouts (k about 5) beat long ones, because model errors compound.",
+        SHORT_BEATS_LONG, {"beyond_noise": not single and diff["higher"] > 0.5 and diff["ci"][0] > 0,
+                           "best_k": int(best.removeprefix("k = ")), "single": single},
+        f"{evidence} ('+': never sustained it, its budget); best k by mean success: {best}; k = 5 against "
+        f"{longest}: " + ("one seed" if single else describe(diff)))
 
 
 EXPERIMENT = Experiment(

@@ -120,65 +120,6 @@ def open_loop_errors(model, trajectories, maze, horizon: int):
     return np.array(errors), np.array(spreads), np.array(near)
 
 
-# -- the claims, each with its rule ---------------------------------------------------------
-
-ERRORS_COMPOUND = Rule(
-    reproduced=Test("the rank trend is > {trend} and the last k's error is > {growth}x k = 1's",
-                    lambda m, trend, growth: m["trend"] > trend and m["growth"] > growth,
-                    trend=0.9, growth=5),
-    partly=Test("the last k's error is > {growth}x k = 1's", lambda m, growth: m["growth"] > growth, growth=1))
-
-
-def model_errors_compound(mean_err, horizon) -> dict:
-    """1. Model errors compound."""
-    growth = mean_err[-1] / mean_err[0]
-    trend = spearman(np.arange(1, horizon + 1), mean_err)
-    return claim_by_rule(
-        "Model errors compound: the open-loop prediction error grows with the horizon k, "
-        "far beyond the one-step error.",
-        ERRORS_COMPOUND, {"trend": trend, "growth": growth},
-        f"mean position error {mean_err[0]:.3f} cells at k = 1, {mean_err[min(4, horizon - 1)]:.3f} at "
-        f"k = 5, {mean_err[-1]:.3f} at k = {horizon} ({growth:.0f}x); Spearman of error against k "
-        f"{trend:+.2f}")
-
-
-WORSE_NEAR_WALLS = Rule(
-    reproduced=Test("the ratio near / away is > {ratio}", lambda m, ratio: m["ratio"] > ratio, ratio=1.5),
-    partly=Test("> {ratio}", lambda m, ratio: m["ratio"] > ratio, ratio=1))
-
-
-def contacts_are_where_the_model_is_wrong(err_near, err_away, near, first) -> dict:
-    """2. Contacts are where a smooth model is wrong."""
-    one_near, one_away = float(err_near[0]), float(err_away[0])
-    contact_ratio = one_near / one_away if one_away > 0 else np.inf
-    return claim_by_rule(
-        "Contacts are where a smooth model is wrong: the one-step error is larger near "
-        "walls than away from them.",
-        WORSE_NEAR_WALLS, {"ratio": contact_ratio},
-        f"one-step error near walls {one_near:.4f} cells ({int(near[:, 0].sum())} cases), away "
-        f"{one_away:.4f} ({int((~near[:, 0] & first).sum())}): ratio {contact_ratio:.1f}")
-
-
-DISAGREEMENT_PREDICTS_ERROR = Rule(
-    reproduced=Test("Spearman > {overall} overall and > {one_step} at k = 1",
-                    lambda m, overall, one_step: m["overall"] > overall and m["one_step"] > one_step,
-                    overall=0.5, one_step=0.3),
-    partly=Test("> {overall} overall", lambda m, overall: m["overall"] > overall, overall=0.2))
-
-
-def disagreement_predicts_error(errors, spreads) -> dict:
-    """3. Disagreement predicts error."""
-    ok = np.isfinite(errors) & np.isfinite(spreads)
-    rho_all = spearman(spreads[ok], errors[ok])
-    first = ok[:, 0]
-    rho_1 = spearman(spreads[first, 0], errors[first, 0])
-    return claim_by_rule(
-        "The ensemble's disagreement predicts its error.",
-        DISAGREEMENT_PREDICTS_ERROR, {"overall": rho_all, "one_step": rho_1},
-        f"Spearman of disagreement against error over all (start, k): {rho_all:+.2f}; at k = 1 "
-        f"alone: {rho_1:+.2f}")
-
-
 def run(args) -> dict:
     base = sized(args, quick=dict(QUICK), full={})
     steps = args.steps if args.steps is not None else base.get("total_steps", 6000)
@@ -255,6 +196,65 @@ def plot(record, path):
     ax.legend()
     ax.set_title("Does disagreement predict error? (k = 1)", fontsize=9)
     save(fig, path)
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
+ERRORS_COMPOUND = Rule(
+    reproduced=Test("the rank trend is > {trend} and the last k's error is > {growth}x k = 1's",
+                    lambda m, trend, growth: m["trend"] > trend and m["growth"] > growth,
+                    trend=0.9, growth=5),
+    partly=Test("the last k's error is > {growth}x k = 1's", lambda m, growth: m["growth"] > growth, growth=1))
+
+
+def model_errors_compound(mean_err, horizon) -> dict:
+    """1. Model errors compound."""
+    growth = mean_err[-1] / mean_err[0]
+    trend = spearman(np.arange(1, horizon + 1), mean_err)
+    return claim_by_rule(
+        "Model errors compound: the open-loop prediction error grows with the horizon k, "
+        "far beyond the one-step error.",
+        ERRORS_COMPOUND, {"trend": trend, "growth": growth},
+        f"mean position error {mean_err[0]:.3f} cells at k = 1, {mean_err[min(4, horizon - 1)]:.3f} at "
+        f"k = 5, {mean_err[-1]:.3f} at k = {horizon} ({growth:.0f}x); Spearman of error against k "
+        f"{trend:+.2f}")
+
+
+WORSE_NEAR_WALLS = Rule(
+    reproduced=Test("the ratio near / away is > {ratio}", lambda m, ratio: m["ratio"] > ratio, ratio=1.5),
+    partly=Test("> {ratio}", lambda m, ratio: m["ratio"] > ratio, ratio=1))
+
+
+def contacts_are_where_the_model_is_wrong(err_near, err_away, near, first) -> dict:
+    """2. Contacts are where a smooth model is wrong."""
+    one_near, one_away = float(err_near[0]), float(err_away[0])
+    contact_ratio = one_near / one_away if one_away > 0 else np.inf
+    return claim_by_rule(
+        "Contacts are where a smooth model is wrong: the one-step error is larger near "
+        "walls than away from them.",
+        WORSE_NEAR_WALLS, {"ratio": contact_ratio},
+        f"one-step error near walls {one_near:.4f} cells ({int(near[:, 0].sum())} cases), away "
+        f"{one_away:.4f} ({int((~near[:, 0] & first).sum())}): ratio {contact_ratio:.1f}")
+
+
+DISAGREEMENT_PREDICTS_ERROR = Rule(
+    reproduced=Test("Spearman > {overall} overall and > {one_step} at k = 1",
+                    lambda m, overall, one_step: m["overall"] > overall and m["one_step"] > one_step,
+                    overall=0.5, one_step=0.3),
+    partly=Test("> {overall} overall", lambda m, overall: m["overall"] > overall, overall=0.2))
+
+
+def disagreement_predicts_error(errors, spreads) -> dict:
+    """3. Disagreement predicts error."""
+    ok = np.isfinite(errors) & np.isfinite(spreads)
+    rho_all = spearman(spreads[ok], errors[ok])
+    first = ok[:, 0]
+    rho_1 = spearman(spreads[first, 0], errors[first, 0])
+    return claim_by_rule(
+        "The ensemble's disagreement predicts its error.",
+        DISAGREEMENT_PREDICTS_ERROR, {"overall": rho_all, "one_step": rho_1},
+        f"Spearman of disagreement against error over all (start, k): {rho_all:+.2f}; at k = 1 "
+        f"alone: {rho_1:+.2f}")
 
 
 EXPERIMENT = Experiment(

@@ -39,33 +39,6 @@ def add_arguments(parser):
     parser.add_argument("--trials", type=int, default=None, help="trials per run (default 20; 4 with --quick)")
 
 
-# -- the claim and its rule -----------------------------------------------------------------
-
-LOOKING_FURTHER = Rule(
-    reproduced=Test("the trend is <= {trend} and the longest horizon beats Q-learning",
-                    lambda m, trend: m["trend"] <= trend and m["longest"] < m["q_only"], trend=-0.9),
-    partly=Test("it beats Q-learning only", lambda m: m["longest"] < m["q_only"]))
-
-
-def planning_further_ahead_speeds_learning(series, horizons, n_trials) -> dict:
-    """(ours) Planning at decision time speeds learning more the further it looks."""
-    to_good = [series[f"MPC, k = {k}"]["trials_to_good"] or n_trials + 1 for k in horizons]
-    trend = spearman(np.array(horizons, dtype=float), np.array(to_good, dtype=float))
-    dyna = series[f"Dyna-Q (N = {N_DYNA})"]["trials_to_good"] or n_trials + 1
-    q_only = series["Q-learning (N = 0)"]["trials_to_good"] or n_trials + 1
-    evidence = "; ".join(
-        f"{label}: median steps {', '.join(f'{m:.0f}' for m in s['median'][:5])}, ...; first trial with "
-        f"median <= {GOOD}: {s['trials_to_good'] or 'never'}; {s['sequences_per_step']} sequences "
-        f"scored per real step"
-        for label, s in series.items())
-    return claim_by_rule(
-        "(ours) Planning at decision time with the learned lookup-table model speeds learning "
-        "more the further it looks (it scores 4^k sequences per real step).",
-        LOOKING_FURTHER, {"trend": trend, "longest": to_good[-1], "q_only": q_only},
-        f"{evidence}; Spearman of trials-to-good against k {trend:+.2f}; Dyna-Q (N = {N_DYNA}) "
-        f"{dyna} trials")
-
-
 def run(args) -> dict:
     runs = sized_arg(args, "runs", quick=4, full=30, least=1)
     n_trials = sized_arg(args, "trials", quick=4, full=20, least=2)
@@ -124,6 +97,33 @@ def plot(record, path):
     ax.legend()
     ax.set_title("The price of looking further", fontsize=9)
     save(fig, path)
+
+
+# -- the claim and its rule -----------------------------------------------------------------
+
+LOOKING_FURTHER = Rule(
+    reproduced=Test("the trend is <= {trend} and the longest horizon beats Q-learning",
+                    lambda m, trend: m["trend"] <= trend and m["longest"] < m["q_only"], trend=-0.9),
+    partly=Test("it beats Q-learning only", lambda m: m["longest"] < m["q_only"]))
+
+
+def planning_further_ahead_speeds_learning(series, horizons, n_trials) -> dict:
+    """(ours) Planning at decision time speeds learning more the further it looks."""
+    to_good = [series[f"MPC, k = {k}"]["trials_to_good"] or n_trials + 1 for k in horizons]
+    trend = spearman(np.array(horizons, dtype=float), np.array(to_good, dtype=float))
+    dyna = series[f"Dyna-Q (N = {N_DYNA})"]["trials_to_good"] or n_trials + 1
+    q_only = series["Q-learning (N = 0)"]["trials_to_good"] or n_trials + 1
+    evidence = "; ".join(
+        f"{label}: median steps {', '.join(f'{m:.0f}' for m in s['median'][:5])}, ...; first trial with "
+        f"median <= {GOOD}: {s['trials_to_good'] or 'never'}; {s['sequences_per_step']} sequences "
+        f"scored per real step"
+        for label, s in series.items())
+    return claim_by_rule(
+        "(ours) Planning at decision time with the learned lookup-table model speeds learning "
+        "more the further it looks (it scores 4^k sequences per real step).",
+        LOOKING_FURTHER, {"trend": trend, "longest": to_good[-1], "q_only": q_only},
+        f"{evidence}; Spearman of trials-to-good against k {trend:+.2f}; Dyna-Q (N = {N_DYNA}) "
+        f"{dyna} trials")
 
 
 EXPERIMENT = Experiment(

@@ -29,65 +29,13 @@ from dyna_robot.robot.evaluation_protocol import SEEDS
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
 
+
 def add_arguments(parser):
     parser.add_argument("--seeds", type=int, default=None,
                         help=f"seeds per setting (default {SEEDS}; 1 with --quick)")
     parser.add_argument("--steps", type=int, default=None, help="real steps per run (default 2000)")
     parser.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
     add_sweep_arguments(parser)
-
-
-# -- the claim, with its rule ---------------------------------------------------------------
-
-# "Reproduced" needs effects beyond seed noise (the verdict rules): the
-# settings share their seeds, so each comparison is a paired difference of the areas
-# under the success curves, with a paired-seed majority and a bootstrap interval that
-# excludes 0 (``stats.paired``). Made paired before the protocol run (the old rule
-# compared the IQMs alone). "At least as good as every plain horizon": not worse than the
-# best plain one beyond noise.
-LONG_WORSE_SHORT_BOOTSTRAP_BETTER = Rule(
-    reproduced=Test("the longest horizon is worse than the best plain one beyond seed noise, and the "
-                    "shortest horizon above 1 with V beats the longest beyond noise and is not worse "
-                    "than the best plain one beyond noise",
-                    lambda m: m["long_worse"] and m["short_v_good"]),
-    partly=Test("one of the two", lambda m: m["long_worse"] or m["short_v_good"]),
-    untestable=Test("a single seed (no paired interval)", lambda m: m["single"]))
-
-
-def _below(diff) -> bool:
-    """a < b beyond noise, for diff = a - b."""
-    return diff["lower"] > 0.5 and diff["ci"][1] < 0
-
-
-def _above(diff) -> bool:
-    return diff["higher"] > 0.5 and diff["ci"][0] > 0
-
-
-def a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, seed) -> dict:
-    """Long horizons plan on compounding error; a short one with a bootstrap does better.
-    ``mean_success``: each setting's area under the success curve per seed (the seeds in
-    the same order); ``score``: their IQMs."""
-    plain = {k: score[f"k = {k}"] for k in horizons}
-    best_plain = max(plain, key=plain.get)
-    short = min(horizons[1:], key=lambda k: k)  # the shortest non-trivial horizon
-    longest, short_v, best = (mean_success[f"k = {horizons[-1]}"], mean_success[f"k = {short}, V"],
-                              mean_success[f"k = {best_plain}"])
-    evidence = "; ".join(f"{label}: mean success over the run (IQM over seeds) {value:.2f}"
-                         for label, value in score.items())
-    single = len(longest) < 2
-    measured = {"single": single, "long_worse": False, "short_v_good": False}
-    if not single:
-        long_vs_best = paired_difference(longest, best, seed)
-        v_vs_long, v_vs_best = paired_difference(short_v, longest, seed), paired_difference(short_v, best, seed)
-        measured.update(long_worse=horizons[-1] != best_plain and _below(long_vs_best),
-                        short_v_good=_above(v_vs_long) and not _below(v_vs_best))
-        evidence += (f"; k = {horizons[-1]} against the best plain k = {best_plain}: {describe(long_vs_best)}; "
-                     f"k = {short} with V against k = {horizons[-1]}: {describe(v_vs_long)}; against "
-                     f"k = {best_plain}: {describe(v_vs_best)}")
-    return claim_by_rule(
-        "Long horizons plan on compounding model error; a short horizon with a value "
-        "bootstrap does better.", LONG_WORSE_SHORT_BOOTSTRAP_BETTER, measured,
-        f"{evidence}; best plain horizon k = {best_plain}; the shortest horizon above 1: k = {short}")
 
 
 def bootstrap_effect(mean_success, horizons, seed) -> dict:
@@ -151,6 +99,59 @@ def plot(record, path):
     ax.legend()
     ax.set_title("Without bootstrap, by horizon (mean over seeds)", fontsize=9)
     save(fig, path)
+
+
+# -- the claim, with its rule ---------------------------------------------------------------
+
+# "Reproduced" needs effects beyond seed noise (the verdict rules): the
+# settings share their seeds, so each comparison is a paired difference of the areas
+# under the success curves, with a paired-seed majority and a bootstrap interval that
+# excludes 0 (``stats.paired``). Made paired before the protocol run (the old rule
+# compared the IQMs alone). "At least as good as every plain horizon": not worse than the
+# best plain one beyond noise.
+LONG_WORSE_SHORT_BOOTSTRAP_BETTER = Rule(
+    reproduced=Test("the longest horizon is worse than the best plain one beyond seed noise, and the "
+                    "shortest horizon above 1 with V beats the longest beyond noise and is not worse "
+                    "than the best plain one beyond noise",
+                    lambda m: m["long_worse"] and m["short_v_good"]),
+    partly=Test("one of the two", lambda m: m["long_worse"] or m["short_v_good"]),
+    untestable=Test("a single seed (no paired interval)", lambda m: m["single"]))
+
+
+def _below(diff) -> bool:
+    """a < b beyond noise, for diff = a - b."""
+    return diff["lower"] > 0.5 and diff["ci"][1] < 0
+
+
+def _above(diff) -> bool:
+    return diff["higher"] > 0.5 and diff["ci"][0] > 0
+
+
+def a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, seed) -> dict:
+    """Long horizons plan on compounding error; a short one with a bootstrap does better.
+    ``mean_success``: each setting's area under the success curve per seed (the seeds in
+    the same order); ``score``: their IQMs."""
+    plain = {k: score[f"k = {k}"] for k in horizons}
+    best_plain = max(plain, key=plain.get)
+    short = min(horizons[1:], key=lambda k: k)  # the shortest non-trivial horizon
+    longest, short_v, best = (mean_success[f"k = {horizons[-1]}"], mean_success[f"k = {short}, V"],
+                              mean_success[f"k = {best_plain}"])
+    evidence = "; ".join(f"{label}: mean success over the run (IQM over seeds) {value:.2f}"
+                         for label, value in score.items())
+    single = len(longest) < 2
+    measured = {"single": single, "long_worse": False, "short_v_good": False}
+    if not single:
+        long_vs_best = paired_difference(longest, best, seed)
+        v_vs_long, v_vs_best = paired_difference(short_v, longest, seed), paired_difference(short_v, best, seed)
+        measured.update(long_worse=horizons[-1] != best_plain and _below(long_vs_best),
+                        short_v_good=_above(v_vs_long) and not _below(v_vs_best))
+        evidence += (f"; k = {horizons[-1]} against the best plain k = {best_plain}: {describe(long_vs_best)}; "
+                     f"k = {short} with V against k = {horizons[-1]}: {describe(v_vs_long)}; against "
+                     f"k = {best_plain}: {describe(v_vs_best)}")
+    return claim_by_rule(
+        "Long horizons plan on compounding model error; a short horizon with a value "
+        "bootstrap does better.", LONG_WORSE_SHORT_BOOTSTRAP_BETTER, measured,
+        f"{evidence}; best plain horizon k = {best_plain}; the shortest horizon above 1: k = {short}")
 
 
 EXPERIMENT = Experiment(

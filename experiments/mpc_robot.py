@@ -65,6 +65,37 @@ def mbpo_and_sac(seeds, args) -> tuple[dict, dict]:
     return out, budget
 
 
+def run(args) -> dict:
+    seeds = seeds_of(args, full=SEEDS)
+    base = {**MPC, **sized(args, quick=dict(QUICK, total_steps=200), full={}),
+            **protocol_settings(args.quick), "device": args.device}
+    steps = args.steps if args.steps is not None else (base.get("total_steps") or 3000)
+    base["total_steps"] = steps
+    configs = {"CEM-MPC": MPCConfig(**base, planner="cem"),
+               "random-shooting MPC": MPCConfig(**base, planner="random")}
+    rows = run_agents("mpc_robot", configs, seeds, args, args.quick)
+    budget = {k: c.total_steps for k, c in configs.items()}
+    sac_seeds = seeds_of(args, full=SEEDS, times=SAC_SEED_FACTOR)  # as mbpo_robot runs them
+    theirs, their_budget = mbpo_and_sac({"MBPO": seeds, "SAC, G = 1": sac_seeds}, args)
+    rows.update(theirs)
+    budget.update(their_budget)
+    claims = [planning_beats_sac(rows, budget, args.seed)]
+    series = {label: {"runs": columns(v, ("step", "eval_success")),
+                      "summary": summary(v, budget[label], args.seed)} for label, v in rows.items()}
+    return {"series": series, "claims": claims, "timing": timing_of(rows),
+            "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
+                       "eval_episodes": base["eval_episodes"], "start": base["start"],
+                       "eval_starts": base["eval_starts"], "threshold": THRESHOLD, "hold": HOLD}}
+
+
+def plot(record, path):
+    fig, axes = subplots(1, 2, width=11.0, height=4.0)
+    plot_success(axes[0], with_timing(record), record["config"]["threshold"])
+    axes[0, 0].set_title("MPC against MBPO and SAC (mean, band: min-max over seeds)", fontsize=9)
+    axes[0, 1].set_title("Against compute", fontsize=9)
+    save(fig, path)
+
+
 # -- the claim, with its rule ---------------------------------------------------------------
 
 # DEVIATION (our rule; the notes give no test): as mbpo_robot's claim 1, the ratio of
@@ -112,37 +143,6 @@ def planning_beats_sac(rows, budget, seed) -> dict:
          "below_1": has_sac and ratio["ci"] is not None and ratio["ci"][1] < 1,
          "no_interval": has_sac and ratio["ci"] is None},
         evidence)
-
-
-def run(args) -> dict:
-    seeds = seeds_of(args, full=SEEDS)
-    base = {**MPC, **sized(args, quick=dict(QUICK, total_steps=200), full={}),
-            **protocol_settings(args.quick), "device": args.device}
-    steps = args.steps if args.steps is not None else (base.get("total_steps") or 3000)
-    base["total_steps"] = steps
-    configs = {"CEM-MPC": MPCConfig(**base, planner="cem"),
-               "random-shooting MPC": MPCConfig(**base, planner="random")}
-    rows = run_agents("mpc_robot", configs, seeds, args, args.quick)
-    budget = {k: c.total_steps for k, c in configs.items()}
-    sac_seeds = seeds_of(args, full=SEEDS, times=SAC_SEED_FACTOR)  # as mbpo_robot runs them
-    theirs, their_budget = mbpo_and_sac({"MBPO": seeds, "SAC, G = 1": sac_seeds}, args)
-    rows.update(theirs)
-    budget.update(their_budget)
-    claims = [planning_beats_sac(rows, budget, args.seed)]
-    series = {label: {"runs": columns(v, ("step", "eval_success")),
-                      "summary": summary(v, budget[label], args.seed)} for label, v in rows.items()}
-    return {"series": series, "claims": claims, "timing": timing_of(rows),
-            "config": {"agents": {k: c.to_dict() for k, c in configs.items()}, "seeds": seeds,
-                       "eval_episodes": base["eval_episodes"], "start": base["start"],
-                       "eval_starts": base["eval_starts"], "threshold": THRESHOLD, "hold": HOLD}}
-
-
-def plot(record, path):
-    fig, axes = subplots(1, 2, width=11.0, height=4.0)
-    plot_success(axes[0], with_timing(record), record["config"]["threshold"])
-    axes[0, 0].set_title("MPC against MBPO and SAC (mean, band: min-max over seeds)", fontsize=9)
-    axes[0, 1].set_title("Against compute", fontsize=9)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

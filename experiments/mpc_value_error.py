@@ -121,35 +121,6 @@ def value_against_distance(learner, config) -> dict:
             "value": values, "distance": distance}
 
 
-# "Beyond seed noise" as in every claim of the project: a majority of seeds and a
-# bootstrap interval of the mean over seeds that excludes 0 (``stats.paired``, the slopes
-# against 0).
-BOOTSTRAP_CANCELS_SHAPING = Rule(
-    reproduced=Test("V rises with the distance to G beyond seed noise at every horizon measured",
-                    lambda m: m["single"] is False and all(m["rises"].values())),
-    partly=Test("at some horizons", lambda m: m["single"] is False and any(m["rises"].values())),
-    untestable=Test("a single seed (no interval over seeds)", lambda m: m["single"]))
-
-
-def the_bootstrap_cancels_the_shaping(slopes: dict, gamma: float, seed: int) -> dict:
-    """``slopes``: {k: slope of V on d per seed}."""
-    single = any(len(v) < 2 for v in slopes.values())
-    rises, parts = {}, []
-    for k, b in slopes.items():
-        b = np.asarray(b, dtype=float)
-        pull = 1 - gamma ** k * b  # the bootstrapped score's pull towards G, per cell
-        parts.append(f"k = {k}: slope of V on d per seed {', '.join(f'{x:+.2f}' for x in b)}; "
-                     f"the pull towards G left, 1 - gamma^k b: {', '.join(f'{x:.2f}' for x in pull)}")
-        if not single:
-            diff = paired_difference(b, np.zeros_like(b), seed)
-            rises[k] = diff["higher"] > 0.5 and diff["ci"][0] > 0
-            parts[-1] += f"; the slope against 0: {describe(diff)}"
-    return claim_by_rule(
-        "(ours) The value bootstrap cancels the shaping's pull: V rises with the maze distance "
-        "to G, so gamma^k V(s_k) takes back part of what the predicted rewards gain by ending nearer G.",
-        BOOTSTRAP_CANCELS_SHAPING, {"single": single, "rises": rises}, "; ".join(parts))
-
-
 def run(args) -> dict:
     seeds = seeds_of(args, full=SEEDS)
     _, configs = horizon_configs(args)  # mpc_horizon's runs, to the setting
@@ -215,6 +186,35 @@ def plot(record, path):
     ax.set_title("What the bootstrap leaves of the shaping (a dot: a seed)", fontsize=9)
     ax.legend(fontsize=8)
     save(fig, path)
+
+
+# "Beyond seed noise" as in every claim of the project: a majority of seeds and a
+# bootstrap interval of the mean over seeds that excludes 0 (``stats.paired``, the slopes
+# against 0).
+BOOTSTRAP_CANCELS_SHAPING = Rule(
+    reproduced=Test("V rises with the distance to G beyond seed noise at every horizon measured",
+                    lambda m: m["single"] is False and all(m["rises"].values())),
+    partly=Test("at some horizons", lambda m: m["single"] is False and any(m["rises"].values())),
+    untestable=Test("a single seed (no interval over seeds)", lambda m: m["single"]))
+
+
+def the_bootstrap_cancels_the_shaping(slopes: dict, gamma: float, seed: int) -> dict:
+    """``slopes``: {k: slope of V on d per seed}."""
+    single = any(len(v) < 2 for v in slopes.values())
+    rises, parts = {}, []
+    for k, b in slopes.items():
+        b = np.asarray(b, dtype=float)
+        pull = 1 - gamma ** k * b  # the bootstrapped score's pull towards G, per cell
+        parts.append(f"k = {k}: slope of V on d per seed {', '.join(f'{x:+.2f}' for x in b)}; "
+                     f"the pull towards G left, 1 - gamma^k b: {', '.join(f'{x:.2f}' for x in pull)}")
+        if not single:
+            diff = paired_difference(b, np.zeros_like(b), seed)
+            rises[k] = diff["higher"] > 0.5 and diff["ci"][0] > 0
+            parts[-1] += f"; the slope against 0: {describe(diff)}"
+    return claim_by_rule(
+        "(ours) The value bootstrap cancels the shaping's pull: V rises with the maze distance "
+        "to G, so gamma^k V(s_k) takes back part of what the predicted rewards gain by ending nearer G.",
+        BOOTSTRAP_CANCELS_SHAPING, {"single": single, "rises": rises}, "; ".join(parts))
 
 
 EXPERIMENT = Experiment(

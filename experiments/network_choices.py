@@ -82,16 +82,7 @@ CHOICES = {
         ("kept", "momentum kept (package)"),
         ("reset", "momentum reset"))),
 }
-# what the choice's claim says it is against, in words
-AGAINST = {
-    "unit function": "tanh with -1/+1 targets (the package's) against the logistic sigmoid "
-                     "with 0/1 and with 0.1/0.9 targets",
-    "analog input scaling": "analog inputs in [0, 1] (the package's) against [-1, 1] and the "
-                            "raw cell indices",
-    "initial weights": "initial weights uniform in +-0.5 (the package's) against +-0.1 and +-1",
-    "momentum between trainings": "the momentum term kept from one training to the next (the "
-                                  "package's) against reset at each training",
-}
+
 SCHEDULES = {"each sample once": REPORT_NETWORK, "§4 procedure": REPORT_NETWORK_S4}
 CLAIMS = ("oblivious", "self-correcting", "trial 2 longer", "trial 3 near-optimal")
 # 3 trials: the §4.3 claims read trials 1-3 only
@@ -206,60 +197,23 @@ def fit_measures(curves, rows: dict, seed: int) -> dict:
     return out
 
 
-# -- the claims ---------------------------------------------------------------------------
-
-RULE = ("rule: reproduced if no §4.3 verdict (four claims, two schedules) under any of the "
-        "choice's settings differs from the package default's, not reproduced if one differs "
-        "decisively (between two decided verdicts: reproduced, partly, not reproduced), "
-        "inconclusive otherwise (a verdict moves only to or from inconclusive); each §4.3 "
-        "verdict decided on its own 95% interval (sec_4_3_neural_dyna's rules)")
-
-
-def does_not_depend_on(choice: str, table: dict) -> dict:
-    """The claim of one choice: the §4.3 verdicts do not depend on it."""
-    changes = []
-    for value, label in CHOICES[choice][1][1:]:
-        for schedule in SCHEDULES:
-            got = table[choice][value][schedule]["claims"]
-            for name in CLAIMS:
-                if got[name]["differs from default"] != "same":
-                    base = table[None][None][schedule]["claims"][name]
-                    # the oblivious claim is "not reproduced" wherever the model after trial 1
-                    # is no better than "the robot always moves": its wrong share says so
-                    before = table[None][None][schedule]["model wrong after trial 1"]
-                    after = table[choice][value][schedule]["model wrong after trial 1"]
-                    wrong = "" if name != "oblivious" else (
-                        f"; the model after trial 1 wrong on {_number(before['value'])} -> "
-                        f"{_number(after['value'])} of the pairs")
-                    changes.append((got[name]["differs from default"],
-                                    f"{schedule}, {label}: {name} {base['verdict']} -> "
-                                    f"{got[name]['verdict']} ({_number(base['value'])} -> "
-                                    f"{_number(got[name]['value'])} "
-                                    f"{_interval_text(got[name])}{wrong})"))
-    decisive = [text for kind, text in changes if kind == "decisive"]
-    undecided = [text for kind, text in changes if kind == "undecided"]
-    verdict = (REPRODUCED if not changes else NOT_REPRODUCED if decisive else INCONCLUSIVE)
-    n_compared = len(CHOICES[choice][1][1:]) * len(SCHEDULES) * len(CLAIMS)
-    evidence = (f"of {n_compared} verdicts ({len(CHOICES[choice][1]) - 1} settings x "
-                f"{len(SCHEDULES)} schedules x {len(CLAIMS)} claims) "
-                f"{len(decisive)} differ decisively from the default's"
-                + (": " + "; ".join(decisive) if decisive else "")
-                + f", {len(undecided)} move to or from inconclusive"
-                + (": " + "; ".join(undecided) if undecided else "")
-                + f"; {RULE}")
-    measure = intervals.exact(len(decisive), unit="verdicts that differ decisively",
-                              why="a count of verdicts")
-    return claim(f"(ours) The §4.3 verdicts of the report's network (rep. 4, 5 hidden, ETA 0.05, "
-                 f"MOM 0.5), under both training schedules, do not depend on the {choice} "
-                 f"({AGAINST[choice]}).", verdict, evidence, measure=measure, role="ours")
-
-
-def _number(x) -> str:
-    return "n/a" if x is None or not np.isfinite(x) else f"{x:.2f}"
-
-
-def _interval_text(c: dict) -> str:
-    return "" if c["interval"] is None else f"[{c['interval'][0]:.2f}, {c['interval'][1]:.2f}]"
+def sensitivity_block(table: dict, fit: dict) -> dict:
+    """The JSON's ``sensitivity``: per choice, per setting (the default's entry under
+    every choice), per schedule the §4.3 claims and measures; per setting the fit's."""
+    default = {o: vals[0][0] for o, vals in CHOICES.values()}
+    block = {"default": default, "schedules": {k: v.label for k, v in SCHEDULES.items()},
+             "claims": list(CLAIMS), "choices": {}}
+    for choice, (option, values) in CHOICES.items():
+        per_setting = {}
+        for i, (value, label) in enumerate(values):
+            key = (None, None) if i == 0 else (choice, value)
+            entry = {"label": label, "value": value, "default": i == 0,
+                     "schedules": table[key[0]][key[1]]}
+            entry["fig_4_1"] = fit.get(key, {"not applicable": "the §4.2 protocol is one "
+                                             "training: nothing carries between trainings"})
+            per_setting[str(value)] = entry
+        block["choices"][choice] = {"option": option, "settings": per_setting}
+    return block
 
 
 def run(args) -> dict:
@@ -320,25 +274,6 @@ def run(args) -> dict:
                        "world": "Fig. 2 maze, P = 1, bump -1",
                        "fit": "the §4.2 protocol (SAMPLES = 100, 500 test samples), rep. 4 and 3, "
                               "5 hidden, ETA 0.05, MOM 0.5; errors in units of -1/+1 targets"}}
-
-
-def sensitivity_block(table: dict, fit: dict) -> dict:
-    """The JSON's ``sensitivity``: per choice, per setting (the default's entry under
-    every choice), per schedule the §4.3 claims and measures; per setting the fit's."""
-    default = {o: vals[0][0] for o, vals in CHOICES.values()}
-    block = {"default": default, "schedules": {k: v.label for k, v in SCHEDULES.items()},
-             "claims": list(CLAIMS), "choices": {}}
-    for choice, (option, values) in CHOICES.items():
-        per_setting = {}
-        for i, (value, label) in enumerate(values):
-            key = (None, None) if i == 0 else (choice, value)
-            entry = {"label": label, "value": value, "default": i == 0,
-                     "schedules": table[key[0]][key[1]]}
-            entry["fig_4_1"] = fit.get(key, {"not applicable": "the §4.2 protocol is one "
-                                             "training: nothing carries between trainings"})
-            per_setting[str(value)] = entry
-        block["choices"][choice] = {"option": option, "settings": per_setting}
-    return block
 
 
 # -- the figure ---------------------------------------------------------------------------
@@ -411,6 +346,74 @@ def plot(record, path):
                  f"95% interval, coloured by verdict: green reproduced, orange partly, red not "
                  f"reproduced, grey inconclusive; dotted: the claim's threshold", fontsize=10)
     save(fig, path)
+
+
+# -- the claims ---------------------------------------------------------------------------
+
+# what the choice's claim says it is against, in words
+AGAINST = {
+    "unit function": "tanh with -1/+1 targets (the package's) against the logistic sigmoid "
+                     "with 0/1 and with 0.1/0.9 targets",
+    "analog input scaling": "analog inputs in [0, 1] (the package's) against [-1, 1] and the "
+                            "raw cell indices",
+    "initial weights": "initial weights uniform in +-0.5 (the package's) against +-0.1 and +-1",
+    "momentum between trainings": "the momentum term kept from one training to the next (the "
+                                  "package's) against reset at each training",
+}
+
+
+RULE = ("rule: reproduced if no §4.3 verdict (four claims, two schedules) under any of the "
+        "choice's settings differs from the package default's, not reproduced if one differs "
+        "decisively (between two decided verdicts: reproduced, partly, not reproduced), "
+        "inconclusive otherwise (a verdict moves only to or from inconclusive); each §4.3 "
+        "verdict decided on its own 95% interval (sec_4_3_neural_dyna's rules)")
+
+
+def does_not_depend_on(choice: str, table: dict) -> dict:
+    """The claim of one choice: the §4.3 verdicts do not depend on it."""
+    changes = []
+    for value, label in CHOICES[choice][1][1:]:
+        for schedule in SCHEDULES:
+            got = table[choice][value][schedule]["claims"]
+            for name in CLAIMS:
+                if got[name]["differs from default"] != "same":
+                    base = table[None][None][schedule]["claims"][name]
+                    # the oblivious claim is "not reproduced" wherever the model after trial 1
+                    # is no better than "the robot always moves": its wrong share says so
+                    before = table[None][None][schedule]["model wrong after trial 1"]
+                    after = table[choice][value][schedule]["model wrong after trial 1"]
+                    wrong = "" if name != "oblivious" else (
+                        f"; the model after trial 1 wrong on {_number(before['value'])} -> "
+                        f"{_number(after['value'])} of the pairs")
+                    changes.append((got[name]["differs from default"],
+                                    f"{schedule}, {label}: {name} {base['verdict']} -> "
+                                    f"{got[name]['verdict']} ({_number(base['value'])} -> "
+                                    f"{_number(got[name]['value'])} "
+                                    f"{_interval_text(got[name])}{wrong})"))
+    decisive = [text for kind, text in changes if kind == "decisive"]
+    undecided = [text for kind, text in changes if kind == "undecided"]
+    verdict = (REPRODUCED if not changes else NOT_REPRODUCED if decisive else INCONCLUSIVE)
+    n_compared = len(CHOICES[choice][1][1:]) * len(SCHEDULES) * len(CLAIMS)
+    evidence = (f"of {n_compared} verdicts ({len(CHOICES[choice][1]) - 1} settings x "
+                f"{len(SCHEDULES)} schedules x {len(CLAIMS)} claims) "
+                f"{len(decisive)} differ decisively from the default's"
+                + (": " + "; ".join(decisive) if decisive else "")
+                + f", {len(undecided)} move to or from inconclusive"
+                + (": " + "; ".join(undecided) if undecided else "")
+                + f"; {RULE}")
+    measure = intervals.exact(len(decisive), unit="verdicts that differ decisively",
+                              why="a count of verdicts")
+    return claim(f"(ours) The §4.3 verdicts of the report's network (rep. 4, 5 hidden, ETA 0.05, "
+                 f"MOM 0.5), under both training schedules, do not depend on the {choice} "
+                 f"({AGAINST[choice]}).", verdict, evidence, measure=measure, role="ours")
+
+
+def _number(x) -> str:
+    return "n/a" if x is None or not np.isfinite(x) else f"{x:.2f}"
+
+
+def _interval_text(c: dict) -> str:
+    return "" if c["interval"] is None else f"[{c['interval'][0]:.2f}, {c['interval'][1]:.2f}]"
 
 
 EXPERIMENT = Experiment(

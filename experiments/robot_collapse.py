@@ -102,26 +102,6 @@ def at_the_fall(args, seed: int, rows: list[dict]) -> dict | None:
             "push_at": float(np.median([t["end_push"] for t in by_step[steps[i]] if not t["success"]] or [np.nan]))}
 
 
-ATTRACTOR = Rule(
-    reproduced=Test("in a majority of the falls the most common end cell holds at least "
-                    "{share:.0%} of the failed trials", lambda m, share: m["one_place"] > m["falls"] / 2,
-                    share=ONE_PLACE),
-    partly=Test("in some falls", lambda m: m["one_place"] > 0),
-    untestable=Test("no run fell", lambda m: m["falls"] == 0))
-
-NEXT_TO_G = Rule(
-    reproduced=Test("in a majority of the falls at least half of the failed trials end within "
-                    "{near:.0f} cell of G", lambda m, near: m["near_g"] > m["falls"] / 2, near=NEAR_G),
-    partly=Test("in some falls", lambda m: m["near_g"] > 0),
-    untestable=Test("no run fell", lambda m: m["falls"] == 0))
-
-OVER_VALUED = Rule(
-    reproduced=Test("in a majority of the falls the critic's median Q at the failed ends exceeds the "
-                    "median of the most a trial from there can return", lambda m: m["over"] > m["falls"] / 2),
-    partly=Test("in some falls", lambda m: m["over"] > 0),
-    untestable=Test("no run fell", lambda m: m["falls"] == 0))
-
-
 def run(args) -> dict:
     seeds = seeds_of(args, full=SEEDS, times=SAC_SEED_FACTOR)
     config = agents(args)[AGENT]
@@ -192,6 +172,26 @@ def plot(record, path):
     if record["series"]["falls"]:
         ax.legend(fontsize=7)
     save(fig, path)
+
+
+ATTRACTOR = Rule(
+    reproduced=Test("in a majority of the falls the most common end cell holds at least "
+                    "{share:.0%} of the failed trials", lambda m, share: m["one_place"] > m["falls"] / 2,
+                    share=ONE_PLACE),
+    partly=Test("in some falls", lambda m: m["one_place"] > 0),
+    untestable=Test("no run fell", lambda m: m["falls"] == 0))
+
+NEXT_TO_G = Rule(
+    reproduced=Test("in a majority of the falls at least half of the failed trials end within "
+                    "{near:.0f} cell of G", lambda m, near: m["near_g"] > m["falls"] / 2, near=NEAR_G),
+    partly=Test("in some falls", lambda m: m["near_g"] > 0),
+    untestable=Test("no run fell", lambda m: m["falls"] == 0))
+
+OVER_VALUED = Rule(
+    reproduced=Test("in a majority of the falls the critic's median Q at the failed ends exceeds the "
+                    "median of the most a trial from there can return", lambda m: m["over"] > m["falls"] / 2),
+    partly=Test("in some falls", lambda m: m["over"] > 0),
+    untestable=Test("no run fell", lambda m: m["falls"] == 0))
 
 
 EXPERIMENT = Experiment(

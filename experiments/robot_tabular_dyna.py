@@ -38,44 +38,6 @@ def add_arguments(parser):
     parser.add_argument("--trials", type=int, default=None, help="trials per run (default 20; 3 with --quick)")
 
 
-# -- the claim: future work, built -----------------------------------------------------------
-#
-# report §6: "Model more complex problems, such as robotic tasks" -- never run in the
-# report, so no verdict on it: FUTURE_WORK. Our check, on intervals over runs (the robot's
-# last 5 trials' mean below 1.25x the grid world's mean and below 2x the optimum), is a
-# Rule of ours whose outcome the evidence states.
-# DEVIATION: the factors 1.25 and 2 are ours.
-GRID, FACTOR = 1.25, 2
-
-
-def the_robot_is_learned_as_the_grid(series, robot, n_trials, optimum, seed) -> dict:
-    """(ours) The lookup-table agent learns the robot as it learns the grid world."""
-    moves = series["pymunk robot"]["steps"].sum()
-    k = min(5, n_trials)
-    last = {name: v["steps"][:, -k:].mean(axis=1) for name, v in series.items()}
-    m = {name: intervals.mean(v, seed, unit="steps (grid moves)") for name, v in last.items()}
-    ratio = intervals.difference(independent_difference(
-        last["pymunk robot"], GRID * last["grid world"], seed), unit="steps")
-    m["robot - 1.25 x grid"] = ratio
-    check = all_of(below("robot - 1.25 x grid", 0.0, "the robot's last trials average below "
-                                                    f"{GRID}x the grid world's"),
-                   below("pymunk robot", FACTOR * optimum, "below {threshold:g} steps"))
-    outcome = {True: "holds", False: "does not hold", None: "undecided (an interval straddles)"}[
-        check.holds(m)]
-    first = {name: float(np.mean(v["steps"][:, 0])) for name, v in series.items()}
-    return claim(
-        "(ours) The lookup-table Dyna-Q agent learns the continuous robot, through the "
-        "discretizing wrapper, as it learns the grid world (report §6's future work: "
-        "\"robotic tasks\", built).",
-        FUTURE_WORK,
-        f"mean steps (grid moves) over the last {k} trials: robot {describe(m['pymunk robot'], 1)}, "
-        f"grid world {describe(m['grid world'], 1)} (trial 1: robot {first['pymunk robot']:.0f}, "
-        f"grid {first['grid world']:.0f}; optimum {optimum}); robot - {GRID} x grid "
-        f"{describe(ratio, 1)}; our check ({check.text}) {outcome}; the robot took "
-        f"{robot.control_steps.sum() / moves:.2f} control steps per grid move",
-        measure=m["pymunk robot"])
-
-
 def run(args) -> dict:
     runs = sized_arg(args, "runs", quick=2, full=10, least=2)
     n_trials = sized_arg(args, "trials", quick=3, full=20, least=2)
@@ -114,6 +76,44 @@ def plot(record, path):
                  f"({record['config']['runs']} runs)", fontsize=9)
     ax.legend()
     save(fig, path)
+
+
+# -- the claim: future work, built -----------------------------------------------------------
+#
+# report §6: "Model more complex problems, such as robotic tasks" -- never run in the
+# report, so no verdict on it: FUTURE_WORK. Our check, on intervals over runs (the robot's
+# last 5 trials' mean below 1.25x the grid world's mean and below 2x the optimum), is a
+# Rule of ours whose outcome the evidence states.
+# DEVIATION: the factors 1.25 and 2 are ours.
+GRID, FACTOR = 1.25, 2
+
+
+def the_robot_is_learned_as_the_grid(series, robot, n_trials, optimum, seed) -> dict:
+    """(ours) The lookup-table agent learns the robot as it learns the grid world."""
+    moves = series["pymunk robot"]["steps"].sum()
+    k = min(5, n_trials)
+    last = {name: v["steps"][:, -k:].mean(axis=1) for name, v in series.items()}
+    m = {name: intervals.mean(v, seed, unit="steps (grid moves)") for name, v in last.items()}
+    ratio = intervals.difference(independent_difference(
+        last["pymunk robot"], GRID * last["grid world"], seed), unit="steps")
+    m["robot - 1.25 x grid"] = ratio
+    check = all_of(below("robot - 1.25 x grid", 0.0, "the robot's last trials average below "
+                                                    f"{GRID}x the grid world's"),
+                   below("pymunk robot", FACTOR * optimum, "below {threshold:g} steps"))
+    outcome = {True: "holds", False: "does not hold", None: "undecided (an interval straddles)"}[
+        check.holds(m)]
+    first = {name: float(np.mean(v["steps"][:, 0])) for name, v in series.items()}
+    return claim(
+        "(ours) The lookup-table Dyna-Q agent learns the continuous robot, through the "
+        "discretizing wrapper, as it learns the grid world (report §6's future work: "
+        "\"robotic tasks\", built).",
+        FUTURE_WORK,
+        f"mean steps (grid moves) over the last {k} trials: robot {describe(m['pymunk robot'], 1)}, "
+        f"grid world {describe(m['grid world'], 1)} (trial 1: robot {first['pymunk robot']:.0f}, "
+        f"grid {first['grid world']:.0f}; optimum {optimum}); robot - {GRID} x grid "
+        f"{describe(ratio, 1)}; our check ({check.text}) {outcome}; the robot took "
+        f"{robot.control_steps.sum() / moves:.2f} control steps per grid move",
+        measure=m["pymunk robot"])
 
 
 EXPERIMENT = Experiment(

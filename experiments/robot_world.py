@@ -44,28 +44,6 @@ def scripted_route(env, max_steps=200):
     return observations, renders, reached
 
 
-# -- the claim: future work, built -----------------------------------------------------------
-#
-# report §6: "Model more complex problems, such as robotic tasks" -- the report never ran
-# one, so there is no report claim to judge: the verdict is FUTURE_WORK, and the check of
-# ours (same map, route reaches G) is said in the evidence, measured exactly (the scripted
-# route is deterministic).
-
-
-def one_map_two_worlds(same, reached, control_steps) -> dict:
-    """(ours) One map, two worlds."""
-    check = "holds" if same and reached else "FAILS"
-    return claim(
-        "(ours) One map, two worlds: the robot world has the grid world's walls and obstacles, "
-        "and the grid's shortest route takes the robot to G (report §6's future work: "
-        "\"robotic tasks\", built).",
-        FUTURE_WORK,
-        f"our check {check}: obstacle cells drawn where the map has them: {same}; the scripted "
-        f"shortest route reaches G: {reached}, in {control_steps} control steps (14 grid moves)",
-        measure=intervals.exact(control_steps, unit="control steps to G",
-                                why="a scripted, deterministic route"))
-
-
 def run(args) -> dict:
     maze = dyna_maze()
     env = RobotMazeEnv(observation="pixels", render_mode="rgb_array", render_size=180)
@@ -111,6 +89,28 @@ def plot(record, path):
     fig.suptitle("The robot world: one map, two worlds; 64 x 64 observations along the shortest "
                  "route (robot_world.gif: the whole route)", fontsize=10)
     save(fig, path)
+
+
+# -- the claim: future work, built -----------------------------------------------------------
+#
+# report §6: "Model more complex problems, such as robotic tasks" -- the report never ran
+# one, so there is no report claim to judge: the verdict is FUTURE_WORK, and the check of
+# ours (same map, route reaches G) is said in the evidence, measured exactly (the scripted
+# route is deterministic).
+
+
+def one_map_two_worlds(same, reached, control_steps) -> dict:
+    """(ours) One map, two worlds."""
+    check = "holds" if same and reached else "FAILS"
+    return claim(
+        "(ours) One map, two worlds: the robot world has the grid world's walls and obstacles, "
+        "and the grid's shortest route takes the robot to G (report §6's future work: "
+        "\"robotic tasks\", built).",
+        FUTURE_WORK,
+        f"our check {check}: obstacle cells drawn where the map has them: {same}; the scripted "
+        f"shortest route reaches G: {reached}, in {control_steps} control steps (14 grid moves)",
+        measure=intervals.exact(control_steps, unit="control steps to G",
+                                why="a scripted, deterministic route"))
 
 
 EXPERIMENT = Experiment(

@@ -88,6 +88,61 @@ def run_gain(world, gain, runs, n_trials, seed, q_star, checkpoints, progress) -
             "movement": movement.T, "q_error_fixed_pairs": on_fixed}
 
 
+def run(args) -> dict:
+    runs = sized_arg(args, "runs", quick=4, full=30, least=2)
+    n_trials = sized_arg(args, "trials", quick=6, full=30, least=4)
+    world = GridWorld(p=P_RANDOM)
+    q_star = optimal_q(world, GAMMA, p=P_RANDOM)
+    checkpoints = (n_trials // 3, 2 * n_trials // 3, n_trials)
+    series = {label: run_gain(world, gain, runs, n_trials, args.seed, q_star, checkpoints,
+                              Progress(f"sec_1 gain, {label}"))
+              for label, gain in GAINS.items()}
+    errors = {label: s["q_error_fixed_pairs"] for label, s in series.items()}
+    falls = {label: (paired_difference(e[:, 1], e[:, 0], args.seed),
+                     paired_difference(e[:, 2], e[:, 1], args.seed)) for label, e in errors.items()}
+    final = {label: s["q_error"][:, -1] for label, s in series.items()}
+    moves = {label: s["movement"][:, -5:].mean(axis=1) for label, s in series.items()}
+    constant = np.median(series[CONSTANT]["q_error"], axis=0)
+    still_falling = float(1 - constant[-1] / constant[-(n_trials // 3) - 1])
+    paths = {label: s["greedy_path"][:, -1] for label, s in series.items()}
+    claims = [the_gain_sequence_converges(falls, errors, checkpoints, SEQUENCE, args.seed),
+              nearer_than_the_constant_gain(paired_difference(final[SEQUENCE], final[CONSTANT], args.seed),
+                                            final, n_trials),
+              the_gain_sequence_settles(paired_difference(moves[SEQUENCE], moves[CONSTANT], args.seed),
+                                        moves, still_falling, paths)]
+    return {"series": series, "claims": claims,
+            "config": {"runs": runs, "trials": n_trials, "P": P_RANDOM, "gamma": GAMMA,
+                       "temperature": TEMPERATURE, "n_hypothetical": N_PLANNING,
+                       "gains": {label: repr(g) for label, g in GAINS.items()},
+                       "checkpoints": list(checkpoints)}}
+
+
+def plot(record, path):
+    series = record["series"]
+    fig, axes = subplots(1, 3, width=17.0, height=4.2)
+    for color, (label, s) in zip(PALETTE, series.items()):
+        for ax, key, first in ((axes[0, 0], "q_error", 1), (axes[0, 1], "movement", 2),
+                               (axes[0, 2], "steps", 1)):
+            v = np.asarray(s[key], dtype=float)
+            trials = np.arange(first, v.shape[1] + first)
+            lo, hi = np.percentile(v, [25, 75], axis=0)
+            band(ax, trials, np.median(v, axis=0), lo, hi, label, color)
+    axes[0, 0].set_yscale("log")
+    axes[0, 0].set_ylabel("mean |Q-hat - Q*| over tried pairs")
+    axes[0, 1].set_yscale("log")
+    axes[0, 1].set_ylabel("mean |change of Q-hat| since the last trial")
+    axes[0, 2].set_yscale("log")
+    axes[0, 2].set_ylabel("steps per trial")
+    for ax in axes[0]:
+        ax.set_xlabel("trial")
+        ax.legend(fontsize=7)
+    cfg = record["config"]
+    fig.suptitle(f"§1: constant gain against gain sequences, random world P = {cfg['P']:g} "
+                 f"({cfg['runs']} paired runs, N = {cfg['n_hypothetical']}; line median, band 25-75%)",
+                 fontsize=10)
+    save(fig, path)
+
+
 # report §1: "If beta_k is a gain sequence such that 0 < beta_k < 1, sum beta_k = infinity,
 # sum beta_k^2 < infinity and all actions continue to be tried from all states,
 # P(lim Q-hat_k = Q) = 1" -- a limit: read at finite time as "the error against Q* keeps
@@ -152,61 +207,6 @@ def the_gain_sequence_settles(movement, moves, still_falling, paths) -> dict:
           "final greedy path <= 17 steps in " + ", ".join(
               f"{label}: {100 * np.mean(p <= 17):.0f}%" for label, p in paths.items()) + " of runs",
         role="ours")
-
-
-def run(args) -> dict:
-    runs = sized_arg(args, "runs", quick=4, full=30, least=2)
-    n_trials = sized_arg(args, "trials", quick=6, full=30, least=4)
-    world = GridWorld(p=P_RANDOM)
-    q_star = optimal_q(world, GAMMA, p=P_RANDOM)
-    checkpoints = (n_trials // 3, 2 * n_trials // 3, n_trials)
-    series = {label: run_gain(world, gain, runs, n_trials, args.seed, q_star, checkpoints,
-                              Progress(f"sec_1 gain, {label}"))
-              for label, gain in GAINS.items()}
-    errors = {label: s["q_error_fixed_pairs"] for label, s in series.items()}
-    falls = {label: (paired_difference(e[:, 1], e[:, 0], args.seed),
-                     paired_difference(e[:, 2], e[:, 1], args.seed)) for label, e in errors.items()}
-    final = {label: s["q_error"][:, -1] for label, s in series.items()}
-    moves = {label: s["movement"][:, -5:].mean(axis=1) for label, s in series.items()}
-    constant = np.median(series[CONSTANT]["q_error"], axis=0)
-    still_falling = float(1 - constant[-1] / constant[-(n_trials // 3) - 1])
-    paths = {label: s["greedy_path"][:, -1] for label, s in series.items()}
-    claims = [the_gain_sequence_converges(falls, errors, checkpoints, SEQUENCE, args.seed),
-              nearer_than_the_constant_gain(paired_difference(final[SEQUENCE], final[CONSTANT], args.seed),
-                                            final, n_trials),
-              the_gain_sequence_settles(paired_difference(moves[SEQUENCE], moves[CONSTANT], args.seed),
-                                        moves, still_falling, paths)]
-    return {"series": series, "claims": claims,
-            "config": {"runs": runs, "trials": n_trials, "P": P_RANDOM, "gamma": GAMMA,
-                       "temperature": TEMPERATURE, "n_hypothetical": N_PLANNING,
-                       "gains": {label: repr(g) for label, g in GAINS.items()},
-                       "checkpoints": list(checkpoints)}}
-
-
-def plot(record, path):
-    series = record["series"]
-    fig, axes = subplots(1, 3, width=17.0, height=4.2)
-    for color, (label, s) in zip(PALETTE, series.items()):
-        for ax, key, first in ((axes[0, 0], "q_error", 1), (axes[0, 1], "movement", 2),
-                               (axes[0, 2], "steps", 1)):
-            v = np.asarray(s[key], dtype=float)
-            trials = np.arange(first, v.shape[1] + first)
-            lo, hi = np.percentile(v, [25, 75], axis=0)
-            band(ax, trials, np.median(v, axis=0), lo, hi, label, color)
-    axes[0, 0].set_yscale("log")
-    axes[0, 0].set_ylabel("mean |Q-hat - Q*| over tried pairs")
-    axes[0, 1].set_yscale("log")
-    axes[0, 1].set_ylabel("mean |change of Q-hat| since the last trial")
-    axes[0, 2].set_yscale("log")
-    axes[0, 2].set_ylabel("steps per trial")
-    for ax in axes[0]:
-        ax.set_xlabel("trial")
-        ax.legend(fontsize=7)
-    cfg = record["config"]
-    fig.suptitle(f"§1: constant gain against gain sequences, random world P = {cfg['P']:g} "
-                 f"({cfg['runs']} paired runs, N = {cfg['n_hypothetical']}; line median, band 25-75%)",
-                 fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

@@ -41,12 +41,51 @@ TIMED_REPEATS, TIMED_CYCLES = 6, 200
 QUICK_REPEATS, QUICK_TIMED_CYCLES = 3, 20
 
 
+def time_trainings(settings, seeds, cycles, repeats, seed):
+    """CPU seconds of ``repeats`` trainings of each setting, alternated (one, two, one, two,
+    ...): (repeats, settings). Both networks of a repetition train on the same walks,
+    drawn from a stream of their own (a child of the seed), so the timed runs leave the
+    measured curves alone."""
+    for s in settings:  # warm-up, untimed
+        fit_networks([s], seeds, 2, np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0x71AE,))))
+    times = np.zeros((repeats, len(settings)))
+    for r in range(repeats):
+        order = range(len(settings)) if r % 2 == 0 else reversed(range(len(settings)))
+        for j in order:
+            rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0x71AE, r)))
+            start = time.process_time()
+            fit_networks([settings[j]], seeds, cycles, rng)
+            times[r, j] = time.process_time() - start
+    return times
+
+
+def run(args) -> dict:
+    seeds, cycles = network_scale(args)
+    settings = [NetworkSetting(hidden=h, label=f"{len(h)} hidden layer{'s' * (len(h) > 1)} "
+                               f"({' + '.join(map(str, h))} units)") for h in LAYERS]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("sec_4_2 hidden layers"))
+    repeats = sized(args, quick=QUICK_REPEATS, full=TIMED_REPEATS)
+    timed_cycles = sized(args, quick=QUICK_TIMED_CYCLES, full=TIMED_CYCLES)
+    times = time_trainings(settings, seeds, timed_cycles, repeats, args.seed)
+    claims = [two_layers_train_slightly_better(curves, args.seed),
+              two_layers_test_worse(curves, args.seed),
+              two_layers_train_longer(curves, times, timed_cycles, seeds, args.seed)]
+    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
+            "claims": claims}
+
+
+def plot(record, path):
+    error_curve_panels(record, path, "§4.2: one against two hidden layers (SAMPLES = 100, "
+                       "ETA = 0.05, MOM = 0.5)", legend_title="network")
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
 def n_weights(hidden, n_in=3, n_out=2) -> int:
     sizes = (n_in, *hidden, n_out)
     return sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:]))  # weights and biases
 
-
-# -- the claims, each with its rule ---------------------------------------------------------
 
 # report §4.2: "the training error decreased slightly for two hidden layers". Two parts,
 # paired over seeds on the final training error: lower (two - one below 0) and slightly so.
@@ -107,24 +146,6 @@ LONGER = Rule(
     partly=above("ratio", 1.0, "more than {threshold}x"))
 
 
-def time_trainings(settings, seeds, cycles, repeats, seed):
-    """CPU seconds of ``repeats`` trainings of each setting, alternated (one, two, one, two,
-    ...): (repeats, settings). Both networks of a repetition train on the same walks,
-    drawn from a stream of their own (a child of the seed), so the timed runs leave the
-    measured curves alone."""
-    for s in settings:  # warm-up, untimed
-        fit_networks([s], seeds, 2, np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0x71AE,))))
-    times = np.zeros((repeats, len(settings)))
-    for r in range(repeats):
-        order = range(len(settings)) if r % 2 == 0 else reversed(range(len(settings)))
-        for j in order:
-            rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0x71AE, r)))
-            start = time.process_time()
-            fit_networks([settings[j]], seeds, cycles, rng)
-            times[r, j] = time.process_time() - start
-    return times
-
-
 def two_layers_train_longer(curves, times, timed_cycles, seeds, seed: int) -> dict:
     """3. And two layers train much longer: CPU time of the same training."""
     ratio = times[:, 1] / times[:, 0]
@@ -144,27 +165,6 @@ def two_layers_train_longer(curves, times, timed_cycles, seeds, seed: int) -> di
         f"first reaches {level:.3f} (the level both reach) after {reach[0]} cycles with one layer "
         f"and {reach[1]} with two, with {n_weights(LAYERS[0])} and {n_weights(LAYERS[1])} "
         f"weights and biases {work[1] / max(work[0], 1):.2f}x the work")
-
-
-def run(args) -> dict:
-    seeds, cycles = network_scale(args)
-    settings = [NetworkSetting(hidden=h, label=f"{len(h)} hidden layer{'s' * (len(h) > 1)} "
-                               f"({' + '.join(map(str, h))} units)") for h in LAYERS]
-    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
-                          progress=Progress("sec_4_2 hidden layers"))
-    repeats = sized(args, quick=QUICK_REPEATS, full=TIMED_REPEATS)
-    timed_cycles = sized(args, quick=QUICK_TIMED_CYCLES, full=TIMED_CYCLES)
-    times = time_trainings(settings, seeds, timed_cycles, repeats, args.seed)
-    claims = [two_layers_train_slightly_better(curves, args.seed),
-              two_layers_test_worse(curves, args.seed),
-              two_layers_train_longer(curves, times, timed_cycles, seeds, args.seed)]
-    return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
-            "claims": claims}
-
-
-def plot(record, path):
-    error_curve_panels(record, path, "§4.2: one against two hidden layers (SAMPLES = 100, "
-                       "ETA = 0.05, MOM = 0.5)", legend_title="network")
 
 
 EXPERIMENT = Experiment(

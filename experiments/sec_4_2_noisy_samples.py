@@ -55,6 +55,73 @@ def label(samples: int, p: float) -> str:
     return f"SAMPLES = {samples}, P = {p:g}"
 
 
+def run(args) -> dict:
+    seeds, cycles = network_scale(args)
+    ps = sized(args, quick=QUICK_P, full=P_VALUES)
+    sizes = sized(args, quick=QUICK_SIZES, full=SIZES)
+    if NOISY_P not in ps:
+        raise ValueError(f"the claims are judged at P = {NOISY_P:g}, which must be among {ps}")
+    settings = [NetworkSetting(samples=n, sample_p=p, label=label(n, p)) for n in sizes for p in ps]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("sec_4_2 noisy samples"))
+    index = {(s.samples, s.sample_p): i for i, s in enumerate(settings)}
+    final_miss = curves.test_miss[:, :, -1]  # (settings, seeds)
+    test_err = curves.test_err
+    rise = test_err[:, :, -1] / test_err.min(axis=2) - 1  # (settings, seeds)
+    table = curves.lookup_table_miss
+    clean = {n: index[n, 1.0] for n in sizes}
+    noisy = {n: index[n, NOISY_P] for n in sizes}
+    claims = [
+        the_network_is_insensitive_to_noise(sizes, final_miss, clean, noisy, args.seed),
+        the_network_performs_adequately_with_noise(sizes, final_miss, clean, noisy,
+                                                   curves.always_moves_miss, table, args.seed),
+        the_network_eventually_fits_the_noise(sizes, rise, clean, noisy, cycles, args.seed)]
+    summary = {label(n, p): {"final test miss": final_miss[index[n, p]],
+                             "lookup table test miss": table[index[n, p]],
+                             "test error rise": rise[index[n, p]]} for n in sizes for p in ps}
+    config = setting_config(settings, seeds, cycles)
+    config.update(P=list(ps), samples=list(sizes), judged_at_P=NOISY_P,
+                  world="training walks: Fig. 2 maze, the chosen action with probability P, "
+                        "goal reward +1, bump reward -1; test samples and scoring: P = 1")
+    return {"series": {"curves": curves.series(), "summary": summary}, "config": config,
+            "claims": claims}
+
+
+def plot(record, path):
+    series, config = record["series"], record["config"]
+    curves, summary = series["curves"], series["summary"]
+    ps, sizes = config["P"], config["samples"]
+    cycles = np.asarray(curves["cycles"])
+    fig, axes = subplots(1, 3, width=14.0, height=4.2)
+    for ax, measure, name in ((axes[0, 0], "test_miss", "test miss (true model)"),
+                              (axes[0, 1], "test_err", "test error (squared, true model)")):
+        for color, p in zip(PALETTE, ps):
+            for n, style in zip(sizes, ("-", "--")):
+                m = curves[label(n, p)][measure]
+                ax.plot(cycles[1:], np.asarray(m["median"])[1:], style, color=color,
+                        label=f"P = {p:g}, SAMPLES = {n}")
+        ax.set_xscale("log")
+        ax.set_xlabel("training cycle")
+        ax.set_title(f"{name}, median over seeds", fontsize=9)
+    axes[0, 0].legend(fontsize=6)
+    ax = axes[0, 2]
+    for j, n in enumerate(sizes):
+        for k, (key, who) in enumerate((("final test miss", "network"),
+                                        ("lookup table test miss", "lookup table"))):
+            values = [np.asarray(summary[label(n, p)][key], dtype=float) for p in ps]
+            band(ax, ps, [np.median(v) for v in values], [np.percentile(v, 25) for v in values],
+                 [np.percentile(v, 75) for v in values], f"{who}, SAMPLES = {n}",
+                 PALETTE[2 * j + k])
+    ax.invert_xaxis()
+    ax.set_xlabel("P of the world the training walk is taken in")
+    ax.set_ylabel("test miss after training")
+    ax.set_title("network against a lookup table of the same samples", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.suptitle(f"§4: the world-model network on noisy samples (5 hidden, ETA 0.05, MOM 0.5; "
+                 f"{config['seeds']} seeds, {config['cycles']} cycles; band 25-75%)", fontsize=10)
+    save(fig, path)
+
+
 # -- the claims, each with its rule ---------------------------------------------------------
 
 def at_every_and_some(test, sizes, every: str, some: str = "so at some SAMPLES"):
@@ -175,73 +242,6 @@ def the_network_eventually_fits_the_noise(sizes, rise, clean, noisy, cycles, see
             f"noisy {intervals.describe(measured[f'rise noisy {n}'], 3)}, noisy - clean "
             f"{intervals.describe(measured[f'rise noisy - clean {n}'], 3)}" for n in sizes),
         measure=f"rise noisy - clean {min(sizes)}")
-
-
-def run(args) -> dict:
-    seeds, cycles = network_scale(args)
-    ps = sized(args, quick=QUICK_P, full=P_VALUES)
-    sizes = sized(args, quick=QUICK_SIZES, full=SIZES)
-    if NOISY_P not in ps:
-        raise ValueError(f"the claims are judged at P = {NOISY_P:g}, which must be among {ps}")
-    settings = [NetworkSetting(samples=n, sample_p=p, label=label(n, p)) for n in sizes for p in ps]
-    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
-                          progress=Progress("sec_4_2 noisy samples"))
-    index = {(s.samples, s.sample_p): i for i, s in enumerate(settings)}
-    final_miss = curves.test_miss[:, :, -1]  # (settings, seeds)
-    test_err = curves.test_err
-    rise = test_err[:, :, -1] / test_err.min(axis=2) - 1  # (settings, seeds)
-    table = curves.lookup_table_miss
-    clean = {n: index[n, 1.0] for n in sizes}
-    noisy = {n: index[n, NOISY_P] for n in sizes}
-    claims = [
-        the_network_is_insensitive_to_noise(sizes, final_miss, clean, noisy, args.seed),
-        the_network_performs_adequately_with_noise(sizes, final_miss, clean, noisy,
-                                                   curves.always_moves_miss, table, args.seed),
-        the_network_eventually_fits_the_noise(sizes, rise, clean, noisy, cycles, args.seed)]
-    summary = {label(n, p): {"final test miss": final_miss[index[n, p]],
-                             "lookup table test miss": table[index[n, p]],
-                             "test error rise": rise[index[n, p]]} for n in sizes for p in ps}
-    config = setting_config(settings, seeds, cycles)
-    config.update(P=list(ps), samples=list(sizes), judged_at_P=NOISY_P,
-                  world="training walks: Fig. 2 maze, the chosen action with probability P, "
-                        "goal reward +1, bump reward -1; test samples and scoring: P = 1")
-    return {"series": {"curves": curves.series(), "summary": summary}, "config": config,
-            "claims": claims}
-
-
-def plot(record, path):
-    series, config = record["series"], record["config"]
-    curves, summary = series["curves"], series["summary"]
-    ps, sizes = config["P"], config["samples"]
-    cycles = np.asarray(curves["cycles"])
-    fig, axes = subplots(1, 3, width=14.0, height=4.2)
-    for ax, measure, name in ((axes[0, 0], "test_miss", "test miss (true model)"),
-                              (axes[0, 1], "test_err", "test error (squared, true model)")):
-        for color, p in zip(PALETTE, ps):
-            for n, style in zip(sizes, ("-", "--")):
-                m = curves[label(n, p)][measure]
-                ax.plot(cycles[1:], np.asarray(m["median"])[1:], style, color=color,
-                        label=f"P = {p:g}, SAMPLES = {n}")
-        ax.set_xscale("log")
-        ax.set_xlabel("training cycle")
-        ax.set_title(f"{name}, median over seeds", fontsize=9)
-    axes[0, 0].legend(fontsize=6)
-    ax = axes[0, 2]
-    for j, n in enumerate(sizes):
-        for k, (key, who) in enumerate((("final test miss", "network"),
-                                        ("lookup table test miss", "lookup table"))):
-            values = [np.asarray(summary[label(n, p)][key], dtype=float) for p in ps]
-            band(ax, ps, [np.median(v) for v in values], [np.percentile(v, 25) for v in values],
-                 [np.percentile(v, 75) for v in values], f"{who}, SAMPLES = {n}",
-                 PALETTE[2 * j + k])
-    ax.invert_xaxis()
-    ax.set_xlabel("P of the world the training walk is taken in")
-    ax.set_ylabel("test miss after training")
-    ax.set_title("network against a lookup table of the same samples", fontsize=9)
-    ax.legend(fontsize=7)
-    fig.suptitle(f"§4: the world-model network on noisy samples (5 hidden, ETA 0.05, MOM 0.5; "
-                 f"{config['seeds']} seeds, {config['cycles']} cycles; band 25-75%)", fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

@@ -36,6 +36,54 @@ QUICK_SIZES = (120, 240, 480)
 MANY_CYCLES = 40
 
 
+def run(args) -> dict:
+    seeds, cycles = network_scale(args, full_cycles=MANY_CYCLES)
+    sizes = sized(args, quick=QUICK_SIZES, full=SAMPLE_SIZES)
+    settings = [NetworkSetting(samples=n, label=f"SAMPLES = {n}") for n in sizes]
+    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
+                          progress=Progress("sec_4_2 sample size"))
+    many_miss = curves.median("test_miss")[:, -1]
+    claims = [the_error_falls_with_the_sample_size(sizes, cycles, curves.test_err[:, :, -1],
+                                                   many_miss, args.seed),
+              one_pass_is_enough(sizes, cycles, curves, args.seed)]
+    return {"series": {"sizes": list(sizes), "curves": curves.series()},
+            "config": setting_config(settings, seeds, cycles), "claims": claims}
+
+
+def plot(record, path):
+    series = record["series"]
+    sizes, curves = series["sizes"], series["curves"]
+    cycles = np.asarray(curves["cycles"])
+    fig, axes = subplots(1, 3, width=13.0, height=4.0)
+    for j, (measure, name) in enumerate((("test_err", "test err (squared)"),
+                                         ("test_miss", "test miss"))):
+        ax = axes[0, j]
+        for k, (at, label) in enumerate(((1, "after one cycle (on line)"),
+                                         (len(cycles) - 1, f"after {cycles[-1]} cycles"))):
+            m = [curves[f"SAMPLES = {n}"][measure] for n in sizes]
+            band(ax, sizes, [v["mean"][at] for v in m], [v["p25"][at] for v in m],
+                 [v["p75"][at] for v in m], label, PALETTE[k])
+        ax.set_xscale("log")
+        ax.set_xticks(sizes, [str(n) for n in sizes], minor=False)
+        ax.set_xticks([], minor=True)
+        ax.set_xlabel("SAMPLES (training walk length)")
+        ax.set_title(f"{name} against the sample size")
+    axes[0, 0].legend()
+    ax = axes[0, 2]
+    for color, n in zip(PALETTE, sizes):
+        m = curves[f"SAMPLES = {n}"]["test_miss"]
+        band(ax, cycles, m["mean"], m["p25"], m["p75"], f"SAMPLES = {n}", color)
+    ax.set_xlabel("training cycle")
+    ax.set_title("test miss per cycle")
+    ax.legend(fontsize=7)
+    n_seeds = len(curves[f"SAMPLES = {sizes[0]}"]["test_err"]["final"])
+    fig.suptitle(f"§4.2: error against the sample size, one pass against many "
+                 f"(5 hidden, ETA = 0.05, MOM = 0.5; {n_seeds} seeds, band 25-75%)", fontsize=10)
+    save(fig, path)
+
+
+# -- the claims, each with its rule ---------------------------------------------------------
+
 def ranks(values) -> np.ndarray:
     """Ranks along the last axis, 0..n-1, ties sharing their mean rank (numpy only: scipy
     need not be installed)."""
@@ -60,8 +108,6 @@ def spearman_rows(x, y) -> np.ndarray:
     norm = np.sqrt((rx ** 2).sum() * (ry ** 2).sum(axis=-1))
     return np.where(norm > 0, (ry * rx).sum(axis=-1) / np.where(norm > 0, norm, 1), 0.0)
 
-
-# -- the claims, each with its rule ---------------------------------------------------------
 
 # report §4.2: "we did look at the absolute error levels to insure that the error decreases
 # as the sample size increases. This behavior was observed as expected." A trend, not a
@@ -138,52 +184,6 @@ def one_pass_is_enough(sizes, cycles, curves, seed: int) -> dict:
             f"{n}: {intervals.describe(measured[f'trivial - once {n}'], 3)}" for n in sizes)
         + f"; headline: SAMPLES = {weakest}, the least clear",
         measure=f"trivial - once {weakest}")
-
-
-def run(args) -> dict:
-    seeds, cycles = network_scale(args, full_cycles=MANY_CYCLES)
-    sizes = sized(args, quick=QUICK_SIZES, full=SAMPLE_SIZES)
-    settings = [NetworkSetting(samples=n, label=f"SAMPLES = {n}") for n in sizes]
-    curves = fit_networks(settings, seeds, cycles, np.random.default_rng(args.seed),
-                          progress=Progress("sec_4_2 sample size"))
-    many_miss = curves.median("test_miss")[:, -1]
-    claims = [the_error_falls_with_the_sample_size(sizes, cycles, curves.test_err[:, :, -1],
-                                                   many_miss, args.seed),
-              one_pass_is_enough(sizes, cycles, curves, args.seed)]
-    return {"series": {"sizes": list(sizes), "curves": curves.series()},
-            "config": setting_config(settings, seeds, cycles), "claims": claims}
-
-
-def plot(record, path):
-    series = record["series"]
-    sizes, curves = series["sizes"], series["curves"]
-    cycles = np.asarray(curves["cycles"])
-    fig, axes = subplots(1, 3, width=13.0, height=4.0)
-    for j, (measure, name) in enumerate((("test_err", "test err (squared)"),
-                                         ("test_miss", "test miss"))):
-        ax = axes[0, j]
-        for k, (at, label) in enumerate(((1, "after one cycle (on line)"),
-                                         (len(cycles) - 1, f"after {cycles[-1]} cycles"))):
-            m = [curves[f"SAMPLES = {n}"][measure] for n in sizes]
-            band(ax, sizes, [v["mean"][at] for v in m], [v["p25"][at] for v in m],
-                 [v["p75"][at] for v in m], label, PALETTE[k])
-        ax.set_xscale("log")
-        ax.set_xticks(sizes, [str(n) for n in sizes], minor=False)
-        ax.set_xticks([], minor=True)
-        ax.set_xlabel("SAMPLES (training walk length)")
-        ax.set_title(f"{name} against the sample size")
-    axes[0, 0].legend()
-    ax = axes[0, 2]
-    for color, n in zip(PALETTE, sizes):
-        m = curves[f"SAMPLES = {n}"]["test_miss"]
-        band(ax, cycles, m["mean"], m["p25"], m["p75"], f"SAMPLES = {n}", color)
-    ax.set_xlabel("training cycle")
-    ax.set_title("test miss per cycle")
-    ax.legend(fontsize=7)
-    n_seeds = len(curves[f"SAMPLES = {sizes[0]}"]["test_err"]["final"])
-    fig.suptitle(f"§4.2: error against the sample size, one pass against many "
-                 f"(5 hidden, ETA = 0.05, MOM = 0.5; {n_seeds} seeds, band 25-75%)", fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

@@ -52,50 +52,6 @@ def critical_states(world) -> np.ndarray:
     return (total == total[maze.goal]).ravel()
 
 
-# -- the claim and its rule -----------------------------------------------------------------
-
-# report §4.3: "The next time the robot enters the planning phase, the world model has
-# been corrected in the very locations which are the most critical to the optimal
-# behavior of the system." -- per run, the share of wrong answers on the shortest-path
-# states after trial 1 and after trial 5, and the same elsewhere; every comparison is a
-# paired difference over runs with its bootstrap 95% interval. Two parts: corrected
-# there (the share falls, to half: reproduced) and more than elsewhere (the base rates
-# differ: fewer walls border the paths).
-# DEVIATION: "corrected" as "halved by trial 5" for reproduced is ours (the report gives
-# no number); a fall beyond noise that is larger than elsewhere's is partly.
-CORRECTED = Rule(
-    reproduced=all_of(below("halved", 0.0, "on the shortest paths the trial-5 share is below "
-                            "half the trial-1 share (paired difference below {threshold})"),
-                      above("more", 0.0, "it falls more than elsewhere (paired difference of "
-                            "the falls above {threshold})")),
-    partly=all_of(above("falls", 0.0, "it falls on the shortest paths (paired difference "
-                        "above {threshold})"),
-                  above("more", 0.0, "more than elsewhere")))
-
-
-def the_model_is_corrected_where_it_matters(label, on_path, off_path, seed, ours=False) -> dict:
-    """The model is corrected where it matters for the optimal path. ``on_path``,
-    ``off_path``: (trials, runs) shares of wrong answers."""
-    fall_on, fall_off = on_path[0] - on_path[-1], off_path[0] - off_path[-1]
-    measured = {
-        "more": intervals.difference(paired_difference(fall_on, fall_off, seed),
-                                     unit="share of pairs"),
-        "falls": intervals.difference(paired_difference(on_path[0], on_path[-1], seed),
-                                      unit="share of pairs"),
-        "halved": intervals.difference(paired_difference(on_path[-1], 0.5 * on_path[0], seed),
-                                       unit="share of pairs")}
-    mean_on, mean_off = on_path.mean(axis=1), off_path.mean(axis=1)
-    return claim_by_rule(
-        f"{'(ours) ' * ours}{label}: the model is corrected where it matters for the optimal path.",
-        CORRECTED, measured,
-        "mean share of wrong answers on shortest-path states / elsewhere after trials 1-5: "
-        + ", ".join(f"{100 * a:.1f}% / {100 * b:.1f}%" for a, b in zip(mean_on, mean_off))
-        + f"; fall on the paths {intervals.describe(measured['falls'], 3)}, fall there minus "
-          f"fall elsewhere {intervals.describe(measured['more'], 3)}, trial 5 minus half of "
-          f"trial 1 on the paths {intervals.describe(measured['halved'], 3)}",
-        measure="more", role="ours" if ours else None)
-
-
 def run(args, agents=AGENTS) -> dict:
     runs = sized_arg(args, "runs", quick=3, full=100, least=1)
     world = GridWorld(p=1.0, bump_reward=-1.0)
@@ -166,6 +122,50 @@ def plot(record, path):
                  f"blue frame: on a shortest path; {runs} runs)", fontsize=10)
     fig.savefig(path, metadata={"Software": None})  # no tight_layout: the colorbar spans rows
     plt.close(fig)
+
+
+# -- the claim and its rule -----------------------------------------------------------------
+
+# report §4.3: "The next time the robot enters the planning phase, the world model has
+# been corrected in the very locations which are the most critical to the optimal
+# behavior of the system." -- per run, the share of wrong answers on the shortest-path
+# states after trial 1 and after trial 5, and the same elsewhere; every comparison is a
+# paired difference over runs with its bootstrap 95% interval. Two parts: corrected
+# there (the share falls, to half: reproduced) and more than elsewhere (the base rates
+# differ: fewer walls border the paths).
+# DEVIATION: "corrected" as "halved by trial 5" for reproduced is ours (the report gives
+# no number); a fall beyond noise that is larger than elsewhere's is partly.
+CORRECTED = Rule(
+    reproduced=all_of(below("halved", 0.0, "on the shortest paths the trial-5 share is below "
+                            "half the trial-1 share (paired difference below {threshold})"),
+                      above("more", 0.0, "it falls more than elsewhere (paired difference of "
+                            "the falls above {threshold})")),
+    partly=all_of(above("falls", 0.0, "it falls on the shortest paths (paired difference "
+                        "above {threshold})"),
+                  above("more", 0.0, "more than elsewhere")))
+
+
+def the_model_is_corrected_where_it_matters(label, on_path, off_path, seed, ours=False) -> dict:
+    """The model is corrected where it matters for the optimal path. ``on_path``,
+    ``off_path``: (trials, runs) shares of wrong answers."""
+    fall_on, fall_off = on_path[0] - on_path[-1], off_path[0] - off_path[-1]
+    measured = {
+        "more": intervals.difference(paired_difference(fall_on, fall_off, seed),
+                                     unit="share of pairs"),
+        "falls": intervals.difference(paired_difference(on_path[0], on_path[-1], seed),
+                                      unit="share of pairs"),
+        "halved": intervals.difference(paired_difference(on_path[-1], 0.5 * on_path[0], seed),
+                                       unit="share of pairs")}
+    mean_on, mean_off = on_path.mean(axis=1), off_path.mean(axis=1)
+    return claim_by_rule(
+        f"{'(ours) ' * ours}{label}: the model is corrected where it matters for the optimal path.",
+        CORRECTED, measured,
+        "mean share of wrong answers on shortest-path states / elsewhere after trials 1-5: "
+        + ", ".join(f"{100 * a:.1f}% / {100 * b:.1f}%" for a, b in zip(mean_on, mean_off))
+        + f"; fall on the paths {intervals.describe(measured['falls'], 3)}, fall there minus "
+          f"fall elsewhere {intervals.describe(measured['more'], 3)}, trial 5 minus half of "
+          f"trial 1 on the paths {intervals.describe(measured['halved'], 3)}",
+        measure="more", role="ours" if ours else None)
 
 
 EXPERIMENT = Experiment(

@@ -29,7 +29,7 @@ from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.worlds import GridWorld
 
 PLANNING_STEPS = (0, 5, 50)
-TEXTBOOK_EPISODES = {0: 25, 5: 5, 50: 3}  # episodes to (epsilon-)optimal, textbook p. 165
+
 NEAR_OPTIMAL = 20  # mean steps per episode counted as (epsilon-)optimal: 14 + epsilon's detours
 
 
@@ -65,45 +65,6 @@ def reached_with_interval(steps: np.ndarray, seed: int, n_bootstrap: int = 2000)
     return {"value": float(value),
             "interval": [float(low), float(high)], "n": int(runs),
             "method": "bootstrap", "unit": "episodes"}
-
-
-# -- the claim, with its rule ---------------------------------------------------------------
-#
-# Sutton & Barto p. 165: "the nonplanning agent took about 25 episodes to reach
-# (epsilon-)optimal performance, whereas the n = 5 agent took about five episodes, and the
-# n = 50 agent took only three episodes."
-# DEVIATION: "about" is not quantified; we read it as within max(2, 40% of the textbook's
-# number) episodes, and require each n's 95% bootstrap interval to lie wholly inside that
-# window (episodes are whole numbers, so the window's ends are widened by half an episode);
-# partly where the intervals only put them in order (n=50 before n=5 before n=0).
-SLACK, SHARE = 2, 0.4
-
-
-def _window(n):
-    half = max(SLACK, SHARE * TEXTBOOK_EPISODES[n]) + 0.5
-    return TEXTBOOK_EPISODES[n] - half, TEXTBOOK_EPISODES[n] + half
-
-
-PLANNING_SPEEDS_UP = Rule(
-    reproduced=all_of(*[t for n in PLANNING_STEPS for t in (
-        above(f"n={n}", _window(n)[0], f"n={n} takes more than {{threshold:g}}"),
-        below(f"n={n}", _window(n)[1], "and fewer than {threshold:g} episodes"))],
-        sentence="each n's episodes lie within max(2, 40% of the textbook's) of the textbook's"),
-    partly=all_of(above("n=0 - n=5", 0.0, "n=5 reaches it sooner than n=0"),
-                  above("n=5 - n=50", 0.0, "n=50 sooner than n=5 (bootstrap intervals of the "
-                                          "differences above {threshold:g})")))
-
-
-def planning_reaches_near_optimal_sooner(measured, runs) -> dict:
-    """Episodes to (epsilon-)optimal: about 25, 5 and 3 for n = 0, 5, 50."""
-    return claim_by_rule(
-        "Without planning (n=0) about 25 episodes are needed to reach (epsilon-)optimal "
-        "performance, with n=5 about five, with n=50 only three (Sutton & Barto, Fig. 8.2).",
-        PLANNING_SPEEDS_UP, measured,
-        ", ".join(f"n={n}: {describe(measured[f'n={n}'], 0)} episodes (textbook "
-                  f"~{TEXTBOOK_EPISODES[n]})" for n in PLANNING_STEPS)
-        + f"; 'reached' = mean steps stay <= {NEAR_OPTIMAL}, over {runs} runs",
-        measure="n=0")
 
 
 def differences(steps_by_n: dict, seed: int, n_bootstrap: int = 2000) -> dict:
@@ -180,6 +141,48 @@ def plot(record: dict, path):
     ax.set_title(f"Dyna-Q on the Dyna maze: mean and 25-75% of {record['config']['runs']} runs")
     ax.legend()
     save(fig, path)
+
+
+# -- the claim, with its rule ---------------------------------------------------------------
+TEXTBOOK_EPISODES = {0: 25, 5: 5, 50: 3}  # episodes to (epsilon-)optimal, textbook p. 165
+
+
+#
+# Sutton & Barto p. 165: "the nonplanning agent took about 25 episodes to reach
+# (epsilon-)optimal performance, whereas the n = 5 agent took about five episodes, and the
+# n = 50 agent took only three episodes."
+# DEVIATION: "about" is not quantified; we read it as within max(2, 40% of the textbook's
+# number) episodes, and require each n's 95% bootstrap interval to lie wholly inside that
+# window (episodes are whole numbers, so the window's ends are widened by half an episode);
+# partly where the intervals only put them in order (n=50 before n=5 before n=0).
+SLACK, SHARE = 2, 0.4
+
+
+def _window(n):
+    half = max(SLACK, SHARE * TEXTBOOK_EPISODES[n]) + 0.5
+    return TEXTBOOK_EPISODES[n] - half, TEXTBOOK_EPISODES[n] + half
+
+
+PLANNING_SPEEDS_UP = Rule(
+    reproduced=all_of(*[t for n in PLANNING_STEPS for t in (
+        above(f"n={n}", _window(n)[0], f"n={n} takes more than {{threshold:g}}"),
+        below(f"n={n}", _window(n)[1], "and fewer than {threshold:g} episodes"))],
+        sentence="each n's episodes lie within max(2, 40% of the textbook's) of the textbook's"),
+    partly=all_of(above("n=0 - n=5", 0.0, "n=5 reaches it sooner than n=0"),
+                  above("n=5 - n=50", 0.0, "n=50 sooner than n=5 (bootstrap intervals of the "
+                                          "differences above {threshold:g})")))
+
+
+def planning_reaches_near_optimal_sooner(measured, runs) -> dict:
+    """Episodes to (epsilon-)optimal: about 25, 5 and 3 for n = 0, 5, 50."""
+    return claim_by_rule(
+        "Without planning (n=0) about 25 episodes are needed to reach (epsilon-)optimal "
+        "performance, with n=5 about five, with n=50 only three (Sutton & Barto, Fig. 8.2).",
+        PLANNING_SPEEDS_UP, measured,
+        ", ".join(f"n={n}: {describe(measured[f'n={n}'], 0)} episodes (textbook "
+                  f"~{TEXTBOOK_EPISODES[n]})" for n in PLANNING_STEPS)
+        + f"; 'reached' = mean steps stay <= {NEAR_OPTIMAL}, over {runs} runs",
+        measure="n=0")
 
 
 EXPERIMENT = Experiment(

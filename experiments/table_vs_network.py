@@ -192,6 +192,80 @@ def table_text(rows, wall_s=None) -> str:
     return "\n".join(lines)
 
 
+def run_compositions(args, agents) -> tuple[dict, list, list, int, int]:
+    """Every composition of ``agents`` in both worlds: (results by "label, world", summary
+    rows, wall seconds per row, runs, trials)."""
+    # 20 runs per agent and world (10 before: "a network model improves on the table" was
+    # inconclusive on one of three master seeds)
+    runs = sized_arg(args, "runs", quick=2, full=20, least=1)
+    n_trials = sized_arg(args, "trials", quick=2, full=20, least=2)
+    worlds = (("P=1", 1.0), (f"P={P_RANDOM:g}", P_RANDOM))
+    # each (world, agent) draws from its own stream of the seed, keyed by its label, so
+    # adding or removing an agent or a world changes no other one's numbers
+    streams = spawn_streams(args.seed, tuple(f"{a.label}, {w}" for w, _ in worlds for a in agents))
+    results, rows, wall_s = {}, [], []
+    for world_name, p in worlds:
+        world = GridWorld(p=p)  # reward 1 at G, 0 otherwise (see the module text)
+        for agent in agents:
+            rng = numpy_generator(streams[f"{agent.label}, {world_name}"])
+            r = run_composition(agent, world, runs, n_trials, rng)
+            wall_s.append(r.pop("wall_s"))
+            results[f"{agent.label}, {world_name}"] = r
+            rows.append(summary_row(agent.label, world_name, r))
+    return results, rows, wall_s, runs, n_trials
+
+
+def record_of(args, agents, results, rows, wall_s, runs, n_trials, claims) -> dict:
+    return {"series": {"rows": rows, "table_text": table_text(rows),
+                       "runs": {k: {kk: vv for kk, vv in v.items()} for k, v in results.items()}},
+            "claims": claims,
+            "timing": {"wall_s, all runs": {f"{r['agent']}, {r['world']}": w for r, w in zip(rows, wall_s)}},
+            "config": {"runs": runs, "trials": n_trials, "budget_real_steps": BUDGET, "good_path": GOOD,
+                       "world": "Fig. 2 maze, reward 1 at G, 0 otherwise",
+                       "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,
+                       "p_random": P_RANDOM, "agents": [vars(a) for a in agents]}}
+
+
+def contrast_claims(results, seed) -> list[dict]:
+    """The two claims (ours) on the contrast network, from a run of ``CONTRAST_AGENTS``."""
+    return [the_contrast_network_generalizes(results, seed),
+            the_contrast_network_improves_on_the_table(results, seed)]
+
+
+def run(args, agents=AGENTS) -> dict:
+    results, rows, wall_s, runs, n_trials = run_compositions(args, agents)
+    if agents == CONTRAST_AGENTS:  # the contrast network beside the table model (contrast_network)
+        return record_of(args, agents, results, rows, wall_s, runs, n_trials,
+                         contrast_claims(results, args.seed))
+    print("\n" + table_text(rows, wall_s))
+    by = {(r["agent"], r["world"]): r for r in rows}
+    claims = [generalization_occurs(results, args.seed),
+              a_network_model_improves_on_the_table(results, rows, args.seed),
+              both_networks_solve_the_maze(results, by),
+              a_network_q_is_slow_to_converge(results, by, args.seed)]
+    return record_of(args, agents, results, rows, wall_s, runs, n_trials, claims)
+
+
+def plot(record, path):
+    runs = record["series"]["runs"]
+    fig, axes = subplots(1, 2, width=13.0, height=4.5)
+    for j, world_name in enumerate(("P=1", f"P={P_RANDOM:g}")):
+        ax = axes[0, j]
+        for color, agent in zip(PALETTE, record["config"]["agents"]):
+            steps = np.asarray(runs[f"{agent['label']}, {world_name}"]["steps"], dtype=float)
+            trials = np.arange(1, steps.shape[1] + 1)
+            lo, hi = np.percentile(steps, [25, 75], axis=0)
+            band(ax, trials, np.median(steps, axis=0), lo, hi, agent['label'], color)
+        ax.axhline(OPTIMUM, color="0.3", ls=":", lw=1)
+        ax.set_yscale("log")
+        ax.set_xlabel("trial")
+        ax.set_ylabel("steps")
+        ax.set_title(f"{world_name}: steps per trial (median, band 25-75%)")
+        ax.legend(fontsize=6.5)
+    fig.suptitle("Lookup tables against networks: the same loop, schedule, seeds and budget", fontsize=10)
+    save(fig, path)
+
+
 # -- the claims, each with its rule ---------------------------------------------------------
 #
 # Every verdict is decided on a 95% interval over runs (``stats.intervals``): reproduced
@@ -402,80 +476,6 @@ def a_network_q_is_slow_to_converge(results, by, seed) -> dict:
     if diff is None:
         return _untestable(text, evidence)
     return claim_by_rule(text, SLOW_Q, {"slower": diff}, evidence)
-
-
-def run_compositions(args, agents) -> tuple[dict, list, list, int, int]:
-    """Every composition of ``agents`` in both worlds: (results by "label, world", summary
-    rows, wall seconds per row, runs, trials)."""
-    # 20 runs per agent and world (10 before: "a network model improves on the table" was
-    # inconclusive on one of three master seeds)
-    runs = sized_arg(args, "runs", quick=2, full=20, least=1)
-    n_trials = sized_arg(args, "trials", quick=2, full=20, least=2)
-    worlds = (("P=1", 1.0), (f"P={P_RANDOM:g}", P_RANDOM))
-    # each (world, agent) draws from its own stream of the seed, keyed by its label, so
-    # adding or removing an agent or a world changes no other one's numbers
-    streams = spawn_streams(args.seed, tuple(f"{a.label}, {w}" for w, _ in worlds for a in agents))
-    results, rows, wall_s = {}, [], []
-    for world_name, p in worlds:
-        world = GridWorld(p=p)  # reward 1 at G, 0 otherwise (see the module text)
-        for agent in agents:
-            rng = numpy_generator(streams[f"{agent.label}, {world_name}"])
-            r = run_composition(agent, world, runs, n_trials, rng)
-            wall_s.append(r.pop("wall_s"))
-            results[f"{agent.label}, {world_name}"] = r
-            rows.append(summary_row(agent.label, world_name, r))
-    return results, rows, wall_s, runs, n_trials
-
-
-def record_of(args, agents, results, rows, wall_s, runs, n_trials, claims) -> dict:
-    return {"series": {"rows": rows, "table_text": table_text(rows),
-                       "runs": {k: {kk: vv for kk, vv in v.items()} for k, v in results.items()}},
-            "claims": claims,
-            "timing": {"wall_s, all runs": {f"{r['agent']}, {r['world']}": w for r, w in zip(rows, wall_s)}},
-            "config": {"runs": runs, "trials": n_trials, "budget_real_steps": BUDGET, "good_path": GOOD,
-                       "world": "Fig. 2 maze, reward 1 at G, 0 otherwise",
-                       "planning_per_trial": N_PLANNING, "max_steps_per_trial": MAX_STEPS,
-                       "p_random": P_RANDOM, "agents": [vars(a) for a in agents]}}
-
-
-def contrast_claims(results, seed) -> list[dict]:
-    """The two claims (ours) on the contrast network, from a run of ``CONTRAST_AGENTS``."""
-    return [the_contrast_network_generalizes(results, seed),
-            the_contrast_network_improves_on_the_table(results, seed)]
-
-
-def run(args, agents=AGENTS) -> dict:
-    results, rows, wall_s, runs, n_trials = run_compositions(args, agents)
-    if agents == CONTRAST_AGENTS:  # the contrast network beside the table model (contrast_network)
-        return record_of(args, agents, results, rows, wall_s, runs, n_trials,
-                         contrast_claims(results, args.seed))
-    print("\n" + table_text(rows, wall_s))
-    by = {(r["agent"], r["world"]): r for r in rows}
-    claims = [generalization_occurs(results, args.seed),
-              a_network_model_improves_on_the_table(results, rows, args.seed),
-              both_networks_solve_the_maze(results, by),
-              a_network_q_is_slow_to_converge(results, by, args.seed)]
-    return record_of(args, agents, results, rows, wall_s, runs, n_trials, claims)
-
-
-def plot(record, path):
-    runs = record["series"]["runs"]
-    fig, axes = subplots(1, 2, width=13.0, height=4.5)
-    for j, world_name in enumerate(("P=1", f"P={P_RANDOM:g}")):
-        ax = axes[0, j]
-        for color, agent in zip(PALETTE, record["config"]["agents"]):
-            steps = np.asarray(runs[f"{agent['label']}, {world_name}"]["steps"], dtype=float)
-            trials = np.arange(1, steps.shape[1] + 1)
-            lo, hi = np.percentile(steps, [25, 75], axis=0)
-            band(ax, trials, np.median(steps, axis=0), lo, hi, agent['label'], color)
-        ax.axhline(OPTIMUM, color="0.3", ls=":", lw=1)
-        ax.set_yscale("log")
-        ax.set_xlabel("trial")
-        ax.set_ylabel("steps")
-        ax.set_title(f"{world_name}: steps per trial (median, band 25-75%)")
-        ax.legend(fontsize=6.5)
-    fig.suptitle("Lookup tables against networks: the same loop, schedule, seeds and budget", fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

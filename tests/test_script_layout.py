@@ -28,3 +28,58 @@ def test_no_experiment_script_loads_another_script():
     assert len(SCRIPTS) > 30
     bad = [p.name for p in SCRIPTS if "experiment_module" in _names_used(ast.parse(p.read_text()))]
     assert not bad, f"scripts that load another script's module: {bad}"
+
+
+# the scripts still to be reordered (the lead's, edited at the same time); each leaves the
+# list once it reads in order
+NOT_YET_IN_ORDER = {"sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
+                    "sec_5_neural_q", "sec_5_neural_q_settings", "fig_3_lookup_table",
+                    "sec_2_policy", "sec_6_boltzmann_world_model"}
+
+
+def _calls(node) -> set[str]:
+    return {n.func.id for n in ast.walk(node) if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)}
+
+
+def sections(tree: ast.Module) -> list[tuple[str, int]]:
+    """(section, line) of each top-level statement that marks one: "imports", "settings"
+    (``add_arguments``), "run", "plot", "claims" (a ``Rule(...)`` or a function other than
+    ``run`` that makes a claim), "experiment" (``EXPERIMENT`` and ``main``)."""
+    marks = []
+    for s in tree.body:
+        if isinstance(s, (ast.Import, ast.ImportFrom)):
+            marks.append(("imports", s.lineno))
+        elif isinstance(s, ast.FunctionDef) and s.name in ("add_arguments", "run", "plot"):
+            marks.append(({"add_arguments": "settings"}.get(s.name, s.name), s.lineno))
+        elif isinstance(s, ast.Assign) and any(getattr(t, "id", None) == "EXPERIMENT" for t in s.targets):
+            marks.append(("experiment", s.lineno))
+        elif ({"claim_by_rule", "claim"} & _calls(s) and isinstance(s, ast.FunctionDef)) or (
+                isinstance(s, ast.Assign) and "Rule" in _calls(s)):
+            marks.append(("claims", s.lineno))
+    return marks
+
+
+ORDER = ("imports", "settings", "run", "plot", "claims", "experiment")
+
+
+def out_of_order(path) -> list[str]:
+    marks = sections(ast.parse(path.read_text()))
+    return [f"{a} (line {la}) after {b} (line {lb})" for (b, lb), (a, la) in zip(marks, marks[1:])
+            if ORDER.index(a) < ORDER.index(b)]
+
+
+def test_each_script_reads_settings_run_plot_claims_in_that_order():
+    """Docstring, imports, settings (constants, agents, ``add_arguments``), ``run``,
+    ``plot``, then the claims with their rules, then ``EXPERIMENT``: a reader meets what is
+    measured before the thresholds it is judged by."""
+    checked = [p for p in SCRIPTS if p.stem not in NOT_YET_IN_ORDER]
+    assert len(checked) > 25
+    bad = {p.stem: found for p in checked if (found := out_of_order(p))}
+    assert not bad, f"scripts out of order: {bad}"
+
+
+def test_the_order_check_sees_a_rule_before_run(tmp_path):
+    script = tmp_path / "x.py"
+    script.write_text('"""x"""\nimport numpy\nRULE = Rule(Test("t", lambda m: True))\n\n\n'
+                      "def run(args):\n    return {}\n")
+    assert out_of_order(script) == ["run (line 6) after claims (line 3)"]
