@@ -234,7 +234,9 @@ def contrast_claims(results, seed) -> list[dict]:
 
 def run(args, agents=AGENTS) -> dict:
     results, rows, wall_s, runs, n_trials = run_compositions(args, agents)
-    if agents == CONTRAST_AGENTS:  # the contrast network beside the table model (contrast_network)
+    # the contrast network beside the table model (contrast_network), told by the labels: the
+    # registry may have loaded this script twice, and two loads' agents never compare equal
+    if [a.label for a in agents] == [a.label for a in CONTRAST_AGENTS]:
         return record_of(args, agents, results, rows, wall_s, runs, n_trials,
                          contrast_claims(results, args.seed))
     print("\n" + table_text(rows, wall_s))

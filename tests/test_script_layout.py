@@ -30,6 +30,23 @@ def test_no_experiment_script_loads_another_script():
     assert not bad, f"scripts that load another script's module: {bad}"
 
 
+
+def test_contrast_network_reaches_its_sources_through_the_registry():
+    """``registry.contrast_agents`` gives a source's declared contrast agents (a fresh load
+    of the script: equal by label, not by identity, to those ``registry.experiment``'s run
+    sees) and refuses a script that declares none."""
+    import pytest
+
+    from dyna_robot.infra.registry import contrast_agents, experiment
+    from dyna_robot.report.neural_dyna import TRAINED_NETWORK
+
+    assert [a.label for a in contrast_agents("sec_4_3_neural_dyna")] == [TRAINED_NETWORK.label]
+    labels = [a.label for a in contrast_agents("table_vs_network")]
+    assert labels == ["table model / table Q", "network model (to criterion) / table Q"]
+    assert experiment("table_vs_network").name == "table_vs_network"
+    with pytest.raises(TypeError, match="declares no CONTRAST_AGENTS"):
+        contrast_agents("fig_2_world")
+
 # the scripts still to be reordered (the lead's, edited at the same time); each leaves the
 # list once it reads in order
 NOT_YET_IN_ORDER = {"sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
