@@ -27,19 +27,19 @@ from dyna_robot.dreamer import DreamerConfig
 from dyna_robot.dreamer.config import V3_BEHAVIOUR
 from dyna_robot.dreamer.run import QUICK
 from dyna_robot.infra.experiment import FIGURES_DIR, Experiment, main
+from dyna_robot.infra.benchmark_tasks import EVAL_EPISODES, TASKS, steps_to_threshold as benchmark_steps
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
 from dyna_robot.infra.sweep import add_sweep_arguments
-from dyna_robot.analysis.curves import TIMING_KEYS, band_over_seeds, columns, rows_of, timing_of
+from dyna_robot.analysis.curves import TIMING_KEYS, columns, rows_of, timing_of
+from dyna_robot.infra.run_curves import band_over_seeds
 from dyna_robot.infra.robot_runs import run_agents, seeds_of
 
 TASK = "Pendulum-v1"
-BENCHMARKS = experiment_module("mbpo_benchmarks")
-THRESHOLD = BENCHMARKS.TASKS[TASK]["threshold"]
+THRESHOLD = TASKS[TASK]["threshold"]
 # mbpo_benchmarks' own task settings and evaluation, so that the curves compare step for step
-TASK_SETTINGS = {"env_id": TASK, "eval_episodes": BENCHMARKS.EVAL_EPISODES,
-                 **{k: v for k, v in BENCHMARKS.TASKS[TASK].items() if k != "threshold"}}
+TASK_SETTINGS = {"env_id": TASK, "eval_episodes": EVAL_EPISODES,
+                 **{k: v for k, v in TASKS[TASK].items() if k != "threshold"}}
 SEEDS = 3
 LABEL = "Dreamer (V3 behaviour), state"
 REFERENCE = ("SAC, G = 1", "SB3 SAC, G = 1", "MBPO")
@@ -77,10 +77,45 @@ def sac_reference() -> dict:
             for label, s in series.items() if label in REFERENCE}
 
 
+def run(args) -> dict:
+    config = agent(args)
+    seeds = seeds_of(args, full=SEEDS)
+    rows = run_agents("dreamer_pendulum", {LABEL: config}, seeds, args, args.quick)
+    runs = columns(rows[LABEL], KEYS)
+    reference = sac_reference()
+    claims = [dreamer_solves_pendulum(runs, reference, config.total_steps)]
+    return {"series": {"dreamer": {LABEL: {"seeds": seeds, "runs": runs}}, "reference": reference},
+            "claims": claims, "timing": timing_of(rows),
+            "config": {"agents": {LABEL: config.to_dict()}, "seeds": seeds, "task": TASK,
+                       "threshold": THRESHOLD, "v3_behaviour": dict(V3_BEHAVIOUR),
+                       "runs_dir": "runs/dreamer_pendulum"}}
+
+
+def plot(record, path):
+    fig, axes = subplots(1, 2, width=11.0, height=4.0)
+    axes = axes[0]
+    dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
+    colors = dict(zip(list(dreamer) + list(reference), PALETTE))
+    for label, s in {**dreamer, **reference}.items():
+        band_over_seeds(axes[0], s["runs"], "eval_return", label, colors[label])
+    axes[0].axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
+    axes[0].set_xlabel("real environment steps")
+    axes[0].set_ylabel("evaluation return (mean of 5 episodes)")
+    axes[0].set_title(f"{record['config']['task']} (band: min-max over seeds)", fontsize=9)
+    for label, s in dreamer.items():
+        band_over_seeds(axes[1], s["runs"], "imagined_return", f"{label}, imagined lambda-return at s_0", colors[label])
+        band_over_seeds(axes[1], s["runs"], "return_scale", f"{label}, return scale S", PALETTE[-1])
+    axes[1].set_xlabel("real environment steps")
+    axes[1].set_title("Imagination: the lambda-return at s_0 and V3's scale S", fontsize=9)
+    for ax in axes:
+        ax.legend(fontsize=7)
+    save(fig, path)
+
+
 def steps_to_threshold(runs: list[dict]) -> tuple[np.ndarray, np.ndarray]:
     """Per run (a ``columns`` dict): ``mbpo_benchmarks``'s measure, the real steps at the
     first evaluation with mean return >= THRESHOLD and whether it got there."""
-    return BENCHMARKS.steps_to_threshold([rows_of(r) for r in runs], THRESHOLD)
+    return benchmark_steps([rows_of(r) for r in runs], THRESHOLD)
 
 
 # DEVIATION (our rule for "a budget where SAC solves it"): SAC (G = 1) solves it in
@@ -115,41 +150,6 @@ def dreamer_solves_pendulum(runs, reference, budget) -> dict:
         + ", ".join(f"{s:.0f}" + ("" if h else "+ (never)") for s, h in zip(steps, hit))
         + f" ({int(hit.sum())} of {len(hit)} seeds, median {np.median(steps):.0f}); mean of the last "
         f"three evaluations per seed: {', '.join(f'{f:.0f}' for f in finals)}; {sac_text}")
-
-
-def run(args) -> dict:
-    config = agent(args)
-    seeds = seeds_of(args, full=SEEDS)
-    rows = run_agents("dreamer_pendulum", {LABEL: config}, seeds, args, args.quick)
-    runs = columns(rows[LABEL], KEYS)
-    reference = sac_reference()
-    claims = [dreamer_solves_pendulum(runs, reference, config.total_steps)]
-    return {"series": {"dreamer": {LABEL: {"seeds": seeds, "runs": runs}}, "reference": reference},
-            "claims": claims, "timing": timing_of(rows),
-            "config": {"agents": {LABEL: config.to_dict()}, "seeds": seeds, "task": TASK,
-                       "threshold": THRESHOLD, "v3_behaviour": dict(V3_BEHAVIOUR),
-                       "runs_dir": "runs/dreamer_pendulum"}}
-
-
-def plot(record, path):
-    fig, axes = subplots(1, 2, width=11.0, height=4.0)
-    axes = axes[0]
-    dreamer, reference = record["series"]["dreamer"], record["series"]["reference"]
-    colors = dict(zip(list(dreamer) + list(reference), PALETTE))
-    for label, s in {**dreamer, **reference}.items():
-        band_over_seeds(axes[0], s["runs"], "eval_return", label, colors[label])
-    axes[0].axhline(record["config"]["threshold"], color="0.3", ls=":", lw=1)
-    axes[0].set_xlabel("real environment steps")
-    axes[0].set_ylabel("evaluation return (mean of 5 episodes)")
-    axes[0].set_title(f"{record['config']['task']} (band: min-max over seeds)", fontsize=9)
-    for label, s in dreamer.items():
-        band_over_seeds(axes[1], s["runs"], "imagined_return", f"{label}, imagined lambda-return at s_0", colors[label])
-        band_over_seeds(axes[1], s["runs"], "return_scale", f"{label}, return scale S", PALETTE[-1])
-    axes[1].set_xlabel("real environment steps")
-    axes[1].set_title("Imagination: the lambda-return at s_0 and V3's scale S", fontsize=9)
-    for ax in axes:
-        ax.legend(fontsize=7)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

@@ -31,7 +31,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyna_robot.report.agents import tabular_dyna_q
+from dyna_robot.report.agents import (FIG_3_BETA, FIG_3_GAMMA, FIG_3_PLANNING_STEPS, FIG_3_TEMPERATURE,
+                                     tabular_dyna_q)
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q, random_walk_lengths
 from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import Experiment, Progress, main
@@ -42,10 +43,11 @@ from dyna_robot.report.tabular import ConstantGain
 from dyna_robot.report.run_by_trial import run_trials as run_dyna_by_trial
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
-PLANNING_STEPS = (0, 5, 50)
-# DEVIATION: the report gives none of these for Fig. 3. gamma = 0.9 is its only gamma (§5);
-# temperature 0.05 is ours (the printed formula, temperature 1, learns little: claim 2).
-GAMMA, BETA, TEMPERATURE, P_RANDOM = 0.9, 0.5, 0.05, 0.8
+# DEVIATION (``report/agents.py``): the report gives none of these for Fig. 3. gamma = 0.9 is
+# its only gamma (§5); temperature 0.05 is ours (the printed formula, temperature 1, learns
+# little: claim 2); P = 0.8 for the random world.
+PLANNING_STEPS = FIG_3_PLANNING_STEPS
+GAMMA, BETA, TEMPERATURE, P_RANDOM = FIG_3_GAMMA, FIG_3_BETA, FIG_3_TEMPERATURE, 0.8
 REPORT_TEMPERATURE = 1.0  # report §1 step 3: P(a_i|x) = exp(Q-hat(x, a_i)) / sum_j exp(...)
 # the runs at temperature 1: trials of table models, trials of the perfect model
 LITERAL_TRIALS, LITERAL_PERFECT_TRIALS = 6, 3
@@ -74,6 +76,106 @@ def run_trials(world, n_hypothetical, n_trials, rng, *, model="table", temperatu
                                measure=lambda t: {"greedy": greedy_path_lengths(
                                    world, learner.greedy_actions())})
     return result["steps"], result["measures"]["greedy"].T
+
+
+def run(args) -> dict:
+    runs = sized_arg(args, "runs", quick=6, full=30, least=2)
+    n_trials = sized_arg(args, "trials", quick=8, full=30, least=3)
+    literal_runs = sized(args, quick=3, full=10) if args.runs is None else max(2, runs // 3)
+    literal_trials = sized(args, quick=3, full=LITERAL_TRIALS)
+    rng = np.random.default_rng(args.seed)
+    optimum = shortest_path_length(dyna_maze())
+    worlds = {"deterministic": GridWorld(), "random": GridWorld(p=P_RANDOM)}
+    expected = {w: optimal_expected_steps(world) for w, world in worlds.items()}
+    series, walks, literal = {}, {}, {}
+    for world_name, world in worlds.items():
+        n_hyp = np.repeat(PLANNING_STEPS, runs)
+        steps, greedy = run_trials(world, n_hyp, n_trials, rng,
+                                   progress=Progress(f"fig_3 {world_name} table models"))
+        perfect_steps, perfect_greedy = run_trials(world, np.full(runs, 50), n_trials, rng,
+                                                   model="perfect",
+                                                   progress=Progress(f"fig_3 {world_name} perfect model"))
+        curves = {f"N={n}": {"steps": steps[i * runs:(i + 1) * runs],
+                             "greedy_path": greedy[i * runs:(i + 1) * runs]}
+                  for i, n in enumerate(PLANNING_STEPS)}
+        curves["perfect model, N=50"] = {"steps": perfect_steps, "greedy_path": perfect_greedy}
+        series[world_name] = curves
+        walks[world_name] = random_walk_lengths(world, 2000, rng)
+
+    # the Boltzmann formula exactly as printed (temperature 1): the report's own setting
+    # (N = 5 and 50 in the deterministic world, N = 50 in the random one, the perfect model)
+    plan = {"deterministic": (5, 50), "random": (50,)}
+    for world_name, world in worlds.items():
+        n_hyp = np.repeat(plan[world_name], literal_runs)
+        steps, greedy = run_trials(world, n_hyp, literal_trials, rng, temperature=REPORT_TEMPERATURE,
+                                   progress=Progress(f"fig_3 {world_name}, temperature 1"))
+        literal[world_name] = {f"N={n}": {"steps": steps[i * literal_runs:(i + 1) * literal_runs],
+                                          "greedy_path": greedy[i * literal_runs:(i + 1) * literal_runs]}
+                               for i, n in enumerate(plan[world_name])}
+    steps, greedy = run_trials(worlds["deterministic"], np.full(literal_runs, 50),
+                               min(literal_trials, LITERAL_PERFECT_TRIALS), rng, model="perfect",
+                               temperature=REPORT_TEMPERATURE,
+                               progress=Progress("fig_3 perfect model, temperature 1"))
+    literal["deterministic"]["perfect model, N=50"] = {"steps": steps, "greedy_path": greedy}
+    for world_name in worlds:
+        series[world_name].update({f"{k}, temperature 1 (formula as printed)": v
+                                   for k, v in literal[world_name].items()})
+
+    first_trials = {w: np.concatenate([series[w][f"N={n}"]["steps"][:, 0] for n in PLANNING_STEPS]
+                                      + [literal[w][k]["steps"][:, 0] for k in literal[w]
+                                         if not k.startswith("perfect")])
+                    for w in worlds}
+    claims = [first_trial_is_a_random_walk(first_trials, walks, args.seed)]
+    for temperature, s in ((REPORT_TEMPERATURE, literal),
+                           (TEMPERATURE, {w: series[w] for w in worlds})):
+        claims += [short_paths_are_learned_quickly(s["deterministic"], optimum, temperature, args.seed),
+                   the_shortest_path_is_not_always_found(s["deterministic"], optimum, temperature,
+                                                         args.seed),
+                   the_random_world_is_learned_too(s, expected, temperature, args.seed),
+                   a_perfect_model_can_be_optimal_on_trial_2(s["deterministic"], optimum, temperature,
+                                                             args.seed)]
+    return {
+        "config": {"runs": runs, "trials": n_trials, "planning_steps": list(PLANNING_STEPS),
+                   "gamma": GAMMA, "beta": BETA, "temperature": TEMPERATURE,
+                   "report_temperature": REPORT_TEMPERATURE, "p_random_world": P_RANDOM,
+                   "start": {"table": "visited_state", "perfect": "any_state"}, "optimum": optimum,
+                   "optimal_expected_steps": expected,
+                   "literal_temperature_runs": literal_runs,
+                   "literal_temperature_trials": literal_trials,
+                   "literal_temperature_perfect_trials": min(literal_trials, LITERAL_PERFECT_TRIALS)},
+        "series": {"worlds": series,
+                   "random_walk_mean": {w: walks[w].mean() for w in walks}},
+        "claims": claims,
+    }
+
+
+def plot(record: dict, path):
+    from dyna_robot.infra.plotting import PALETTE, mean_band, save, subplots
+
+    worlds = record["series"]["worlds"]
+    optimum = record["config"]["optimum"]
+    fig, axes = subplots(1, 2, width=11.0, height=4.2, sharey=True)
+    for ax, (world_name, curves) in zip(axes[0], worlds.items()):
+        for i, (label, curve) in enumerate(curves.items()):
+            steps = np.asarray(curve["steps"], dtype=float)
+            mean_band(ax, np.arange(1, steps.shape[1] + 1), steps, label, PALETTE[i % len(PALETTE)])
+        ax.axhline(optimum, color="k", ls=":", lw=1, label=f"shortest path ({optimum})")
+        expected = record["config"].get("optimal_expected_steps", {}).get(world_name)
+        if expected is not None and world_name != "deterministic":
+            ax.axhline(expected, color="0.4", ls="--", lw=1,
+                       label=f"optimal policy, expected ({expected:.1f})")
+        ax.set_yscale("log")
+        ax.set_xlabel("trial")
+        p = 1.0 if world_name == "deterministic" else record["config"]["p_random_world"]
+        ax.set_title(f"{world_name} world (P = {p:g})")
+    axes[0, 0].set_ylabel("steps per trial (mean, 25-75% band)")
+    for ax in axes[0]:
+        ax.legend(fontsize=6)
+    cfg = record["config"]
+    fig.suptitle(f"Lookup-table Dyna, Boltzmann T={cfg['temperature']} ({cfg['runs']} runs per "
+                 f"curve) and T=1 as printed ({cfg.get('literal_temperature_runs', cfg['runs'])} "
+                 "runs)", fontsize=10)
+    save(fig, path)
 
 
 # -- the claims, each with its rule ---------------------------------------------------------
@@ -254,106 +356,6 @@ def optimal_expected_steps(world, gamma=GAMMA) -> float:
                 transition[index[s], index[s2]] += applied[pi[s], b]
     steps = np.linalg.solve(np.eye(len(states)) - transition, np.ones(len(states)))
     return float(steps[index[world.start_state]])
-
-
-def run(args) -> dict:
-    runs = sized_arg(args, "runs", quick=6, full=30, least=2)
-    n_trials = sized_arg(args, "trials", quick=8, full=30, least=3)
-    literal_runs = sized(args, quick=3, full=10) if args.runs is None else max(2, runs // 3)
-    literal_trials = sized(args, quick=3, full=LITERAL_TRIALS)
-    rng = np.random.default_rng(args.seed)
-    optimum = shortest_path_length(dyna_maze())
-    worlds = {"deterministic": GridWorld(), "random": GridWorld(p=P_RANDOM)}
-    expected = {w: optimal_expected_steps(world) for w, world in worlds.items()}
-    series, walks, literal = {}, {}, {}
-    for world_name, world in worlds.items():
-        n_hyp = np.repeat(PLANNING_STEPS, runs)
-        steps, greedy = run_trials(world, n_hyp, n_trials, rng,
-                                   progress=Progress(f"fig_3 {world_name} table models"))
-        perfect_steps, perfect_greedy = run_trials(world, np.full(runs, 50), n_trials, rng,
-                                                   model="perfect",
-                                                   progress=Progress(f"fig_3 {world_name} perfect model"))
-        curves = {f"N={n}": {"steps": steps[i * runs:(i + 1) * runs],
-                             "greedy_path": greedy[i * runs:(i + 1) * runs]}
-                  for i, n in enumerate(PLANNING_STEPS)}
-        curves["perfect model, N=50"] = {"steps": perfect_steps, "greedy_path": perfect_greedy}
-        series[world_name] = curves
-        walks[world_name] = random_walk_lengths(world, 2000, rng)
-
-    # the Boltzmann formula exactly as printed (temperature 1): the report's own setting
-    # (N = 5 and 50 in the deterministic world, N = 50 in the random one, the perfect model)
-    plan = {"deterministic": (5, 50), "random": (50,)}
-    for world_name, world in worlds.items():
-        n_hyp = np.repeat(plan[world_name], literal_runs)
-        steps, greedy = run_trials(world, n_hyp, literal_trials, rng, temperature=REPORT_TEMPERATURE,
-                                   progress=Progress(f"fig_3 {world_name}, temperature 1"))
-        literal[world_name] = {f"N={n}": {"steps": steps[i * literal_runs:(i + 1) * literal_runs],
-                                          "greedy_path": greedy[i * literal_runs:(i + 1) * literal_runs]}
-                               for i, n in enumerate(plan[world_name])}
-    steps, greedy = run_trials(worlds["deterministic"], np.full(literal_runs, 50),
-                               min(literal_trials, LITERAL_PERFECT_TRIALS), rng, model="perfect",
-                               temperature=REPORT_TEMPERATURE,
-                               progress=Progress("fig_3 perfect model, temperature 1"))
-    literal["deterministic"]["perfect model, N=50"] = {"steps": steps, "greedy_path": greedy}
-    for world_name in worlds:
-        series[world_name].update({f"{k}, temperature 1 (formula as printed)": v
-                                   for k, v in literal[world_name].items()})
-
-    first_trials = {w: np.concatenate([series[w][f"N={n}"]["steps"][:, 0] for n in PLANNING_STEPS]
-                                      + [literal[w][k]["steps"][:, 0] for k in literal[w]
-                                         if not k.startswith("perfect")])
-                    for w in worlds}
-    claims = [first_trial_is_a_random_walk(first_trials, walks, args.seed)]
-    for temperature, s in ((REPORT_TEMPERATURE, literal),
-                           (TEMPERATURE, {w: series[w] for w in worlds})):
-        claims += [short_paths_are_learned_quickly(s["deterministic"], optimum, temperature, args.seed),
-                   the_shortest_path_is_not_always_found(s["deterministic"], optimum, temperature,
-                                                         args.seed),
-                   the_random_world_is_learned_too(s, expected, temperature, args.seed),
-                   a_perfect_model_can_be_optimal_on_trial_2(s["deterministic"], optimum, temperature,
-                                                             args.seed)]
-    return {
-        "config": {"runs": runs, "trials": n_trials, "planning_steps": list(PLANNING_STEPS),
-                   "gamma": GAMMA, "beta": BETA, "temperature": TEMPERATURE,
-                   "report_temperature": REPORT_TEMPERATURE, "p_random_world": P_RANDOM,
-                   "start": {"table": "visited_state", "perfect": "any_state"}, "optimum": optimum,
-                   "optimal_expected_steps": expected,
-                   "literal_temperature_runs": literal_runs,
-                   "literal_temperature_trials": literal_trials,
-                   "literal_temperature_perfect_trials": min(literal_trials, LITERAL_PERFECT_TRIALS)},
-        "series": {"worlds": series,
-                   "random_walk_mean": {w: walks[w].mean() for w in walks}},
-        "claims": claims,
-    }
-
-
-def plot(record: dict, path):
-    from dyna_robot.infra.plotting import PALETTE, mean_band, save, subplots
-
-    worlds = record["series"]["worlds"]
-    optimum = record["config"]["optimum"]
-    fig, axes = subplots(1, 2, width=11.0, height=4.2, sharey=True)
-    for ax, (world_name, curves) in zip(axes[0], worlds.items()):
-        for i, (label, curve) in enumerate(curves.items()):
-            steps = np.asarray(curve["steps"], dtype=float)
-            mean_band(ax, np.arange(1, steps.shape[1] + 1), steps, label, PALETTE[i % len(PALETTE)])
-        ax.axhline(optimum, color="k", ls=":", lw=1, label=f"shortest path ({optimum})")
-        expected = record["config"].get("optimal_expected_steps", {}).get(world_name)
-        if expected is not None and world_name != "deterministic":
-            ax.axhline(expected, color="0.4", ls="--", lw=1,
-                       label=f"optimal policy, expected ({expected:.1f})")
-        ax.set_yscale("log")
-        ax.set_xlabel("trial")
-        p = 1.0 if world_name == "deterministic" else record["config"]["p_random_world"]
-        ax.set_title(f"{world_name} world (P = {p:g})")
-    axes[0, 0].set_ylabel("steps per trial (mean, 25-75% band)")
-    for ax in axes[0]:
-        ax.legend(fontsize=6)
-    cfg = record["config"]
-    fig.suptitle(f"Lookup-table Dyna, Boltzmann T={cfg['temperature']} ({cfg['runs']} runs per "
-                 f"curve) and T=1 as printed ({cfg.get('literal_temperature_runs', cfg['runs'])} "
-                 "runs)", fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(

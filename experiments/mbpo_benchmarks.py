@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from dyna_robot.infra.benchmark_tasks import EVAL_EPISODES, TASKS, steps_to_threshold
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
@@ -42,21 +43,10 @@ from dyna_robot.mbpo.run import QUICK, load_run
 from dyna_robot.mbpo.sb3_reference import SB3SACConfig
 from dyna_robot.robot.driver import read_metrics
 from dyna_robot.analysis.over_seeds import ratio_interval
-from dyna_robot.analysis.curves import columns, curve, rows_of, steps_to, timing_of
+from dyna_robot.analysis.curves import columns, curve, rows_of, timing_of
 from dyna_robot.infra.robot_runs import RUNS_DIR, run_agents, run_dir_of, seeds_of
 from dyna_robot.seeding import integer_seeds, spawn_streams
 
-# DEVIATION (the paper gives no Pendulum budget): 6000 real steps for Pendulum, 15 000
-# for InvertedPendulum (the paper's curve spans 15 epochs of 1000 steps).
-# DEVIATION (compute): an InvertedPendulum run stops once three evaluations in a row
-# reach 1000 (``stop_return``): its steps to the threshold are unchanged, its curve is
-# drawn at its last value from there.
-TASKS = {
-    "Pendulum-v1": dict(termination="none", threshold=-200.0, total_steps=6000,
-                        max_episode_steps=200, eval_every=500),
-    "InvertedPendulum-v5": dict(termination="pole_angle", threshold=1000.0, total_steps=15000,
-                                max_episode_steps=1000, eval_every=500, stop_return=1000.0),
-}
 QUICK_TASKS = ("Pendulum-v1",)
 SAC = dict(sac_hidden=256, sac_layers=2, sac_lr=3e-4, sac_batch_size=256, tau=0.005,
            gamma=0.99, init_alpha=1.0, init_steps=500)
@@ -80,7 +70,6 @@ ABLATION_AGENTS = ("MBPO, simulator as model", ENTROPY_ABLATION)
 # target (-0.05) while SAC keeps its default -|A| = -1. This ablation is MBPO with SAC's
 # target, on the simulator ablation's seeds and stop rule, so that the model's gain is not
 # mistaken for (or hidden by) a temperature choice.
-EVAL_EPISODES = 5
 
 
 def add_arguments(parser):
@@ -115,90 +104,6 @@ def agents_for(task: str, args) -> dict:
             extra=extra)
     chosen = getattr(args, "agents", None) or AGENTS
     return {label: config for label, config in every.items() if label in chosen}
-
-
-def steps_to_threshold(rows_per_seed, threshold: float):
-    """Per seed: real steps at the first evaluation with mean return >= threshold, and
-    whether it got there (if not: the run's last step, a lower bound)."""
-    return steps_to(rows_per_seed, threshold, key="eval_return")
-
-
-def _interval(a, b) -> str:
-    """The ratio of medians' 95% bootstrap interval (each agent's runs resampled on their
-    own), for the evidence: the seed-to-seed spread of the claim's ratio."""
-    if len(a) < 2 or len(b) < 2:
-        return "no interval (one run)"
-    low, high = ratio_interval(a, b, seed=0)["ci"]
-    return f"95% interval {low:.2f} to {high:.2f}"
-
-
-def _describe(steps, reached) -> str:
-    return (f"median {np.median(steps):.0f} real steps ({int(reached.sum())}/{len(reached)} "
-            f"seeds got there{'' if reached.all() else '; the others count their whole budget'})")
-
-
-SAC_MATCHES_SB3 = Rule(
-    reproduced=Test("on every task our SAC's median steps to the threshold are within "
-                    "{ratio}x of SB3's, both reaching it in most seeds",
-                    lambda m, ratio: all(t["ours_ok"] and t["sb3_ok"] and 1 / ratio <= t["ratio"] <= ratio
-                                         for t in m.values()), ratio=1.5),
-    partly=Test("on some task", lambda m, ratio: any(t["ours_ok"] and t["sb3_ok"]
-                                                    and 1 / ratio <= t["ratio"] <= ratio
-                                                    for t in m.values()), ratio=1.5))
-
-
-def _missing(reach, labels) -> str | None:
-    """The agents a claim compares that were not run (``--agents``)."""
-    gone = sorted({label for r in reach.values() for label in labels if label not in r})
-    return ", ".join(gone) or None
-
-
-def not_run(text, missing) -> dict:
-    from dyna_robot.infra.experiment import UNTESTABLE, claim
-    return claim(text, UNTESTABLE, f"not run here ({missing}; see --agents)")
-
-
-def our_sac_learns_as_sb3s(reach) -> dict:
-    text = ("(ours) The package's SAC learns as Stable-Baselines3's SAC does at the same "
-            "settings.")
-    if missing := _missing(reach, ("SAC, G = 1", "SB3 SAC, G = 1")):
-        return not_run(text, missing)
-    measured, parts = {}, []
-    for task, r in reach.items():
-        (ours, ours_hit), (sb3, sb3_hit) = r["SAC, G = 1"], r["SB3 SAC, G = 1"]
-        ratio = float(np.median(ours) / max(np.median(sb3), 1))
-        measured[task] = {"ratio": ratio, "ours_ok": ours_hit.mean() > 0.5, "sb3_ok": sb3_hit.mean() > 0.5}
-        parts.append(f"{task}: ours {_describe(ours, ours_hit)}, SB3 {_describe(sb3, sb3_hit)}, "
-                     f"ratio {ratio:.2f} ({_interval(ours, sb3)})")
-    return claim_by_rule(text, SAC_MATCHES_SB3, measured, "; ".join(parts))
-
-
-# DEVIATION (our rule; the paper gives no test): the point ratio of medians decides the
-# size of the gain, its bootstrap interval (below 1) that there is a gain beyond seed noise
-MBPO_IS_FASTER = Rule(
-    reproduced=Test("on every task MBPO's median steps to the threshold are <= 1/{factor} of "
-                    "SAC's (G = 1), the ratio's 95% interval below 1, MBPO reaching it in most seeds",
-                    lambda m, factor: all(t["mbpo_ok"] and t["ratio"] <= 1 / factor and t["below_1"]
-                                          for t in m.values()), factor=3),
-    partly=Test("on some task", lambda m, factor: any(
-        t["mbpo_ok"] and t["ratio"] <= 1 / factor and t["below_1"] for t in m.values()), factor=3))
-
-
-def mbpo_needs_fewer_real_steps(reach) -> dict:
-    text = ("MBPO reaches the threshold return in at least 3x fewer real steps than SAC "
-            "(Janner et al. 2019).")
-    if missing := _missing(reach, ("MBPO", "SAC, G = 1")):
-        return not_run(text, missing)
-    measured, parts = {}, []
-    for task, r in reach.items():
-        (mbpo, mbpo_hit), (sac, sac_hit) = r["MBPO"], r["SAC, G = 1"]
-        ratio = float(np.median(mbpo) / max(np.median(sac), 1))
-        below_1 = len(mbpo) > 1 and len(sac) > 1 and ratio_interval(mbpo, sac, seed=0)["ci"][1] < 1
-        measured[task] = {"ratio": ratio, "mbpo_ok": mbpo_hit.mean() > 0.5, "below_1": below_1}
-        g10 = f", SAC (G = 10) {_describe(*r['SAC, G = 10'])}" if "SAC, G = 10" in r else ""
-        parts.append(f"{task}: MBPO {_describe(mbpo, mbpo_hit)}, SAC (G = 1) {_describe(sac, sac_hit)}"
-                     f"{g10}; MBPO / SAC {ratio:.2f} ({_interval(mbpo, sac)})")
-    return claim_by_rule(text, MBPO_IS_FASTER, measured, "; ".join(parts))
 
 
 # MBPO's Pendulum runs of commit 51381d7, made with the ensemble's old fit rule: each fit
@@ -388,6 +293,84 @@ def plot(record, path):
             ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(0.42, 0.5))
     fig.suptitle("MBPO and SAC against SB3's SAC (median, band: min-max over seeds)", fontsize=10)
     save(fig, path)
+
+
+def _interval(a, b) -> str:
+    """The ratio of medians' 95% bootstrap interval (each agent's runs resampled on their
+    own), for the evidence: the seed-to-seed spread of the claim's ratio."""
+    if len(a) < 2 or len(b) < 2:
+        return "no interval (one run)"
+    low, high = ratio_interval(a, b, seed=0)["ci"]
+    return f"95% interval {low:.2f} to {high:.2f}"
+
+
+def _describe(steps, reached) -> str:
+    return (f"median {np.median(steps):.0f} real steps ({int(reached.sum())}/{len(reached)} "
+            f"seeds got there{'' if reached.all() else '; the others count their whole budget'})")
+
+
+SAC_MATCHES_SB3 = Rule(
+    reproduced=Test("on every task our SAC's median steps to the threshold are within "
+                    "{ratio}x of SB3's, both reaching it in most seeds",
+                    lambda m, ratio: all(t["ours_ok"] and t["sb3_ok"] and 1 / ratio <= t["ratio"] <= ratio
+                                         for t in m.values()), ratio=1.5),
+    partly=Test("on some task", lambda m, ratio: any(t["ours_ok"] and t["sb3_ok"]
+                                                    and 1 / ratio <= t["ratio"] <= ratio
+                                                    for t in m.values()), ratio=1.5))
+
+
+def _missing(reach, labels) -> str | None:
+    """The agents a claim compares that were not run (``--agents``)."""
+    gone = sorted({label for r in reach.values() for label in labels if label not in r})
+    return ", ".join(gone) or None
+
+
+def not_run(text, missing) -> dict:
+    from dyna_robot.infra.experiment import UNTESTABLE, claim
+    return claim(text, UNTESTABLE, f"not run here ({missing}; see --agents)")
+
+
+def our_sac_learns_as_sb3s(reach) -> dict:
+    text = ("(ours) The package's SAC learns as Stable-Baselines3's SAC does at the same "
+            "settings.")
+    if missing := _missing(reach, ("SAC, G = 1", "SB3 SAC, G = 1")):
+        return not_run(text, missing)
+    measured, parts = {}, []
+    for task, r in reach.items():
+        (ours, ours_hit), (sb3, sb3_hit) = r["SAC, G = 1"], r["SB3 SAC, G = 1"]
+        ratio = float(np.median(ours) / max(np.median(sb3), 1))
+        measured[task] = {"ratio": ratio, "ours_ok": ours_hit.mean() > 0.5, "sb3_ok": sb3_hit.mean() > 0.5}
+        parts.append(f"{task}: ours {_describe(ours, ours_hit)}, SB3 {_describe(sb3, sb3_hit)}, "
+                     f"ratio {ratio:.2f} ({_interval(ours, sb3)})")
+    return claim_by_rule(text, SAC_MATCHES_SB3, measured, "; ".join(parts))
+
+
+# DEVIATION (our rule; the paper gives no test): the point ratio of medians decides the
+# size of the gain, its bootstrap interval (below 1) that there is a gain beyond seed noise
+MBPO_IS_FASTER = Rule(
+    reproduced=Test("on every task MBPO's median steps to the threshold are <= 1/{factor} of "
+                    "SAC's (G = 1), the ratio's 95% interval below 1, MBPO reaching it in most seeds",
+                    lambda m, factor: all(t["mbpo_ok"] and t["ratio"] <= 1 / factor and t["below_1"]
+                                          for t in m.values()), factor=3),
+    partly=Test("on some task", lambda m, factor: any(
+        t["mbpo_ok"] and t["ratio"] <= 1 / factor and t["below_1"] for t in m.values()), factor=3))
+
+
+def mbpo_needs_fewer_real_steps(reach) -> dict:
+    text = ("MBPO reaches the threshold return in at least 3x fewer real steps than SAC "
+            "(Janner et al. 2019).")
+    if missing := _missing(reach, ("MBPO", "SAC, G = 1")):
+        return not_run(text, missing)
+    measured, parts = {}, []
+    for task, r in reach.items():
+        (mbpo, mbpo_hit), (sac, sac_hit) = r["MBPO"], r["SAC, G = 1"]
+        ratio = float(np.median(mbpo) / max(np.median(sac), 1))
+        below_1 = len(mbpo) > 1 and len(sac) > 1 and ratio_interval(mbpo, sac, seed=0)["ci"][1] < 1
+        measured[task] = {"ratio": ratio, "mbpo_ok": mbpo_hit.mean() > 0.5, "below_1": below_1}
+        g10 = f", SAC (G = 10) {_describe(*r['SAC, G = 10'])}" if "SAC, G = 10" in r else ""
+        parts.append(f"{task}: MBPO {_describe(mbpo, mbpo_hit)}, SAC (G = 1) {_describe(sac, sac_hit)}"
+                     f"{g10}; MBPO / SAC {ratio:.2f} ({_interval(mbpo, sac)})")
+    return claim_by_rule(text, MBPO_IS_FASTER, measured, "; ".join(parts))
 
 
 EXPERIMENT = Experiment(

@@ -20,19 +20,14 @@ import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.stats.paired import describe, paired_difference
-from dyna_robot.infra.rules import Rule, Test, claim_by_rule, sized
-from dyna_robot.mpc import MPCConfig
-from dyna_robot.mpc.run import QUICK
+from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.analysis.curves import columns, curve, rows_of, timing_of
+from dyna_robot.infra.mpc_horizons import horizon_configs
 from dyna_robot.infra.robot_runs import run_agents, seeds_of
 from dyna_robot.analysis.over_seeds import iqm, success_auc, summary
-from dyna_robot.robot.evaluation_protocol import SEEDS, protocol_settings
+from dyna_robot.robot.evaluation_protocol import SEEDS
 from dyna_robot.infra.plotting import PALETTE, save, subplots
 from dyna_robot.infra.sweep import add_sweep_arguments
-
-HORIZONS = (1, 5, 10, 20, 50)
-# (its evaluation trials are the protocol's 20; they were 5 before the protocol)
-MPC = dict(planner="cem", model_hidden=64, model_layers=3)
 
 
 def add_arguments(parser):
@@ -43,59 +38,6 @@ def add_arguments(parser):
     add_sweep_arguments(parser)
 
 
-# -- the claim, with its rule ---------------------------------------------------------------
-
-# "Reproduced" needs effects beyond seed noise (the verdict rules): the
-# settings share their seeds, so each comparison is a paired difference of the areas
-# under the success curves, with a paired-seed majority and a bootstrap interval that
-# excludes 0 (``stats.paired``). Made paired before the protocol run (the old rule
-# compared the IQMs alone). "At least as good as every plain horizon": not worse than the
-# best plain one beyond noise.
-LONG_WORSE_SHORT_BOOTSTRAP_BETTER = Rule(
-    reproduced=Test("the longest horizon is worse than the best plain one beyond seed noise, and the "
-                    "shortest horizon above 1 with V beats the longest beyond noise and is not worse "
-                    "than the best plain one beyond noise",
-                    lambda m: m["long_worse"] and m["short_v_good"]),
-    partly=Test("one of the two", lambda m: m["long_worse"] or m["short_v_good"]),
-    untestable=Test("a single seed (no paired interval)", lambda m: m["single"]))
-
-
-def _below(diff) -> bool:
-    """a < b beyond noise, for diff = a - b."""
-    return diff["lower"] > 0.5 and diff["ci"][1] < 0
-
-
-def _above(diff) -> bool:
-    return diff["higher"] > 0.5 and diff["ci"][0] > 0
-
-
-def a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, seed) -> dict:
-    """Long horizons plan on compounding error; a short one with a bootstrap does better.
-    ``mean_success``: each setting's area under the success curve per seed (the seeds in
-    the same order); ``score``: their IQMs."""
-    plain = {k: score[f"k = {k}"] for k in horizons}
-    best_plain = max(plain, key=plain.get)
-    short = min(horizons[1:], key=lambda k: k)  # the shortest non-trivial horizon
-    longest, short_v, best = (mean_success[f"k = {horizons[-1]}"], mean_success[f"k = {short}, V"],
-                              mean_success[f"k = {best_plain}"])
-    evidence = "; ".join(f"{label}: mean success over the run (IQM over seeds) {value:.2f}"
-                         for label, value in score.items())
-    single = len(longest) < 2
-    measured = {"single": single, "long_worse": False, "short_v_good": False}
-    if not single:
-        long_vs_best = paired_difference(longest, best, seed)
-        v_vs_long, v_vs_best = paired_difference(short_v, longest, seed), paired_difference(short_v, best, seed)
-        measured.update(long_worse=horizons[-1] != best_plain and _below(long_vs_best),
-                        short_v_good=_above(v_vs_long) and not _below(v_vs_best))
-        evidence += (f"; k = {horizons[-1]} against the best plain k = {best_plain}: {describe(long_vs_best)}; "
-                     f"k = {short} with V against k = {horizons[-1]}: {describe(v_vs_long)}; against "
-                     f"k = {best_plain}: {describe(v_vs_best)}")
-    return claim_by_rule(
-        "Long horizons plan on compounding model error; a short horizon with a value "
-        "bootstrap does better.", LONG_WORSE_SHORT_BOOTSTRAP_BETTER, measured,
-        f"{evidence}; best plain horizon k = {best_plain}; the shortest horizon above 1: k = {short}")
-
-
 def bootstrap_effect(mean_success, horizons, seed) -> dict:
     """What the value bootstrap does at each horizon, a measurement beside the claim (not
     a rule): V minus plain, paired over the shared seeds; empty for a single seed."""
@@ -103,18 +45,6 @@ def bootstrap_effect(mean_success, horizons, seed) -> dict:
         return {}
     return {f"k = {k}": paired_difference(mean_success[f"k = {k}, V"], mean_success[f"k = {k}"], seed)
             for k in horizons}
-
-
-def horizon_configs(args) -> tuple[dict, dict]:
-    """The run settings shared by every setting, and each setting's ``MPCConfig`` by its
-    label ("k = 5", "k = 5, V"): what the runs are (``mpc_value_error`` reuses them)."""
-    base = {**MPC, **sized(args, quick=dict(QUICK, total_steps=150), full={}),
-            **protocol_settings(args.quick), "device": args.device}
-    horizons = sized(args, quick=(1, 5), full=HORIZONS)
-    base["total_steps"] = args.steps if args.steps is not None else (base.get("total_steps") or 2000)
-    configs = {f"k = {k}{', V' if v else ''}": MPCConfig(**{**base, "horizon": k, "value_bootstrap": v})
-               for k in horizons for v in (False, True)}
-    return base, configs
 
 
 def run(args) -> dict:
@@ -169,6 +99,59 @@ def plot(record, path):
     ax.legend()
     ax.set_title("Without bootstrap, by horizon (mean over seeds)", fontsize=9)
     save(fig, path)
+
+
+# -- the claim, with its rule ---------------------------------------------------------------
+
+# "Reproduced" needs effects beyond seed noise (the verdict rules): the
+# settings share their seeds, so each comparison is a paired difference of the areas
+# under the success curves, with a paired-seed majority and a bootstrap interval that
+# excludes 0 (``stats.paired``). Made paired before the protocol run (the old rule
+# compared the IQMs alone). "At least as good as every plain horizon": not worse than the
+# best plain one beyond noise.
+LONG_WORSE_SHORT_BOOTSTRAP_BETTER = Rule(
+    reproduced=Test("the longest horizon is worse than the best plain one beyond seed noise, and the "
+                    "shortest horizon above 1 with V beats the longest beyond noise and is not worse "
+                    "than the best plain one beyond noise",
+                    lambda m: m["long_worse"] and m["short_v_good"]),
+    partly=Test("one of the two", lambda m: m["long_worse"] or m["short_v_good"]),
+    untestable=Test("a single seed (no paired interval)", lambda m: m["single"]))
+
+
+def _below(diff) -> bool:
+    """a < b beyond noise, for diff = a - b."""
+    return diff["lower"] > 0.5 and diff["ci"][1] < 0
+
+
+def _above(diff) -> bool:
+    return diff["higher"] > 0.5 and diff["ci"][0] > 0
+
+
+def a_short_bootstrapped_horizon_does_better(mean_success, score, horizons, seed) -> dict:
+    """Long horizons plan on compounding error; a short one with a bootstrap does better.
+    ``mean_success``: each setting's area under the success curve per seed (the seeds in
+    the same order); ``score``: their IQMs."""
+    plain = {k: score[f"k = {k}"] for k in horizons}
+    best_plain = max(plain, key=plain.get)
+    short = min(horizons[1:], key=lambda k: k)  # the shortest non-trivial horizon
+    longest, short_v, best = (mean_success[f"k = {horizons[-1]}"], mean_success[f"k = {short}, V"],
+                              mean_success[f"k = {best_plain}"])
+    evidence = "; ".join(f"{label}: mean success over the run (IQM over seeds) {value:.2f}"
+                         for label, value in score.items())
+    single = len(longest) < 2
+    measured = {"single": single, "long_worse": False, "short_v_good": False}
+    if not single:
+        long_vs_best = paired_difference(longest, best, seed)
+        v_vs_long, v_vs_best = paired_difference(short_v, longest, seed), paired_difference(short_v, best, seed)
+        measured.update(long_worse=horizons[-1] != best_plain and _below(long_vs_best),
+                        short_v_good=_above(v_vs_long) and not _below(v_vs_best))
+        evidence += (f"; k = {horizons[-1]} against the best plain k = {best_plain}: {describe(long_vs_best)}; "
+                     f"k = {short} with V against k = {horizons[-1]}: {describe(v_vs_long)}; against "
+                     f"k = {best_plain}: {describe(v_vs_best)}")
+    return claim_by_rule(
+        "Long horizons plan on compounding model error; a short horizon with a value "
+        "bootstrap does better.", LONG_WORSE_SHORT_BOOTSTRAP_BETTER, measured,
+        f"{evidence}; best plain horizon k = {best_plain}; the shortest horizon above 1: k = {short}")
 
 
 EXPERIMENT = Experiment(

@@ -33,7 +33,7 @@ import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, main
 from dyna_robot.infra.plotting import PALETTE, save, subplots
-from dyna_robot.infra.registry import experiment_module
+from dyna_robot.infra.mbpo_comparison import SAC_1, agents
 from dyna_robot.infra.rules import Rule, Test, claim_by_rule
 from dyna_robot.infra.sweep import add_sweep_arguments, load_records
 from dyna_robot.analysis.collapse import COLLAPSE_BELOW, collapse_of
@@ -41,8 +41,7 @@ from dyna_robot.analysis.failures import NEAR_G, failure_summary
 from dyna_robot.infra.robot_runs import finished_runs_dir, run_agents, run_dir_of, seeds_of
 from dyna_robot.robot.evaluation_protocol import SAC_SEED_FACTOR, SEEDS, THRESHOLD
 
-BASE = experiment_module("mbpo_robot")
-AGENT = BASE.SAC_1
+AGENT = SAC_1
 # DEVIATION (our rule): "one place" = the most common end cell of the failed trials holds
 # at least half of them; a claim holds when it holds in a majority of the falls
 ONE_PLACE = 0.5
@@ -103,29 +102,9 @@ def at_the_fall(args, seed: int, rows: list[dict]) -> dict | None:
             "push_at": float(np.median([t["end_push"] for t in by_step[steps[i]] if not t["success"]] or [np.nan]))}
 
 
-ATTRACTOR = Rule(
-    reproduced=Test("in a majority of the falls the most common end cell holds at least "
-                    "{share:.0%} of the failed trials", lambda m, share: m["one_place"] > m["falls"] / 2,
-                    share=ONE_PLACE),
-    partly=Test("in some falls", lambda m: m["one_place"] > 0),
-    untestable=Test("no run fell", lambda m: m["falls"] == 0))
-
-NEXT_TO_G = Rule(
-    reproduced=Test("in a majority of the falls at least half of the failed trials end within "
-                    "{near:.0f} cell of G", lambda m, near: m["near_g"] > m["falls"] / 2, near=NEAR_G),
-    partly=Test("in some falls", lambda m: m["near_g"] > 0),
-    untestable=Test("no run fell", lambda m: m["falls"] == 0))
-
-OVER_VALUED = Rule(
-    reproduced=Test("in a majority of the falls the critic's median Q at the failed ends exceeds the "
-                    "median of the most a trial from there can return", lambda m: m["over"] > m["falls"] / 2),
-    partly=Test("in some falls", lambda m: m["over"] > 0),
-    untestable=Test("no run fell", lambda m: m["falls"] == 0))
-
-
 def run(args) -> dict:
     seeds = seeds_of(args, full=SEEDS, times=SAC_SEED_FACTOR)
-    config = BASE.agents(args)[AGENT]
+    config = agents(args)[AGENT]
     config = type(config).from_dict({**config.to_dict(), "log_trials": True})
     rows = run_agents("robot_collapse", {AGENT: config}, seeds, args, args.quick)[AGENT]
     falls = [f for f in (at_the_fall(args, s, r) for s, r in zip(seeds, rows)) if f is not None]
@@ -193,6 +172,26 @@ def plot(record, path):
     if record["series"]["falls"]:
         ax.legend(fontsize=7)
     save(fig, path)
+
+
+ATTRACTOR = Rule(
+    reproduced=Test("in a majority of the falls the most common end cell holds at least "
+                    "{share:.0%} of the failed trials", lambda m, share: m["one_place"] > m["falls"] / 2,
+                    share=ONE_PLACE),
+    partly=Test("in some falls", lambda m: m["one_place"] > 0),
+    untestable=Test("no run fell", lambda m: m["falls"] == 0))
+
+NEXT_TO_G = Rule(
+    reproduced=Test("in a majority of the falls at least half of the failed trials end within "
+                    "{near:.0f} cell of G", lambda m, near: m["near_g"] > m["falls"] / 2, near=NEAR_G),
+    partly=Test("in some falls", lambda m: m["near_g"] > 0),
+    untestable=Test("no run fell", lambda m: m["falls"] == 0))
+
+OVER_VALUED = Rule(
+    reproduced=Test("in a majority of the falls the critic's median Q at the failed ends exceeds the "
+                    "median of the most a trial from there can return", lambda m: m["over"] > m["falls"] / 2),
+    partly=Test("in some falls", lambda m: m["over"] > 0),
+    untestable=Test("no run fell", lambda m: m["falls"] == 0))
 
 
 EXPERIMENT = Experiment(

@@ -44,9 +44,9 @@ import math
 import numpy as np
 
 from dyna_robot.infra.experiment import Experiment, Progress, main
-from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.rules import Rule, above, all_of, any_of, claim_by_rule, sized_arg
-from dyna_robot.report.agents import tabular_dyna_q
+from dyna_robot.report.agents import (FIG_3_BETA, FIG_3_GAMMA, FIG_3_PLANNING_STEPS, FIG_3_TEMPERATURE,
+                                     tabular_dyna_q)
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
 from dyna_robot.report.policies import Boltzmann, Greedy
 from dyna_robot.report.run_by_trial import run_trials
@@ -57,9 +57,8 @@ from dyna_robot.stats.paired import describe as describe_paired, paired_differen
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
 # -- settings: the Fig. 3 agent, imported from its script ----------------------------------
-FIG_3 = experiment_module("fig_3_lookup_table")
-GAMMA, BETA, TEMPERATURE = FIG_3.GAMMA, FIG_3.BETA, FIG_3.TEMPERATURE
-N_PLANNING = max(FIG_3.PLANNING_STEPS)  # N = 50, Fig. 3's largest
+GAMMA, BETA, TEMPERATURE = FIG_3_GAMMA, FIG_3_BETA, FIG_3_TEMPERATURE
+N_PLANNING = max(FIG_3_PLANNING_STEPS)  # N = 50, Fig. 3's largest
 POLICIES = {"Boltzmann": Boltzmann(TEMPERATURE), "greedy": Greedy()}
 # DEVIATION: a cap on a trial's real steps, so that a greedy run caught in a loop still ends;
 # far above a random walk's ~890 steps from S, so trial 1 (a random walk) is never cut

@@ -12,6 +12,13 @@ from .neural_q import NeuralQ
 from .table_model import PerfectModel, TableModel
 from .tabular import TabularQ
 
+# The Fig. 3 agent's settings (``experiments/fig_3_lookup_table.py``; ``sec_1_policy.py``
+# runs the same agent). DEVIATION: the report gives none of these for Fig. 3. gamma = 0.9 is
+# its only gamma (§5); temperature 0.05 is ours (the printed formula, temperature 1, learns
+# little); N in {0, 5, 50} as Sutton & Barto's Fig. 8.2.
+FIG_3_PLANNING_STEPS = (0, 5, 50)
+FIG_3_GAMMA, FIG_3_BETA, FIG_3_TEMPERATURE = 0.9, 0.5, 0.05
+
 
 def tabular_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
                    rng: np.random.Generator, model: str = "table",
