@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import backprop_kernel
+from . import backprop_kernel, backprop_two_layers
 
 INIT_RANGE = 0.5  # DEVIATION: initial weights uniform in [-INIT_RANGE, INIT_RANGE]
 # the sigmoid units' function: tanh (the package's), or the logistic sigmoid
@@ -227,7 +227,8 @@ class BackpropNetwork:
     # -- learning -------------------------------------------------------------------
     def train_sequence(self, x: np.ndarray, targets: np.ndarray, active=None) -> np.ndarray:
         """Every lane's patterns, one backpropagation step each, in order (the compiled
-        kernel ``backprop_kernel.train_sequence``: the maths of ``train_pattern_numpy``);
+        kernel ``backprop_kernel.train_sequence``, or ``backprop_two_layers``' for one
+        hidden layer: the maths of ``train_pattern_numpy``);
         returns E per lane and pattern (0 where skipped).
 
         ``x`` has shape (lanes, patterns, inputs), ``targets`` (lanes, patterns, outputs);
@@ -238,8 +239,8 @@ class BackpropNetwork:
         active = (np.ones(x.shape[:2], dtype=bool) if active is None
                   else np.ascontiguousarray(np.broadcast_to(active, x.shape[:2]), dtype=bool))
         errors = np.zeros(x.shape[:2])
-        backprop_kernel.train_sequence(*self._kernel_arrays(), x, targets, active, errors,
-                                       self._logistic_lanes())
+        self._training_kernel().train_sequence(*self._kernel_arrays(), x, targets, active,
+                                               errors, self._logistic_lanes())
         return errors
 
     def train_lanes(self, lanes, x: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -254,8 +255,8 @@ class BackpropNetwork:
             raise ValueError(f"need one pattern of {self.sizes[0]} inputs and {self.sizes[-1]} "
                              f"targets per listed lane, got {x.shape[1:]}, {targets.shape[1:]}")
         errors = np.zeros((len(lanes), 1))
-        backprop_kernel.train_lanes(*self._kernel_arrays(), lanes, x, targets, errors,
-                                    self._logistic_lanes())
+        self._training_kernel().train_lanes(*self._kernel_arrays(), lanes, x, targets,
+                                            errors, self._logistic_lanes())
         return errors[:, 0]
 
     def outputs_of(self, lanes, x: np.ndarray) -> np.ndarray:
@@ -274,7 +275,8 @@ class BackpropNetwork:
 
     def train_until(self, x: np.ndarray, targets: np.ndarray, lengths, *, max_cycles: int,
                     criterion: float, patience: int | None = None, min_gain: float = 0.0):
-        """§4's cyclic training, compiled (``backprop_kernel.train_until``): lane ``l``'s
+        """§4's cyclic training, compiled (``backprop_kernel.train_until``; for one hidden
+        layer ``backprop_two_layers``', the same numbers): lane ``l``'s
         first ``lengths[l]`` patterns, shown in order cycle after cycle, until its training
         miss (a pattern is a miss when any output is on the wrong side of the unit's
         midpoint: 0 for tanh, the report's rounding to plus or minus 1; 0.5 for logistic
@@ -304,10 +306,10 @@ class BackpropNetwork:
         check_x, check_targets, check_counts = _distinct_patterns(x, targets, lengths)
         cycles = np.zeros(self.n_lanes, dtype=np.int64)
         stopped = np.full(self.n_lanes, backprop_kernel.CAP, dtype=np.int64)
-        backprop_kernel.train_until(*self._kernel_arrays(), x, targets, active, check_x,
-                                    check_targets, check_counts, int(max_cycles),
-                                    float(criterion), int(patience or 0), float(min_gain),
-                                    cycles, stopped, self._logistic_lanes())
+        self._training_kernel().train_until(
+            *self._kernel_arrays(), x, targets, active, check_x, check_targets, check_counts,
+            int(max_cycles), float(criterion), int(patience or 0), float(min_gain), cycles,
+            stopped, self._logistic_lanes())
         return cycles, stopped
 
     def _checked(self, x, targets):
@@ -344,6 +346,12 @@ class BackpropNetwork:
         learned = self.weights + self.biases + self.weight_steps + self.bias_steps
         self._kernel_cache = (arrays, list(map(id, learned)), learned)
         return arrays
+
+    def _training_kernel(self):
+        """The compiled training loops for this network: ``backprop_two_layers`` (written
+        out for one hidden layer, the same numbers bit for bit, faster) or the generic
+        ``backprop_kernel`` for deeper networks."""
+        return backprop_two_layers if self.n_layers == 2 else backprop_kernel
 
     def _logistic_lanes(self) -> np.ndarray:
         """(lanes,) bool, contiguous: which lanes' sigmoid units are logistic (kernels')."""
