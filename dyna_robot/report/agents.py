@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .boltzmann_model import BoltzmannWorldModel
 from .neural_model import NeuralWorldModel
 from .neural_q import NeuralQ
 from .table_model import PerfectModel, TableModel
@@ -71,18 +72,30 @@ def table_model_neural_q(world, n_lanes: int, *, policy, gamma: float, rng: np.r
                       network_q=dict(hidden=hidden, eta=eta, momentum=momentum, inputs=inputs))
 
 
-MODELS = ("table", "perfect", "network")
+def boltzmann_model_dyna_q(world, n_lanes: int, *, policy, gain, gamma: float,
+                           rng: np.random.Generator, **machine):
+    """Lookup-table Q-hat with the Boltzmann-machine world model of report §6's future
+    work (``boltzmann_model.BoltzmannWorldModel``; ``machine``: its keyword arguments).
+    Like the §4 network it learns between trials: run it with ``planning="after_trial"``.
+    Returns ``(model, learner)`` for ``run_dyna`` / ``run_by_trial.run_trials``."""
+    return dyna_agent(world, n_lanes, model="boltzmann", learner="table", rng=rng, policy=policy,
+                      gamma=gamma, gain=gain, boltzmann_model=machine)
+
+
+MODELS = ("table", "perfect", "network", "boltzmann")
 LEARNERS = ("table", "network")
 
 
 def dyna_agent(world, n_lanes: int, *, model: str, learner: str, rng: np.random.Generator,
                policy, gamma: float, gain=None, start: str = "visited_state",
-               network_model: dict | None = None, network_q: dict | None = None):
+               network_model: dict | None = None, network_q: dict | None = None,
+               boltzmann_model: dict | None = None):
     """Any world model with any Q-hat: the four agents of the table-against-network
     comparison are ``dyna_agent(model=m, learner=l)`` for m, l in table/network.
 
     ``gain`` is the lookup table's beta (``tabular.ConstantGain``); ``network_model`` and
-    ``network_q`` are keyword arguments of ``NeuralWorldModel`` and ``NeuralQ``.
+    ``network_q`` are keyword arguments of ``NeuralWorldModel`` and ``NeuralQ``,
+    ``boltzmann_model`` of ``BoltzmannWorldModel`` (report §6's future work).
     """
     if model not in MODELS or learner not in LEARNERS:
         raise ValueError(f"model must be one of {MODELS} and learner one of {LEARNERS}, "
@@ -96,6 +109,8 @@ def dyna_agent(world, n_lanes: int, *, model: str, learner: str, rng: np.random.
         q = NeuralQ(world, n_lanes, rng, policy=policy, gamma=gamma, **(network_q or {}))
     if model == "network":
         m = NeuralWorldModel(world, n_lanes, rng, **(network_model or {}))
+    elif model == "boltzmann":
+        m = BoltzmannWorldModel(world, n_lanes, rng, **(boltzmann_model or {}))
     elif model == "perfect":
         m = PerfectModel(world, n_lanes, start="any_state")
     else:
