@@ -178,11 +178,16 @@ class BoltzmannWorldModel(WorldModel):
         r2, c2 = rows[:, None] + moves[None, :, 0], cols[:, None] + moves[None, :, 1]
         inside = (r2 >= 0) & (r2 < self.n_rows) & (c2 >= 0) & (c2 < self.n_cols)
         self._outcome = np.where(inside, r2 * self.n_cols + c2, states[:, None])
+        # the move from each cell to each cell: -1 where no single move goes (STAY last, so
+        # a cell's move to itself is STAY even where a move off the grid also stays)
+        self._move_table = np.full((world.n_states, world.n_states), -1, dtype=np.intp)
+        for k in range(N_MOVES):
+            self._move_table[states, self._outcome[:, k]] = k
         self.starts = HypotheticalStarts(L, world.n_states, self.n_actions, start,
                                          world.nonterminal_states)
         # the stored real transitions (x, a, move), per lane, and the current trial's
         self._stored = [np.zeros((0, 3), dtype=np.intp) for _ in range(L)]
-        self._trial = [[] for _ in range(L)]
+        self._steps_of_trial = []  # per real step: (lane, x, a, move, r, x') rows
         # how often each outcome (CONFIGS' order) followed each pair, per lane
         self.outcomes = np.zeros((L, world.n_states, self.n_actions, N_MOVES))
         # DEVIATION: the reward is no unit of the machine. A goal-reward unit, tried, came
@@ -197,11 +202,7 @@ class BoltzmannWorldModel(WorldModel):
     # -- the codes ----------------------------------------------------------------------
     def _move_of(self, states, next_states) -> np.ndarray:
         """Which of the five moves took ``states`` to ``next_states``."""
-        d_row = next_states // self.n_cols - states // self.n_cols
-        d_col = next_states % self.n_cols - states % self.n_cols
-        move = np.full(np.shape(states), -1, dtype=np.intp)
-        for k, (dr, dc) in enumerate(np.vstack([MOVES, [0, 0]])):
-            move[(d_row == dr) & (d_col == dc)] = k
+        move = self._move_table[states, next_states]
         if (move < 0).any():
             raise ValueError("a transition moved more than one cell: not a move of the grid world")
         return move
@@ -216,18 +217,20 @@ class BoltzmannWorldModel(WorldModel):
         lanes, states, actions = (np.asarray(v, dtype=np.intp) for v in (lanes, states, actions))
         next_states, rewards = np.asarray(next_states, dtype=np.intp), np.asarray(rewards, dtype=float)
         move = self._move_of(states, next_states)
-        for i, lane in enumerate(lanes.tolist()):
-            self._trial[lane].append((states[i], actions[i], move[i], rewards[i], next_states[i]))
+        self._steps_of_trial.append(np.stack([lanes, states, actions, move, rewards, next_states], axis=1))
         moved = move != STAY  # the reward of entering a cell, remembered
         self.entry_reward[lanes[moved], next_states[moved]] = rewards[moved]
         self.starts.observe(lanes, states, actions)
 
     def end_trial(self, lanes) -> None:
-        """The trial ended for ``lanes``: store its transitions and train on all stored (CD-k)."""
+        """The trial ended for ``lanes``: store its transitions and train on all stored."""
         lanes = np.asarray(lanes, dtype=np.intp)
+        steps = np.concatenate(self._steps_of_trial) if self._steps_of_trial else np.zeros((0, 6))
+        ending = np.isin(steps[:, 0], lanes)
+        self._steps_of_trial = [steps[~ending]] if (~ending).any() else []  # other lanes' trials go on
+        steps = steps[ending]
         for lane in lanes.tolist():
-            rows = np.array(self._trial[lane], dtype=float).reshape(-1, 5)
-            self._trial[lane] = []
+            rows = steps[steps[:, 0] == lane, 1:]  # in the order they happened
             self.last_trial_rows[lane] = rows[:, [0, 1, 3, 4]]
             new = rows[:, :3].astype(np.intp)
             self._stored[lane] = np.concatenate([self._stored[lane], new])
