@@ -53,7 +53,7 @@ TABLE = "counting lookup table"
 PERFECT = "perfect model (the world itself)"
 # DEVIATION: the machine's settings are ours (the report built none); see BoltzmannWorldModel
 MACHINE_SETTINGS = dict(hidden=16, learning="exact", gibbs_steps=10, learning_rate=0.05,
-                        momentum=0.9, updates_per_trial=100, init_std=0.3)
+                        momentum=0.9, updates_per_trial=50, init_std=0.3)
 # DEVIATION: Gibbs samples per visited pair in the check that the samples follow the
 # machine's distribution (ours)
 GIBBS_CHECK_SAMPLES = 50
