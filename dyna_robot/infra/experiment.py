@@ -68,7 +68,8 @@ class Experiment:
     # (and optionally "timing", machine-dependent times, "ablations", diagnoses, and
     # "sensitivity", the measures under the choices the report leaves open)
     plot: Callable[[dict, Path], None]
-    # "report": part of `dyna-robot reproduce`; "robot", "sensitivity": by name or --all
+    # "report": part of `dyna-robot reproduce`; "robot", "sensitivity", "future" (what
+    # report §6 names as future work): by name or --all
     group: str = "report"
     add_arguments: Callable[[argparse.ArgumentParser], None] | None = None
     minutes: float = 1.0  # rough full-scale runtime on a laptop, for `dyna-robot list`

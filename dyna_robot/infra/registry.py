@@ -22,7 +22,9 @@ ORDER = ("fig_1_dyna_architecture", "fig_2_world", "fig_3_lookup_table", "sec_1_
          "fig_4_8_momentum", "sec_4_2_hidden_layers", "sec_4_2_sample_size",
          "sec_4_2_noisy_samples",
          "sec_4_3_neural_dyna", "fig_4_10_path_length_vs_p", "fig_4_11_policy_maps",
-         "sec_4_3_model_errors", "sec_5_neural_q", "sec_5_neural_q_settings", "table_vs_network", "mpc_grid",
+         "sec_4_3_model_errors", "sec_5_neural_q", "sec_5_neural_q_settings", "table_vs_network",
+         # the future-work group: what report §6 names and never built (outside `reproduce`)
+         "sec_6_boltzmann_world_model", "mpc_grid",
          "robot_world", "robot_tabular_dyna", "mbpo_benchmarks", "mbpo_robot", "mbpo_robot_sparse", "robot_collapse", "mbpo_rollout_length",
          "model_error_compounding", "mpc_robot", "mpc_horizon", "mpc_value_error", "dreamer_robot",
          "dreamer_imagination", "dreamer_pendulum",

@@ -39,10 +39,15 @@ README = REPO_ROOT / "README.md"
 DEVIATIONS = FIGURES_DIR / "DEVIATIONS.md"
 RESULTS_START = "<!-- results: written by `dyna-robot report` from figures/*.json; do not edit -->"
 RESULTS_END = "<!-- end of results -->"
-GROUPS = {"report": "The report's experiments", "robot": "The robot experiments",
-          "sensitivity": "The sensitivity experiments", "other": "Other records"}
+# in the order of the page: the registry's order (``registry.ORDER``) puts report §6's
+# future work right after the report's own experiments
+GROUPS = {"report": "The report's experiments",
+          "future": "The future-work experiments",
+          "robot": "The robot experiments", "sensitivity": "The sensitivity experiments",
+          "other": "Other records"}
 EVERY = {"report": "every report experiment", "robot": "every robot experiment",
-         "sensitivity": "every sensitivity experiment"}
+         "sensitivity": "every sensitivity experiment",
+         "future": "every future-work experiment"}
 KEEP = "\x1f"  # a space that ``wrap`` does not break at
 ROLE_WORDS = {"sanity check": "sanity check, not counted in the verdict",
               "structural check": "structural check, not counted in the verdict",
