@@ -7,12 +7,12 @@ probabilities, such as a Boltzmann Machine, to model the world." (report §6)
 The random world of §4.3 (P = 0.8: the chosen action is applied with probability P, else
 one of the other three) is such a Markov process. Built here: a conditional restricted
 Boltzmann machine (``dyna_robot/report/boltzmann_model.py``): conditioned on the binary
-(x, a) code of §4.1 representation 3, stochastic binary hidden units, the outcome (which
-of five moves, and the goal reward) as visible units; trained by CD-1 on the stored real
-transitions after each trial; each hypothetical experience a Gibbs-sampled outcome. It is
-the world model of the §4 system (lookup-table Q-hat, the §4 schedule: real trial, train,
-plan), in the one Dyna loop, beside the report's network (rep. 4, 5 hidden, each sample
-shown once), with the same Q-hat, policy, gain and planning budget
+(x, a) code of §4.1 representation 3, stochastic binary hidden units, which of five moves
+the robot made as visible units; trained by the Boltzmann machine learning rule on the
+stored real transitions after each trial; each hypothetical experience a Gibbs-sampled
+outcome. It is the world model of the §4 system (lookup-table Q-hat, the §4 schedule:
+real trial, train, plan), in the one Dyna loop, beside the report's network (rep. 4, 5
+hidden, each sample shown once), with the same Q-hat, policy and planning budget
 (``dyna_robot/report/neural_dyna.py``).
 
 Measured, on paired runs (run i of each agent starts from the same draws):
@@ -23,9 +23,11 @@ Measured, on paired runs (run i of each agent starts from the same draws):
     network trained on the same transitions (it gives one next state, so its distribution
     is a point mass) and for the counting lookup table of the same transitions;
 (b) the steps per trial of the Dyna agent with the machine against the agent with the
-    report's network, in the P = 0.8 world.
-The report ran neither, so every claim is "future work, built"; what we measured, and our
-checks on it, are in the evidence with their 95% intervals over runs.
+    report's network, in the P = 0.8 world, each with the gain sequence of eq. (1);
+(c) the same two agents with the §4 agent's constant gain beta = 0.5, under which a
+    sampled rare outcome can trap the near-greedy policy.
+The report ran none of these, so every claim is "future work, built"; what we measured,
+and our checks on it, are in the evidence with their 95% intervals over runs.
 """
 
 from __future__ import annotations
@@ -34,14 +36,14 @@ import numpy as np
 
 from dyna_robot.infra.experiment import FUTURE_WORK, Experiment, Progress, claim, main
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
-from dyna_robot.infra.rules import all_of, below, sized_arg
-from dyna_robot.report.agents import boltzmann_model_dyna_q, tabular_dyna_q
+from dyna_robot.infra.rules import above, all_of, below, sized_arg
+from dyna_robot.report.agents import boltzmann_model_dyna_q, neural_model_dyna_q
 from dyna_robot.report.neural_dyna import (BETA, GAMMA, MAX_STEPS, N_PLANNING, POLICY,
-                                           REPORT_NETWORK, build_agent)
+                                           REPORT_NETWORK)
 from dyna_robot.report.neural_model import NeuralWorldModel
 from dyna_robot.report.run_by_trial import run_trials
 from dyna_robot.report.table_model import TableModel
-from dyna_robot.report.tabular import ConstantGain
+from dyna_robot.report.tabular import ConstantGain, VisitGain
 from dyna_robot.stats import intervals
 from dyna_robot.stats.paired import describe, paired_difference
 from dyna_robot.worlds import GridWorld
@@ -50,7 +52,6 @@ P_RANDOM = 0.8
 MACHINE = "Boltzmann machine (16 hidden)"
 NETWORK = "report's network (rep. 4, 5 hidden)"
 TABLE = "counting lookup table"
-PERFECT = "perfect model (the world itself)"
 # DEVIATION: the machine's settings are ours (the report built none); see BoltzmannWorldModel
 MACHINE_SETTINGS = dict(hidden=16, learning="exact", gibbs_steps=10, learning_rate=0.05,
                         momentum=0.9, updates_per_trial=50, init_std=0.3)
@@ -161,12 +162,26 @@ def gibbs_check(model, exact, visited, truth, rng, samples: int) -> dict:
 
 # -- the runs -------------------------------------------------------------------------------
 
-def run_machine(world, runs, n_trials, seed, truth, progress) -> dict:
+# The gain of eq. (1). The §4 agent's constant beta = 0.5 (``neural_dyna``) leaves Q-hat at
+# the last sample's mercy: with a model that samples outcomes, one rare sampled bump puts
+# -0.5 on a free move, which the Boltzmann policy at temperature 0.05 then never tries
+# again in the trial (the same happens with the world itself as the model). A gain
+# sequence meeting the conditions under eq. (1) (report §1) averages the samples instead.
+# DEVIATION: both gains are run for both models, one thing changed at a time; the gain
+# sequence (``VisitGain``, omega = 0.8, as in experiments/sec_1_gain.py) is ours.
+GAINS = {"visit gain": VisitGain(0.8), "beta = 0.5": ConstantGain(BETA)}
+
+
+def agent_name(model: str, gain: str) -> str:
+    return f"{model}, {gain}"
+
+
+def run_machine(world, runs, n_trials, seed, truth, gain, progress, judge_models: bool) -> dict:
     rng = np.random.default_rng(np.random.SeedSequence(seed))  # run i as the network's run i
+    model, learner = boltzmann_model_dyna_q(world, runs, policy=POLICY, gain=gain, gamma=GAMMA,
+                                            rng=rng, **MACHINE_SETTINGS)
     shadow_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(SHADOW_KEY,)))
-    model, learner = boltzmann_model_dyna_q(world, runs, policy=POLICY, gain=ConstantGain(BETA),
-                                            gamma=GAMMA, rng=rng, **MACHINE_SETTINGS)
-    shadows = Shadows(world, runs, shadow_rng)
+    shadows = Shadows(world, runs, shadow_rng) if judge_models else None
 
     def measure(_trial):
         shadows.learn(model.last_trial_rows)
@@ -174,42 +189,53 @@ def run_machine(world, runs, n_trials, seed, truth, progress) -> dict:
         return {MACHINE: mean_distance(exact, truth, shadows.visited()), **shadows.distances(truth)}
 
     result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_PLANNING, rng=rng,
-                        planning="after_trial", max_steps_per_trial=MAX_STEPS, measure=measure,
-                        progress=progress)
-    exact = machine_distribution(model, runs, world.n_states, world.n_actions)
-    check = gibbs_check(model, exact, shadows.visited(), truth, shadow_rng, GIBBS_CHECK_SAMPLES)
-    return {"steps": result["steps"], "truncated": result["truncated"],
-            "distance": {k: v.T for k, v in result["measures"].items()},  # (runs, trials)
-            "visited_pairs": shadows.visited().sum(axis=(1, 2)), "gibbs_check": check}
+                        planning="after_trial", max_steps_per_trial=MAX_STEPS,
+                        measure=measure if judge_models else None, progress=progress)
+    out = {"steps": result["steps"], "truncated": result["truncated"]}
+    if judge_models:
+        exact = machine_distribution(model, runs, world.n_states, world.n_actions)
+        out.update(distance={k: v.T for k, v in result["measures"].items()},  # (runs, trials)
+                   visited_pairs=shadows.visited().sum(axis=(1, 2)),
+                   gibbs_check=gibbs_check(model, exact, shadows.visited(), truth, shadow_rng,
+                                           GIBBS_CHECK_SAMPLES))
+    return out
 
 
-def run_reference(agent, world, runs, n_trials, seed, progress) -> dict:
-    """The report's network, or (for reference) the perfect model, which samples the
-    world itself: the same Q-hat, policy, gain, schedule and planning budget."""
+def run_network(world, runs, n_trials, seed, gain, progress) -> dict:
+    """The report's network (``neural_dyna.REPORT_NETWORK``) with this gain: the same Q-hat,
+    policy, schedule and planning budget as the machine's agent."""
     rng = np.random.default_rng(np.random.SeedSequence(seed))
-    if agent == NETWORK:
-        model, learner = build_agent(REPORT_NETWORK, world, runs, rng)
-    else:
-        model, learner = tabular_dyna_q(world, runs, policy=POLICY, gain=ConstantGain(BETA),
-                                        gamma=GAMMA, rng=rng, model="perfect", start="any_state")
+    s = REPORT_NETWORK
+    model, learner = neural_model_dyna_q(
+        world, runs, policy=POLICY, gain=gain, gamma=GAMMA, rng=rng,
+        representation=s.representation, hidden=s.hidden, eta=s.eta, momentum=s.momentum,
+        training=s.training, units=s.units, input_scale=s.input_scale, init_range=s.init_range,
+        momentum_between=s.momentum_between)
     result = run_trials(world, model, learner, n_trials=n_trials, n_hypothetical=N_PLANNING, rng=rng,
                         planning="after_trial", max_steps_per_trial=MAX_STEPS, progress=progress)
     return {"steps": result["steps"], "truncated": result["truncated"]}
 
 
 def run(args) -> dict:
-    runs = sized_arg(args, "runs", quick=3, full=20, least=2)
+    runs = sized_arg(args, "runs", quick=3, full=16, least=2)
     n_trials = sized_arg(args, "trials", quick=3, full=20, least=2)
     world = GridWorld(p=P_RANDOM, bump_reward=-1.0)  # §4.1: walls and obstacles give -1
     truth = true_transitions(world)
-    machine = run_machine(world, runs, n_trials, args.seed, truth, Progress("sec_6 Boltzmann machine"))
-    network = run_reference(NETWORK, world, runs, n_trials, args.seed, Progress("sec_6 report's network"))
-    perfect = run_reference(PERFECT, world, runs, n_trials, args.seed, Progress("sec_6 perfect model"))
-    claims = [the_machine_learns_the_probabilities(machine, n_trials, args.seed),
-              dyna_plans_with_the_machine(machine, network, perfect, n_trials, args.seed)]
-    return {"series": {MACHINE: machine, NETWORK: network, PERFECT: perfect}, "claims": claims,
+    series = {}
+    for g, gain in GAINS.items():
+        series[agent_name(MACHINE, g)] = run_machine(
+            world, runs, n_trials, args.seed, truth, gain, Progress(f"sec_6 machine, {g}"),
+            judge_models=g == "visit gain")
+        series[agent_name(NETWORK, g)] = run_network(world, runs, n_trials, args.seed, gain,
+                                                     Progress(f"sec_6 report's network, {g}"))
+    claims = [the_machine_learns_the_probabilities(series[agent_name(MACHINE, "visit gain")],
+                                                   n_trials, args.seed),
+              dyna_plans_with_the_machine(series, "visit gain", n_trials, args.seed),
+              the_constant_gain_traps_sampled_outcomes(series, n_trials, args.seed)]
+    return {"series": series, "claims": claims,
             "config": {"runs": runs, "trials": n_trials, "P": P_RANDOM, "gamma": GAMMA,
-                       "beta": BETA, "planning_per_trial": N_PLANNING,
+                       "gains": {g: repr(v) for g, v in GAINS.items()},
+                       "temperature": POLICY.temperature, "planning_per_trial": N_PLANNING,
                        "max_steps_per_trial": MAX_STEPS, "machine": MACHINE_SETTINGS,
                        "network": vars(REPORT_NETWORK), "gibbs_check_samples": GIBBS_CHECK_SAMPLES,
                        "last_trials_compared": min(LAST, n_trials)}}
@@ -226,9 +252,8 @@ CLOSER = all_of(below("machine - network", 0.0, "the machine's distance is below
                                                 "network's (paired interval below {threshold:g})"),
                 below("machine - table", 0.0, "below the counting table's (paired interval "
                                               "below {threshold:g})"))
-NO_WORSE = below("machine - network", 0.0, f"the machine's agent takes fewer steps over the last "
-                                           f"{LAST} trials than the network's (paired interval "
-                                           "below {threshold:g})")
+NO_WORSE = below("machine - network", 0.0, "it takes fewer than the network's agent (paired "
+                                           "interval below {threshold:g})")
 
 
 def the_machine_learns_the_probabilities(machine, n_trials, seed) -> dict:
@@ -241,7 +266,7 @@ def the_machine_learns_the_probabilities(machine, n_trials, seed) -> dict:
     first = {k: float(np.mean(v[:, 0])) for k, v in machine["distance"].items()}
     return claim(
         f"(§6 future work, built) A Boltzmann machine -- stochastic binary units, trained by "
-        f"contrastive divergence -- learns the transition probabilities of the Markov world "
+        f"the Boltzmann machine learning rule -- learns the transition probabilities of the Markov world "
         f"(the random world, P = {P_RANDOM:g}) from the robot's real transitions.",
         FUTURE_WORK,
         f"mean total variation distance from the true P(x'|x,a) over the visited pairs after "
@@ -260,36 +285,67 @@ def the_machine_learns_the_probabilities(machine, n_trials, seed) -> dict:
         measure=m["machine"])
 
 
-def dyna_plans_with_the_machine(machine, network, perfect, n_trials, seed) -> dict:
+def last_steps(series, k) -> dict:
+    return {name: s["steps"][:, -k:].mean(axis=1) for name, s in series.items()}
+
+
+def dyna_plans_with_the_machine(series, gain, n_trials, seed) -> dict:
     k = min(LAST, n_trials)
-    agents = {MACHINE: machine, NETWORK: network, PERFECT: perfect}
-    last = {a: s["steps"][:, -k:].mean(axis=1) for a, s in agents.items()}
-    diff = paired_difference(last[MACHINE], last[NETWORK], seed)
+    machine, network = agent_name(MACHINE, gain), agent_name(NETWORK, gain)
+    last = last_steps(series, k)
+    diff = paired_difference(last[machine], last[network], seed)
+    first = series[machine]["steps"][:, 0]
     m = {"machine - network": intervals.difference(diff, unit="steps per trial"),
-         "machine": intervals.mean(last[MACHINE], seed, unit="steps per trial")}
-    first = {a: s["steps"][:, 0] for a, s in agents.items()}
-    cut = {a: int(s["truncated"].sum()) for a, s in agents.items()}
-    to_perfect = paired_difference(last[MACHINE], last[PERFECT], seed)
+         "machine": intervals.mean(last[machine], seed, unit="steps per trial"),
+         "machine, last - first": intervals.difference(
+             paired_difference(last[machine], first, seed), unit="steps per trial")}
+    learns = below("machine, last - first", 0.0, "the machine's agent takes fewer steps over the "
+                                                 "last trials than in trial 1 (paired interval "
+                                                 "below {threshold:g})")
     return claim(
         f"(§6 future work, built) The Dyna agent plans with the Boltzmann machine's sampled "
-        f"outcomes in the P = {P_RANDOM:g} world: steps per trial against the agent with the "
-        f"report's network (paired runs).",
+        f"outcomes in the P = {P_RANDOM:g} world (the gain sequence of eq. (1)): steps per "
+        f"trial against the agent with the report's network (paired runs).",
         FUTURE_WORK,
-        f"mean steps per trial over the last {k} of {n_trials} trials: {MACHINE} "
-        f"{intervals.describe(m['machine'], 1)}, {NETWORK} {np.mean(last[NETWORK]):.1f}, "
-        f"{PERFECT} {np.mean(last[PERFECT]):.1f}; median of trial 1 "
-        + ", ".join(f"{a} {np.median(v):.0f}" for a, v in first.items())
-        + f"; median of trial {n_trials} " + ", ".join(
-            f"{a} {np.median(s['steps'][:, -1]):.0f}" for a, s in agents.items())
-        + f"; machine - network {describe(diff)}; our check ({NO_WORSE.text}) "
-          f"{OUTCOME[NO_WORSE.holds(m)]}; machine - perfect model {describe(to_perfect)}; trials "
-          f"cut at {MAX_STEPS} steps (of {machine['steps'].size} per agent): " + ", ".join(
-              f"{a} {c}" for a, c in cut.items()),
+        f"mean steps per trial over the last {k} of {n_trials} trials, {gain}: machine "
+        f"{intervals.describe(m['machine'], 1)}, report's network {np.mean(last[network]):.1f}; "
+        f"median of trial 1: machine {np.median(first):.0f}, network "
+        f"{np.median(series[network]['steps'][:, 0]):.0f}; median of trial {n_trials}: machine "
+        f"{np.median(series[machine]['steps'][:, -1]):.0f}, network "
+        f"{np.median(series[network]['steps'][:, -1]):.0f}; machine - network {describe(diff)}; "
+        f"our checks: {learns.text} {OUTCOME[learns.holds(m)]}, {NO_WORSE.text} "
+        f"{OUTCOME[NO_WORSE.holds(m)]}; trials cut at {MAX_STEPS} steps (of "
+        f"{series[machine]['steps'].size}): machine {int(series[machine]['truncated'].sum())}, "
+        f"network {int(series[network]['truncated'].sum())}",
         measure=m["machine - network"])
 
 
+def the_constant_gain_traps_sampled_outcomes(series, n_trials, seed) -> dict:
+    k = min(LAST, n_trials)
+    last = last_steps(series, k)
+    pairs = {model: paired_difference(last[agent_name(model, "beta = 0.5")],
+                                      last[agent_name(model, "visit gain")], seed)
+             for model in (MACHINE, NETWORK)}
+    m = {"machine: beta - visit": intervals.difference(pairs[MACHINE], unit="steps per trial")}
+    longer = above("machine: beta - visit", 0.0, "the machine's agent takes more steps with the "
+                                                 "constant gain (paired interval above {threshold:g})")
+    cut = {name: int(s["truncated"].sum()) for name, s in series.items()}
+    return claim(
+        f"(§6 future work, built) The §4 agent's constant gain (beta = {BETA:g}) against the "
+        f"gain sequence, with the machine's sampled outcomes and with the network's one answer "
+        f"(a rare sampled bump can mark a free move, which the near-greedy policy then avoids).",
+        FUTURE_WORK,
+        f"mean steps per trial over the last {k} trials: " + ", ".join(
+            f"{name} {np.mean(v):.1f}" for name, v in last.items())
+        + f"; machine, beta = {BETA:g} - visit gain {describe(pairs[MACHINE])}; the report's "
+          f"network, beta = {BETA:g} - visit gain {describe(pairs[NETWORK])}; our check "
+          f"({longer.text}) {OUTCOME[longer.holds(m)]}; trials cut at {MAX_STEPS} steps: "
+        + ", ".join(f"{name} {c}" for name, c in cut.items()),
+        measure=m["machine: beta - visit"])
+
+
 def plot(record, path):
-    machine = record["series"][MACHINE]
+    machine = record["series"][agent_name(MACHINE, "visit gain")]
     fig, axes = subplots(1, 2, width=12.8, height=4.2)
     for color, (label, d) in zip(PALETTE, machine["distance"].items()):
         d = np.asarray(d, dtype=float)

@@ -267,7 +267,7 @@ class BoltzmannWorldModel(WorldModel):
                 raise ValueError(f"{name} must be integers 0..{n - 1} ({what}), got {v.tolist()!r}")
         lanes = np.broadcast_to(np.asarray(lanes, dtype=np.intp), states.shape)
         states, actions = np.broadcast_arrays(states.astype(np.intp), actions.astype(np.intp))
-        return lanes, np.ascontiguousarray(states), np.ascontiguousarray(actions)
+        return lanes, np.array(states, order="C"), np.array(actions, order="C")  # 0-d stays 0-d
 
     @staticmethod
     def _by_lane(lanes):
