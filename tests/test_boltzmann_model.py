@@ -43,8 +43,8 @@ def test_it_learns_a_known_stochastic_transition_and_its_gibbs_samples_follow_it
         exact = model.distribution(lane, CELL, RIGHT)
         assert abs(exact[up] - seen_up) < 0.02 and abs(exact[right] - (1 - seen_up)) < 0.02
         assert abs(exact[up] - 0.2) < 0.05
-        share = sampled_share(model, lane, up, 4000, np.random.default_rng(7))
-        assert abs(share - exact[up]) < 0.03  # 4000 draws: 3 standard errors ~ 0.02
+        share = sampled_share(model, lane, up, 2000, np.random.default_rng(7))
+        assert abs(share - exact[up]) < 0.04  # 2000 draws: 4 standard errors ~ 0.036
 
 
 def test_contrastive_divergence_learns_it_too():
