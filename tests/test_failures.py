@@ -131,7 +131,7 @@ def test_log_trials_keeps_each_evaluations_trials_and_changes_no_number(tmp_path
 
 
 def test_the_best_return_is_the_goal_plus_the_shaping_still_to_come():
-    from dyna_robot.robot.trials import best_return
+    from dyna_robot.robot.trial_record import best_return
     from dyna_robot.worlds.robot_env import RobotMazeEnv
 
     def at(cell, **kw):
@@ -181,3 +181,59 @@ def test_each_trial_keeps_its_discounted_return_and_the_critics_value_of_its_sta
         assert trial["steps"] == len(rewards) and trial["return"] == pytest.approx(sum(rewards))
         assert trial["discounted_return"] == pytest.approx(sum(0.9 ** t * r for t, r in enumerate(rewards)))
     assert play_one_by_one(AlwaysUp(), cfg, seeds, starts, details=True)[0]["start_value"] is None
+
+
+class WithCritics(AlwaysUp):
+    """A learner with both critics, whose answers depend on what they are asked about (Q:
+    the observation's and the action's sums, a quarter more when asked of the mean action;
+    V: the trials begun), so a record that asked at the wrong moment, of the wrong state or
+    the wrong action, reads differently."""
+
+    def __init__(self):
+        self.trials = 0
+
+    def new_trial(self):
+        self.trials += 1
+
+    def action_value(self, obs, action=None):
+        if action is None:
+            return float(np.sum(obs) + 2.0 * np.sum(self.mean_action(np.asarray(obs)[None])[0]) + 0.25)
+        return float(np.sum(obs) + 2.0 * np.sum(action))
+
+    def state_value(self):
+        return 0.5 * self.trials
+
+
+DETAIL_KEYS = ["return", "success", "steps", "start", "end_cell", "end_distance", "end_position", "end_speed",
+               "end_push", "end_action", "bumped_at_end", "start_q", "end_q", "staying_return", "start_value",
+               "discounted_return", "end_best_return"]
+
+
+def test_a_trials_details_are_its_record_keys_in_order_and_the_same_seed_gives_the_same_values():
+    from dyna_robot.robot.trials import play_one_by_one
+
+    cfg = config(gamma=0.9, max_episode_steps=25)
+    seeds, starts = [11, 12], [{"cell": (1, 8)}, None]
+
+    def play():
+        return play_one_by_one(WithCritics(), cfg, seeds, starts, details=True)
+
+    first, again = play(), play()
+    assert [list(t) for t in first] == [DETAIL_KEYS] * 2
+    assert json.dumps(first) == json.dumps(again)  # every value, NaN and None included
+    below_g, elsewhere = first
+    assert below_g["success"] == 1.0 and below_g["start"] == [1, 8] and below_g["end_cell"] == [0, 8]
+    assert below_g["end_distance"] == 0.0 and elsewhere["start"] is None
+    assert [t["start_value"] for t in first] == [0.5, 1.0]  # V asked once per trial, after new_trial
+    # the critic's readings, replayed by hand (the policy has no memory): Q of the first
+    # observation with the mean action, Q of the last observation with the last action,
+    # and the last reward kept forever
+    for seed, start, trial in zip(seeds, starts, first):
+        env = cfg.make_env()
+        obs, _ = env.reset(seed=seed, options=start)
+        assert trial["start_q"] == pytest.approx(float(np.sum(obs)) - 2.0 + 0.25)
+        for _ in range(trial["steps"]):
+            obs, reward, *_ = env.step(np.array([0.0, -1.0]))
+        assert trial["end_action"] == [0.0, -1.0] and trial["end_push"] == 1.0
+        assert trial["end_q"] == pytest.approx(float(np.sum(obs)) - 2.0)
+        assert trial["staying_return"] == pytest.approx(reward / (1.0 - 0.9))

@@ -10,7 +10,9 @@ evaluations *before* it (from the first one at the threshold up to the fall) bes
 *at* it (the fall and the evaluation after). Over seeds: how many runs reached the
 threshold, how many of them fell, how many came back, and per quantity the medians before
 and at the fall and the number of falls in which it rose. What the numbers say is for the
-experiment's claims (``figures/README.md``); the module only measures.
+experiment's claims (``figures/README.md``); the module only measures. What the
+evaluation trials at a fall recorded (``robot.trial_record``, taken during training by a
+run with ``log_trials``) is read with ``analysis.failures``.
 """
 
 from __future__ import annotations

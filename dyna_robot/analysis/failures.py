@@ -16,6 +16,9 @@ place (an attractor every failing trial runs into), and does the critic over-val
 
 The replay plays the trials as ``driver.evaluate`` does (``robot.trials``), with noise
 seeds of its own; a run with ``log_trials`` keeps the same records at every evaluation.
+The records are taken in the robot layer (``robot.trial_record``), not here: the driver
+reads them mid-trial at a run's evaluations, during training, and the robot layer imports
+no analysis; this module only replays trials and reads their records.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ def trials_end(learner, config, seed: int, sampled: bool = False) -> list[dict]:
     """The protocol's evaluation trials of ``learner`` from ``config.eval_episodes`` spread
     start cells (noise seeds from a stream of their own, ``seed``'s "failures" stream),
     with the mean action or (``sampled``) actions drawn from the policy; each trial's
-    record as ``robot.trials`` keeps it with ``details``."""
+    record as ``robot.trial_record`` keeps it (``robot.trials`` with ``details``)."""
     if config.eval_starts != "spread":
         raise ValueError("trials_end replays the spread evaluation starts; "
                          f"this run has eval_starts={config.eval_starts!r}")

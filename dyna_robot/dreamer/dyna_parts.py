@@ -225,7 +225,7 @@ class DreamerLearner(RobotLearner):
     @torch.no_grad()
     def state_value(self) -> float:
         """The critic's V of the latest filtered state: the value its imagination learned for
-        where the robot really is (``robot.trials`` sets it beside the real return)."""
+        where the robot really is (``robot.trial_record`` sets it beside the real return)."""
         return float(self.behavior.value(self._state)[0])
 
     # -- the loop's interface ----------------------------------------------------------------

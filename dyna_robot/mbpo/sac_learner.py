@@ -114,7 +114,7 @@ class SACLearner(RobotLearner):
     @torch.no_grad()
     def action_value(self, obs, action=None) -> float:
         """The critic's own estimate Q(s, a), the smaller of SAC's twin critics (``action``
-        None: the mean action at ``obs``); ``robot.trials`` keeps it at a trial's start
+        None: the mean action at ``obs``); ``robot.trial_record`` keeps it at a trial's start
         and end."""
         if action is None:
             action = self.mean_action(np.asarray(obs)[None])[0]

@@ -283,7 +283,7 @@ class RobotRunConfig:
     log_trials: bool = False
     """Write every evaluation's trials to ``trials.jsonl`` in the run folder: where each
     ended, how fast and how hard it pushed, how often it bumped, and the critic's values
-    (``robot.trials``; the robot maze only). What a run keeps to explain a fall after
+    (``robot.trial_record``; the robot maze only). What a run keeps to explain a fall after
     success at the evaluation where it happens; it changes no number of the run."""
     checkpoint_every: int = 1000
     """Real steps between checkpoints (at the next trial boundary); 0: none."""

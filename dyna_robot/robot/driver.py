@@ -78,7 +78,7 @@ def evaluate(learner: EvaluatedPolicy, config, episode_seeds: list[int], details
     Mean return for any task; the success rate where the env reports
     ``info["is_success"]`` (the robot maze), NaN where it does not (Pendulum). With
     ``details`` (the robot maze, one by one) also ``trials``: each trial's record, where
-    and how it ended (``robot.trials``)."""
+    and how it ended (``robot.trial_record``)."""
     starts = evaluation_starts(config, len(episode_seeds))
     if learner.side_by_side:
         if details:

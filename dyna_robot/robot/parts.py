@@ -3,7 +3,7 @@ the evaluation's policy, the driver's learner and its world model.
 
 As in ``loop_parts``, each is an abstract base class: its required methods are abstract
 (a part lacking one cannot be built), and its optional capabilities are declared here
-with their defaults, so ``robot.trials`` and ``robot.driver`` call them unconditionally
+with their defaults, so ``robot.trials``, ``robot.trial_record`` and ``robot.driver`` call them unconditionally
 and nothing is found by ``hasattr``:
 
 =================================  ================================================  ==================

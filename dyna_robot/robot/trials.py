@@ -5,22 +5,11 @@ evaluation (``driver.evaluate``) and for the replay of a finished run
 A trial starts where the protocol says (``starts``: reset options, e.g. the spread start
 cells, or None), with its own noise seed, and runs until the env ends it or
 ``config.max_episode_steps``. Each trial gives its return, its success (NaN where the env
-does not say) and its steps; with ``details`` also where and how it ended (the robot maze
-only, whose world has cells and counts bumps):
-
-* ``end_cell`` and ``end_distance`` (its maze distance to G, cells), ``end_position``
-  (x, y in cells), ``end_speed``, ``end_action`` and ``end_push`` (the last action and
-  its size), ``bumped_at_end`` (the share of the last
-  ``LAST_STEPS`` steps that bumped);
-* for a learner with a critic (SAC's ``action_value``), ``start_q`` and ``end_q``: the critic's Q(s, a)
-  where the trial started (with the mean action) and where it ended, and
-  ``staying_return``: what staying at the end is worth (its last reward, forever);
-* ``end_best_return``: the most any trial from the end can still return (``best_return``),
-  the bound a critic's Q there should not exceed;
-* ``discounted_return``: the trial's return discounted by ``config.gamma`` (what a critic
-  at its start estimates, up to the tail a trial cut at ``max_episode_steps`` leaves out),
-  and for a learner with a state-value critic (Dreamer's ``state_value``) ``start_value``,
-  its V of the trial's first state: the critic's error on real experience.
+does not say) and its steps; with ``details`` (the robot maze only) also what
+``robot.trial_record`` records beyond them: where and how it ended and what the learner's
+critic said at its start and end. Those readings are taken here, mid-trial and during
+training (the driver's evaluations), so they stay in the robot layer; their analysis is in
+``analysis.collapse`` and ``analysis.failures``.
 
 What a policy must do, and its optional capabilities (a critic, side-by-side play), are
 declared by ``robot.parts.EvaluatedPolicy``. Trials are played one by one, or, for a
@@ -33,20 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..worlds.maze import cell_distances
 from .parts import EvaluatedPolicy
-
-LAST_STEPS = 20  # the window of a trial's end in which bumps are counted
-
-
-def best_return(world) -> float:
-    """The most a trial from the robot's position can return: the goal's reward plus what
-    the shaping pays on the way, which with undiscounted shaping (``shaping_gamma = 1``,
-    every robot run's) telescopes to minus the potential here; bumps only subtract, and
-    a discount only lowers it. With discounted shaping this is not a bound (NaN)."""
-    if world.shaping and world.gamma != 1.0:
-        return float("nan")
-    return float(world.goal_reward - (world.potential() if world.shaping else 0.0))
+from .trial_record import TrialDetails
 
 
 def play_one_by_one(learner: EvaluatedPolicy, config, episode_seeds, starts, *, sampled: bool = False,
@@ -54,44 +31,31 @@ def play_one_by_one(learner: EvaluatedPolicy, config, episode_seeds, starts, *, 
     """Each trial in turn, with the policy's mean action or (``sampled``) actions drawn
     from it as in training (which draws from the learner's generator)."""
     env = config.make_env()
-    world = env.unwrapped.world if details else None
-    to_goal = cell_distances(world.maze, world.maze.goal) if details else None
+    record = TrialDetails(learner, config, env.unwrapped.world) if details else None
     trials = []
     for episode_seed, start in zip(episode_seeds, starts):
         obs, _ = env.reset(seed=episode_seed, options=start)
         learner.new_trial()  # no state carried from another trial
-        start_q = learner.action_value(obs) if details else None  # with the mean action
+        if record is not None:
+            record.begin(obs, start)
         total, ended, t, success = 0.0, False, 0, float("nan")
-        bumps, so_far, action, reward = [], 0, np.zeros(2), 0.0
-        discounted, start_value = 0.0, None
+        action, reward = np.zeros(2), 0.0
         while not ended and t < config.max_episode_steps:
             action = (learner.act(np.arange(1), obs[None])[0] if sampled
                       else learner.mean_action(obs[None])[0])
-            if details and t == 0:
-                start_value = learner.state_value()  # of the state the first action came from
+            if record is not None:
+                record.acting()
             obs, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
-            discounted += config.gamma ** t * float(reward)
             t += 1
             ended = terminated or truncated
             if "is_success" in info:
                 success = float(info["is_success"])
-            if details:
-                bumps.append(info["bumps"] > so_far)  # the env counts the episode's bumps
-                so_far = info["bumps"]
+            if record is not None:
+                record.stepped(reward, info)
         trial = {"return": total, "success": success, "steps": t}
-        if details:
-            trial.update(
-                start=list(start["cell"]) if start and "cell" in start else None,
-                end_cell=list(world.cell()), end_distance=float(to_goal[world.cell()]),
-                end_position=[float(v) for v in world.state()[:2]],  # (x, y) in cells
-                end_speed=float(np.hypot(*world.state()[2:])), end_push=float(np.hypot(*action)),
-                end_action=[float(v) for v in action],  # its direction too: into which wall
-                bumped_at_end=float(np.mean(bumps[-LAST_STEPS:])) if bumps else 0.0,
-                start_q=start_q, end_q=learner.action_value(obs, action),
-                staying_return=float(reward) / (1.0 - config.gamma),
-                start_value=start_value, discounted_return=discounted,
-                end_best_return=best_return(world))
+        if record is not None:
+            trial.update(record.end(obs, action, reward))
         trials.append(trial)
     env.close()
     return trials
