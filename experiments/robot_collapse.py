@@ -8,7 +8,7 @@ show that the training trials keep succeeding and the temperature only follows i
 trend, and those runs keep only their final checkpoint, so a fall cannot be replayed.
 This experiment runs the same 10 runs again (the same configuration and seeds, so the
 same numbers: checked against ``mbpo_robot``'s runs where they are here) with
-``log_trials``: every evaluation keeps each of its 20 trials' end (``robot.trials``):
+``log_trials``: every evaluation keeps each of its 20 trials' end (``robot.trial_record``):
 the cell, its distance to G, the speed, the push, the bumps, and the critic's Q(s, a) at
 the start and at the end beside the most a trial from there can still return.
 
@@ -21,7 +21,7 @@ predictions):
    least half of them (an attractor, not a policy lost everywhere);
 2. the mean action fails on the way in: the failed trials end within one cell of G;
 3. the critic over-values where they end: its Q(s, a) there exceeds the most any trial
-   from there can return (``robot.trials.best_return``), so the critic is wrong, not only
+   from there can return (``robot.trial_record.best_return``), so the critic is wrong, not only
    the mean action.
 """
 
