@@ -241,6 +241,32 @@ def run(args) -> dict:
                        "last_trials_compared": min(LAST, n_trials)}}
 
 
+def plot(record, path):
+    machine = record["series"][agent_name(MACHINE, "visit gain")]
+    fig, axes = subplots(1, 2, width=12.8, height=4.2)
+    for color, (label, d) in zip(PALETTE, machine["distance"].items()):
+        d = np.asarray(d, dtype=float)
+        trials = np.arange(1, d.shape[1] + 1)
+        lo, hi = np.percentile(d, [25, 75], axis=0)
+        band(axes[0, 0], trials, np.median(d, axis=0), lo, hi, label, color)
+    axes[0, 0].set_ylabel("mean total variation distance\nfrom the true P(x'|x,a), visited pairs")
+    for color, (label, s) in zip(PALETTE, record["series"].items()):
+        steps = np.asarray(s["steps"], dtype=float)
+        trials = np.arange(1, steps.shape[1] + 1)
+        lo, hi = np.percentile(steps, [25, 75], axis=0)
+        band(axes[0, 1], trials, np.median(steps, axis=0), lo, hi, label, color)
+    axes[0, 1].set_yscale("log")
+    axes[0, 1].set_ylabel("steps per trial")
+    for ax in axes[0]:
+        ax.set_xlabel("trial")
+        ax.legend(fontsize=7)
+    cfg = record["config"]
+    fig.suptitle(f"§6 future work: a Boltzmann machine as the world model, P = {cfg['P']:g} "
+                 f"({cfg['runs']} paired runs, N = {cfg['planning_per_trial']} per trial; "
+                 "line median, band 25-75%)", fontsize=10)
+    save(fig, path)
+
+
 # -- the claims: future work, built ------------------------------------------------------------
 #
 # report §6 names the Boltzmann machine as future work and never built one: no verdict on
@@ -342,32 +368,6 @@ def the_constant_gain_traps_sampled_outcomes(series, n_trials, seed) -> dict:
           f"({longer.text}) {OUTCOME[longer.holds(m)]}; trials cut at {MAX_STEPS} steps: "
         + ", ".join(f"{name} {c}" for name, c in cut.items()),
         measure=m["machine: beta - visit"])
-
-
-def plot(record, path):
-    machine = record["series"][agent_name(MACHINE, "visit gain")]
-    fig, axes = subplots(1, 2, width=12.8, height=4.2)
-    for color, (label, d) in zip(PALETTE, machine["distance"].items()):
-        d = np.asarray(d, dtype=float)
-        trials = np.arange(1, d.shape[1] + 1)
-        lo, hi = np.percentile(d, [25, 75], axis=0)
-        band(axes[0, 0], trials, np.median(d, axis=0), lo, hi, label, color)
-    axes[0, 0].set_ylabel("mean total variation distance\nfrom the true P(x'|x,a), visited pairs")
-    for color, (label, s) in zip(PALETTE, record["series"].items()):
-        steps = np.asarray(s["steps"], dtype=float)
-        trials = np.arange(1, steps.shape[1] + 1)
-        lo, hi = np.percentile(steps, [25, 75], axis=0)
-        band(axes[0, 1], trials, np.median(steps, axis=0), lo, hi, label, color)
-    axes[0, 1].set_yscale("log")
-    axes[0, 1].set_ylabel("steps per trial")
-    for ax in axes[0]:
-        ax.set_xlabel("trial")
-        ax.legend(fontsize=7)
-    cfg = record["config"]
-    fig.suptitle(f"§6 future work: a Boltzmann machine as the world model, P = {cfg['P']:g} "
-                 f"({cfg['runs']} paired runs, N = {cfg['planning_per_trial']} per trial; "
-                 "line median, band 25-75%)", fontsize=10)
-    save(fig, path)
 
 
 EXPERIMENT = Experiment(
