@@ -36,6 +36,7 @@ from dyna_robot.infra.experiment import Experiment, Progress, main
 from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.rules import Rule, above, all_of, any_of, below, claim_by_rule
 from dyna_robot.report.model_fitting import NetworkSetting, fit_networks
+from dyna_robot.report.neural_dyna import choices_text
 
 LABELS = {1: "rep. 1: 3 analog in, 3 analog out",
           2: "rep. 2: 9 binary in, 9 binary out",
@@ -52,6 +53,11 @@ def run(args) -> dict:
               the_test_error_is_similar_then_worse_for_binary(curves, cycles, args.seed),
               two_outputs_are_better(curves, args.seed),
               wide_outputs_compare_the_same_way(curves, args.seed)]
+    # the two claims network_choices measures again under the choices the report leaves
+    # open (every setting here is at the package's)
+    for c in claims[:2]:
+        c["unreported_choices"] = choices_text(settings[0].units, settings[0].input_scale,
+                                               settings[0].init_range)
     return {"series": curves.series(), "config": setting_config(settings, seeds, cycles),
             "claims": claims}
 

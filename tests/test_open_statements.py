@@ -11,7 +11,8 @@ from dyna_robot.infra.experiment import (INCONCLUSIVE, NOT_REPRODUCED, PARTLY, R
 from dyna_robot.infra.registry import experiment_module
 from dyna_robot.infra.results_page import choice_dependence
 from dyna_robot.report.evaluation import optimal_q, spearman
-from dyna_robot.report.neural_dyna import LOOKUP_TABLE, REPORT_NETWORK, naming_choices, unreported_choices
+from dyna_robot.report.neural_dyna import (LOOKUP_TABLE, REPORT_NETWORK, choices_text, naming_choices,
+                                           unreported_choices)
 from dyna_robot.report.neural_q import SECTION_5_START, section_5_world
 from dyna_robot.stats import intervals
 from dyna_robot.worlds import DOWN, RIGHT, UP
@@ -174,6 +175,9 @@ def test_network_claims_name_the_package_s_choices_and_table_claims_do_not():
     claims = naming_choices(REPORT_NETWORK, [{"claim": "x"}])
     assert claims[0]["unreported_choices"]["unit function"] == "tanh units, targets -1/+1"
     assert naming_choices(LOOKUP_TABLE, [{"claim": "x"}]) == [{"claim": "x"}]
+    once = choices_text("logistic", "raw", 1.0)  # a network trained once: no momentum between
+    assert once == {"unit function": "logistic units, targets 0/1",
+                    "analog input scaling": "the raw cell indices", "initial weights": "uniform in +-1"}
 
 
 def _sensitivity(verdict_default, verdict_other, differs):

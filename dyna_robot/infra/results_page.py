@@ -246,8 +246,9 @@ def choice_dependence(c: dict, sensitivity: dict | None) -> list[tuple[str, str]
               + "; ".join(f"{name}: {value}" for name, value in choices.items()))]
     key = c.get("claim_key")
     if not sensitivity or key is None:
-        items[0] = (items[0][0], items[0][1] + " (the sensitivity record, network_choices, "
-                    "measures the §4.3 claims under other settings, not this one)")
+        items[0] = (items[0][0], items[0][1] + " ([network_choices](#network_choices) measures "
+                    "the §4.3 claims and the Fig. 4.1 fit under the other settings; this claim's "
+                    "own rule is not rerun there)")
         return items
     schedule = next((name for name, label in sensitivity.get("schedules", {}).items()
                      if c["claim"].startswith(f"{label}:")), None)

@@ -169,6 +169,18 @@ _INPUTS = {"unit": "analog inputs in [0, 1]", "bipolar": "analog inputs in [-1, 
            "raw": "the raw cell indices"}
 
 
+def choices_text(units: str, input_scale: str, init_range: float,
+                 momentum_between: str | None = None) -> dict[str, str]:
+    """The settings of the network's choices the report leaves open, as a claim names them
+    (``momentum_between``: only where the network is trained more than once)."""
+    out = {"unit function": _UNITS.get(units, units),
+           "analog input scaling": _INPUTS.get(input_scale, input_scale),
+           "initial weights": f"uniform in +-{init_range:g}"}
+    if momentum_between is not None:
+        out["momentum between trainings"] = momentum_between
+    return out
+
+
 def unreported_choices(setting: AgentSetting) -> dict[str, str] | None:
     """What a network agent's verdicts rest on beyond the report's words: the package's
     setting of each choice the report leaves open (None for the lookup-table model). A
@@ -176,10 +188,8 @@ def unreported_choices(setting: AgentSetting) -> dict[str, str] | None:
     without naming them."""
     if setting.model != "network":
         return None
-    return {"unit function": _UNITS.get(setting.units, setting.units),
-            "analog input scaling": _INPUTS.get(setting.input_scale, setting.input_scale),
-            "initial weights": f"uniform in +-{setting.init_range:g}",
-            "momentum between trainings": setting.momentum_between}
+    return choices_text(setting.units, setting.input_scale, setting.init_range,
+                        setting.momentum_between)
 
 
 def naming_choices(setting: AgentSetting, claims: list[dict]) -> list[dict]:
