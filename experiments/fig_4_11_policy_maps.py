@@ -73,7 +73,8 @@ def run(args, agents=AGENTS) -> dict:
         claims += naming_choices(agent, [
                    no_preferred_action_after_trial_1(agent.label, decided, args.seed, ours),
                    the_policy_leads_to_g_after_5_trials(agent.label, greedy5, ours),
-                   most_cells_have_a_best_action_after_2_trials(agent.label, decided2, args.seed, ours)])
+                   most_cells_have_a_best_action_after_2_trials(agent.label, decided2, decided,
+                                                                args.seed, ours)])
         series[agent.label] = {"short": agent.short, "maps_run_1": maps, "q_run_1": q[[t - 1 for t in SHOWN], 0],
                                "decided_after_trial_1": decided, "decided_after_trial_2": decided2,
                                "greedy_path_after_5": greedy5}
@@ -146,12 +147,15 @@ MOST_DECIDED_AFTER_2 = Rule(above("decided", 0.5, "after 2 trials a mean of more
                                   "{threshold:.0%} of the free cells have a best action"))
 
 
-def most_cells_have_a_best_action_after_2_trials(label, decided2, seed, ours=False) -> dict:
+def most_cells_have_a_best_action_after_2_trials(label, decided2, decided1, seed, ours=False) -> dict:
     """3. After 2 trials most free cells have a preferred action."""
     text = f"{'(ours) ' * ours}{label}: after 2 trials most free cells have a preferred action."
     evidence = (f"after trial 2 a median {100 * np.median(decided2):.0f}% of the free cells have a "
-                f"best action (lowest run {100 * decided2.min():.0f}%); the report's maps: 33 of "
-                f"46 above the caption 'After 2 trials.', 45 below it")
+                f"best action (lowest run {100 * decided2.min():.0f}%); after trial 1 already "
+                f"{100 * np.median(decided1):.0f}% (lowest {100 * decided1.min():.0f}%), where the "
+                f"report's first map has none: here planning after trial 1 reaches nearly every "
+                f"cell, so the share says nothing of the report's progression from 1 to 2 trials; "
+                f"the report's maps: 33 of 46 above the caption 'After 2 trials.', 45 below it")
     if len(decided2) < 2:
         return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs: no interval",
                      role="ours" if ours else None)

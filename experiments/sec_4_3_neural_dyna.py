@@ -49,6 +49,7 @@ from dyna_robot.report.neural_dyna import (is_ours, LOOKUP_TABLE, MAX_STEPS, N_P
 from dyna_robot.infra.neural_dyna_claims import STORY_KEYS, claim_role, named_claim, story_claims
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.stats import intervals
+from dyna_robot.stats.paired import paired_difference
 from dyna_robot.infra.rules import Rule, above, all_of, below, claim_by_rule, sized_arg
 from dyna_robot.worlds import GridWorld, dyna_maze, shortest_path_length
 
@@ -116,6 +117,8 @@ def run(args, agents=AGENTS) -> dict:
             "config": {"runs": runs, "trials": n_trials, "planning_per_trial": N_PLANNING,
                        "max_steps_per_trial": MAX_STEPS, "optimum": shortest_path_length(dyna_maze()),
                        "agents": [vars(a) for a in agents], "world": "Fig. 2 maze, P = 1, bump -1"}}
+
+
 def plot(record, path):
     series = record["series"]
     short = {a["label"]: a["short"] for a in record["config"]["agents"]}  # legend names
@@ -156,17 +159,20 @@ def plot(record, path):
 # shown later that the system is self correcting with respect to sample size." Read as: a
 # short first walk (few samples) gives a worse model after trial 1 -- the rank correlation
 # over runs of the first walk's length with the model's wrong share after trial 1 is below
-# 0 -- and the later trials correct it: the correlation after the last trial is weaker
-# (|rho| after trial 1 minus |rho| after the last trial, on the same runs, above 0).
-# DEVIATION: the report gives
-# no measure; partly where only the first part holds.
+# 0 -- and the later trials correct it: the model gets better (its wrong share falls from
+# trial 1 to the last, paired over runs) and the correlation after the last trial is weaker
+# (|rho| after trial 1 minus |rho| after the last trial, on the same runs, above 0): a
+# model that collapses to one answer everywhere loses the correlation too, and is no
+# correction. DEVIATION: the report gives no measure; partly where only the first part
+# holds.
 SAMPLE_SIZE_CORRECTED = Rule(
     reproduced=all_of(
         below("rho_1", 0.0, "after trial 1 the model is worse the shorter the first walk (rank "
                             "correlation below {threshold})"),
-        above("weakening", 0.0, "the later trials correct it: the correlation after the last "
-                                "trial is weaker (|rho after trial 1| - |rho after the last| "
-                                "above {threshold})")),
+        below("fall", 0.0, "the later trials correct it: the wrong share falls (paired difference, "
+                           "last trial minus trial 1, below {threshold})"),
+        above("weakening", 0.0, "and the correlation after the last trial is weaker (|rho after "
+                                "trial 1| - |rho after the last| above {threshold})")),
     partly=below("rho_1", 0.0, "the first walk's length matters after trial 1 (rank "
                                "correlation below {threshold})"))
 
@@ -186,6 +192,8 @@ def self_correcting_with_respect_to_sample_size(name, steps, m, seed, ours=False
     if len(first_walk) < 3:
         return claim(text, UNTESTABLE, evidence + "; fewer than 3 runs: no interval", role=claim_role(ours))
     measured = {"rho_1": intervals.rank_correlation(first_walk, wrong[0], seed),
+                "fall": intervals.difference(paired_difference(wrong[-1], wrong[0], seed),
+                                             unit="wrong share, last trial minus trial 1"),
                 "weakening": intervals.rank_correlation_weakening(first_walk, wrong[0], wrong[-1],
                                                                   seed)}
     rho_last = intervals.rank_correlation(first_walk, wrong[-1], seed)

@@ -15,8 +15,8 @@ runs here start at (3, 0) (``report.neural_q.SECTION_5_START``).
 Claims tested (report §5):
 1. The outcome: "a shortest path of 17 steps has been achieved" within 161 trials.
 1b. "the algorithm only fails to improve since the DOWN action from the start state has
-   not been learned yet": in the runs that end above the optimum, DOWN is not the greedy
-   action at S.
+   not been learned yet": DOWN is not the greedy action at S more often in the runs that
+   end above the optimum than in those that reach it.
 2. "when a reward is received, the weights are largely increased for the corresponding
    action and subsequent recalls from the net will reflect the reinforcement of that
    action, whatever the state is." Measured as how much more that action's value rises
@@ -30,7 +30,8 @@ Claims tested (report §5):
    of the greedy action in free space falls from the first third of the trials to the
    last, to below 5% a trial.
 6. The final screen's numbers: the best action's probability 0.99 next to G and 0.32-0.58
-   in free space (with the package's temperature 0.05; the report gives none).
+   in free space, at the temperature the screen implies (the report gives none; at the
+   package's 0.05 even Q* gives only about 0.77 below G).
 Claims 2 and 3 are measured by probes on copies of the networks (one rewarded update,
 on the untrained networks and on those after trials 1, 2, 4, ... and the last; 500
 updates in states far from the goal); claim 4 by the updates each action received and
@@ -52,7 +53,7 @@ from dyna_robot.report.agents import table_model_neural_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
 from dyna_robot.stats import intervals
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
-from dyna_robot.stats.paired import describe, paired_difference
+from dyna_robot.stats.paired import describe, independent_difference, paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
 from dyna_robot.infra.rules import Rule, Test, above, all_of, any_of, below, claim_by_rule, sized_arg
 from dyna_robot.report.neural_q import (SECTION_5_GAMMA, SECTION_5_MAX_STEPS, SECTION_5_N_HYPOTHETICAL,
@@ -176,13 +177,13 @@ def run(args) -> dict:
     far_states = free[dist[free] >= FAR]
     thirds = churn_by_third(m["greedy_actions"], far_states)
     claims = [the_outcome_is_a_17_step_path(world, shortest, m["greedy"], q, q_star),
-              down_from_the_start_is_not_learned(world, shortest, q, q_star),
+              down_from_the_start_is_not_learned(world, shortest, q, q_star, args.seed),
               a_reward_raises_the_action_everywhere(spread_initial, spread_trained, checkpoints,
                                                     args.seed),
               a_walk_far_from_the_goal_unlearns(drops, control, args.seed),
               rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free, args.seed),
               free_space_converges_eventually(thirds, args.seed),
-              the_final_screen_probabilities(world, q, args.seed)]
+              the_final_screen_probabilities(world, q, q_star, args.seed)]
     screen = (policy_map_text(world, q[0], POLICY) + f"\n\nShortest Path so far = "
               f"{shortest[0, -1]:.0f} steps\n\nReal Steps = {steps[0, -1]}\n\nTotal Trials = {n_trials}")
     print("\nrun 1, the report's final screen:\n" + screen)
@@ -271,15 +272,17 @@ def the_outcome_is_a_17_step_path(world, shortest, greedy, q, q_star) -> dict:
 
 # report §5: "the algorithm only fails to improve since the DOWN action from the start
 # state has not been learned yet". From (3, 0) DOWN and RIGHT both begin a 13-step path
-# and UP the 17-step route over the top. DEVIATION: the report's one run read as typical:
-# among the runs whose shortest trial so far is above the optimum after the last trial,
-# DOWN is not the greedy action at S in more than half (Wilson interval over those runs).
-DOWN_NOT_LEARNED = Rule(above("not_down", 0.5, "in more than {threshold:.0%} of the runs that "
-                                               "end above the optimum, DOWN is not the greedy "
-                                               "action at S"))
+# and UP the 17-step route over the top, so "not DOWN" alone is no failure (RIGHT is as
+# good). What the sentence claims is a link: the runs that fail to improve are those that
+# have not learned DOWN. DEVIATION: read as: DOWN is not the greedy action at S in a larger
+# share of the runs that end above the optimum than of the runs that reach it (the
+# difference of the two shares, independent groups of runs, bootstrap interval above 0).
+DOWN_NOT_LEARNED = Rule(above("more", 0.0, "DOWN is not the greedy action at S in more of the "
+                                           "runs that end above the optimum than of those at it "
+                                           "(difference of shares above {threshold:g})"))
 
 
-def down_from_the_start_is_not_learned(world, shortest, q, q_star) -> dict:
+def down_from_the_start_is_not_learned(world, shortest, q, q_star, seed) -> dict:
     """1b. The runs that fail to improve have not learned DOWN from S."""
     optimum = shortest_path_length(world.maze)
     text = ("The algorithm fails to improve (above the optimum) because DOWN from the start "
@@ -296,11 +299,17 @@ def down_from_the_start_is_not_learned(world, shortest, q, q_star) -> dict:
                 + ", ".join(f"{ACTIONS[a]} {int(np.sum(greedy_start[~above_optimum] == a))}"
                             for a in range(4))
                 + f" (optimal first moves from {world.maze.start}: {' and '.join(best)})")
-    if above_optimum.sum() < 2:
-        return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs end above the optimum: "
-                                                  "nothing fails to improve")
-    return claim_by_rule(text, DOWN_NOT_LEARNED,
-                         {"not_down": intervals.share(greedy_start[above_optimum] != DOWN)}, evidence)
+    if above_optimum.sum() < 2 or (~above_optimum).sum() < 2:
+        return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs end above the optimum or "
+                                                  "at it: no difference to measure")
+    not_down = (greedy_start != DOWN).astype(float)
+    more = independent_difference(not_down[above_optimum], not_down[~above_optimum], seed)
+    measured = {"more": intervals.difference(more, unit="share not DOWN, above the optimum "
+                                                        "minus at it")}
+    return claim_by_rule(text, DOWN_NOT_LEARNED, measured,
+                         evidence + f"; not DOWN: {100 * not_down[above_optimum].mean():.0f}% of the "
+                         f"runs above the optimum, {100 * not_down[~above_optimum].mean():.0f}% of "
+                         f"those at it, {describe(more)}")
 
 
 # report §5: "when a reward is received, the weights are largely increased for the
@@ -461,44 +470,81 @@ def free_space_converges_eventually(thirds, seed) -> dict:
     measured = {"fall": intervals.difference(fall, unit="churn, last third minus first third"),
                 "late": intervals.mean(thirds[2], seed, unit="churn a trial, last third")}
     return claim_by_rule(text, FREE_SPACE_CONVERGES, measured,
-                         evidence + f"; last minus first third {describe(fall)}", measure="fall")
+                         evidence + f"; last minus first third {describe(fall)}; the last third's "
+                         f"mean churn {intervals.describe(measured['late'])}", measure="fall")
 
 
 # report §5, the final screen: "the values of the probability of the best action for each
 # state": 0.99 in the cell below G (where UP enters G) and 0.32-0.58 in the states off G's
-# column. With the package's Boltzmann temperature (0.05; the report gives none) on the
-# final Q-hat. DEVIATION: read as: the mean over runs of the probability below G above
-# 0.9, and the mean over runs of the free-space median (>= FAR steps from G) inside the
-# screen's 0.32-0.58; partly where one of the two holds.
-SCREEN_NEXT_TO_G, SCREEN_FREE_SPACE = 0.9, (0.32, 0.58)
+# column. The probabilities depend on the Boltzmann temperature, which the report does not
+# give: at the package's 0.05 even Q* gives the best action below G only about 0.77, so no
+# Q-hat could show the screen's 0.99 there. The screen's own temperature is read off the
+# screen instead: the one at which Q* (the converged values) gives 0.99 below G
+# (``screen_temperature``, about 0.02). DEVIATION: at that temperature, read as: the mean
+# over runs of the final Q-hat's probability below G above 0.9, and the mean over runs of
+# its free-space median (>= FAR steps from G) inside the screen's 0.32-0.58; partly where
+# one of the two holds.
+SCREEN_NEXT_TO_G_VALUE, SCREEN_NEXT_TO_G, SCREEN_FREE_SPACE = 0.99, 0.9, (0.32, 0.58)
 SCREEN_PROBABILITIES = Rule(
     reproduced=all_of(
-        above("next_to_G", SCREEN_NEXT_TO_G, "the best action's probability below G is above "
-                                              "{threshold:g}"),
+        above("next_to_G", SCREEN_NEXT_TO_G, "at the screen's temperature the best action's "
+                                              "probability below G is above {threshold:g}"),
         above("free_space", SCREEN_FREE_SPACE[0], "in free space above {threshold:g}"),
-        below("free_space", SCREEN_FREE_SPACE[1], "and below {threshold:g}")),
+        below("free_space", SCREEN_FREE_SPACE[1], "below {threshold:g}")),
     partly=any_of(above("next_to_G", SCREEN_NEXT_TO_G, "below G"),
                   all_of(above("free_space", SCREEN_FREE_SPACE[0], "free space above"),
-                         below("free_space", SCREEN_FREE_SPACE[1], "and below")),
+                         below("free_space", SCREEN_FREE_SPACE[1], "below")),
                   sentence="one of the two"))
 
 
-def the_final_screen_probabilities(world, q, seed) -> dict:
-    """6. The screen's numbers: ~0.99 next to G, 0.32-0.58 in free space."""
-    text = ("After convergence the best action's probability is about 0.99 next to G and "
-            "0.32-0.58 in free space (the final screen).")
-    _, probability, _ = best_actions(q, POLICY)  # (runs, states)
+def best_probability_below_g(world, q, temperature) -> np.ndarray:
+    """The Boltzmann probability of the best action in the cell below G, per run of ``q``
+    (runs, states, actions) or for one table (states, actions)."""
     s_pre = world.goal_state + world.maze.shape[1]
+    return best_actions(np.asarray(q)[..., s_pre, :], Boltzmann(temperature))[1]
+
+
+def screen_temperature(world, q_star, target: float = SCREEN_NEXT_TO_G_VALUE) -> float:
+    """The temperature at which Q* gives the best action below G the probability
+    ``target`` (bisection on log T: the probability falls as T rises)."""
+    low, high = np.log(1e-4), np.log(1.0)
+    for _ in range(60):
+        mid = 0.5 * (low + high)
+        if best_probability_below_g(world, q_star, np.exp(mid)) > target:
+            low = mid
+        else:
+            high = mid
+    return float(np.exp(0.5 * (low + high)))
+
+
+def screen_probabilities(world, q, temperature) -> tuple[np.ndarray, np.ndarray]:
+    """Per run: the best action's probability below G, and its median over the free-space
+    states (>= FAR steps from G), at ``temperature``."""
+    _, probability, _ = best_actions(q, Boltzmann(temperature))  # (runs, states)
     free = world.nonterminal_states
     dist = cell_distances(world.maze, world.maze.goal).ravel()
     far = free[dist[free] >= FAR]
-    next_to_g, free_space = probability[:, s_pre], np.median(probability[:, far], axis=1)
-    evidence = (f"the Boltzmann (temperature {TEMPERATURE}) probability of the greedy action "
-                f"after the last trial, below G: median {np.median(next_to_g):.2f} (range "
-                f"{next_to_g.min():.2f}-{next_to_g.max():.2f}); median over the states >= {FAR} "
-                f"steps from G: median over runs {np.median(free_space):.2f} (range "
-                f"{free_space.min():.2f}-{free_space.max():.2f}); the report's screen 0.99 and "
-                f"0.32-0.58, at a temperature it does not give")
+    return best_probability_below_g(world, q, temperature), np.median(probability[:, far], axis=1)
+
+
+def the_final_screen_probabilities(world, q, q_star, seed) -> dict:
+    """6. The screen's numbers: ~0.99 next to G, 0.32-0.58 in free space, at the temperature
+    the screen implies."""
+    text = ("After convergence the best action's probability is about 0.99 next to G and "
+            "0.32-0.58 in free space (the final screen), at the temperature the screen implies.")
+    t_screen = screen_temperature(world, q_star)
+    next_to_g, free_space = screen_probabilities(world, q, t_screen)
+    ours_next, ours_free = screen_probabilities(world, q, TEMPERATURE)
+    star_next, star_free = screen_probabilities(world, q_star[None], t_screen)
+    evidence = (f"the screen's temperature (Q* gives 0.99 below G): {t_screen:.4f}; there Q* gives "
+                f"{star_free[0]:.2f} as the free-space median (states >= {FAR} steps from G); the "
+                f"final Q-hat's probability of its best action below G: median "
+                f"{np.median(next_to_g):.2f} (range {next_to_g.min():.2f}-{next_to_g.max():.2f}), "
+                f"free-space median: median over runs {np.median(free_space):.2f} (range "
+                f"{free_space.min():.2f}-{free_space.max():.2f}); at the package's temperature "
+                f"{TEMPERATURE} (the agent's) Q* gives "
+                f"{best_probability_below_g(world, q_star, TEMPERATURE):.2f} below G and Q-hat "
+                f"{np.median(ours_next):.2f} below G, {np.median(ours_free):.2f} in free space")
     if len(next_to_g) < 2:
         return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs: no interval")
     measured = {"next_to_G": intervals.mean(next_to_g, seed, unit="probability of the best action"),

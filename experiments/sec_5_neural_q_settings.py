@@ -34,8 +34,8 @@ Claims tested, each decided on a 95% interval over runs:
    ... the other states in free-space randomly changed their evaluation and most
    promising action along time" (the default setting): less churn near G than in free
    space, and right actions near G.
-4. §6: the network Q-hat is "hard to tune": most of the one-at-a-time changes from the
-   final setting move the outcome (|Q-hat - Q*| at the end) decisively.
+4. §6: the network Q-hat is "hard to tune": at least half of the one-at-a-time changes
+   from the final setting move the outcome (|Q-hat - Q*| at the end) decisively.
 The hidden-unit and momentum sweeps have no verdict of their own: the report states no
 result for them; they count in claim 4.
 
@@ -316,7 +316,9 @@ def states_near_g_stabilise(diff, near, far, right, p_near, p_far, seed) -> dict
 # excludes 0 or where most of its runs diverge; it *leaves* it where the interval lies
 # within +-NO_EFFECT of the final setting's mean. Reproduced if at least half of the
 # changes move it; not reproduced if more than half leave it; else inconclusive.
-NO_EFFECT = 0.1  # of the final setting's mean error
+# a change "leaves" the outcome within +-NO_EFFECT of the final setting's mean error: a
+# quarter, so that at 10 runs per setting (intervals about 0.02 wide) it can be shown
+NO_EFFECT = 0.25
 
 
 def hard_to_tune(default_error, changes, seed) -> dict:

@@ -61,17 +61,20 @@ def _q_with_greedy_start(world, actions):
     return q
 
 
-def test_down_not_learned_is_judged_on_the_runs_above_the_optimum():
+def test_down_not_learned_asks_more_of_it_in_the_runs_that_fail_to_improve():
     world = section_5_world()
     q_star = optimal_q(world, 0.9)
     runs = 40
-    shortest = np.full((runs, 3), 17.0)  # every run above the optimum of 13
-    q = _q_with_greedy_start(world, [UP] * runs)
-    assert S5.down_from_the_start_is_not_learned(world, shortest, q, q_star)["verdict"] == REPRODUCED
-    q = _q_with_greedy_start(world, [DOWN] * runs)
-    assert S5.down_from_the_start_is_not_learned(world, shortest, q, q_star)["verdict"] == NOT_REPRODUCED
+    shortest = np.full((runs, 3), 13.0)
+    shortest[: runs // 2] = 17.0  # half the runs end above the optimum of 13
+    linked = _q_with_greedy_start(world, [UP] * (runs // 2) + [DOWN] * (runs // 2))
+    c = S5.down_from_the_start_is_not_learned(world, shortest, linked, q_star, 0)
+    assert c["verdict"] == REPRODUCED and c["value"] == 1.0
+    # RIGHT is as good a first move as DOWN: not DOWN everywhere is no link to failing
+    right = _q_with_greedy_start(world, [RIGHT] * runs)
+    assert S5.down_from_the_start_is_not_learned(world, shortest, right, q_star, 0)["verdict"] == NOT_REPRODUCED
     at_optimum = np.full((runs, 3), 13.0)  # nothing fails to improve: nothing to explain
-    assert S5.down_from_the_start_is_not_learned(world, at_optimum, q, q_star)["verdict"] == UNTESTABLE
+    assert S5.down_from_the_start_is_not_learned(world, at_optimum, linked, q_star, 0)["verdict"] == UNTESTABLE
 
 
 # -- §5 free space and the final screen -------------------------------------------------------
@@ -95,18 +98,18 @@ def test_free_space_converges_when_the_churn_falls_below_five_percent():
                                               0)["verdict"] == NOT_REPRODUCED
 
 
-def test_the_screen_probabilities_rule_reads_0_99_and_0_32_to_0_58():
+def test_the_screen_is_read_at_the_temperature_where_q_star_gives_0_99_below_g():
     world = section_5_world()
-    runs = 20
-    q = np.zeros((runs, world.n_states, 4))
-    s_pre = world.goal_state + world.maze.shape[1]
-    q[:, s_pre, UP] = 0.9  # at temperature 0.05 a lead of 0.9: probability ~1
-    q[:, :, RIGHT] += 0.05  # elsewhere a lead of 0.05: exp(1) / (exp(1) + 3) = 0.475
-    q[:, s_pre, RIGHT] = 0.0
-    assert S5.the_final_screen_probabilities(world, q, 0)["verdict"] == REPRODUCED
-    q[:, :, RIGHT] += 0.2  # lead 0.25 in free space: probability ~0.99, far above 0.58
-    q[:, s_pre, RIGHT] = 0.0
-    assert S5.the_final_screen_probabilities(world, q, 0)["verdict"] == PARTLY
+    q_star = optimal_q(world, 0.9)
+    t = S5.screen_temperature(world, q_star)
+    assert 0.01 < t < 0.05 and np.isclose(S5.best_probability_below_g(world, q_star, t), 0.99)
+    # at the package's temperature not even Q* reaches the screen's 0.99 below G
+    assert S5.best_probability_below_g(world, q_star, 0.05) < 0.9
+    converged = np.repeat(q_star[None], 20, axis=0)  # Q-hat = Q*: the screen's numbers
+    assert S5.the_final_screen_probabilities(world, converged, q_star, 0)["verdict"] == REPRODUCED
+    sharper = converged.copy()
+    sharper[:, :, RIGHT] += 0.2  # free-space gaps far above Q*'s: probabilities near 1
+    assert S5.the_final_screen_probabilities(world, sharper, q_star, 0)["verdict"] == PARTLY
 
 
 def test_hard_to_tune_counts_the_changes_that_move_the_outcome():
@@ -147,14 +150,19 @@ def test_self_correcting_with_sample_size_needs_the_dependence_to_weaken():
     wrong[1:] = wrong[0]  # never corrected: the dependence stays
     c = S43.self_correcting_with_respect_to_sample_size("a", steps, {"wrong_share": wrong}, 0)
     assert c["verdict"] == PARTLY
+    collapsed = wrong.copy()
+    collapsed[1:] = 0.25  # the last model one answer everywhere: no correlation, no correction
+    c = S43.self_correcting_with_respect_to_sample_size("a", steps, {"wrong_share": collapsed}, 0)
+    assert c["verdict"] == PARTLY
     wrong[:] = 0.25  # the trivial model whatever the walk: sample size does not matter
     c = S43.self_correcting_with_respect_to_sample_size("a", steps, {"wrong_share": wrong}, 0)
     assert c["verdict"] == NOT_REPRODUCED
 
 
 def test_most_cells_decided_after_2_trials():
-    assert F411.most_cells_have_a_best_action_after_2_trials("a", np.full(20, 0.8), 0)["verdict"] == REPRODUCED
-    assert F411.most_cells_have_a_best_action_after_2_trials("a", np.full(20, 0.2), 0)["verdict"] == NOT_REPRODUCED
+    one = np.full(20, 0.1)
+    assert F411.most_cells_have_a_best_action_after_2_trials("a", np.full(20, 0.8), one, 0)["verdict"] == REPRODUCED
+    assert F411.most_cells_have_a_best_action_after_2_trials("a", np.full(20, 0.2), one, 0)["verdict"] == NOT_REPRODUCED
 
 
 def test_rank_correlation_matches_spearman_and_its_weakening_is_paired():
@@ -198,5 +206,5 @@ def test_the_results_page_says_which_choice_a_verdict_depends_on():
     assert "tanh units" in items["Rests on"]
     assert "unit function" in items["Depends on"] and NOT_REPRODUCED in items["Depends on"]
     items = dict(choice_dependence(c, _sensitivity(REPRODUCED, REPRODUCED, "same")))
-    assert items["Depends on"].startswith("none of the four choices")
+    assert items["Depends on"].startswith("none of the 1 choices")
     assert choice_dependence({"claim": "table: x"}, _sensitivity(REPRODUCED, REPRODUCED, "same")) == []

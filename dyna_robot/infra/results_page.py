@@ -244,16 +244,16 @@ def choice_dependence(c: dict, sensitivity: dict | None) -> list[tuple[str, str]
         return []
     items = [("Rests on", "choices the report leaves open, at the package's settings: "
               + "; ".join(f"{name}: {value}" for name, value in choices.items()))]
+    not_rerun = (items[0][0], items[0][1] + " ([network_choices](#network_choices) measures the "
+                 "§4.3 claims of the report's network and the Fig. 4.1 fit under the other "
+                 "settings; this claim's own rule is not rerun there)")
     key = c.get("claim_key")
     if not sensitivity or key is None:
-        items[0] = (items[0][0], items[0][1] + " ([network_choices](#network_choices) measures "
-                    "the §4.3 claims and the Fig. 4.1 fit under the other settings; this claim's "
-                    "own rule is not rerun there)")
-        return items
+        return [not_rerun]
     schedule = next((name for name, label in sensitivity.get("schedules", {}).items()
                      if c["claim"].startswith(f"{label}:")), None)
-    if schedule is None:
-        return items
+    if schedule is None:  # another network's claim (the contrast network's)
+        return [not_rerun]
     base, changes = None, []
     for choice, entry in sensitivity.get("choices", {}).items():
         for setting in entry.get("settings", {}).values():
@@ -266,10 +266,11 @@ def choice_dependence(c: dict, sensitivity: dict | None) -> list[tuple[str, str]
                                   if got["differs from default"] == "undecided" else ""))
     if base is None:
         return items
-    where = f"[network_choices](#{anchor('network_choices')}), {n} runs per setting"
+    where = f"[network_choices](#{anchor('network_choices')})' own runs, {n} per setting"
+    n_choices = len(sensitivity.get("choices", {}))
     items.append(("Depends on", (f"{'; '.join(changes)} -- against {base} at the package's "
                                  f"settings ({where})") if changes else
-                  f"none of the four choices: {base} under every setting ({where})"))
+                  f"none of the {n_choices} choices: {base} under every setting ({where})"))
     return items
 
 
