@@ -52,6 +52,7 @@ import numpy as np
 from dyna_robot.report.agents import table_model_neural_q
 from dyna_robot.report.evaluation import greedy_path_lengths, optimal_q
 from dyna_robot.stats import intervals
+from dyna_robot.infra.arguments import positive_number
 from dyna_robot.infra.experiment import UNTESTABLE, Experiment, Progress, claim, main
 from dyna_robot.stats.paired import describe, independent_difference, paired_difference
 from dyna_robot.infra.plotting import PALETTE, band, save, subplots
@@ -67,7 +68,6 @@ from dyna_robot.worlds.maze import cell_distances, shortest_path_length
 GAMMA, TEMPERATURE, N_HYPOTHETICAL, MAX_STEPS = (SECTION_5_GAMMA, SECTION_5_TEMPERATURE,
                                                  SECTION_5_N_HYPOTHETICAL, SECTION_5_MAX_STEPS)
 REPORT_TRIALS, REPORT_PATH = 161, 17
-POLICY = Boltzmann(TEMPERATURE)
 ACTIONS = ("UP", "DOWN", "RIGHT", "LEFT")
 
 
@@ -77,6 +77,10 @@ def add_arguments(parser):
                         help=f"trials per run (default {REPORT_TRIALS}; 4 with --quick)")
     parser.add_argument("--inputs", choices=("binary", "integer"), default="binary",
                         help="input coding of (x, a): the report's final binary, or integers")
+    parser.add_argument("--temperature", type=positive_number, default=TEMPERATURE,
+                        help=f"the agent's Boltzmann temperature (default {TEMPERATURE}, the "
+                             "package's; the report gives none, and its final screen implies "
+                             "about 0.019)")
 
 
 def _fresh_momentum(net):
@@ -132,7 +136,8 @@ def run(args) -> dict:
     n_trials = sized_arg(args, "trials", quick=4, full=REPORT_TRIALS, least=2)
     world = section_5_world()  # the Fig. 2 maze from (3, 0); §3's rewards
     rng = np.random.default_rng(args.seed)
-    model, learner = table_model_neural_q(world, runs, policy=POLICY, gamma=GAMMA, rng=rng,
+    policy = Boltzmann(args.temperature)
+    model, learner = table_model_neural_q(world, runs, policy=policy, gamma=GAMMA, rng=rng,
                                           inputs=args.inputs)
     initial = learner.net.select(np.arange(runs))
     early = {}  # the networks right after trial 1 (the first reward), for the unlearning probe
@@ -183,8 +188,8 @@ def run(args) -> dict:
               a_walk_far_from_the_goal_unlearns(drops, control, args.seed),
               rare_actions_are_learned_slowly(learner.updates_per_action, q, q_star, free, args.seed),
               free_space_converges_eventually(thirds, args.seed),
-              the_final_screen_probabilities(world, q, q_star, args.seed)]
-    screen = (policy_map_text(world, q[0], POLICY) + f"\n\nShortest Path so far = "
+              the_final_screen_probabilities(world, q, q_star, args.seed, args.temperature)]
+    screen = (policy_map_text(world, q[0], policy) + f"\n\nShortest Path so far = "
               f"{shortest[0, -1]:.0f} steps\n\nReal Steps = {steps[0, -1]}\n\nTotal Trials = {n_trials}")
     print("\nrun 1, the report's final screen:\n" + screen)
     return {"series": {"steps": steps, "truncated": result["truncated"], "shortest_so_far": shortest,
@@ -198,7 +203,7 @@ def run(args) -> dict:
                        "unlearning_q_before_after": {"far from G": drops, "random states": control}},
             "claims": claims,
             "timing": {"wall_s_after_each_trial": m["wall"]},  # all runs together, this machine
-            "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "temperature": TEMPERATURE,
+            "config": {"runs": runs, "trials": n_trials, "gamma": GAMMA, "temperature": args.temperature,
                        "n_hypothetical": N_HYPOTHETICAL, "max_steps_per_trial": MAX_STEPS,
                        "hidden": learner.net.sizes[1], "eta": 0.05, "momentum": 0.5,
                        "inputs": args.inputs, "start": list(world.maze.start)}}
@@ -223,7 +228,8 @@ def plot(record, path):
     ax.set_title(f"§5: neural Q-hat, lookup-table model ({steps.shape[0]} runs; band 25-75%)")
     ax.legend(fontsize=7)
     lines = s["final_screen_run_1"].split("\n\n")[1:]
-    draw_policy_map(axes[0, 1], world, np.asarray(s["q_run_1"], dtype=float), POLICY,
+    draw_policy_map(axes[0, 1], world, np.asarray(s["q_run_1"], dtype=float),
+                    Boltzmann(record["config"].get("temperature", TEMPERATURE)),
                     "run 1, the report's final screen: " + "; ".join(lines))
     axes[0, 1].title.set_fontsize(8)
     save(fig, path)
@@ -527,23 +533,23 @@ def screen_probabilities(world, q, temperature) -> tuple[np.ndarray, np.ndarray]
     return best_probability_below_g(world, q, temperature), np.median(probability[:, far], axis=1)
 
 
-def the_final_screen_probabilities(world, q, q_star, seed) -> dict:
+def the_final_screen_probabilities(world, q, q_star, seed, temperature=TEMPERATURE) -> dict:
     """6. The screen's numbers: ~0.99 next to G, 0.32-0.58 in free space, at the temperature
     the screen implies."""
     text = ("After convergence the best action's probability is about 0.99 next to G and "
             "0.32-0.58 in free space (the final screen), at the temperature the screen implies.")
     t_screen = screen_temperature(world, q_star)
     next_to_g, free_space = screen_probabilities(world, q, t_screen)
-    ours_next, ours_free = screen_probabilities(world, q, TEMPERATURE)
+    ours_next, ours_free = screen_probabilities(world, q, temperature)
     star_next, star_free = screen_probabilities(world, q_star[None], t_screen)
     evidence = (f"the screen's temperature (Q* gives 0.99 below G): {t_screen:.4f}; there Q* gives "
                 f"{star_free[0]:.2f} as the free-space median (states >= {FAR} steps from G); the "
                 f"final Q-hat's probability of its best action below G: median "
                 f"{np.median(next_to_g):.2f} (range {next_to_g.min():.2f}-{next_to_g.max():.2f}), "
                 f"free-space median: median over runs {np.median(free_space):.2f} (range "
-                f"{free_space.min():.2f}-{free_space.max():.2f}); at the package's temperature "
-                f"{TEMPERATURE} (the agent's) Q* gives "
-                f"{best_probability_below_g(world, q_star, TEMPERATURE):.2f} below G and Q-hat "
+                f"{free_space.min():.2f}-{free_space.max():.2f}); at the agent's temperature "
+                f"{temperature:g} Q* gives "
+                f"{best_probability_below_g(world, q_star, temperature):.2f} below G and Q-hat "
                 f"{np.median(ours_next):.2f} below G, {np.median(ours_free):.2f} in free space")
     if len(next_to_g) < 2:
         return claim(text, UNTESTABLE, evidence + "; fewer than 2 runs: no interval")

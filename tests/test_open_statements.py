@@ -208,3 +208,15 @@ def test_the_results_page_says_which_choice_a_verdict_depends_on():
     items = dict(choice_dependence(c, _sensitivity(REPRODUCED, REPRODUCED, "same")))
     assert items["Depends on"].startswith("none of the 1 choices")
     assert choice_dependence({"claim": "table: x"}, _sensitivity(REPRODUCED, REPRODUCED, "same")) == []
+
+
+def test_the_section_5_temperature_is_a_positive_number_from_the_command_line():
+    import argparse
+
+    import pytest
+
+    from dyna_robot.infra.arguments import positive_number
+    assert positive_number("0.019") == 0.019
+    for bad in ("0", "-1", "inf", "nan", "x"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            positive_number(bad)

@@ -28,6 +28,17 @@ def folder(text: str) -> Path:
     return Path(text)
 
 
+def positive_number(text: str) -> float:
+    """A setting that must be a finite number above 0 (a temperature, a step size)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"needs a number, got {text!r}") from None
+    if not (value > 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number above 0, got {text}")
+    return value
+
+
 class ExperimentParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` that checks the shared arguments' values once parsed."""
 
