@@ -378,7 +378,11 @@ def test_scheduler_local_listens_on_this_machine_only_and_only_to_its_own_client
             await comm.write({"op": "identity"})
             return await comm.read()
 
-        with pytest.raises(Exception, match="CERTIFICATE_REQUIRED"):
+        # refused: the server's alert (CERTIFICATE_REQUIRED) reaches the intruder, or, when
+        # the server drops the handshake first (seen on a loaded machine), the intruder reads
+        # an end of stream; either way it gets no answer (an accepted one reads its identity)
+        refused = "CERTIFICATE_REQUIRED|EOF occurred in violation of protocol"
+        with pytest.raises(Exception, match=refused):
             asyncio.run(intrude())
     finally:
         close()
