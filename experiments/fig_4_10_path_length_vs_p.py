@@ -173,26 +173,14 @@ def rank_correlation(groups, values, seed: int, n_bootstrap: int = N_BOOTSTRAP) 
     starts = np.cumsum([0] + [len(v) for v in values])[:-1]
     picks = np.concatenate([s + rng.integers(0, len(v), size=(n_bootstrap, len(v)))
                             for s, v in zip(starts, values)], axis=1)  # (bootstrap, runs)
-    rx = _row_ranks(x[None, :])[0]  # P is the same in every resample: its ranks too
-    ry = _row_ranks(y[picks])
+    rx = intervals.average_ranks(x[None, :])[0]  # P is the same in every resample: its ranks too
+    ry = intervals.average_ranks(y[picks])
     rx, ry = rx - rx.mean(), ry - ry.mean(axis=1, keepdims=True)
     denom = np.sqrt((rx ** 2).sum() * (ry ** 2).sum(axis=1))
     rhos = np.where(denom > 0, (ry * rx).sum(axis=1) / np.where(denom > 0, denom, 1), 0.0)
     low, high = np.quantile(rhos, [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
     return {"value": spearman(x, y), "interval": [float(low), float(high)], "n": int(len(y)),
             "method": "bootstrap", "unit": "rank correlation with P"}
-
-
-def _row_ranks(values: np.ndarray) -> np.ndarray:
-    """The average ranks (1-based, ties share their mean rank) of each row of ``values``."""
-    unique, index = np.unique(values, return_inverse=True)
-    index = index.reshape(values.shape)
-    rows, k = values.shape[0], unique.size
-    counts = np.bincount((np.arange(rows)[:, None] * k + index).ravel(),
-                         minlength=rows * k).reshape(rows, k).astype(float)
-    below = np.cumsum(counts, axis=1) - counts  # how many values lie below each unique one
-    ranks = below + (counts + 1) / 2
-    return np.take_along_axis(ranks, index, axis=1)
 
 
 def _key(p) -> str:

@@ -112,7 +112,8 @@ def test_rank_correlation_over_runs_has_a_bootstrap_interval(f410):
     noise = f410.rank_correlation(ps, [rng.normal(0, 1, 30) for _ in ps], seed=0)
     assert noise["interval"][0] < noise["value"] < noise["interval"][1]
     # ties share their mean rank, as the package's spearman
-    np.testing.assert_array_equal(f410._row_ranks(np.array([[3.0, 1, 1, 2]])), [[4, 1.5, 1.5, 3]])
+    from dyna_robot.stats.intervals import average_ranks
+    np.testing.assert_array_equal(average_ranks(np.array([[3.0, 1, 1, 2]])), [[4, 1.5, 1.5, 3]])
 
 
 def test_noise_helps_is_untestable_only_where_no_p_converges(f410):

@@ -86,16 +86,26 @@ def difference(diff: dict, unit: str = "") -> dict:
             "method": method, "unit": unit, "higher": diff["higher"], "lower": diff["lower"]}
 
 
-def _average_ranks(values: np.ndarray) -> np.ndarray:
-    """Ranks along the last axis, ties given their average rank (1-based)."""
-    below = (values[..., :, None] > values[..., None, :]).sum(axis=-1)
-    ties = (values[..., :, None] == values[..., None, :]).sum(axis=-1)
-    return below + (ties + 1) / 2.0
+def average_ranks(values: np.ndarray) -> np.ndarray:
+    """The average ranks (1-based, ties share their mean rank) of each row of the 2-d
+    ``values``: counted per distinct value, so a row of n values costs n, not n^2."""
+    values = np.asarray(values, dtype=float)
+    unique, index = np.unique(values, return_inverse=True)
+    index = index.reshape(values.shape)
+    rows, k = values.shape[0], unique.size
+    counts = np.bincount((np.arange(rows)[:, None] * k + index).ravel(),
+                         minlength=rows * k).reshape(rows, k).astype(float)
+    below = np.cumsum(counts, axis=1) - counts  # how many values lie below each distinct one
+    ranks = below + (counts + 1) / 2
+    return np.take_along_axis(ranks, index, axis=1)
 
 
 def _spearman_rows(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Spearman's correlation of each row pair of ``x`` and ``y`` (0 where one is constant)."""
-    rx, ry = _average_ranks(x), _average_ranks(y)
+    """Spearman's correlation of each row pair of ``x`` and ``y`` (0 where one is constant);
+    1-d arrays are one row."""
+    if x.ndim == 1:
+        return _spearman_rows(x[None], y[None])[0]
+    rx, ry = average_ranks(x), average_ranks(y)
     rx, ry = rx - rx.mean(axis=-1, keepdims=True), ry - ry.mean(axis=-1, keepdims=True)
     norm = np.sqrt((rx ** 2).sum(axis=-1) * (ry ** 2).sum(axis=-1))
     return np.divide((rx * ry).sum(axis=-1), norm, out=np.zeros(norm.shape), where=norm > 0)
