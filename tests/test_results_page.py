@@ -153,3 +153,13 @@ def test_every_deviation_bears_on_experiments_that_exist_and_is_linked_from_the_
         bears = d["bears_on"]
         assert bears in ("report", "robot") or (bears and set(bears) <= names), (d["name"], bears)
         assert f"(DEVIATIONS.md#{d['anchor']})" in page, d["name"]
+
+
+def test_the_speed_section_shows_the_cyclic_training_benchmark():
+    from dyna_robot.infra.results_page import render_speed
+
+    bench = {"lanes": 50, "tuples": 1000, "ratio": 1.66, "bit_identical": True,
+             "per_cycle_s": {"generic": 0.00995, "two_layers": 0.006}}
+    text = " ".join(render_speed({"bench_cyclic_training": bench}))
+    assert "9.95 ms" in text and "1.66x" in text and "the same bits: yes" in text
+    assert "bench_cyclic_training" not in " ".join(render_speed({}))

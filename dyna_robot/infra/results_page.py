@@ -440,6 +440,16 @@ def render_speed(others: dict) -> list[str]:
                        number(r.get("seconds", 0) / 3600, 2), r.get("from", "")]
                       for r in g.get("experiments", [])])
         out.append("")
+    c = others.get("bench_cyclic_training")
+    if c:
+        per = c.get("per_cycle_s") or {}
+        out += wrap(f"`python experiments/bench/bench_cyclic_training.py` "
+                    f"(`bench_cyclic_training.json`): §4's cyclic training of a two-layer network, "
+                    f"{c.get('lanes')} lanes x {c.get('tuples')} stored tuples, "
+                    f"{number(1000 * per.get('generic', float('nan')), 2)} ms per cycle with the "
+                    f"generic kernel, {number(1000 * per.get('two_layers', float('nan')), 2)} ms with "
+                    f"the written-out one ({number(c.get('ratio'), 2)}x); the same bits: "
+                    f"{'yes' if c.get('bit_identical') else 'no'}.") + [""]
     m = others.get("bench_mbpo")
     if m:
         out += wrap(f"`python experiments/bench/bench_mbpo.py` (`bench_mbpo.json`, one torch thread): "
